@@ -1,0 +1,7 @@
+//! Rigid-body mechanics of base, table and specimen floors in rapier3d-f64 (reduced
+//! coordinates). This module is the one place that speaks rapier's glam-based math; the
+//! rest of the plant sees plain `f64` positions, velocities and forces along x.
+
+mod chain;
+
+pub use chain::{Chain, ChainParams};

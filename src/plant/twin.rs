@@ -1,0 +1,372 @@
+//! The coupled twin: valve electronics, hydraulics and rapier mechanics.
+//!
+//! # One control tick (period T, `physics_substeps` = N, h = T/N)
+//! 1. *Sense* reads [`Twin::truth`] at t_k = kT: positions, actuator force and chamber
+//!    pressures at t_k, and accelerations a(t_k) = f(t_k)/m — exactly the accelerations
+//!    the integrator applies in the next substep.
+//! 2. *Hydraulics* ([`Twin::apply_command`]): the controller's command u[k] is saturated,
+//!    DAC-quantised and delayed (nonlinear plant), then held over [t_k, t_k + T) (ZOH).
+//! 3. *Physics* ([`Twin::advance`]), N times: force elements are evaluated at t_n
+//!    (springs from x_n, dampers and friction from the second-order extrapolated velocity
+//!    v_n ≈ 1.5 v_{n−½} − 0.5 v_{n−3/2}, actuator force F_n); rapier steps the chain
+//!    (v_{n+½}, x_{n+1}); the hydraulic ODE is integrated over [t_n, t_{n+1}] by RK4 with
+//!    the piston velocity v_{n+½} of that step. So hydraulics sees the piston velocity of
+//!    the last physics step and returns a force held over the next one (leapfrog).
+//!
+//! Hence x[k] and a[k] are states at t_k, before u[k] acts: the FRF from u to x_a is the
+//! ZOH discretisation of the continuous model with no extra delay (nonlinear plant: plus
+//! the sensor delay).
+
+use super::hydraulics::{
+    ActuatorParams, DeadTime, HydraulicState, LinearActuator, NonlinearActuator, ValveParams,
+};
+use super::mechanics::{Chain, ChainParams};
+use super::sensors::{Measurement, SensorParams, Sensors};
+use crate::scene::SceneParams;
+use thiserror::Error;
+
+/// Plant fidelity (`--plant`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Fidelity {
+    /// The paper's linear model: no friction, noise, delay or saturation.
+    Linear,
+    /// The real twin: orifice flow, spool + dead time, saturation, friction, end stops,
+    /// sensor noise, quantisation and delay.
+    Nonlinear,
+}
+
+impl Fidelity {
+    pub fn name(self) -> &'static str {
+        match self {
+            Fidelity::Linear => "linear",
+            Fidelity::Nonlinear => "nonlinear",
+        }
+    }
+}
+
+/// Errors building a twin.
+#[derive(Debug, Error)]
+pub enum PlantError {
+    #[error("rapier refused to build the multibody chain")]
+    Chain,
+}
+
+/// Options for building a twin.
+#[derive(Clone, Debug)]
+pub struct TwinInit {
+    pub fidelity: Fidelity,
+    /// Master seed of the sensor noise.
+    pub seed: u64,
+    /// Leading bodies held fixed: 0 none, 1 rigid base, 2 locked table (tests).
+    pub fixed_leading: usize,
+}
+
+/// True (noise-free) state at the start of a tick.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TrueState {
+    pub actuator_displacement_m: f64,
+    pub actuator_velocity_m_per_s: f64,
+    pub table_displacement_m: f64,
+    pub table_acceleration_m_per_s2: f64,
+    pub base_displacement_m: f64,
+    pub hydraulics: HydraulicState,
+    /// Absolute floor displacements, bottom to top, m.
+    pub floor_displacement_m: Vec<f64>,
+    /// Absolute floor accelerations, m/s².
+    pub floor_acceleration_m_per_s2: Vec<f64>,
+    /// Story drifts (floor i minus floor below), m.
+    pub story_drift_m: Vec<f64>,
+}
+
+enum Hydraulics {
+    Linear(LinearActuator),
+    Nonlinear(NonlinearActuator),
+}
+
+/// The digital twin of table + specimen.
+pub struct Twin {
+    fidelity: Fidelity,
+    substeps: usize,
+    h: f64,
+    masses: Vec<f64>,
+    kb: f64,
+    cb: f64,
+    story_k: Vec<f64>,
+    story_c: Vec<f64>,
+    coulomb_n: f64,
+    viscous: f64,
+    v_slip: f64,
+    chain: Chain,
+    hyd: Hydraulics,
+    valve: ValveParams,
+    dead: DeadTime,
+    sensors: Sensors,
+    u_held: f64,
+    x: Vec<f64>,
+    v: Vec<f64>,
+    v_prev: Vec<f64>,
+    f: Vec<f64>,
+    /// Extra body forces (a "hammer"), N, applied while non-zero.
+    external: Vec<f64>,
+}
+
+impl Twin {
+    /// Build the twin from a scene.
+    pub fn new(p: &SceneParams, init: &TwinInit) -> Result<Self, PlantError> {
+        let nl = init.fidelity == Fidelity::Nonlinear;
+        let n = 2 + p.stories();
+        let mut masses = vec![p.base_mass_kg, p.table_mass_kg];
+        masses.extend_from_slice(&p.story_mass_kg);
+        let mut heights = vec![0.0, 0.3];
+        for i in 0..p.stories() {
+            heights.push(0.3 + p.story_height_m * (i + 1) as f64);
+        }
+        let substeps = p.substeps();
+        let h = p.dt() / substeps as f64;
+        let chain = Chain::new(&ChainParams {
+            masses_kg: masses.clone(),
+            heights_m: heights,
+            // End stops a little beyond the rated stroke (the piston's cushions).
+            table_stroke_m: nl.then_some(p.stroke_m + 0.004),
+            dt_s: h,
+            fixed_leading: init.fixed_leading,
+        })
+        .ok_or(PlantError::Chain)?;
+        let ap = ActuatorParams {
+            area_m2: p.piston_area_m2,
+            volume_m3: p.chamber_volume_m3,
+            bulk_modulus_pa: p.bulk_modulus_pa,
+            leakage_m3_per_s_per_n: p.leakage_m3_per_s_per_n,
+            supply_pa: p.supply_pressure_pa,
+            return_pa: p.return_pressure_pa,
+            valve_gain: p.valve_gain_m3_per_s_per_v,
+            valve_tau_s: p.valve_time_constant_s,
+            valve_model: p.valve_model,
+            valve_wn_rad_s: std::f64::consts::TAU * p.valve_natural_frequency_hz,
+            valve_zeta: p.valve_damping_ratio,
+            full_scale_v: p.command_limit_v,
+        };
+        let hyd = if nl {
+            Hydraulics::Nonlinear(NonlinearActuator::new(ap))
+        } else {
+            Hydraulics::Linear(LinearActuator::new(ap))
+        };
+        let dead_ticks = if nl {
+            (p.valve_dead_time_s * p.control_rate_hz).round() as usize
+        } else {
+            0
+        };
+        let valve = ValveParams {
+            limit_v: if nl { p.command_limit_v } else { f64::INFINITY },
+            dac_lsb_v: if nl && p.dac_bits > 0.0 {
+                2.0 * p.command_limit_v / 2f64.powf(p.dac_bits)
+            } else {
+                0.0
+            },
+            dead_ticks,
+        };
+        let sensors = Sensors::new(
+            if nl {
+                SensorParams {
+                    lvdt_noise_m: p.lvdt_noise_m,
+                    lvdt_range_m: p.lvdt_range_m,
+                    accel_noise_m_per_s2: p.accelerometer_noise_m_per_s2,
+                    accel_range_m_per_s2: p.accelerometer_range_m_per_s2,
+                    force_noise_n: p.force_noise_n,
+                    force_range_n: p.force_range_n,
+                    adc_bits: p.adc_bits as u32,
+                    delay_samples: p.sensor_delay_samples as usize,
+                }
+            } else {
+                SensorParams::default()
+            },
+            init.seed,
+        );
+        let weight = (p.table_mass_kg + p.specimen_mass_kg()) * 9.81;
+        Ok(Self {
+            fidelity: init.fidelity,
+            substeps,
+            h,
+            masses,
+            kb: p.base_stiffness_n_per_m,
+            cb: p.base_damping_ns_per_m,
+            story_k: p.story_stiffness_n_per_m.clone(),
+            story_c: p.story_damping_ns_per_m.clone(),
+            coulomb_n: if nl { p.guide_friction_coefficient * weight } else { 0.0 },
+            viscous: if nl { p.guide_viscous_ns_per_m } else { 0.0 },
+            v_slip: p.guide_friction_transition_m_per_s.max(1e-9),
+            chain,
+            hyd,
+            valve,
+            dead: DeadTime::new(dead_ticks),
+            sensors,
+            u_held: 0.0,
+            x: vec![0.0; n],
+            v: vec![0.0; n],
+            v_prev: vec![0.0; n],
+            f: vec![0.0; n],
+            external: vec![0.0; n],
+        })
+    }
+
+    pub fn fidelity(&self) -> Fidelity {
+        self.fidelity
+    }
+
+    pub fn stories(&self) -> usize {
+        self.masses.len() - 2
+    }
+
+    /// Substep length h, s.
+    pub fn substep_s(&self) -> f64 {
+        self.h
+    }
+
+    pub fn substeps(&self) -> usize {
+        self.substeps
+    }
+
+    /// Valve command actually held over this tick (after saturation, DAC, dead time), V.
+    pub fn held_command(&self) -> f64 {
+        self.u_held
+    }
+
+    /// Body masses [base, table, floors…], kg.
+    pub fn masses(&self) -> &[f64] {
+        &self.masses
+    }
+
+    /// Set an external force on body `i` (0 base, 1 table, 2.. floors), N.
+    pub fn set_external_force(&mut self, i: usize, f: f64) {
+        if let Some(e) = self.external.get_mut(i) {
+            *e = f;
+        }
+    }
+
+    /// Preload the actuator: linear plant force state, or nonlinear ΔP = F/A about mid
+    /// pressure (valve closed). For free-vibration tests.
+    pub fn preload_actuator(&mut self, force_n: f64) {
+        match &mut self.hyd {
+            Hydraulics::Linear(a) => a.set_force(force_n),
+            Hydraulics::Nonlinear(a) => {
+                let p = &a.params;
+                let pm = 0.5 * (p.supply_pa + p.return_pa);
+                let dp = force_n / p.area_m2;
+                a.set_pressures(pm + 0.5 * dp, pm - 0.5 * dp);
+            }
+        }
+    }
+
+    fn hyd_state(&self) -> HydraulicState {
+        match &self.hyd {
+            Hydraulics::Linear(a) => a.state(),
+            Hydraulics::Nonlinear(a) => a.state(),
+        }
+    }
+
+    /// Force elements at the current t_n into `self.f`.
+    fn compute_forces(&mut self) {
+        let n = self.masses.len();
+        let ve = |i: usize, v: &[f64], vp: &[f64]| 1.5 * v[i] - 0.5 * vp[i];
+        let fa = self.hyd_state().force_n;
+        for i in 0..n {
+            self.f[i] = self.external[i];
+        }
+        // Base support spring-damper to ground.
+        let vb = ve(0, &self.v, &self.v_prev);
+        self.f[0] += -self.kb * self.x[0] - self.cb * vb;
+        // Actuator between base and table; guide friction on their relative velocity.
+        let vrel = ve(1, &self.v, &self.v_prev) - vb;
+        let fric = if self.coulomb_n > 0.0 || self.viscous > 0.0 {
+            -(self.coulomb_n * (vrel / self.v_slip).tanh() + self.viscous * vrel)
+        } else {
+            0.0
+        };
+        self.f[1] += fa + fric;
+        self.f[0] -= fa + fric;
+        // Stories: spring-damper between floor i (body i+2) and the floor below.
+        for s in 0..self.story_k.len() {
+            let (lo, hi) = (s + 1, s + 2);
+            let d = self.x[hi] - self.x[lo];
+            let dv = ve(hi, &self.v, &self.v_prev) - ve(lo, &self.v, &self.v_prev);
+            let fs = self.story_k[s] * d + self.story_c[s] * dv;
+            self.f[hi] -= fs;
+            self.f[lo] += fs;
+        }
+    }
+
+    /// The true state at the current tick start.
+    pub fn truth(&mut self, out: &mut TrueState) {
+        self.compute_forces();
+        let ns = self.stories();
+        let acc = |i: usize, s: &Self| s.f[i] / s.masses[i];
+        out.base_displacement_m = self.x[0];
+        out.table_displacement_m = self.x[1];
+        out.actuator_displacement_m = self.x[1] - self.x[0];
+        out.actuator_velocity_m_per_s = self.v[1] - self.v[0];
+        out.table_acceleration_m_per_s2 = acc(1, self);
+        out.hydraulics = self.hyd_state();
+        out.floor_displacement_m.resize(ns, 0.0);
+        out.floor_acceleration_m_per_s2.resize(ns, 0.0);
+        out.story_drift_m.resize(ns, 0.0);
+        for s in 0..ns {
+            out.floor_displacement_m[s] = self.x[s + 2];
+            out.floor_acceleration_m_per_s2[s] = acc(s + 2, self);
+            out.story_drift_m[s] = self.x[s + 2] - self.x[s + 1];
+        }
+    }
+
+    /// Read the transducers for the true state of this tick.
+    pub fn sense(&mut self, truth: &TrueState) -> Measurement {
+        self.sensors.sample(Measurement {
+            actuator_displacement_m: truth.actuator_displacement_m,
+            table_acceleration_m_per_s2: truth.table_acceleration_m_per_s2,
+            actuator_force_n: truth.hydraulics.force_n,
+        })
+    }
+
+    /// Valve electronics: condition command u[k] (V) and queue it through the dead time.
+    pub fn apply_command(&mut self, u: f64) {
+        let c = self.valve.condition(u);
+        self.u_held = self.dead.push(c);
+    }
+
+    /// Advance mechanics + hydraulics over one control tick.
+    pub fn advance(&mut self) {
+        for _ in 0..self.substeps {
+            self.compute_forces();
+            self.chain.step(&self.f);
+            std::mem::swap(&mut self.v, &mut self.v_prev);
+            self.chain.velocities(&mut self.v);
+            let x_start = self.x[1] - self.x[0];
+            self.chain.positions(&mut self.x);
+            let v_pis = self.v[1] - self.v[0];
+            match &mut self.hyd {
+                Hydraulics::Linear(a) => a.step(self.h, self.u_held, v_pis),
+                Hydraulics::Nonlinear(a) => a.step(self.h, self.u_held, x_start, v_pis),
+            }
+        }
+    }
+
+    /// Total stored energy at the current t_n (kinetic with the synchronised velocity
+    /// v_n = v_{n−½} + (h/2)·a_n, base and story springs, oil spring of the linear
+    /// actuator), J. For the energy-balance check.
+    pub fn energy(&mut self) -> f64 {
+        self.compute_forces();
+        let mut e = 0.0;
+        for i in 0..self.masses.len() {
+            let vn = self.v[i] + 0.5 * self.h * self.f[i] / self.masses[i];
+            e += 0.5 * self.masses[i] * vn * vn;
+        }
+        e += 0.5 * self.kb * self.x[0] * self.x[0];
+        for s in 0..self.story_k.len() {
+            let d = self.x[s + 2] - self.x[s + 1];
+            e += 0.5 * self.story_k[s] * d * d;
+        }
+        if let Hydraulics::Linear(a) = &self.hyd {
+            e += a.stored_energy();
+        }
+        e
+    }
+}

@@ -1,0 +1,308 @@
+//! Reading scene and specimen TOML (embedded defaults or files), applying `--set`.
+
+use super::error::SceneError;
+use super::params::{SceneParams, SpecimenParams, ValveModel};
+use super::validate::validate;
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Scenes shipped inside the binary: (name, file name, text).
+pub const EMBEDDED_SCENES: &[(&str, &str, &str)] =
+    &[("jhu", "scenes/jhu.toml", include_str!("../../scenes/jhu.toml"))];
+
+/// Specimens shipped inside the binary: (name, file name, text).
+pub const EMBEDDED_SPECIMENS: &[(&str, &str, &str)] = &[
+    ("bare", "scenes/specimens/bare.toml", include_str!("../../scenes/specimens/bare.toml")),
+    ("1story", "scenes/specimens/1story.toml", include_str!("../../scenes/specimens/1story.toml")),
+    ("3story", "scenes/specimens/3story.toml", include_str!("../../scenes/specimens/3story.toml")),
+];
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SceneFile {
+    name: String,
+    #[serde(default)]
+    #[allow(dead_code)]
+    description: String,
+    control: ControlSection,
+    table: TableSection,
+    base: BaseSection,
+    actuator: ActuatorSection,
+    valve: ValveSection,
+    sensors: SensorSection,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ControlSection {
+    control_rate_hz: f64,
+    physics_substeps: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct TableSection {
+    table_mass_kg: f64,
+    table_size_m: f64,
+    stroke_m: f64,
+    guide_friction_coefficient: f64,
+    guide_viscous_ns_per_m: f64,
+    guide_friction_transition_m_per_s: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BaseSection {
+    base_mass_kg: f64,
+    base_stiffness_n_per_m: f64,
+    base_damping_ns_per_m: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ActuatorSection {
+    piston_area_m2: f64,
+    chamber_volume_m3: f64,
+    bulk_modulus_pa: f64,
+    leakage_m3_per_s_per_n: f64,
+    supply_pressure_pa: f64,
+    return_pressure_pa: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ValveSection {
+    valve_gain_m3_per_s_per_v: f64,
+    valve_time_constant_s: f64,
+    valve_dead_time_s: f64,
+    valve_model: ValveModel,
+    valve_natural_frequency_hz: f64,
+    valve_damping_ratio: f64,
+    command_limit_v: f64,
+    dac_bits: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SensorSection {
+    lvdt_noise_m: f64,
+    lvdt_range_m: f64,
+    accelerometer_noise_m_per_s2: f64,
+    accelerometer_range_m_per_s2: f64,
+    force_noise_n: f64,
+    force_range_n: f64,
+    adc_bits: f64,
+    sensor_delay_samples: f64,
+}
+
+/// Where each resolved key came from, for error messages: key → (file, line).
+#[derive(Clone, Debug, Default)]
+pub struct SceneSource {
+    pub scene_file: String,
+    pub specimen_file: String,
+    pub origin: BTreeMap<String, (String, usize)>,
+}
+
+impl SceneSource {
+    /// File and line where `key` was set (line 0 when unknown).
+    pub fn locate(&self, key: &str) -> (String, usize) {
+        self.origin
+            .get(key)
+            .cloned()
+            .unwrap_or_else(|| (self.scene_file.clone(), 0))
+    }
+}
+
+fn key_lines(text: &str, file: &str, origin: &mut BTreeMap<String, (String, usize)>) {
+    for (i, line) in text.lines().enumerate() {
+        let t = line.trim_start();
+        if t.starts_with('#') || t.starts_with('[') {
+            continue;
+        }
+        if let Some((k, _)) = t.split_once('=') {
+            let k = k.trim();
+            if !k.is_empty() && k.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
+                origin.insert(k.to_string(), (file.to_string(), i + 1));
+            }
+        }
+    }
+}
+
+fn read_named(
+    what: &'static str,
+    name: &str,
+    embedded: &[(&str, &str, &'static str)],
+) -> Result<(String, String), SceneError> {
+    if let Some((_, file, text)) = embedded.iter().find(|(n, _, _)| *n == name) {
+        // Prefer the file in the working tree when it exists (so edits take effect).
+        if let Ok(t) = std::fs::read_to_string(file) {
+            return Ok((file.to_string(), t));
+        }
+        return Ok((format!("{file} (embedded)"), text.to_string()));
+    }
+    let p = Path::new(name);
+    if p.extension().is_some_and(|e| e == "toml") || p.exists() {
+        let text = std::fs::read_to_string(p).map_err(|source| SceneError::Io {
+            file: name.to_string(),
+            source,
+        })?;
+        return Ok((name.to_string(), text));
+    }
+    Err(SceneError::UnknownName {
+        what,
+        name: name.to_string(),
+        known: embedded
+            .iter()
+            .map(|(n, _, _)| *n)
+            .collect::<Vec<_>>()
+            .join(", "),
+    })
+}
+
+fn parse_err(file: &str, e: toml::de::Error) -> SceneError {
+    SceneError::Parse {
+        file: file.to_string(),
+        message: e.to_string().trim_end().to_string(),
+    }
+}
+
+/// Load scene `scene` (name or .toml path) with specimen `specimen` (name or path), apply
+/// `--set` overrides in order, then validate.
+pub fn load_scene(
+    scene: &str,
+    specimen: &str,
+    sets: &[(String, String)],
+) -> Result<(SceneParams, SceneSource), SceneError> {
+    let (scene_file, scene_text) = read_named("scene", scene, EMBEDDED_SCENES)?;
+    let (spec_file, spec_text) = read_named("specimen", specimen, EMBEDDED_SPECIMENS)?;
+    let sf: SceneFile = toml::from_str(&scene_text).map_err(|e| parse_err(&scene_file, e))?;
+    let sp: SpecimenParams = toml::from_str(&spec_text).map_err(|e| parse_err(&spec_file, e))?;
+    let mut source = SceneSource {
+        scene_file: scene_file.clone(),
+        specimen_file: spec_file.clone(),
+        origin: BTreeMap::new(),
+    };
+    key_lines(&scene_text, &scene_file, &mut source.origin);
+    key_lines(&spec_text, &spec_file, &mut source.origin);
+
+    let mut p = SceneParams {
+        scene: sf.name,
+        control_rate_hz: sf.control.control_rate_hz,
+        physics_substeps: sf.control.physics_substeps,
+        table_mass_kg: sf.table.table_mass_kg,
+        table_size_m: sf.table.table_size_m,
+        stroke_m: sf.table.stroke_m,
+        guide_friction_coefficient: sf.table.guide_friction_coefficient,
+        guide_viscous_ns_per_m: sf.table.guide_viscous_ns_per_m,
+        guide_friction_transition_m_per_s: sf.table.guide_friction_transition_m_per_s,
+        base_mass_kg: sf.base.base_mass_kg,
+        base_stiffness_n_per_m: sf.base.base_stiffness_n_per_m,
+        base_damping_ns_per_m: sf.base.base_damping_ns_per_m,
+        piston_area_m2: sf.actuator.piston_area_m2,
+        chamber_volume_m3: sf.actuator.chamber_volume_m3,
+        bulk_modulus_pa: sf.actuator.bulk_modulus_pa,
+        leakage_m3_per_s_per_n: sf.actuator.leakage_m3_per_s_per_n,
+        supply_pressure_pa: sf.actuator.supply_pressure_pa,
+        return_pressure_pa: sf.actuator.return_pressure_pa,
+        valve_gain_m3_per_s_per_v: sf.valve.valve_gain_m3_per_s_per_v,
+        valve_time_constant_s: sf.valve.valve_time_constant_s,
+        valve_dead_time_s: sf.valve.valve_dead_time_s,
+        valve_model: sf.valve.valve_model,
+        valve_natural_frequency_hz: sf.valve.valve_natural_frequency_hz,
+        valve_damping_ratio: sf.valve.valve_damping_ratio,
+        command_limit_v: sf.valve.command_limit_v,
+        dac_bits: sf.valve.dac_bits,
+        lvdt_noise_m: sf.sensors.lvdt_noise_m,
+        lvdt_range_m: sf.sensors.lvdt_range_m,
+        accelerometer_noise_m_per_s2: sf.sensors.accelerometer_noise_m_per_s2,
+        accelerometer_range_m_per_s2: sf.sensors.accelerometer_range_m_per_s2,
+        force_noise_n: sf.sensors.force_noise_n,
+        force_range_n: sf.sensors.force_range_n,
+        adc_bits: sf.sensors.adc_bits,
+        sensor_delay_samples: sf.sensors.sensor_delay_samples,
+        specimen: sp.name,
+        story_mass_kg: sp.story_mass_kg,
+        story_stiffness_n_per_m: sp.story_stiffness_n_per_m,
+        story_damping_ns_per_m: sp.story_damping_ns_per_m,
+        story_height_m: sp.story_height_m,
+    };
+    for (k, v) in sets {
+        apply_set(&mut p, k, v)?;
+        source
+            .origin
+            .insert(k.clone(), (format!("--set {k}={v}"), 0));
+    }
+    validate(&p, &source)?;
+    Ok((p, source))
+}
+
+/// Override one parameter by its JSON key. Lists are comma separated.
+pub fn apply_set(p: &mut SceneParams, key: &str, value: &str) -> Result<(), SceneError> {
+    if !SceneParams::keys().contains(&key) {
+        return Err(SceneError::UnknownKey {
+            key: key.to_string(),
+            known: SceneParams::keys().join(", "),
+        });
+    }
+    let bad = |reason: &str| SceneError::BadOverride {
+        key: key.to_string(),
+        value: value.to_string(),
+        reason: reason.to_string(),
+    };
+    let mut json = serde_json::to_value(&*p).map_err(|e| bad(&e.to_string()))?;
+    let slot = json
+        .get_mut(key)
+        .ok_or_else(|| bad("key not present in the resolved scene"))?;
+    let new = match slot {
+        serde_json::Value::Array(_) => {
+            let items: Result<Vec<f64>, _> = if value.trim().is_empty() {
+                Ok(Vec::new())
+            } else {
+                value.split(',').map(|s| s.trim().parse::<f64>()).collect()
+            };
+            let items = items.map_err(|_| bad("expected a comma-separated list of numbers"))?;
+            serde_json::json!(items)
+        }
+        serde_json::Value::String(_) => serde_json::Value::String(value.to_string()),
+        _ => {
+            let x: f64 = value.trim().parse().map_err(|_| bad("expected a number"))?;
+            if !x.is_finite() {
+                return Err(bad("value must be finite"));
+            }
+            serde_json::json!(x)
+        }
+    };
+    *slot = new;
+    *p = serde_json::from_value(json).map_err(|e| bad(&e.to_string()))?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every embedded scene and specimen must load and validate.
+    #[test]
+    fn embedded_scenes_and_specimens_load() {
+        for (s, _, _) in EMBEDDED_SPECIMENS {
+            let (p, _) = load_scene("jhu", s, &[]).expect("loads");
+            assert_eq!(&p.specimen, s);
+        }
+    }
+
+    /// `--set` must change exactly the named value and reject unknown keys.
+    #[test]
+    fn set_overrides_by_json_key_and_rejects_unknown() {
+        let sets = vec![
+            ("table_mass_kg".to_string(), "700".to_string()),
+            ("bulk_modulus_pa".to_string(), "4.1e8".to_string()),
+        ];
+        let (p, _) = load_scene("jhu", "3story", &sets).expect("loads");
+        assert_eq!(p.table_mass_kg, 700.0);
+        assert_eq!(p.bulk_modulus_pa, 4.1e8);
+        let bad = vec![("table_mas_kg".to_string(), "1".to_string())];
+        let e = load_scene("jhu", "bare", &bad).unwrap_err();
+        assert!(matches!(e, SceneError::UnknownKey { .. }));
+    }
+}

@@ -1,0 +1,13 @@
+//! Scenes: the table (TOML in `scenes/`) and its specimen, parsed strictly, validated,
+//! and resolved into one flat [`SceneParams`] in SI units whose field names are the JSON
+//! keys of `bench scene show --json` and of `--set KEY=VALUE`.
+
+mod error;
+mod load;
+mod params;
+mod validate;
+
+pub use error::SceneError;
+pub use load::{EMBEDDED_SCENES, EMBEDDED_SPECIMENS, SceneSource, load_scene};
+pub use params::{SceneParams, SpecimenParams, ValveModel};
+pub use validate::validate;

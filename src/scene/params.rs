@@ -1,0 +1,162 @@
+//! The resolved scene: one flat struct whose field names are the public JSON keys.
+
+use serde::{Deserialize, Serialize};
+
+/// Servo-valve spool model of the nonlinear plant.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ValveModel {
+    /// First-order lag with `valve_time_constant_s` (the paper's eq 2.1).
+    FirstOrder,
+    /// Second-order spool with `valve_natural_frequency_hz`, `valve_damping_ratio`.
+    SecondOrder,
+}
+
+/// A specimen: a shear building, stories listed bottom to top.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpecimenParams {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    /// Floor masses, kg (bottom to top). Empty for a bare table.
+    pub story_mass_kg: Vec<f64>,
+    /// Story shear stiffnesses, N/m.
+    pub story_stiffness_n_per_m: Vec<f64>,
+    /// Story dampers, N·s/m.
+    pub story_damping_ns_per_m: Vec<f64>,
+    /// Story height, m (drawing only).
+    #[serde(default = "default_story_height")]
+    pub story_height_m: f64,
+}
+
+fn default_story_height() -> f64 {
+    0.6
+}
+
+/// The whole scene: table, base support, actuator, valve, sensors and specimen, SI units.
+/// Field names are the keys of `scene show --json` and of `--set KEY=VALUE`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SceneParams {
+    pub scene: String,
+    // control
+    pub control_rate_hz: f64,
+    pub physics_substeps: f64,
+    // table and guides
+    pub table_mass_kg: f64,
+    pub table_size_m: f64,
+    pub stroke_m: f64,
+    pub guide_friction_coefficient: f64,
+    pub guide_viscous_ns_per_m: f64,
+    pub guide_friction_transition_m_per_s: f64,
+    // base support
+    pub base_mass_kg: f64,
+    pub base_stiffness_n_per_m: f64,
+    pub base_damping_ns_per_m: f64,
+    // actuator and oil
+    pub piston_area_m2: f64,
+    pub chamber_volume_m3: f64,
+    pub bulk_modulus_pa: f64,
+    pub leakage_m3_per_s_per_n: f64,
+    pub supply_pressure_pa: f64,
+    pub return_pressure_pa: f64,
+    // servo-valve
+    pub valve_gain_m3_per_s_per_v: f64,
+    pub valve_time_constant_s: f64,
+    pub valve_dead_time_s: f64,
+    pub valve_model: ValveModel,
+    pub valve_natural_frequency_hz: f64,
+    pub valve_damping_ratio: f64,
+    pub command_limit_v: f64,
+    pub dac_bits: f64,
+    // sensors
+    pub lvdt_noise_m: f64,
+    pub lvdt_range_m: f64,
+    pub accelerometer_noise_m_per_s2: f64,
+    pub accelerometer_range_m_per_s2: f64,
+    pub force_noise_n: f64,
+    pub force_range_n: f64,
+    pub adc_bits: f64,
+    pub sensor_delay_samples: f64,
+    // specimen
+    pub specimen: String,
+    pub story_mass_kg: Vec<f64>,
+    pub story_stiffness_n_per_m: Vec<f64>,
+    pub story_damping_ns_per_m: Vec<f64>,
+    pub story_height_m: f64,
+}
+
+impl SceneParams {
+    /// Number of specimen floors.
+    pub fn stories(&self) -> usize {
+        self.story_mass_kg.len()
+    }
+
+    /// Total specimen mass, kg.
+    pub fn specimen_mass_kg(&self) -> f64 {
+        self.story_mass_kg.iter().sum()
+    }
+
+    /// Physics substeps per control tick (validated ≥ 1).
+    pub fn substeps(&self) -> usize {
+        self.physics_substeps.round().max(1.0) as usize
+    }
+
+    /// Control period, s.
+    pub fn dt(&self) -> f64 {
+        1.0 / self.control_rate_hz
+    }
+
+    /// The paper's k_1 = V/(4βA), m/N·s⁻¹·… (m³/N).
+    pub fn k1(&self) -> f64 {
+        self.chamber_volume_m3 / (4.0 * self.bulk_modulus_pa * self.piston_area_m2)
+    }
+
+    /// Oil-column stiffness 4βA²/V, N/m.
+    pub fn oil_stiffness_n_per_m(&self) -> f64 {
+        4.0 * self.bulk_modulus_pa * self.piston_area_m2.powi(2) / self.chamber_volume_m3
+    }
+
+    /// All JSON keys that `--set` accepts.
+    pub fn keys() -> &'static [&'static str] {
+        &[
+            "control_rate_hz",
+            "physics_substeps",
+            "table_mass_kg",
+            "table_size_m",
+            "stroke_m",
+            "guide_friction_coefficient",
+            "guide_viscous_ns_per_m",
+            "guide_friction_transition_m_per_s",
+            "base_mass_kg",
+            "base_stiffness_n_per_m",
+            "base_damping_ns_per_m",
+            "piston_area_m2",
+            "chamber_volume_m3",
+            "bulk_modulus_pa",
+            "leakage_m3_per_s_per_n",
+            "supply_pressure_pa",
+            "return_pressure_pa",
+            "valve_gain_m3_per_s_per_v",
+            "valve_time_constant_s",
+            "valve_dead_time_s",
+            "valve_model",
+            "valve_natural_frequency_hz",
+            "valve_damping_ratio",
+            "command_limit_v",
+            "dac_bits",
+            "lvdt_noise_m",
+            "lvdt_range_m",
+            "accelerometer_noise_m_per_s2",
+            "accelerometer_range_m_per_s2",
+            "force_noise_n",
+            "force_range_n",
+            "adc_bits",
+            "sensor_delay_samples",
+            "story_mass_kg",
+            "story_stiffness_n_per_m",
+            "story_damping_ns_per_m",
+            "story_height_m",
+        ]
+    }
+}

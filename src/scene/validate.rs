@@ -1,0 +1,161 @@
+//! Physical sanity checks on a resolved scene; errors name the file, line and key.
+
+use super::error::SceneError;
+use super::load::SceneSource;
+use super::params::SceneParams;
+
+/// Check that every value is physical. The first violation is reported.
+pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
+    let fail = |key: &str, value: String, reason: &str| {
+        let (file, line) = src.locate(key);
+        Err(SceneError::Invalid {
+            file,
+            line,
+            key: key.to_string(),
+            value,
+            reason: reason.to_string(),
+        })
+    };
+    let positive: [(&str, f64); 17] = [
+        ("control_rate_hz", p.control_rate_hz),
+        ("physics_substeps", p.physics_substeps),
+        ("table_mass_kg", p.table_mass_kg),
+        ("table_size_m", p.table_size_m),
+        ("stroke_m", p.stroke_m),
+        ("base_mass_kg", p.base_mass_kg),
+        ("base_stiffness_n_per_m", p.base_stiffness_n_per_m),
+        ("piston_area_m2", p.piston_area_m2),
+        ("chamber_volume_m3", p.chamber_volume_m3),
+        ("bulk_modulus_pa", p.bulk_modulus_pa),
+        ("supply_pressure_pa", p.supply_pressure_pa),
+        ("valve_gain_m3_per_s_per_v", p.valve_gain_m3_per_s_per_v),
+        ("valve_time_constant_s", p.valve_time_constant_s),
+        ("valve_natural_frequency_hz", p.valve_natural_frequency_hz),
+        ("command_limit_v", p.command_limit_v),
+        ("lvdt_range_m", p.lvdt_range_m),
+        ("accelerometer_range_m_per_s2", p.accelerometer_range_m_per_s2),
+    ];
+    for (k, v) in positive {
+        if !(v.is_finite() && v > 0.0) {
+            return fail(k, format!("{v}"), "must be a finite number > 0");
+        }
+    }
+    let non_negative: [(&str, f64); 13] = [
+        ("guide_friction_coefficient", p.guide_friction_coefficient),
+        ("guide_viscous_ns_per_m", p.guide_viscous_ns_per_m),
+        ("base_damping_ns_per_m", p.base_damping_ns_per_m),
+        ("leakage_m3_per_s_per_n", p.leakage_m3_per_s_per_n),
+        ("return_pressure_pa", p.return_pressure_pa),
+        ("valve_dead_time_s", p.valve_dead_time_s),
+        ("valve_damping_ratio", p.valve_damping_ratio),
+        ("lvdt_noise_m", p.lvdt_noise_m),
+        ("accelerometer_noise_m_per_s2", p.accelerometer_noise_m_per_s2),
+        ("force_noise_n", p.force_noise_n),
+        ("dac_bits", p.dac_bits),
+        ("adc_bits", p.adc_bits),
+        ("sensor_delay_samples", p.sensor_delay_samples),
+    ];
+    for (k, v) in non_negative {
+        if !(v.is_finite() && v >= 0.0) {
+            return fail(k, format!("{v}"), "must be a finite number ≥ 0");
+        }
+    }
+    if p.control_rate_hz < 100.0 || p.control_rate_hz > 100_000.0 {
+        return fail(
+            "control_rate_hz",
+            format!("{}", p.control_rate_hz),
+            "must lie in 100..100000 Hz (a servo-hydraulic controller's range)",
+        );
+    }
+    if p.physics_substeps.fract() != 0.0 || p.physics_substeps > 64.0 {
+        return fail(
+            "physics_substeps",
+            format!("{}", p.physics_substeps),
+            "must be a whole number from 1 to 64",
+        );
+    }
+    if p.sensor_delay_samples.fract() != 0.0 || p.sensor_delay_samples > 16.0 {
+        return fail(
+            "sensor_delay_samples",
+            format!("{}", p.sensor_delay_samples),
+            "must be a whole number from 0 to 16",
+        );
+    }
+    if p.return_pressure_pa >= p.supply_pressure_pa {
+        return fail(
+            "return_pressure_pa",
+            format!("{}", p.return_pressure_pa),
+            "must be below supply_pressure_pa",
+        );
+    }
+    if p.guide_friction_coefficient > 0.0 && p.guide_friction_transition_m_per_s <= 0.0 {
+        return fail(
+            "guide_friction_transition_m_per_s",
+            format!("{}", p.guide_friction_transition_m_per_s),
+            "must be > 0 when there is Coulomb friction",
+        );
+    }
+    let swept = p.piston_area_m2 * p.stroke_m;
+    if p.chamber_volume_m3 <= 2.0 * swept {
+        return fail(
+            "chamber_volume_m3",
+            format!("{}", p.chamber_volume_m3),
+            &format!(
+                "total volume must exceed twice the swept volume A·stroke = {swept:.3e} m³ \
+                 (each chamber keeps oil at end of stroke)"
+            ),
+        );
+    }
+    let n = p.story_mass_kg.len();
+    if p.story_stiffness_n_per_m.len() != n || p.story_damping_ns_per_m.len() != n {
+        return fail(
+            "story_stiffness_n_per_m",
+            format!(
+                "{} / {} entries",
+                p.story_stiffness_n_per_m.len(),
+                p.story_damping_ns_per_m.len()
+            ),
+            &format!("story_mass_kg has {n} entries; stiffness and damping must match"),
+        );
+    }
+    for (k, list, strict) in [
+        ("story_mass_kg", &p.story_mass_kg, true),
+        ("story_stiffness_n_per_m", &p.story_stiffness_n_per_m, true),
+        ("story_damping_ns_per_m", &p.story_damping_ns_per_m, false),
+    ] {
+        for (i, &v) in list.iter().enumerate() {
+            let ok = v.is_finite() && if strict { v > 0.0 } else { v >= 0.0 };
+            if !ok {
+                return fail(
+                    k,
+                    format!("{v} (story {})", i + 1),
+                    if strict { "must be > 0" } else { "must be ≥ 0" },
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::scene::{SceneError, load_scene};
+
+    /// A negative mass is an error that names the key.
+    #[test]
+    fn negative_mass_is_rejected_with_key() {
+        let sets = vec![("table_mass_kg".to_string(), "-5".to_string())];
+        let e = load_scene("jhu", "bare", &sets).unwrap_err();
+        match e {
+            SceneError::Invalid { key, .. } => assert_eq!(key, "table_mass_kg"),
+            other => panic!("unexpected {other}"),
+        }
+    }
+
+    /// A zero control rate is an error, not a division by zero later.
+    #[test]
+    fn zero_rate_is_rejected() {
+        let sets = vec![("control_rate_hz".to_string(), "0".to_string())];
+        assert!(load_scene("jhu", "bare", &sets).is_err());
+    }
+}

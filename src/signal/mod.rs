@@ -1,0 +1,14 @@
+//! Signal processing: seeded noise, spectra, filters, integration and tracking metrics.
+//! Pure functions on slices; nothing here knows the plant or the scheduler.
+
+mod fft;
+mod filters;
+mod metrics;
+mod rng;
+mod welch;
+
+pub use fft::{irfft, next_fast_len, rfft, rfft_freqs};
+pub use filters::{butterworth_highpass_gain, butterworth_lowpass_gain, cosine_taper};
+pub use metrics::{TrackingMetrics, tracking_metrics};
+pub use rng::{NoiseRng, derive_seed};
+pub use welch::{CrossSpectra, Window, cross_spectra, hann};

@@ -1,0 +1,43 @@
+//! Shared helpers for the integration tests.
+#![allow(dead_code)]
+
+use shakebench::scene::{SceneParams, load_scene};
+
+/// Load the default table with a specimen and overrides.
+pub fn scene(specimen: &str, sets: &[(&str, &str)]) -> SceneParams {
+    let sets: Vec<(String, String)> = sets.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
+    load_scene("jhu", specimen, &sets).expect("scene loads").0
+}
+
+/// Mean frequency (Hz) of a signal from its upward zero crossings (linear interpolation).
+pub fn zero_crossing_frequency(x: &[f64], fs: f64) -> f64 {
+    let m = x.iter().sum::<f64>() / x.len() as f64;
+    let mut t = Vec::new();
+    for i in 1..x.len() {
+        let (a, b) = (x[i - 1] - m, x[i] - m);
+        if a < 0.0 && b >= 0.0 {
+            t.push((i - 1) as f64 + a / (a - b));
+        }
+    }
+    assert!(t.len() >= 3, "too few crossings");
+    (t.len() - 1) as f64 / ((t[t.len() - 1] - t[0]) / fs)
+}
+
+/// Damping ratio from the logarithmic decrement of successive positive peaks.
+pub fn log_decrement_damping(x: &[f64]) -> f64 {
+    let m = x.iter().sum::<f64>() / x.len() as f64;
+    let mut peaks = Vec::new();
+    for i in 1..x.len() - 1 {
+        let (a, b, c) = (x[i - 1] - m, x[i] - m, x[i + 1] - m);
+        if b > a && b >= c && b > 0.0 {
+            // Parabolic refinement of the peak height.
+            let den = a - 2.0 * b + c;
+            let d = if den != 0.0 { 0.5 * (a - c) / den } else { 0.0 };
+            peaks.push(b - 0.25 * (a - c) * d);
+        }
+    }
+    assert!(peaks.len() >= 3, "too few peaks");
+    let n = (peaks.len() - 1) as f64;
+    let delta = (peaks[0] / peaks[peaks.len() - 1]).ln() / n;
+    delta / (4.0 * std::f64::consts::PI * std::f64::consts::PI + delta * delta).sqrt()
+}

@@ -1,0 +1,133 @@
+//! Fidelity of the twin against analytic results.
+
+use crate::common::{log_decrement_damping, scene, zero_crossing_frequency};
+use shakebench::plant::{Fidelity, TrueState, Twin, TwinInit, shear_building_modes};
+
+fn twin(p: &shakebench::scene::SceneParams, fidelity: Fidelity, fixed: usize) -> Twin {
+    Twin::new(p, &TwinInit { fidelity, seed: 1, fixed_leading: fixed }).expect("twin")
+}
+
+/// Free vibration of each specimen on a locked table, one mode at a time (force pattern
+/// M·φ_j for one tick): frequency within 0.5 % of the shear-building eigenvalue, and the
+/// integration adds ≤ 0.1 % of critical damping. Guards the mechanics integration.
+#[test]
+fn specimen_free_vibration_matches_shear_building_eigenvalues() {
+    for spec in ["1story", "3story"] {
+        let nominal = scene(spec, &[]);
+        let n = nominal.stories();
+        let zeros = vec!["0"; n].join(",");
+        let p = scene(spec, &[("story_damping_ns_per_m", zeros.as_str())]);
+        let (w, shapes) = shear_building_modes(&p.story_mass_kg, &p.story_stiffness_n_per_m);
+        let fs = p.control_rate_hz;
+        for (j, phi) in shapes.iter().enumerate() {
+            let mut t = twin(&p, Fidelity::Linear, 2);
+            for (i, v) in phi.iter().enumerate() {
+                t.set_external_force(i + 2, 1000.0 * p.story_mass_kg[i] * v);
+            }
+            let mut st = TrueState::default();
+            let fj = w[j] / std::f64::consts::TAU;
+            let ticks = ((30.0 / fj) * fs) as usize; // 30 cycles
+            let mut q = Vec::with_capacity(ticks);
+            for k in 0..ticks {
+                if k == 1 {
+                    for i in 0..n {
+                        t.set_external_force(i + 2, 0.0);
+                    }
+                }
+                t.truth(&mut st);
+                // Modal coordinate φᵀM x.
+                let qj: f64 = (0..n).map(|i| phi[i] * p.story_mass_kg[i] * st.floor_displacement_m[i]).sum();
+                q.push(qj);
+                t.advance();
+            }
+            let f = zero_crossing_frequency(&q[1..], fs);
+            let zeta = log_decrement_damping(&q[1..]);
+            println!("{spec} mode {}: {f:.4} Hz (exact {fj:.4}), numerical ζ = {:.5} %", j + 1, 100.0 * zeta);
+            assert!((f - fj).abs() / fj < 0.005, "{spec} mode {}: {f} vs {fj}", j + 1);
+            assert!(zeta.abs() <= 0.001, "{spec} mode {}: numerical damping {zeta}", j + 1);
+        }
+    }
+}
+
+/// With nominal story dampers, the measured modal damping matches the analytic modal
+/// damping φᵀCφ/(2ω) within 0.1 % of critical. Guards the damper implementation.
+#[test]
+fn specimen_damping_matches_modal_damping() {
+    let p = scene("3story", &[]);
+    let n = p.stories();
+    let (w, shapes) = shear_building_modes(&p.story_mass_kg, &p.story_stiffness_n_per_m);
+    let phi = &shapes[0];
+    // φᵀCφ for story dampers.
+    let mut ctc = 0.0;
+    for s in 0..n {
+        let d = phi[s] - if s > 0 { phi[s - 1] } else { 0.0 };
+        ctc += p.story_damping_ns_per_m[s] * d * d;
+    }
+    let zeta_exact = ctc / (2.0 * w[0]);
+    let mut t = twin(&p, Fidelity::Linear, 2);
+    for (i, v) in phi.iter().enumerate() {
+        t.set_external_force(i + 2, 1000.0 * p.story_mass_kg[i] * v);
+    }
+    let mut st = TrueState::default();
+    let mut q = Vec::new();
+    for k in 0..(8.0 * p.control_rate_hz) as usize {
+        if k == 1 {
+            for i in 0..n {
+                t.set_external_force(i + 2, 0.0);
+            }
+        }
+        t.truth(&mut st);
+        q.push((0..n).map(|i| phi[i] * p.story_mass_kg[i] * st.floor_displacement_m[i]).sum::<f64>());
+        t.advance();
+    }
+    let zeta = log_decrement_damping(&q[1..]);
+    println!("3story mode 1 damping {:.4} % (analytic {:.4} %)", 100.0 * zeta, 100.0 * zeta_exact);
+    assert!((zeta - zeta_exact).abs() < 0.001);
+}
+
+/// Undamped, leak-free linear plant with a preloaded oil column: total mechanical +
+/// hydraulic energy stays within 0.1 % over 10 s. Guards the coupling scheme.
+#[test]
+fn undamped_linear_plant_conserves_energy() {
+    for spec in ["bare", "3story"] {
+        let n = scene(spec, &[]).stories();
+        let zeros = vec!["0"; n].join(",");
+        let mut sets = vec![("base_damping_ns_per_m", "0"), ("leakage_m3_per_s_per_n", "0")];
+        if n > 0 {
+            sets.push(("story_damping_ns_per_m", zeros.as_str()));
+        }
+        let p = scene(spec, &sets);
+        let mut t = twin(&p, Fidelity::Linear, 0);
+        t.preload_actuator(5000.0);
+        let e0 = t.energy();
+        let mut worst: f64 = 0.0;
+        for _ in 0..(10.0 * p.control_rate_hz) as usize {
+            t.apply_command(0.0);
+            t.advance();
+            worst = worst.max((t.energy() - e0).abs() / e0);
+        }
+        println!("{spec}: max |ΔE|/E0 over 10 s = {:.3e}", worst);
+        assert!(worst < 1e-3, "{spec}: energy drift {worst}");
+    }
+}
+
+/// The nonlinear plant's small-amplitude oil-column resonance (bare table, rigid base,
+/// valve at null) lies within 2 % of sqrt(4βA²/(V m))/(2π).
+#[test]
+fn nonlinear_oil_column_frequency_matches_formula() {
+    let p = scene("bare", &[]);
+    let mut t = twin(&p, Fidelity::Nonlinear, 1);
+    t.preload_actuator(1500.0);
+    let mut st = TrueState::default();
+    let mut x = Vec::new();
+    for _ in 0..(1.0 * p.control_rate_hz) as usize {
+        t.truth(&mut st);
+        x.push(st.actuator_displacement_m);
+        t.apply_command(0.0);
+        t.advance();
+    }
+    let f = zero_crossing_frequency(&x, p.control_rate_hz);
+    let expect = (p.oil_stiffness_n_per_m() / p.table_mass_kg).sqrt() / std::f64::consts::TAU;
+    println!("oil column {f:.3} Hz, formula {expect:.3} Hz");
+    assert!((f - expect).abs() / expect < 0.02);
+}
