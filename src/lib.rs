@@ -7,15 +7,15 @@
 //! `sim` steps `plant` + controller at the control rate inside a bevy_ecs schedule;
 //! `io` stores runs (HDF5). Only `sim` knows bevy_ecs and only `io` knows HDF5.
 
-// pub mod cli;
-// pub mod control;
-// pub mod ident;
-// pub mod io;
+pub mod cli;
+pub mod control;
+pub mod ident;
+pub mod io;
 pub mod plant;
-// pub mod records;
+pub mod records;
 pub mod scene;
 pub mod signal;
-// pub mod sim;
+pub mod sim;
 
 /// Version string stored in every run file.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

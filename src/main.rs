@@ -1,1 +1,5 @@
-fn main(){}
+//! `bench`: the shakebench command line.
+
+fn main() -> std::process::ExitCode {
+    shakebench::cli::main()
+}

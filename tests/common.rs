@@ -5,7 +5,10 @@ use shakebench::scene::{SceneParams, load_scene};
 
 /// Load the default table with a specimen and overrides.
 pub fn scene(specimen: &str, sets: &[(&str, &str)]) -> SceneParams {
-    let sets: Vec<(String, String)> = sets.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect();
+    let sets: Vec<(String, String)> = sets
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect();
     load_scene("jhu", specimen, &sets).expect("scene loads").0
 }
 
@@ -23,9 +26,10 @@ pub fn zero_crossing_frequency(x: &[f64], fs: f64) -> f64 {
     (t.len() - 1) as f64 / ((t[t.len() - 1] - t[0]) / fs)
 }
 
-/// Damping ratio from the logarithmic decrement of successive positive peaks.
+/// Damping ratio from the logarithmic decrement of successive positive peaks of a free
+/// vibration about zero.
 pub fn log_decrement_damping(x: &[f64]) -> f64 {
-    let m = x.iter().sum::<f64>() / x.len() as f64;
+    let m = 0.0;
     let mut peaks = Vec::new();
     for i in 1..x.len() - 1 {
         let (a, b, c) = (x[i - 1] - m, x[i] - m, x[i + 1] - m);

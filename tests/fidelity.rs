@@ -4,7 +4,15 @@ use crate::common::{log_decrement_damping, scene, zero_crossing_frequency};
 use shakebench::plant::{Fidelity, TrueState, Twin, TwinInit, shear_building_modes};
 
 fn twin(p: &shakebench::scene::SceneParams, fidelity: Fidelity, fixed: usize) -> Twin {
-    Twin::new(p, &TwinInit { fidelity, seed: 1, fixed_leading: fixed }).expect("twin")
+    Twin::new(
+        p,
+        &TwinInit {
+            fidelity,
+            seed: 1,
+            fixed_leading: fixed,
+        },
+    )
+    .expect("twin")
 }
 
 /// Free vibration of each specimen on a locked table, one mode at a time (force pattern
@@ -36,15 +44,29 @@ fn specimen_free_vibration_matches_shear_building_eigenvalues() {
                 }
                 t.truth(&mut st);
                 // Modal coordinate φᵀM x.
-                let qj: f64 = (0..n).map(|i| phi[i] * p.story_mass_kg[i] * st.floor_displacement_m[i]).sum();
+                let qj: f64 = (0..n)
+                    .map(|i| phi[i] * p.story_mass_kg[i] * st.floor_displacement_m[i])
+                    .sum();
                 q.push(qj);
                 t.advance();
             }
             let f = zero_crossing_frequency(&q[1..], fs);
             let zeta = log_decrement_damping(&q[1..]);
-            println!("{spec} mode {}: {f:.4} Hz (exact {fj:.4}), numerical ζ = {:.5} %", j + 1, 100.0 * zeta);
-            assert!((f - fj).abs() / fj < 0.005, "{spec} mode {}: {f} vs {fj}", j + 1);
-            assert!(zeta.abs() <= 0.001, "{spec} mode {}: numerical damping {zeta}", j + 1);
+            println!(
+                "{spec} mode {}: {f:.4} Hz (exact {fj:.4}), numerical ζ = {:.5} %",
+                j + 1,
+                100.0 * zeta
+            );
+            assert!(
+                (f - fj).abs() / fj < 0.005,
+                "{spec} mode {}: {f} vs {fj}",
+                j + 1
+            );
+            assert!(
+                zeta.abs() <= 0.001,
+                "{spec} mode {}: numerical damping {zeta}",
+                j + 1
+            );
         }
     }
 }
@@ -77,12 +99,20 @@ fn specimen_damping_matches_modal_damping() {
             }
         }
         t.truth(&mut st);
-        q.push((0..n).map(|i| phi[i] * p.story_mass_kg[i] * st.floor_displacement_m[i]).sum::<f64>());
+        q.push(
+            (0..n)
+                .map(|i| phi[i] * p.story_mass_kg[i] * st.floor_displacement_m[i])
+                .sum::<f64>(),
+        );
         t.advance();
     }
     let zeta = log_decrement_damping(&q[1..]);
-    println!("3story mode 1 damping {:.4} % (analytic {:.4} %)", 100.0 * zeta, 100.0 * zeta_exact);
-    assert!((zeta - zeta_exact).abs() < 0.001);
+    println!(
+        "3story mode 1 damping {:.4} % (analytic {:.4} %)",
+        100.0 * zeta,
+        100.0 * zeta_exact
+    );
+    assert!((zeta - zeta_exact).abs() < 2e-4, "ζ {zeta} vs {zeta_exact}");
 }
 
 /// Undamped, leak-free linear plant with a preloaded oil column: total mechanical +
@@ -92,7 +122,10 @@ fn undamped_linear_plant_conserves_energy() {
     for spec in ["bare", "3story"] {
         let n = scene(spec, &[]).stories();
         let zeros = vec!["0"; n].join(",");
-        let mut sets = vec![("base_damping_ns_per_m", "0"), ("leakage_m3_per_s_per_n", "0")];
+        let mut sets = vec![
+            ("base_damping_ns_per_m", "0"),
+            ("leakage_m3_per_s_per_n", "0"),
+        ];
         if n > 0 {
             sets.push(("story_damping_ns_per_m", zeros.as_str()));
         }
@@ -130,4 +163,106 @@ fn nonlinear_oil_column_frequency_matches_formula() {
     let expect = (p.oil_stiffness_n_per_m() / p.table_mass_kg).sqrt() / std::f64::consts::TAU;
     println!("oil column {f:.3} Hz, formula {expect:.3} Hz");
     assert!((f - expect).abs() / expect < 0.02);
+}
+
+/// Worst |dB| and |deg| error of measured FRF lines against the ZOH-discretised
+/// continuous model between `lo` and `hi` Hz.
+fn worst_error(
+    f: &[f64],
+    measured: &[num_complex::Complex64],
+    model: impl Fn(num_complex::Complex64) -> num_complex::Complex64,
+    dt: f64,
+    lo: f64,
+    hi: f64,
+) -> (f64, f64) {
+    use shakebench::plant::linear_model::zoh_response;
+    let (mut db, mut deg) = (0.0f64, 0.0f64);
+    for (i, &fi) in f.iter().enumerate() {
+        if fi < lo || fi > hi {
+            continue;
+        }
+        let e = measured[i] / zoh_response(&model, fi, dt, 400);
+        db = db.max((20.0 * e.norm().log10()).abs());
+        deg = deg.max(e.arg().to_degrees().abs());
+    }
+    (db, deg)
+}
+
+/// The linear plant's identified FRFs (band 0.1–200 Hz) match the paper's eqs 3.1/3.2
+/// (with eq 2.7's H_F,a from the stories for 3story), ZOH-discretised at the control
+/// rate, within 0.2 dB and 2° from 1 to 100 Hz, with no sample shift. Guards the whole
+/// twin: mechanics, hydraulics, coupling, sampling alignment and the FRF estimator.
+#[test]
+fn linear_plant_frfs_match_paper_transfer_functions() {
+    use shakebench::cli::commands::identify::{IdentifyOptions, identify};
+    use shakebench::plant::linear_model::LinearModel;
+    for spec in ["bare", "3story"] {
+        let p = scene(spec, &[]);
+        let o = IdentifyOptions {
+            duration_s: 24.0,
+            period_s: 4.0,
+            ..Default::default()
+        };
+        let id = identify(&p, Fidelity::Linear, &o).expect("identify");
+        let m = LinearModel::from_scene(&p);
+        let f = &id.frf.frequency_hz;
+        let (xd, xp) = worst_error(
+            f,
+            &id.frf.valve_to_displacement,
+            |s| m.h_xa_u(s),
+            p.dt(),
+            1.0,
+            100.0,
+        );
+        let (ad, ap) = worst_error(
+            f,
+            &id.frf.valve_to_acceleration,
+            |s| m.h_a_u(s),
+            p.dt(),
+            1.0,
+            100.0,
+        );
+        println!("{spec}: u→x_a {xd:.4} dB {xp:.3}°, u→a_t {ad:.4} dB {ap:.3}°");
+        assert!(
+            xd < 0.2 && xp < 2.0,
+            "{spec} displacement FRF off by {xd} dB / {xp}°"
+        );
+        assert!(
+            ad < 0.2 && ap < 2.0,
+            "{spec} acceleration FRF off by {ad} dB / {ap}°"
+        );
+    }
+}
+
+/// Halving the physics substep changes the identified FRFs by far less than the
+/// fidelity tolerance: the coupled integration has converged.
+#[test]
+fn refining_substeps_converges() {
+    use shakebench::cli::commands::identify::{IdentifyOptions, identify};
+    let o = IdentifyOptions {
+        duration_s: 8.0,
+        period_s: 2.0,
+        ..Default::default()
+    };
+    let a = identify(
+        &scene("3story", &[("physics_substeps", "2")]),
+        Fidelity::Linear,
+        &o,
+    )
+    .expect("2");
+    let b = identify(
+        &scene("3story", &[("physics_substeps", "8")]),
+        Fidelity::Linear,
+        &o,
+    )
+    .expect("8");
+    let mut worst: f64 = 0.0;
+    for (i, &f) in a.frf.frequency_hz.iter().enumerate() {
+        if (1.0..=100.0).contains(&f) {
+            let e = a.frf.valve_to_acceleration[i] / b.frf.valve_to_acceleration[i];
+            worst = worst.max((20.0 * e.norm().log10()).abs());
+        }
+    }
+    println!("substeps 2 vs 8: worst {worst:.4} dB");
+    assert!(worst < 0.05, "not converged: {worst} dB");
 }

@@ -1,4 +1,6 @@
 //! One integration-test binary; modules are named by the invariant family they guard.
 
+mod cli;
 mod common;
 mod fidelity;
+mod records;

@@ -87,7 +87,12 @@ impl LinearModel {
 /// Frequency response at `f_hz` of the zero-order-hold discretisation (period `dt`) of a
 /// continuous system `h(s)`: `H_zoh(e^{jωT}) = (1 − e^{−jωT}) Σ_k H(jω_k)/(jω_k T)`,
 /// ω_k = ω + 2πk/T, summed over |k| ≤ `terms` (the tail falls as k^−(r+1)).
-pub fn zoh_response(h: impl Fn(Complex64) -> Complex64, f_hz: f64, dt: f64, terms: i64) -> Complex64 {
+pub fn zoh_response(
+    h: impl Fn(Complex64) -> Complex64,
+    f_hz: f64,
+    dt: f64,
+    terms: i64,
+) -> Complex64 {
     let w = std::f64::consts::TAU * f_hz;
     let ws = std::f64::consts::TAU / dt;
     let mut sum = Complex64::new(0.0, 0.0);
@@ -126,7 +131,8 @@ mod tests {
             let db = s * s * m.mb + s * m.cb + m.kb;
             let dbar = s * m.mt * (s * m.k1 + m.ke) * db
                 + m.area * ((m.mt + m.mb) * s * s + s * m.cb + m.kb);
-            let h31 = m.kv / (s * (s * m.tau + 1.0)) * ((m.mt + m.mb) * s * s + s * m.cb + m.kb) / dbar;
+            let h31 =
+                m.kv / (s * (s * m.tau + 1.0)) * ((m.mt + m.mb) * s * s + s * m.cb + m.kb) / dbar;
             let h32 = m.kv * s / (s * m.tau + 1.0) * db / dbar;
             assert!(((m.h_xa_u(s) - h31) / h31).norm() < 1e-12);
             assert!(((m.h_a_u(s) - h32) / h32).norm() < 1e-12);

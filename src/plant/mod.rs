@@ -9,6 +9,8 @@ mod modal;
 mod sensors;
 mod twin;
 
-pub use modal::{DerivedFigures, derived_figures, shear_building_frequencies_hz, shear_building_modes};
+pub use modal::{
+    DerivedFigures, derived_figures, shear_building_frequencies_hz, shear_building_modes,
+};
 pub use sensors::{Measurement, SensorParams, Sensors};
 pub use twin::{Fidelity, PlantError, TrueState, Twin, TwinInit};

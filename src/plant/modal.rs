@@ -28,11 +28,16 @@ pub fn shear_building_modes(masses: &[f64], springs: &[f64]) -> (Vec<f64>, Vec<V
     let eig = SymmetricEigen::new(a);
     let mut idx: Vec<usize> = (0..n).collect();
     idx.sort_by(|&i, &j| eig.eigenvalues[i].total_cmp(&eig.eigenvalues[j]));
-    let w = idx.iter().map(|&i| eig.eigenvalues[i].max(0.0).sqrt()).collect();
+    let w = idx
+        .iter()
+        .map(|&i| eig.eigenvalues[i].max(0.0).sqrt())
+        .collect();
     let shapes = idx
         .iter()
         .map(|&j| {
-            let mut phi: Vec<f64> = (0..n).map(|i| eig.eigenvectors[(i, j)] / masses[i].sqrt()).collect();
+            let mut phi: Vec<f64> = (0..n)
+                .map(|i| eig.eigenvectors[(i, j)] / masses[i].sqrt())
+                .collect();
             if phi[n - 1] < 0.0 {
                 phi.iter_mut().for_each(|v| *v = -*v);
             }
@@ -127,7 +132,10 @@ mod tests {
     fn uniform_three_story_matches_closed_form() {
         let f = shear_building_frequencies_hz(&[100.0; 3], &[1.794e5; 3]);
         for (j, fj) in f.iter().enumerate() {
-            let lam = 4.0 * (((2 * j + 1) as f64) * std::f64::consts::PI / 14.0).sin().powi(2);
+            let lam = 4.0
+                * (((2 * j + 1) as f64) * std::f64::consts::PI / 14.0)
+                    .sin()
+                    .powi(2);
             let exact = (lam * 1.794e5 / 100.0).sqrt() / std::f64::consts::TAU;
             assert!((fj - exact).abs() / exact < 1e-10);
         }

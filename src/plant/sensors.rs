@@ -128,7 +128,10 @@ mod tests {
         });
         assert_eq!(first.actuator_displacement_m, 0.0, "delayed by one sample");
         let second = s.sample(Measurement::default());
-        assert!((second.actuator_displacement_m - 1.0).abs() < 1e-3, "the 1.0 comes out next");
+        assert!(
+            (second.actuator_displacement_m - 1.0).abs() < 1e-3,
+            "the 1.0 comes out next"
+        );
         for _ in 0..n {
             let m = s.sample(Measurement::default());
             sum2 += m.actuator_displacement_m.powi(2);

@@ -193,7 +193,11 @@ impl Twin {
             cb: p.base_damping_ns_per_m,
             story_k: p.story_stiffness_n_per_m.clone(),
             story_c: p.story_damping_ns_per_m.clone(),
-            coulomb_n: if nl { p.guide_friction_coefficient * weight } else { 0.0 },
+            coulomb_n: if nl {
+                p.guide_friction_coefficient * weight
+            } else {
+                0.0
+            },
             viscous: if nl { p.guide_viscous_ns_per_m } else { 0.0 },
             v_slip: p.guide_friction_transition_m_per_s.max(1e-9),
             chain,

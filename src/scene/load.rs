@@ -8,14 +8,29 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 /// Scenes shipped inside the binary: (name, file name, text).
-pub const EMBEDDED_SCENES: &[(&str, &str, &str)] =
-    &[("jhu", "scenes/jhu.toml", include_str!("../../scenes/jhu.toml"))];
+pub const EMBEDDED_SCENES: &[(&str, &str, &str)] = &[(
+    "jhu",
+    "scenes/jhu.toml",
+    include_str!("../../scenes/jhu.toml"),
+)];
 
 /// Specimens shipped inside the binary: (name, file name, text).
 pub const EMBEDDED_SPECIMENS: &[(&str, &str, &str)] = &[
-    ("bare", "scenes/specimens/bare.toml", include_str!("../../scenes/specimens/bare.toml")),
-    ("1story", "scenes/specimens/1story.toml", include_str!("../../scenes/specimens/1story.toml")),
-    ("3story", "scenes/specimens/3story.toml", include_str!("../../scenes/specimens/3story.toml")),
+    (
+        "bare",
+        "scenes/specimens/bare.toml",
+        include_str!("../../scenes/specimens/bare.toml"),
+    ),
+    (
+        "1story",
+        "scenes/specimens/1story.toml",
+        include_str!("../../scenes/specimens/1story.toml"),
+    ),
+    (
+        "3story",
+        "scenes/specimens/3story.toml",
+        include_str!("../../scenes/specimens/3story.toml"),
+    ),
 ];
 
 #[derive(Deserialize)]

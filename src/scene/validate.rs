@@ -33,7 +33,10 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
         ("valve_natural_frequency_hz", p.valve_natural_frequency_hz),
         ("command_limit_v", p.command_limit_v),
         ("lvdt_range_m", p.lvdt_range_m),
-        ("accelerometer_range_m_per_s2", p.accelerometer_range_m_per_s2),
+        (
+            "accelerometer_range_m_per_s2",
+            p.accelerometer_range_m_per_s2,
+        ),
     ];
     for (k, v) in positive {
         if !(v.is_finite() && v > 0.0) {
@@ -49,7 +52,10 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
         ("valve_dead_time_s", p.valve_dead_time_s),
         ("valve_damping_ratio", p.valve_damping_ratio),
         ("lvdt_noise_m", p.lvdt_noise_m),
-        ("accelerometer_noise_m_per_s2", p.accelerometer_noise_m_per_s2),
+        (
+            "accelerometer_noise_m_per_s2",
+            p.accelerometer_noise_m_per_s2,
+        ),
         ("force_noise_n", p.force_noise_n),
         ("dac_bits", p.dac_bits),
         ("adc_bits", p.adc_bits),
@@ -129,7 +135,11 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
                 return fail(
                     k,
                     format!("{v} (story {})", i + 1),
-                    if strict { "must be > 0" } else { "must be ≥ 0" },
+                    if strict {
+                        "must be > 0"
+                    } else {
+                        "must be ≥ 0"
+                    },
                 );
             }
         }

@@ -50,7 +50,11 @@ pub fn xcorr_lag(x: &[f64], y: &[f64], max_lag: usize) -> f64 {
     let prod: Vec<_> = xf.iter().zip(&yf).map(|(a, b)| a.conj() * b).collect();
     let r = irfft(&prod, len); // r[k] = Σ x[i] y[i+k]
     let at = |lag: i64| -> f64 {
-        let idx = if lag >= 0 { lag as usize } else { (len as i64 + lag) as usize };
+        let idx = if lag >= 0 {
+            lag as usize
+        } else {
+            (len as i64 + lag) as usize
+        };
         r[idx]
     };
     let ml = max_lag.min(n - 2) as i64;
@@ -82,15 +86,30 @@ pub fn tracking_metrics(reference: &[f64], achieved: &[f64], fs: f64) -> Trackin
     let pa = peak(a);
     let mr = r.iter().sum::<f64>() / n.max(1) as f64;
     let ma = a.iter().sum::<f64>() / n.max(1) as f64;
-    let cov = r.iter().zip(a).map(|(x, y)| (x - mr) * (y - ma)).sum::<f64>() / n.max(1) as f64;
+    let cov = r
+        .iter()
+        .zip(a)
+        .map(|(x, y)| (x - mr) * (y - ma))
+        .sum::<f64>()
+        / n.max(1) as f64;
     let lag = xcorr_lag(r, a, (0.5 * fs) as usize);
-    let pct = |num: f64, den: f64| if den > 0.0 { 100.0 * num / den } else { f64::NAN };
+    let pct = |num: f64, den: f64| {
+        if den > 0.0 {
+            100.0 * num / den
+        } else {
+            f64::NAN
+        }
+    };
     TrackingMetrics {
         j1_delay_ms: 1000.0 * lag / fs,
         j2_nrmse_pct: pct(std_dev(&e), sr),
         j3_peak_error_pct: pct(peak(&e), pr),
         pga_error_pct: pct(pa - pr, pr),
-        correlation: if sr > 0.0 && sa > 0.0 { cov / (sr * sa) } else { f64::NAN },
+        correlation: if sr > 0.0 && sa > 0.0 {
+            cov / (sr * sa)
+        } else {
+            f64::NAN
+        },
         reference_peak: pr,
         achieved_peak: pa,
     }

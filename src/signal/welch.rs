@@ -40,7 +40,13 @@ impl CrossSpectra {
         self.sxy[j]
             .iter()
             .zip(&self.sxx)
-            .map(|(s, &p)| if p > 0.0 { s / p } else { Complex64::new(0.0, 0.0) })
+            .map(|(s, &p)| {
+                if p > 0.0 {
+                    s / p
+                } else {
+                    Complex64::new(0.0, 0.0)
+                }
+            })
             .collect()
     }
 
@@ -107,7 +113,11 @@ pub fn cross_spectra(
     }
     // One-sided density scaling: 2/(fs·Σw²) except DC and Nyquist.
     let scale = |k: usize| {
-        let one_sided = if k == 0 || (seg_len % 2 == 0 && k == nb - 1) { 1.0 } else { 2.0 };
+        let one_sided = if k == 0 || (seg_len % 2 == 0 && k == nb - 1) {
+            1.0
+        } else {
+            2.0
+        };
         one_sided / (fs * u * segments.max(1) as f64)
     };
     for k in 0..nb {

@@ -100,7 +100,10 @@ pub struct LinearActuator {
 
 impl LinearActuator {
     pub fn new(params: ActuatorParams) -> Self {
-        Self { params, y: [0.0; 2] }
+        Self {
+            params,
+            y: [0.0; 2],
+        }
     }
 
     /// Set the force state (initial conditions for tests).
@@ -111,7 +114,13 @@ impl LinearActuator {
     /// Integrate over `h` with command `u` (V) and piston velocity `v` (m/s) held.
     pub fn step(&mut self, h: f64, u: f64, v: f64) {
         let p = &self.params;
-        let (kv, tau, a, ke, k1) = (p.valve_gain, p.valve_tau_s, p.area_m2, p.leakage_m3_per_s_per_n, p.k1());
+        let (kv, tau, a, ke, k1) = (
+            p.valve_gain,
+            p.valve_tau_s,
+            p.area_m2,
+            p.leakage_m3_per_s_per_n,
+            p.k1(),
+        );
         rk4(&mut self.y, h, |_, y| {
             [(kv * u - y[0]) / tau, (y[0] - a * v - ke * y[1]) / k1]
         });
@@ -190,7 +199,14 @@ impl NonlinearActuator {
     }
 
     fn flows(&self, spool: f64, p1: f64, p2: f64) -> (f64, f64) {
-        orifice_flows(self.cv, self.params.supply_pa, self.params.return_pa, spool, p1, p2)
+        orifice_flows(
+            self.cv,
+            self.params.supply_pa,
+            self.params.return_pa,
+            spool,
+            p1,
+            p2,
+        )
     }
 
     /// Integrate over `h` with command `u` (V), piston at `x` (m, relative to mid stroke)

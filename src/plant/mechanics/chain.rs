@@ -53,7 +53,9 @@ pub struct Chain {
 
 impl std::fmt::Debug for Chain {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Chain").field("bodies", &self.bodies.len()).finish()
+        f.debug_struct("Chain")
+            .field("bodies", &self.bodies.len())
+            .finish()
     }
 }
 
@@ -74,9 +76,14 @@ impl Chain {
         for (i, (&m, &y)) in p.masses_kg.iter().zip(&p.heights_m).enumerate() {
             // A box-like inertia keeps the mass matrix regular; rotations are locked anyway.
             let inertia = m * 0.1;
-            let mprops = MassProperties::new(Vector::ZERO, m, Vector::new(inertia, inertia, inertia));
+            let mprops =
+                MassProperties::new(Vector::ZERO, m, Vector::new(inertia, inertia, inertia));
             let fixed = i < p.fixed_leading;
-            let builder = if fixed { RigidBodyBuilder::fixed() } else { RigidBodyBuilder::dynamic() };
+            let builder = if fixed {
+                RigidBodyBuilder::fixed()
+            } else {
+                RigidBodyBuilder::dynamic()
+            };
             let rb = builder
                 .translation(Vector::new(0.0, y, 0.0))
                 .additional_mass_properties(mprops)
@@ -101,7 +108,10 @@ impl Chain {
             parent = h;
             parent_y = y;
         }
-        let x0: Vec<f64> = bodies.iter().map(|h| world.bodies[*h].translation().x).collect();
+        let x0: Vec<f64> = bodies
+            .iter()
+            .map(|h| world.bodies[*h].translation().x)
+            .collect();
         let n = x0.len();
         Some(Self {
             world,
@@ -173,7 +183,11 @@ mod tests {
         // The table's force reacts on nothing here (no actuator pair): table and base move
         // independently along x in absolute terms.
         let expect = 1000.0 / 500.0 * t * t / 2.0;
-        assert!((x[1] - expect).abs() / expect < 1e-3, "{} vs {expect}", x[1]);
+        assert!(
+            (x[1] - expect).abs() / expect < 1e-3,
+            "{} vs {expect}",
+            x[1]
+        );
         assert!(x[0].abs() < 1e-9, "base moved {}", x[0]);
     }
 

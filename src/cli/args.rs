@@ -1,0 +1,151 @@
+//! Raw command-line arguments (clap derive).
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "bench",
+    version,
+    about = "shakebench: a digital twin of a servo-hydraulic shake table with its specimen"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Scene selection shared by every command.
+#[derive(Args, Debug, Clone)]
+pub struct SceneArgs {
+    /// Scene name (embedded: jhu) or path to a scene .toml.
+    #[arg(long, default_value = "jhu")]
+    pub scene: String,
+    /// Specimen: bare, 1story, 3story or a path to a specimen .toml.
+    #[arg(long, default_value = "bare")]
+    pub specimen: String,
+    /// Override a scene parameter by its JSON key (repeatable), e.g. --set table_mass_kg=700.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum PlantArg {
+    Linear,
+    Nonlinear,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ControllerArg {
+    /// Plain displacement PID on the doubly integrated reference.
+    Pid,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Run a ground-motion record through a controller on the twin.
+    Run(RunArgs),
+    /// Identify the open-loop FRFs (valve → displacement, valve → acceleration).
+    Identify(IdentifyArgs),
+    /// Scene inspection.
+    Scene {
+        #[command(subcommand)]
+        action: SceneCommand,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+pub enum SceneCommand {
+    /// Print the resolved parameters and derived figures.
+    Show {
+        /// Scene name or path (default jhu).
+        scene: Option<String>,
+        #[arg(long, default_value = "bare")]
+        specimen: String,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// One JSON object on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    /// Record: synthetic[:SEED] (embedded, default), kobe, loma-prieta, a file name on the
+    /// record search path, or a path to an AT2 / two-column file.
+    #[arg(default_value = "synthetic")]
+    pub record: String,
+    #[arg(long, value_enum, default_value = "pid")]
+    pub controller: ControllerArg,
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Amplitude scale of the record.
+    #[arg(long, default_value_t = 1.0)]
+    pub scale: f64,
+    #[arg(long, value_enum, default_value = "nonlinear")]
+    pub plant: PlantArg,
+    /// Sensor-noise seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Window of the record to run, s (default: whole record).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Window start in the record, s.
+    #[arg(long, default_value_t = 0.0)]
+    pub start: f64,
+    /// High-pass corner of the conditioning, Hz.
+    #[arg(long, default_value_t = 0.1)]
+    pub highpass_hz: f64,
+    /// Zero padding before and after the record, s.
+    #[arg(long, default_value_t = 5.0)]
+    pub pad: f64,
+    /// Record search folder (before $SHAKEBENCH_RECORDS, records/, ../shared/records).
+    #[arg(long)]
+    pub records: Option<PathBuf>,
+    /// PID proportional gain, V/m.
+    #[arg(long)]
+    pub kp: Option<f64>,
+    /// PID integral gain, V/(m·s).
+    #[arg(long)]
+    pub ki: Option<f64>,
+    /// PID derivative gain, V·s/m.
+    #[arg(long)]
+    pub kd: Option<f64>,
+    /// Output HDF5 run file (default runs/RECORD_CONTROLLER_SPECIMEN.h5).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// One JSON object on stdout instead of the human summary.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct IdentifyArgs {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    #[arg(long, value_enum, default_value = "nonlinear")]
+    pub plant: PlantArg,
+    /// Excitation band LO:HI in Hz.
+    #[arg(long, default_value = "0.1:200")]
+    pub band_hz: String,
+    /// Excitation length, s (whole periods; the first period is discarded).
+    #[arg(long, default_value_t = 48.0)]
+    pub duration: f64,
+    /// Period of the excitation, s (sets the FRF resolution 1/period).
+    #[arg(long, default_value_t = 8.0)]
+    pub period: f64,
+    /// RMS of the valve excitation, V.
+    #[arg(long, default_value_t = 0.5)]
+    pub amplitude_v: f64,
+    /// Gain of the centring displacement loop, V/m.
+    #[arg(long, default_value_t = 20.0)]
+    pub loop_kp: f64,
+    /// Sensor-noise seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Output HDF5 file.
+    #[arg(long, default_value = "runs/identify.h5")]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}

@@ -1,0 +1,42 @@
+//! Command drivers.
+
+pub mod identify;
+pub mod run;
+pub mod scene;
+
+use super::args::{Cli, Command, SceneArgs, SceneCommand};
+use super::exit::BadInput;
+use crate::scene::{SceneParams, SceneSource, load_scene};
+
+/// Run the parsed command.
+pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Run(a) => run::command(a),
+        Command::Identify(a) => identify::command(a),
+        Command::Scene { action } => match action {
+            SceneCommand::Show {
+                scene,
+                specimen,
+                sets,
+                json,
+            } => scene::show(scene.as_deref().unwrap_or("jhu"), &specimen, &sets, json),
+        },
+    }
+}
+
+/// Split `KEY=VALUE` overrides.
+pub fn parse_sets(sets: &[String]) -> Result<Vec<(String, String)>, BadInput> {
+    sets.iter()
+        .map(|s| {
+            s.split_once('=')
+                .map(|(k, v)| (k.trim().to_string(), v.trim().to_string()))
+                .ok_or_else(|| BadInput(format!("--set {s}: expected KEY=VALUE")))
+        })
+        .collect()
+}
+
+/// Resolve the scene arguments.
+pub fn resolve_scene(a: &SceneArgs) -> anyhow::Result<(SceneParams, SceneSource)> {
+    let sets = parse_sets(&a.sets)?;
+    Ok(load_scene(&a.scene, &a.specimen, &sets)?)
+}

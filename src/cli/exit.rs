@@ -1,0 +1,19 @@
+//! Exit codes: 2 for bad input (arguments, scenes, records), 1 for everything else.
+
+use crate::records::RecordError;
+use crate::scene::SceneError;
+
+/// Marks an error as bad user input (exit code 2).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct BadInput(pub String);
+
+/// The process exit code for an error.
+pub fn exit_code(e: &anyhow::Error) -> u8 {
+    for cause in e.chain() {
+        if cause.is::<BadInput>() || cause.is::<SceneError>() || cause.is::<RecordError>() {
+            return 2;
+        }
+    }
+    1
+}

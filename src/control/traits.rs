@@ -1,0 +1,59 @@
+//! The controller interface.
+
+use serde_json::Value;
+
+/// One reference sample (table motion wanted at this tick).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ReferenceSample {
+    /// Table acceleration, m/s².
+    pub acceleration: f64,
+    /// Table velocity, m/s.
+    pub velocity: f64,
+    /// Table displacement, m.
+    pub displacement: f64,
+}
+
+/// What the controller reads from the transducers this tick.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Sensed {
+    /// Actuator displacement (LVDT), m.
+    pub actuator_displacement_m: f64,
+    /// Table acceleration (accelerometer), m/s².
+    pub table_acceleration_m_per_s2: f64,
+    /// Actuator force (load cell / ΔP), N.
+    pub actuator_force_n: f64,
+}
+
+/// Inputs of one control update.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ControlInput {
+    /// Control tick k (t = k/fs).
+    pub tick: u64,
+    pub reference: ReferenceSample,
+    pub sensed: Sensed,
+}
+
+/// The valve command and its parts, V, plus the displacement signals a controller uses.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ControlOutput {
+    /// Total valve command u = u_ff + u_fb, V.
+    pub command_v: f64,
+    pub feedforward_v: f64,
+    pub feedback_v: f64,
+    /// Displacement the feedback loop tracks, m.
+    pub displacement_reference_m: f64,
+    /// Displacement the feedback loop uses (measured or estimated), m.
+    pub displacement_estimate_m: f64,
+}
+
+/// A table controller.
+pub trait Controller: Send + Sync {
+    /// Short name (`pid`, `attc`, `dfcs`, …).
+    fn name(&self) -> &str;
+    /// One update at the control rate.
+    fn update(&mut self, input: &ControlInput) -> ControlOutput;
+    /// Reset the mutable state (parameters unchanged).
+    fn reset(&mut self);
+    /// The design, for printing and for `/controller` in the run file.
+    fn design(&self) -> Value;
+}

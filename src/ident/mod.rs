@@ -1,0 +1,12 @@
+//! System identification as a lab does it: excite the table under a weak stabilising
+//! displacement loop (the open loop has a pole at the origin), record valve command and
+//! responses, estimate open-loop FRFs (Welch, H1 with the excitation as instrument,
+//! coherence). Pure: the run itself is orchestrated by the CLI through `sim`.
+
+mod excitation;
+mod frf;
+mod loop_ctrl;
+
+pub use excitation::{ExcitationParams, periodic_random};
+pub use frf::{Frf, estimate_frf};
+pub use loop_ctrl::{ExcitationLoop, ExcitationLoopParams};

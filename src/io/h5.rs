@@ -1,0 +1,259 @@
+//! A small HDF5 writer: nested groups on demand, `units` on every dataset, complex data
+//! as h5py stores it (compound {r, i}), atomic commit by rename.
+
+use hdf5::types::VarLenUnicode;
+use ndarray::Array2;
+use num_complex::Complex64;
+use std::path::{Path, PathBuf};
+use std::str::FromStr;
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum H5Error {
+    #[error("HDF5 error writing {file}: {source}")]
+    Hdf5 {
+        file: String,
+        #[source]
+        source: hdf5::Error,
+    },
+    #[error("cannot create {file}: {source}")]
+    Io {
+        file: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{file}: {message}")]
+    Other { file: String, message: String },
+}
+
+/// Writes one HDF5 file under a temporary name; [`H5Writer::commit`] renames it into
+/// place. Dropped without commit, the temporary file is removed.
+pub struct H5Writer {
+    file: Option<hdf5::File>,
+    tmp: PathBuf,
+    dest: PathBuf,
+}
+
+impl H5Writer {
+    /// Start writing `dest` (parent folders are created).
+    pub fn create(dest: &Path) -> Result<Self, H5Error> {
+        let name = dest.display().to_string();
+        if let Some(parent) = dest.parent().filter(|p| !p.as_os_str().is_empty()) {
+            std::fs::create_dir_all(parent).map_err(|source| H5Error::Io {
+                file: name.clone(),
+                source,
+            })?;
+        }
+        let fname = dest
+            .file_name()
+            .ok_or_else(|| H5Error::Other {
+                file: name.clone(),
+                message: "not a file name".into(),
+            })?
+            .to_string_lossy()
+            .into_owned();
+        let tmp = dest.with_file_name(format!(".{fname}.tmp-{}", std::process::id()));
+        let file =
+            hdf5::File::create(&tmp).map_err(|source| H5Error::Hdf5 { file: name, source })?;
+        Ok(Self {
+            file: Some(file),
+            tmp,
+            dest: dest.to_path_buf(),
+        })
+    }
+
+    fn err(&self, source: hdf5::Error) -> H5Error {
+        H5Error::Hdf5 {
+            file: self.dest.display().to_string(),
+            source,
+        }
+    }
+
+    fn file(&self) -> Result<&hdf5::File, H5Error> {
+        self.file.as_ref().ok_or_else(|| H5Error::Other {
+            file: self.dest.display().to_string(),
+            message: "already committed".into(),
+        })
+    }
+
+    /// The group at `path` ("/a/b"), created as needed.
+    fn group(&self, path: &str) -> Result<hdf5::Group, H5Error> {
+        let f = self.file()?;
+        let mut g: hdf5::Group = f.group("/").map_err(|e| self.err(e))?;
+        for part in path.split('/').filter(|s| !s.is_empty()) {
+            g = match g.group(part) {
+                Ok(x) => x,
+                Err(_) => g.create_group(part).map_err(|e| self.err(e))?,
+            };
+        }
+        Ok(g)
+    }
+
+    fn split(path: &str) -> (&str, &str) {
+        match path.rfind('/') {
+            Some(i) => (&path[..i], &path[i + 1..]),
+            None => ("", path),
+        }
+    }
+
+    fn units(&self, ds: &hdf5::Dataset, units: &str) -> Result<(), H5Error> {
+        let u = VarLenUnicode::from_str(units).map_err(|e| H5Error::Other {
+            file: self.dest.display().to_string(),
+            message: format!("bad units string: {e}"),
+        })?;
+        ds.new_attr::<VarLenUnicode>()
+            .create("units")
+            .and_then(|a| a.write_scalar(&u))
+            .map_err(|e| self.err(e))
+    }
+
+    /// 1-D float dataset with units.
+    pub fn vector(&self, path: &str, data: &[f64], units: &str) -> Result<(), H5Error> {
+        let (g, name) = Self::split(path);
+        let grp = self.group(g)?;
+        let ds = grp
+            .new_dataset_builder()
+            .with_data(data)
+            .create(name)
+            .map_err(|e| self.err(e))?;
+        self.units(&ds, units)
+    }
+
+    /// 2-D float dataset (rows × samples) with units; an empty list gives shape (0, n).
+    pub fn matrix(
+        &self,
+        path: &str,
+        rows: &[Vec<f64>],
+        n: usize,
+        units: &str,
+    ) -> Result<(), H5Error> {
+        let (g, name) = Self::split(path);
+        let grp = self.group(g)?;
+        let mut a = Array2::<f64>::zeros((rows.len(), n));
+        for (i, r) in rows.iter().enumerate() {
+            for (j, v) in r.iter().take(n).enumerate() {
+                a[(i, j)] = *v;
+            }
+        }
+        let ds = grp
+            .new_dataset_builder()
+            .with_data(&a)
+            .create(name)
+            .map_err(|e| self.err(e))?;
+        self.units(&ds, units)
+    }
+
+    /// 1-D complex dataset (compound {r, i}, as h5py) with units.
+    pub fn complex(&self, path: &str, data: &[Complex64], units: &str) -> Result<(), H5Error> {
+        let (g, name) = Self::split(path);
+        let grp = self.group(g)?;
+        let ds = grp
+            .new_dataset_builder()
+            .with_data(data)
+            .create(name)
+            .map_err(|e| self.err(e))?;
+        self.units(&ds, units)
+    }
+
+    /// String attribute on the group at `path`.
+    pub fn attr_str(&self, path: &str, key: &str, value: &str) -> Result<(), H5Error> {
+        let g = self.group(path)?;
+        let v = VarLenUnicode::from_str(value).map_err(|e| H5Error::Other {
+            file: self.dest.display().to_string(),
+            message: format!("attribute {key}: {e}"),
+        })?;
+        g.new_attr::<VarLenUnicode>()
+            .create(key)
+            .and_then(|a| a.write_scalar(&v))
+            .map_err(|e| self.err(e))
+    }
+
+    /// Float attribute on the group at `path`.
+    pub fn attr_f64(&self, path: &str, key: &str, value: f64) -> Result<(), H5Error> {
+        let g = self.group(path)?;
+        g.new_attr::<f64>()
+            .create(key)
+            .and_then(|a| a.write_scalar(&value))
+            .map_err(|e| self.err(e))
+    }
+
+    /// Integer attribute on the group at `path`.
+    pub fn attr_u64(&self, path: &str, key: &str, value: u64) -> Result<(), H5Error> {
+        let g = self.group(path)?;
+        g.new_attr::<u64>()
+            .create(key)
+            .and_then(|a| a.write_scalar(&value))
+            .map_err(|e| self.err(e))
+    }
+
+    /// Flatten a JSON object into attributes of `path` (numbers → f64, rest → strings).
+    pub fn attrs_json(&self, path: &str, obj: &serde_json::Value) -> Result<(), H5Error> {
+        if let Some(m) = obj.as_object() {
+            for (k, v) in m {
+                match v {
+                    serde_json::Value::Number(n) => {
+                        self.attr_f64(path, k, n.as_f64().unwrap_or(f64::NAN))?
+                    }
+                    serde_json::Value::String(s) => self.attr_str(path, k, s)?,
+                    other => self.attr_str(path, k, &other.to_string())?,
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Close and rename into place.
+    pub fn commit(mut self) -> Result<PathBuf, H5Error> {
+        if let Some(f) = self.file.take() {
+            let name = self.dest.display().to_string();
+            f.close().map_err(|source| H5Error::Hdf5 {
+                file: name.clone(),
+                source,
+            })?;
+            std::fs::rename(&self.tmp, &self.dest)
+                .map_err(|source| H5Error::Io { file: name, source })?;
+        }
+        Ok(self.dest.clone())
+    }
+}
+
+impl Drop for H5Writer {
+    fn drop(&mut self) {
+        if let Some(f) = self.file.take() {
+            drop(f);
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A committed file appears under its name; an uncommitted one leaves nothing behind.
+    #[test]
+    fn commit_renames_and_drop_cleans_up() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let p = dir.path().join("a.h5");
+        let w = H5Writer::create(&p).expect("create");
+        w.vector("/x/y", &[1.0, 2.0], "m").expect("write");
+        w.complex("/z", &[Complex64::new(1.0, -1.0)], "m/V")
+            .expect("complex");
+        w.commit().expect("commit");
+        assert!(p.exists());
+        let f = hdf5::File::open(&p).expect("open");
+        let v: Vec<f64> = f.dataset("x/y").and_then(|d| d.read_raw()).expect("read");
+        assert_eq!(v, vec![1.0, 2.0]);
+        let q = dir.path().join("b.h5");
+        {
+            let w = H5Writer::create(&q).expect("create");
+            w.vector("/x", &[1.0], "m").expect("write");
+        }
+        assert!(!q.exists());
+        assert_eq!(
+            std::fs::read_dir(dir.path()).expect("ls").count(),
+            1,
+            "no temp file left"
+        );
+    }
+}

@@ -1,0 +1,184 @@
+//! PEER AT2 reader, tolerant of both header variants, extra spaces and CRLF:
+//! NGA-West2 `NPTS=   7500, DT=   .0200 SEC,` (also `NPTS =   7500 , DT =   .020 SEC ,`)
+//! and older PEER-NGA `4096    0.0100    NPTS, DT`.
+
+use super::{G, Record, RecordError};
+
+fn number_after(line: &str, key: &str) -> Option<f64> {
+    let up = line.to_ascii_uppercase();
+    let i = up.find(key)? + key.len();
+    let rest = up[i..].trim_start().strip_prefix('=')?.trim_start();
+    let end = rest
+        .find(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'E')))
+        .unwrap_or(rest.len());
+    rest[..end].parse().ok()
+}
+
+fn parse_npts_dt(line: &str) -> Option<(usize, f64)> {
+    let up = line.to_ascii_uppercase();
+    if up.contains("NPTS") && up.contains('=') {
+        let n = number_after(line, "NPTS")?;
+        let dt = number_after(line, "DT")?;
+        if n >= 0.0 && n.fract() == 0.0 {
+            return Some((n as usize, dt));
+        }
+        return None;
+    }
+    if up.contains("NPTS") {
+        // Older form: "4096    0.0100    NPTS, DT".
+        let mut it = up.split_whitespace();
+        let n: usize = it.next()?.trim_end_matches(',').parse().ok()?;
+        let dt: f64 = it.next()?.trim_end_matches(',').parse().ok()?;
+        return Some((n, dt));
+    }
+    None
+}
+
+/// Parse AT2 text. `file` names the source in errors.
+pub fn parse_at2(text: &str, file: &str, name: &str) -> Result<Record, RecordError> {
+    let lines: Vec<&str> = text.lines().map(|l| l.trim_end_matches('\r')).collect();
+    let fmt = |line: usize, message: String| RecordError::Format {
+        file: file.to_string(),
+        line,
+        message,
+    };
+    if lines.len() < 4 {
+        return Err(fmt(
+            lines.len().max(1),
+            format!(
+                "truncated header: an AT2 file has 4 header lines, found {}",
+                lines.len()
+            ),
+        ));
+    }
+    let units = lines[2].to_ascii_uppercase();
+    if !units.contains("UNITS OF G") {
+        return Err(fmt(
+            3,
+            format!(
+                "expected acceleration in units of g (`... IN UNITS OF G`), found `{}`",
+                lines[2].trim()
+            ),
+        ));
+    }
+    let (npts, dt) = parse_npts_dt(lines[3]).ok_or_else(|| {
+        fmt(
+            4,
+            format!(
+                "cannot read NPTS and DT from `{}` (expected `NPTS= n, DT= d SEC` or `n d NPTS, DT`)",
+                lines[3].trim()
+            ),
+        )
+    })?;
+    if !(dt.is_finite() && dt > 0.0 && dt < 1.0) {
+        return Err(fmt(
+            4,
+            format!("DT = {dt} s is not a plausible sample interval (0 < DT < 1 s)"),
+        ));
+    }
+    if npts == 0 {
+        return Err(fmt(4, "NPTS = 0: the record is empty".to_string()));
+    }
+    let mut acc = Vec::with_capacity(npts);
+    for (i, line) in lines.iter().enumerate().skip(4) {
+        for tok in line.split_whitespace() {
+            let v: f64 = tok.parse().map_err(|_| RecordError::BadValue {
+                file: file.to_string(),
+                line: i + 1,
+                value: tok.to_string(),
+            })?;
+            if !v.is_finite() || v.abs() > 20.0 {
+                return Err(RecordError::BadValue {
+                    file: file.to_string(),
+                    line: i + 1,
+                    value: tok.to_string(),
+                });
+            }
+            acc.push(v * G);
+        }
+    }
+    if acc.len() != npts {
+        return Err(RecordError::Count {
+            file: file.to_string(),
+            expected: npts,
+            found: acc.len(),
+        });
+    }
+    Ok(Record {
+        name: name.to_string(),
+        source: file.to_string(),
+        description: lines[1].trim().to_string(),
+        dt_s: dt,
+        acceleration_m_per_s2: acc,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const WEST2: &str = "PEER NGA STRONG MOTION DATABASE RECORD\r\nKobe Japan, 1/16/1995, KJMA, 0\r\nACCELERATION TIME SERIES IN UNITS OF G\r\nNPTS=      6, DT=   .0200 SEC,\r\n  .1E-01  .2E-01 -.3E-01\r\n  .4E-01  .5E-01  .6E-01\r\n";
+
+    /// Both header variants and the KJMA edit parse to the same numbers.
+    #[test]
+    fn both_header_variants_and_the_kjma_edit_parse() {
+        let r = parse_at2(WEST2, "t.at2", "t").expect("west2");
+        assert_eq!(r.acceleration_m_per_s2.len(), 6);
+        assert!((r.dt_s - 0.02).abs() < 1e-15);
+        assert!((r.acceleration_m_per_s2[2] + 0.03 * G).abs() < 1e-12);
+        let kjma = WEST2.replace(
+            "NPTS=      6, DT=   .0200 SEC,",
+            "NPTS =   6 , DT =   .020 SEC ,",
+        );
+        assert_eq!(
+            parse_at2(&kjma, "k", "k").expect("kjma"),
+            Record {
+                source: "k".into(),
+                name: "k".into(),
+                ..r.clone()
+            }
+        );
+        let old = WEST2.replace("NPTS=      6, DT=   .0200 SEC,", "6    0.0200    NPTS, DT");
+        assert_eq!(
+            parse_at2(&old, "o", "o")
+                .expect("old")
+                .acceleration_m_per_s2,
+            r.acceleration_m_per_s2
+        );
+    }
+
+    /// Wrong counts, bad values and other units name the file and line.
+    #[test]
+    fn malformed_files_are_rejected_with_line_numbers() {
+        let short = WEST2.replace("  .4E-01  .5E-01  .6E-01\r\n", "");
+        assert!(matches!(
+            parse_at2(&short, "f", "f"),
+            Err(RecordError::Count {
+                expected: 6,
+                found: 3,
+                ..
+            })
+        ));
+        let bad = WEST2.replace(".5E-01", "abc");
+        match parse_at2(&bad, "f", "f") {
+            Err(RecordError::BadValue { line, value, .. }) => {
+                assert_eq!((line, value.as_str()), (6, "abc"))
+            }
+            other => panic!("{other:?}"),
+        }
+        let nan = WEST2.replace(".5E-01", "NaN");
+        assert!(matches!(
+            parse_at2(&nan, "f", "f"),
+            Err(RecordError::BadValue { line: 6, .. })
+        ));
+        let cm = WEST2.replace("UNITS OF G", "UNITS OF CM/S/S");
+        assert!(matches!(
+            parse_at2(&cm, "f", "f"),
+            Err(RecordError::Format { line: 3, .. })
+        ));
+        assert!(matches!(
+            parse_at2("x\ny\n", "f", "f"),
+            Err(RecordError::Format { .. })
+        ));
+    }
+}

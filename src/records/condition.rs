@@ -1,0 +1,263 @@
+//! Conditioning a record into a table reference, as a lab does before a test:
+//! window → remove mean → cosine taper → zero padding → band-limited (Fourier)
+//! resampling to the control rate with a zero-phase Butterworth high-pass (the magnitude
+//! of a forward-backward `filtfilt` of the given order) → scale; velocity and
+//! displacement by exact frequency-domain integration of the same spectrum, so
+//! a = v̇ = d̈ hold to rounding and the displacement has no drift.
+
+use super::{Record, RecordError};
+use crate::signal::{
+    butterworth_highpass_gain, butterworth_lowpass_gain, cosine_taper, irfft, next_fast_len, rfft,
+};
+use num_complex::Complex64;
+
+/// Conditioning parameters.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ConditionParams {
+    /// High-pass corner, Hz (0 disables).
+    pub highpass_hz: f64,
+    /// Butterworth order of each pass; zero-phase means |H|² (two passes).
+    pub highpass_order: u32,
+    /// Optional low-pass corner, Hz (zero-phase, same order).
+    pub lowpass_hz: Option<f64>,
+    /// Cosine taper length at each end of the window, s.
+    pub taper_s: f64,
+    /// Zero padding before and after, s.
+    pub pad_s: f64,
+    /// Amplitude scale.
+    pub scale: f64,
+    /// Window start in the record, s.
+    pub start_s: f64,
+    /// Window length, s (None: to the end).
+    pub duration_s: Option<f64>,
+}
+
+impl Default for ConditionParams {
+    fn default() -> Self {
+        Self {
+            highpass_hz: 0.1,
+            highpass_order: 4,
+            lowpass_hz: None,
+            taper_s: 1.0,
+            pad_s: 5.0,
+            scale: 1.0,
+            start_s: 0.0,
+            duration_s: None,
+        }
+    }
+}
+
+/// A conditioned reference at the control rate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Reference {
+    pub name: String,
+    pub source: String,
+    pub description: String,
+    pub fs_hz: f64,
+    pub scale: f64,
+    /// Reference table acceleration, m/s².
+    pub acceleration: Vec<f64>,
+    /// Its exact integral, m/s.
+    pub velocity: Vec<f64>,
+    /// Its exact double integral (reference table displacement), m.
+    pub displacement: Vec<f64>,
+    /// Leading zero padding, s.
+    pub pre_pad_s: f64,
+}
+
+impl Reference {
+    pub fn len(&self) -> usize {
+        self.acceleration.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.acceleration.is_empty()
+    }
+
+    pub fn duration_s(&self) -> f64 {
+        self.len() as f64 / self.fs_hz
+    }
+}
+
+/// Best rational approximation p/q of `x` with q ≤ `qmax` (continued fractions).
+fn rational(x: f64, qmax: u64) -> (u64, u64) {
+    let (mut h0, mut h1, mut k0, mut k1) = (0u64, 1u64, 1u64, 0u64);
+    let mut v = x;
+    for _ in 0..64 {
+        let a = v.floor() as u64;
+        let h2 = a.saturating_mul(h1).saturating_add(h0);
+        let k2 = a.saturating_mul(k1).saturating_add(k0);
+        if k2 > qmax {
+            break;
+        }
+        (h0, h1, k0, k1) = (h1, h2, k1, k2);
+        let frac = v - a as f64;
+        if frac < 1e-12 {
+            break;
+        }
+        v = 1.0 / frac;
+    }
+    (h1, k1.max(1))
+}
+
+/// Condition `rec` into a reference sampled at `fs_out` Hz.
+pub fn condition(rec: &Record, fs_out: f64, p: &ConditionParams) -> Result<Reference, RecordError> {
+    let err = |m: String| RecordError::Conditioning {
+        file: rec.source.clone(),
+        message: m,
+    };
+    if !(p.scale.is_finite() && p.scale > 0.0) {
+        return Err(err(format!(
+            "scale {} must be a finite number > 0",
+            p.scale
+        )));
+    }
+    let fs_in = 1.0 / rec.dt_s;
+    let ratio = fs_out / fs_in;
+    let (num, den) = rational(ratio, 100_000);
+    if ((num as f64 / den as f64) - ratio).abs() > 1e-9 * ratio {
+        return Err(err(format!(
+            "cannot resample {fs_in} Hz to {fs_out} Hz exactly (rate ratio is not a simple fraction)"
+        )));
+    }
+    let n_all = rec.acceleration_m_per_s2.len();
+    let i0 = (p.start_s * fs_in).round().max(0.0) as usize;
+    if i0 >= n_all {
+        return Err(err(format!(
+            "window start {} s is beyond the record's {} s",
+            p.start_s,
+            n_all as f64 / fs_in
+        )));
+    }
+    let i1 = match p.duration_s {
+        Some(d) if d > 0.0 => (i0 + (d * fs_in).round() as usize).min(n_all),
+        Some(d) => return Err(err(format!("duration {d} s must be > 0"))),
+        None => n_all,
+    };
+    let mut x: Vec<f64> = rec.acceleration_m_per_s2[i0..i1].to_vec();
+    if x.len() < 4 {
+        return Err(err("window holds fewer than 4 samples".into()));
+    }
+    let mean = x.iter().sum::<f64>() / x.len() as f64;
+    x.iter_mut().for_each(|v| *v -= mean);
+    cosine_taper(&mut x, (p.taper_s * fs_in).round() as usize);
+    let pad = (p.pad_s * fs_in).round() as usize;
+    let want = x.len() + 2 * pad;
+    let m = next_fast_len(want.div_ceil(den as usize));
+    let n_in = m * den as usize;
+    let n_out = m * num as usize;
+    let mut xin = vec![0.0; n_in];
+    xin[pad..pad + x.len()].copy_from_slice(&x);
+    let xf = rfft(&xin);
+    let nb_out = n_out / 2 + 1;
+    let kmax = (n_in / 2).min(n_out / 2);
+    let gain = n_out as f64 / n_in as f64;
+    let mut a = vec![Complex64::new(0.0, 0.0); nb_out];
+    for k in 0..=kmax {
+        let f = k as f64 * fs_out / n_out as f64;
+        let mut g = gain;
+        if p.highpass_hz > 0.0 {
+            g *= butterworth_highpass_gain(f, p.highpass_hz, p.highpass_order).powi(2);
+        }
+        if let Some(lp) = p.lowpass_hz {
+            g *= butterworth_lowpass_gain(f, lp, p.highpass_order).powi(2);
+        }
+        // Split a Nyquist bin of the shorter spectrum evenly between ±f.
+        if k == kmax && (kmax * 2 == n_in || kmax * 2 == n_out) && n_in != n_out {
+            g *= 0.5;
+        }
+        a[k] = xf[k] * g * p.scale;
+    }
+    let mut v = vec![Complex64::new(0.0, 0.0); nb_out];
+    let mut d = vec![Complex64::new(0.0, 0.0); nb_out];
+    for k in 1..nb_out {
+        let w = std::f64::consts::TAU * k as f64 * fs_out / n_out as f64;
+        let jw = Complex64::new(0.0, w);
+        v[k] = a[k] / jw;
+        d[k] = a[k] / (jw * jw);
+    }
+    Ok(Reference {
+        name: rec.name.clone(),
+        source: rec.source.clone(),
+        description: rec.description.clone(),
+        fs_hz: fs_out,
+        scale: p.scale,
+        acceleration: irfft(&a, n_out),
+        velocity: irfft(&v, n_out),
+        displacement: irfft(&d, n_out),
+        pre_pad_s: pad as f64 / fs_in,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sine_record(f: f64, fs: f64, secs: f64) -> Record {
+        let n = (secs * fs) as usize;
+        Record {
+            name: "s".into(),
+            source: "s".into(),
+            description: String::new(),
+            dt_s: 1.0 / fs,
+            acceleration_m_per_s2: (0..n)
+                .map(|i| (std::f64::consts::TAU * f * i as f64 / fs).sin())
+                .collect(),
+        }
+    }
+
+    /// Band-limited resampling reproduces a sine at the new rate (away from the tapers).
+    #[test]
+    fn resampling_preserves_an_in_band_sine() {
+        let rec = sine_record(2.0, 50.0, 20.0);
+        let p = ConditionParams {
+            highpass_hz: 0.0,
+            taper_s: 2.0,
+            pad_s: 2.0,
+            ..Default::default()
+        };
+        let r = condition(&rec, 4096.0, &p).expect("ok");
+        assert_eq!(r.fs_hz, 4096.0);
+        let i0 = ((2.0 + 5.0) * 4096.0) as usize; // pre-pad 2 s, then 5 s into the record
+        for i in (i0..i0 + 4096).step_by(97) {
+            let t = i as f64 / 4096.0 - 2.0;
+            let exact = (std::f64::consts::TAU * 2.0 * t).sin();
+            assert!(
+                (r.acceleration[i] - exact).abs() < 1e-6,
+                "{} vs {exact}",
+                r.acceleration[i]
+            );
+        }
+    }
+
+    /// Displacement is the exact double integral: d = −a/ω² for an in-band sine.
+    #[test]
+    fn displacement_is_the_double_integral() {
+        let rec = sine_record(1.0, 100.0, 30.0);
+        let r = condition(&rec, 4096.0, &ConditionParams::default()).expect("ok");
+        let i = ((5.0 + 15.0) * 4096.0) as usize;
+        let w = std::f64::consts::TAU;
+        let hp = butterworth_highpass_gain(1.0, 0.1, 4).powi(2);
+        assert!((r.displacement[i] + r.acceleration[i] / (w * w)).abs() < 1e-4 * hp.max(0.5));
+        // Ends are quiet: no drift.
+        assert!(r.displacement[0].abs() < 1e-4 && r.displacement[r.len() - 1].abs() < 1e-4);
+    }
+
+    /// Scale ≤ 0 is refused with the file named.
+    #[test]
+    fn non_positive_scale_is_refused() {
+        let rec = sine_record(1.0, 100.0, 5.0);
+        let p = ConditionParams {
+            scale: 0.0,
+            ..Default::default()
+        };
+        assert!(condition(&rec, 4096.0, &p).is_err());
+    }
+
+    /// Rational rate ratios of PEER records are found exactly.
+    #[test]
+    fn rate_ratios_are_exact_fractions() {
+        assert_eq!(rational(4096.0 / 50.0, 100_000), (2048, 25));
+        assert_eq!(rational(4096.0 / 200.0, 100_000), (512, 25));
+    }
+}

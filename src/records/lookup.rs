@@ -1,0 +1,145 @@
+//! Finding records: aliases, the search path, and reading by file type.
+
+use super::{Record, RecordError, SyntheticParams, parse_at2, parse_two_column, synthetic_motion};
+use std::path::{Path, PathBuf};
+
+/// A named PEER record the bench knows by alias.
+#[derive(Clone, Copy, Debug)]
+pub struct Alias {
+    pub alias: &'static str,
+    pub file: &'static str,
+    pub what: &'static str,
+}
+
+/// Known aliases.
+pub const ALIASES: &[Alias] = &[
+    Alias {
+        alias: "kobe",
+        file: "RSN1106_KOBE_KJM000.AT2",
+        what: "PEER NGA-West2 RSN 1106, 1995 Kobe, station KJMA (JMA Kobe), component 000",
+    },
+    Alias {
+        alias: "kobe-090",
+        file: "RSN1106_KOBE_KJM090.AT2",
+        what: "PEER NGA-West2 RSN 1106, 1995 Kobe, station KJMA (JMA Kobe), component 090",
+    },
+    Alias {
+        alias: "loma-prieta",
+        file: "RSN753_LOMAP_CLS000.AT2",
+        what: "PEER NGA-West2 RSN 753, 1989 Loma Prieta, station Corralitos, component 000",
+    },
+    Alias {
+        alias: "loma-prieta-090",
+        file: "RSN753_LOMAP_CLS090.AT2",
+        what: "PEER NGA-West2 RSN 753, 1989 Loma Prieta, station Corralitos, component 090",
+    },
+];
+
+/// What a record argument refers to.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RecordSpec {
+    /// The embedded synthetic motion with a seed.
+    Synthetic(u64),
+    /// A file on disk.
+    File { path: PathBuf, name: String },
+}
+
+/// The record search path: `--records DIR`, `$SHAKEBENCH_RECORDS`, `records/`, `../shared/records`.
+pub fn search_path(records_dir: Option<&Path>) -> Vec<PathBuf> {
+    let mut v = Vec::new();
+    if let Some(d) = records_dir {
+        v.push(d.to_path_buf());
+    }
+    if let Some(env) = std::env::var_os("SHAKEBENCH_RECORDS") {
+        v.push(PathBuf::from(env));
+    }
+    v.push(PathBuf::from("records"));
+    v.push(PathBuf::from("../shared/records"));
+    v
+}
+
+/// Resolve a record argument (`synthetic[:SEED]`, an alias, a file name on the search
+/// path, or a path).
+pub fn resolve_record(arg: &str, records_dir: Option<&Path>) -> Result<RecordSpec, RecordError> {
+    if arg == "synthetic" {
+        return Ok(RecordSpec::Synthetic(SyntheticParams::default().seed));
+    }
+    if let Some(s) = arg.strip_prefix("synthetic:") {
+        let seed = s.parse().map_err(|_| {
+            RecordError::NotFound(format!("`{arg}`: synthetic seed must be a whole number"))
+        })?;
+        return Ok(RecordSpec::Synthetic(seed));
+    }
+    let alias = ALIASES.iter().find(|a| a.alias.eq_ignore_ascii_case(arg));
+    let file_name = alias.map_or(arg, |a| a.file);
+    let direct = Path::new(arg);
+    if alias.is_none() && direct.is_file() {
+        return Ok(RecordSpec::File {
+            path: direct.to_path_buf(),
+            name: direct
+                .file_stem()
+                .map_or(arg.to_string(), |s| s.to_string_lossy().into_owned()),
+        });
+    }
+    let dirs = search_path(records_dir);
+    for d in &dirs {
+        let p = d.join(file_name);
+        if p.is_file() {
+            return Ok(RecordSpec::File {
+                path: p,
+                name: alias.map_or_else(|| arg.to_string(), |a| a.alias.to_string()),
+            });
+        }
+    }
+    let looked = dirs
+        .iter()
+        .map(|d| d.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ");
+    Err(RecordError::NotFound(match alias {
+        Some(a) => format!(
+            "record `{}` not found: it is {} ({}). Looked in: {looked}. Download it from the PEER \
+             NGA-West2 ground-motion database and put {} in one of those folders, or pass --records DIR.",
+            a.alias, a.file, a.what, a.file
+        ),
+        None => format!(
+            "record `{arg}` not found (not a file, not an alias; aliases: {}, synthetic). Looked in: {looked}.",
+            ALIASES
+                .iter()
+                .map(|a| a.alias)
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }))
+}
+
+/// Read a resolved record.
+pub fn load_record(spec: &RecordSpec) -> Result<Record, RecordError> {
+    match spec {
+        RecordSpec::Synthetic(seed) => Ok(synthetic_motion(&SyntheticParams {
+            seed: *seed,
+            ..Default::default()
+        })),
+        RecordSpec::File { path, name } => {
+            let file = path.display().to_string();
+            let bytes = std::fs::read(path).map_err(|source| RecordError::Io {
+                file: file.clone(),
+                source,
+            })?;
+            let text = String::from_utf8(bytes).map_err(|e| RecordError::Format {
+                file: file.clone(),
+                line: 1,
+                message: format!("not UTF-8 text ({e})"),
+            })?;
+            let is_at2 = path
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("at2"))
+                || text.lines().next().is_some_and(|l| l.contains("PEER"));
+            if is_at2 {
+                parse_at2(&text, &file, name)
+            } else {
+                parse_two_column(&text, &file, name)
+            }
+        }
+    }
+}

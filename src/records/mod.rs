@@ -1,0 +1,35 @@
+//! Ground-motion records: readers (PEER AT2, two-column text), the record search path,
+//! lab conditioning (band-limited resampling to the control rate, zero-phase high-pass,
+//! taper, padding, scale) and an embedded synthetic motion.
+
+mod at2;
+mod condition;
+mod error;
+mod lookup;
+mod synthetic;
+mod twocol;
+
+pub use at2::parse_at2;
+pub use condition::{ConditionParams, Reference, condition};
+pub use error::RecordError;
+pub use lookup::{ALIASES, Alias, RecordSpec, load_record, resolve_record};
+pub use synthetic::{SyntheticParams, synthetic_motion};
+pub use twocol::parse_two_column;
+
+/// A raw ground-motion record: uniformly sampled acceleration.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Record {
+    /// Short name (alias, file stem or `synthetic`).
+    pub name: String,
+    /// Where it came from (path or `embedded`).
+    pub source: String,
+    /// Header description (event, station, component).
+    pub description: String,
+    /// Sample interval, s.
+    pub dt_s: f64,
+    /// Acceleration, m/s².
+    pub acceleration_m_per_s2: Vec<f64>,
+}
+
+/// Standard gravity, m/s² (PEER records are in g).
+pub const G: f64 = 9.80665;

@@ -1,0 +1,9 @@
+//! The scheduler: a bevy_ecs `World` + `Schedule` stepping reference → sense → control →
+//! hydraulics → physics → record once per control tick, with integer ticks. This is the
+//! only module that knows bevy_ecs.
+
+mod data;
+mod schedule;
+
+pub use data::RunData;
+pub use schedule::{RunInputs, SimError, run};

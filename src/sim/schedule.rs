@@ -1,0 +1,294 @@
+//! World, resources, systems and the per-tick schedule.
+
+use super::data::RunData;
+use crate::control::{ControlInput, ControlOutput, Controller, ReferenceSample, Sensed};
+use crate::plant::{Measurement, TrueState, Twin};
+use bevy_ecs::prelude::*;
+use bevy_ecs::schedule::{LogLevel, ScheduleBuildSettings, SingleThreadedExecutor};
+use thiserror::Error;
+
+/// Errors of a simulation run.
+#[derive(Debug, Error)]
+pub enum SimError {
+    #[error("schedule build failed: {0}")]
+    Schedule(String),
+    #[error("the simulation diverged at tick {tick} (t = {time_s:.4} s): {what} is not finite")]
+    Diverged {
+        tick: u64,
+        time_s: f64,
+        what: &'static str,
+    },
+    #[error("reference has {reference} samples but the run asks for {ticks} ticks")]
+    ShortReference { reference: usize, ticks: u64 },
+}
+
+/// The ordered stages of one control tick.
+#[derive(SystemSet, Debug, Clone, PartialEq, Eq, Hash)]
+enum Stage {
+    Reference,
+    Sense,
+    Control,
+    Hydraulics,
+    Physics,
+    Record,
+}
+
+#[derive(Resource)]
+struct Clock {
+    tick: u64,
+    fs_hz: f64,
+}
+
+#[derive(Resource)]
+struct ReferenceStream {
+    acceleration: Vec<f64>,
+    velocity: Vec<f64>,
+    displacement: Vec<f64>,
+}
+
+#[derive(Resource, Default)]
+struct CurrentReference(ReferenceSample);
+
+#[derive(Resource)]
+struct Plant(Twin);
+
+#[derive(Resource, Default)]
+struct Truth(TrueState);
+
+#[derive(Resource, Default)]
+struct Reading(Measurement);
+
+#[derive(Resource)]
+struct Ctrl(Box<dyn Controller>);
+
+#[derive(Resource, Default)]
+struct Command(ControlOutput);
+
+#[derive(Resource)]
+struct Recorder(RunData);
+
+#[derive(Resource, Default)]
+struct Fault(Option<&'static str>);
+
+fn reference_system(
+    clock: Res<Clock>,
+    stream: Res<ReferenceStream>,
+    mut cur: ResMut<CurrentReference>,
+) {
+    let k = clock.tick as usize;
+    let at = |v: &Vec<f64>| v.get(k).copied().unwrap_or(0.0);
+    cur.0 = ReferenceSample {
+        acceleration: at(&stream.acceleration),
+        velocity: at(&stream.velocity),
+        displacement: at(&stream.displacement),
+    };
+}
+
+fn sense_system(
+    mut plant: ResMut<Plant>,
+    mut truth: ResMut<Truth>,
+    mut reading: ResMut<Reading>,
+    mut fault: ResMut<Fault>,
+) {
+    plant.0.truth(&mut truth.0);
+    let t = &truth.0;
+    if !t.actuator_displacement_m.is_finite() {
+        fault.0 = Some("actuator displacement");
+    } else if !t.table_acceleration_m_per_s2.is_finite() {
+        fault.0 = Some("table acceleration");
+    } else if !t.hydraulics.force_n.is_finite() {
+        fault.0 = Some("actuator force");
+    }
+    reading.0 = plant.0.sense(&truth.0);
+}
+
+fn control_system(
+    clock: Res<Clock>,
+    cur: Res<CurrentReference>,
+    reading: Res<Reading>,
+    mut ctrl: ResMut<Ctrl>,
+    mut cmd: ResMut<Command>,
+) {
+    let m = reading.0;
+    let input = ControlInput {
+        tick: clock.tick,
+        reference: cur.0,
+        sensed: Sensed {
+            actuator_displacement_m: m.actuator_displacement_m,
+            table_acceleration_m_per_s2: m.table_acceleration_m_per_s2,
+            actuator_force_n: m.actuator_force_n,
+        },
+    };
+    cmd.0 = ctrl.0.update(&input);
+}
+
+fn hydraulics_system(cmd: Res<Command>, mut plant: ResMut<Plant>) {
+    plant.0.apply_command(cmd.0.command_v);
+}
+
+fn physics_system(mut plant: ResMut<Plant>) {
+    plant.0.advance();
+}
+
+fn record_system(
+    cur: Res<CurrentReference>,
+    truth: Res<Truth>,
+    reading: Res<Reading>,
+    cmd: Res<Command>,
+    plant: Res<Plant>,
+    mut rec: ResMut<Recorder>,
+) {
+    let r = &mut rec.0;
+    let t = &truth.0;
+    let m = &reading.0;
+    let c = &cmd.0;
+    r.reference_acceleration.push(cur.0.acceleration);
+    r.reference_displacement.push(cur.0.displacement);
+    r.table_acceleration.push(m.table_acceleration_m_per_s2);
+    r.table_acceleration_true
+        .push(t.table_acceleration_m_per_s2);
+    r.table_displacement_true.push(t.table_displacement_m);
+    r.actuator_displacement.push(m.actuator_displacement_m);
+    r.actuator_displacement_true.push(t.actuator_displacement_m);
+    r.actuator_displacement_estimate
+        .push(c.displacement_estimate_m);
+    r.actuator_displacement_reference
+        .push(c.displacement_reference_m);
+    r.actuator_force.push(m.actuator_force_n);
+    r.actuator_force_true.push(t.hydraulics.force_n);
+    r.chamber_pressure_1.push(t.hydraulics.p1_pa);
+    r.chamber_pressure_2.push(t.hydraulics.p2_pa);
+    r.valve_command.push(c.command_v);
+    r.valve_held.push(plant.0.held_command());
+    r.command_feedforward.push(c.feedforward_v);
+    r.command_feedback.push(c.feedback_v);
+    r.base_displacement.push(t.base_displacement_m);
+    for (i, v) in t.floor_acceleration_m_per_s2.iter().enumerate() {
+        r.floor_acceleration[i].push(*v);
+        r.story_drift[i].push(t.story_drift_m[i]);
+        r.floor_displacement[i].push(t.floor_displacement_m[i]);
+    }
+}
+
+fn advance_clock(mut clock: ResMut<Clock>) {
+    clock.tick += 1;
+}
+
+/// Inputs of a run.
+pub struct RunInputs {
+    pub twin: Twin,
+    pub controller: Box<dyn Controller>,
+    pub fs_hz: f64,
+    pub reference_acceleration: Vec<f64>,
+    pub reference_velocity: Vec<f64>,
+    pub reference_displacement: Vec<f64>,
+    pub ticks: u64,
+}
+
+fn build_schedule() -> Schedule {
+    let mut s = Schedule::default();
+    s.set_executor(SingleThreadedExecutor::new());
+    s.set_build_settings(ScheduleBuildSettings {
+        ambiguity_detection: LogLevel::Error,
+        ..Default::default()
+    });
+    s.configure_sets(
+        (
+            Stage::Reference,
+            Stage::Sense,
+            Stage::Control,
+            Stage::Hydraulics,
+            Stage::Physics,
+            Stage::Record,
+        )
+            .chain(),
+    );
+    s.add_systems((
+        reference_system.in_set(Stage::Reference),
+        sense_system.in_set(Stage::Sense),
+        control_system.in_set(Stage::Control),
+        hydraulics_system.in_set(Stage::Hydraulics),
+        physics_system.in_set(Stage::Physics),
+        (record_system, advance_clock).chain().in_set(Stage::Record),
+    ));
+    s
+}
+
+/// Run the twin under the controller for `ticks` control ticks; returns the recorded data
+/// and the controller (for its design/state).
+pub fn run(
+    inputs: RunInputs,
+    mut progress: impl FnMut(u64, u64),
+) -> Result<(RunData, Box<dyn Controller>), SimError> {
+    if (inputs.reference_acceleration.len() as u64) < inputs.ticks {
+        return Err(SimError::ShortReference {
+            reference: inputs.reference_acceleration.len(),
+            ticks: inputs.ticks,
+        });
+    }
+    let floors = inputs.twin.stories();
+    let mut world = World::new();
+    world.insert_resource(Clock {
+        tick: 0,
+        fs_hz: inputs.fs_hz,
+    });
+    world.insert_resource(ReferenceStream {
+        acceleration: inputs.reference_acceleration,
+        velocity: inputs.reference_velocity,
+        displacement: inputs.reference_displacement,
+    });
+    world.insert_resource(CurrentReference::default());
+    world.insert_resource(Plant(inputs.twin));
+    world.insert_resource(Truth::default());
+    world.insert_resource(Reading::default());
+    world.insert_resource(Ctrl(inputs.controller));
+    world.insert_resource(Command::default());
+    world.insert_resource(Recorder(RunData::with_capacity(
+        inputs.ticks as usize,
+        floors,
+        inputs.fs_hz,
+    )));
+    world.insert_resource(Fault::default());
+    let mut schedule = build_schedule();
+    schedule
+        .initialize(&mut world)
+        .map_err(|e| SimError::Schedule(format!("{e:?}")))?;
+    let report_every = (inputs.fs_hz as u64).max(1);
+    for k in 0..inputs.ticks {
+        schedule.run(&mut world);
+        if let Some(what) = world.resource::<Fault>().0 {
+            let fs = world.resource::<Clock>().fs_hz;
+            return Err(SimError::Diverged {
+                tick: k,
+                time_s: k as f64 / fs,
+                what,
+            });
+        }
+        if k % report_every == 0 {
+            progress(k, inputs.ticks);
+        }
+    }
+    progress(inputs.ticks, inputs.ticks);
+    let data = world
+        .remove_resource::<Recorder>()
+        .map(|r| r.0)
+        .unwrap_or_default();
+    let ctrl = world
+        .remove_resource::<Ctrl>()
+        .map(|c| c.0)
+        .ok_or_else(|| SimError::Schedule("controller resource vanished".into()))?;
+    Ok((data, ctrl))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The schedule builds with ambiguity detection on: every stage is ordered.
+    #[test]
+    fn schedule_has_no_ambiguities() {
+        let mut world = World::new();
+        let mut s = build_schedule();
+        assert!(s.initialize(&mut world).is_ok());
+    }
+}

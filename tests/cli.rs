@@ -1,0 +1,306 @@
+//! The `bench` binary end to end: outputs, files, exit codes, determinism.
+
+use std::process::Command;
+
+fn bench() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_bench"))
+}
+
+fn read_vec(f: &hdf5::File, path: &str) -> Vec<f64> {
+    f.dataset(path)
+        .and_then(|d| d.read_raw())
+        .unwrap_or_else(|e| panic!("{path}: {e}"))
+}
+
+fn units(f: &hdf5::File, path: &str) -> String {
+    let d = f.dataset(path).expect("dataset");
+    let a: hdf5::types::VarLenUnicode = d
+        .attr("units")
+        .and_then(|a| a.read_scalar())
+        .expect("units");
+    a.as_str().to_string()
+}
+
+/// `bench run` on the embedded motion prints one JSON object and writes a run file with
+/// every documented dataset, each with units. Guards the run file schema.
+#[test]
+fn run_writes_documented_schema_and_json() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("r.h5");
+    let o = bench()
+        .args([
+            "run",
+            "--specimen",
+            "3story",
+            "--duration",
+            "4",
+            "--pad",
+            "1",
+            "--json",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    for k in [
+        "record",
+        "controller",
+        "specimen",
+        "scale",
+        "seed",
+        "out",
+        "metrics",
+    ] {
+        assert!(v.get(k).is_some(), "missing {k}");
+    }
+    assert!(v["metrics"]["j2_nrmse_pct"].as_f64().is_some());
+    let f = hdf5::File::open(&out).expect("h5");
+    let n = read_vec(&f, "/time_s").len();
+    assert_eq!(n, 6 * 4096);
+    for (p, u) in [
+        ("/time_s", "s"),
+        ("/reference/acceleration", "m/s^2"),
+        ("/reference/displacement", "m"),
+        ("/table/acceleration", "m/s^2"),
+        ("/table/acceleration_true", "m/s^2"),
+        ("/actuator/displacement", "m"),
+        ("/actuator/displacement_true", "m"),
+        ("/actuator/force", "N"),
+        ("/valve/command", "V"),
+        ("/base/displacement", "m"),
+    ] {
+        assert_eq!(read_vec(&f, p).len(), n, "{p}");
+        assert_eq!(units(&f, p), u, "{p}");
+    }
+    let fa = f.dataset("/specimen/floor_acceleration").expect("floors");
+    assert_eq!(fa.shape(), vec![3, n]);
+    assert_eq!(units(&f, "/specimen/drift"), "m");
+    let status: hdf5::types::VarLenUnicode = f
+        .attr("status")
+        .and_then(|a| a.read_scalar())
+        .expect("status");
+    assert_eq!(status.as_str(), "completed");
+    let j2: f64 = f
+        .group("metrics")
+        .and_then(|g| g.attr("j2_nrmse_pct"))
+        .and_then(|a| a.read_scalar())
+        .expect("metric");
+    assert!((j2 - v["metrics"]["j2_nrmse_pct"].as_f64().unwrap_or(f64::NAN)).abs() < 1e-9);
+}
+
+/// Same seed → bit-identical datasets; another seed → different sensor noise.
+#[test]
+fn same_seed_gives_bit_identical_datasets() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let run = |seed: &str, name: &str| {
+        let out = dir.path().join(name);
+        let s = bench()
+            .args([
+                "run",
+                "--specimen",
+                "1story",
+                "--duration",
+                "3",
+                "--pad",
+                "1",
+                "--seed",
+                seed,
+                "--out",
+            ])
+            .arg(&out)
+            .output()
+            .expect("runs");
+        assert!(s.status.success());
+        hdf5::File::open(&out).expect("h5")
+    };
+    let (a, b, c) = (run("5", "a.h5"), run("5", "b.h5"), run("6", "c.h5"));
+    for p in [
+        "/table/acceleration",
+        "/actuator/displacement",
+        "/valve/command",
+        "/specimen/floor_acceleration",
+    ] {
+        let (x, y) = (read_vec(&a, p), read_vec(&b, p));
+        assert!(
+            x.iter().zip(&y).all(|(u, v)| u.to_bits() == v.to_bits()),
+            "{p} differs"
+        );
+    }
+    assert_ne!(
+        read_vec(&a, "/actuator/displacement"),
+        read_vec(&c, "/actuator/displacement")
+    );
+}
+
+/// `bench identify` writes complex FRFs (h5py's {r, i} compound) and coherences.
+#[test]
+fn identify_writes_complex_frfs() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("id.h5");
+    let o = bench()
+        .args([
+            "identify",
+            "--plant",
+            "linear",
+            "--band-hz",
+            "0.5:100",
+            "--duration",
+            "10",
+            "--period",
+            "2",
+            "--json",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let f = hdf5::File::open(&out).expect("h5");
+    let fr = read_vec(&f, "/identification/frequency_hz");
+    let h: Vec<num_complex::Complex64> = f
+        .dataset("/identification/valve_to_displacement")
+        .and_then(|d| d.read_raw())
+        .expect("complex");
+    assert_eq!(h.len(), fr.len());
+    let coh = read_vec(&f, "/identification/coherence_displacement");
+    // Noise-free linear plant: coherence 1 once the centring loop's slow transient is gone.
+    let above: Vec<f64> = fr
+        .iter()
+        .zip(&coh)
+        .filter(|(f, _)| **f >= 2.0)
+        .map(|(_, c)| *c)
+        .collect();
+    assert!(
+        above.iter().all(|c| *c > 0.99),
+        "min coherence {:?}",
+        above.iter().cloned().fold(1.0, f64::min)
+    );
+    // Low-frequency integrator: |x/u| ≈ k_v/(A·ω).
+    let i = fr.iter().position(|&x| x >= 2.0).expect("2 Hz line");
+    let ideal = 1.088e-4 / (1.31e-3 * std::f64::consts::TAU * fr[i]);
+    assert!(
+        (h[i].norm() / ideal - 1.0).abs() < 0.1,
+        "{} vs {ideal}",
+        h[i].norm()
+    );
+}
+
+/// `scene show --json` carries the paper's linear-model parameters under the documented keys.
+#[test]
+fn scene_show_json_has_linear_model_keys() {
+    let o = bench()
+        .args(["scene", "show", "--specimen", "3story", "--json"])
+        .output()
+        .expect("runs");
+    assert!(o.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    for k in [
+        "table_mass_kg",
+        "base_mass_kg",
+        "base_stiffness_n_per_m",
+        "base_damping_ns_per_m",
+        "piston_area_m2",
+        "valve_gain_m3_per_s_per_v",
+        "valve_time_constant_s",
+        "leakage_m3_per_s_per_n",
+        "bulk_modulus_pa",
+        "chamber_volume_m3",
+        "control_rate_hz",
+    ] {
+        assert!(v[k].as_f64().is_some(), "missing {k}");
+    }
+    assert_eq!(v["story_mass_kg"].as_array().map(|a| a.len()), Some(3));
+    let o = bench()
+        .args(["scene", "show", "--json", "--set", "table_mass_kg=700"])
+        .output()
+        .expect("runs");
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert_eq!(v["table_mass_kg"].as_f64(), Some(700.0));
+    assert_eq!(v["story_mass_kg"].as_array().map(|a| a.len()), Some(0));
+}
+
+/// Bad input exits with code 2, names what is wrong, and leaves no run file.
+#[test]
+fn bad_input_exits_2_with_a_clear_message_and_no_file() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("x.h5");
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            vec!["--set".into(), "table_mas_kg=1".into()],
+            "table_mas_kg",
+        ),
+        (
+            vec!["--set".into(), "base_mass_kg=-3".into()],
+            "base_mass_kg",
+        ),
+        (vec!["--scale".into(), "0".into()], "--scale"),
+        (vec!["--specimen".into(), "7story".into()], "7story"),
+        (vec!["no-such-record".into()], "no-such-record"),
+    ];
+    for (args, needle) in cases {
+        let o = bench()
+            .arg("run")
+            .args(&args)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!out.exists());
+    }
+    // A scene file with an unknown key: the error names file and line.
+    let bad = dir.path().join("bad.toml");
+    let text = std::fs::read_to_string("scenes/jhu.toml")
+        .expect("scene")
+        .replace("stroke_m = 0.076", "stroke_m = 0.076\nstrok_mm = 76");
+    std::fs::write(&bad, text).expect("write");
+    let o = bench()
+        .args(["scene", "show"])
+        .arg(&bad)
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("strok_mm") && err.contains("bad.toml") && err.contains("line"),
+        "{err}"
+    );
+}
+
+/// `bench run kobe` finds the shared PEER record and runs it with the 3-story specimen.
+#[test]
+fn kobe_runs_from_shared_records() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("k.h5");
+    let o = bench()
+        .args([
+            "run",
+            "kobe",
+            "--specimen",
+            "3story",
+            "--scale",
+            "0.3",
+            "--start",
+            "5",
+            "--duration",
+            "6",
+            "--pad",
+            "1",
+            "--json",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    assert_eq!(v["record"], "kobe");
+    let pk = v["peaks"]["reference_acceleration_m_per_s2"]
+        .as_f64()
+        .unwrap_or(0.0);
+    assert!(pk > 0.15 * 9.8, "Kobe strong motion window reached: {pk}");
+}
