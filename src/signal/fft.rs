@@ -9,7 +9,7 @@ pub fn next_fast_len(n: usize) -> usize {
     loop {
         let mut k = m;
         for p in [2, 3, 5] {
-            while k % p == 0 {
+            while k.is_multiple_of(p) {
                 k /= p;
             }
         }
@@ -42,7 +42,7 @@ pub fn irfft(spec: &[Complex64], n: usize) -> Vec<f64> {
     input.resize(n / 2 + 1, Complex64::new(0.0, 0.0));
     // A real signal has real DC and (even n) Nyquist bins.
     input[0].im = 0.0;
-    if n % 2 == 0 {
+    if n.is_multiple_of(2) {
         input[n / 2].im = 0.0;
     }
     let mut out = ifft.make_output_vec();

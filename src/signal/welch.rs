@@ -113,7 +113,7 @@ pub fn cross_spectra(
     }
     // One-sided density scaling: 2/(fs·Σw²) except DC and Nyquist.
     let scale = |k: usize| {
-        let one_sided = if k == 0 || (seg_len % 2 == 0 && k == nb - 1) {
+        let one_sided = if k == 0 || (seg_len.is_multiple_of(2) && k == nb - 1) {
             1.0
         } else {
             2.0

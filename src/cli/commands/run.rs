@@ -52,12 +52,12 @@ impl RunConfig {
                 BadInput(format!("--scale {}: must be a finite number > 0", a.scale)).into(),
             );
         }
-        if let Some(d) = a.duration {
-            if !(d.is_finite() && d > 0.0) {
-                return Err(BadInput(format!("--duration {d}: must be > 0 s")).into());
-            }
+        if let Some(d) = a.duration
+            && !(d.is_finite() && d > 0.0)
+        {
+            return Err(BadInput(format!("--duration {d}: must be > 0 s")).into());
         }
-        if !(a.pad.is_finite() && a.pad >= 0.0) || !(a.start.is_finite() && a.start >= 0.0) {
+        if !(a.pad.is_finite() && a.pad >= 0.0 && a.start.is_finite() && a.start >= 0.0) {
             return Err(BadInput("--pad and --start must be ≥ 0 s".into()).into());
         }
         let record = resolve_record(&a.record, a.records.as_deref())?;

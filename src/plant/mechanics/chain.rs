@@ -98,10 +98,10 @@ impl Chain {
             let mut joint = PrismaticJointBuilder::new(Vector::X)
                 .local_anchor1(Vector::new(0.0, y - parent_y, 0.0))
                 .local_anchor2(Vector::ZERO);
-            if i == 1 {
-                if let Some(s) = p.table_stroke_m {
-                    joint = joint.limits([-s, s]);
-                }
+            if i == 1
+                && let Some(s) = p.table_stroke_m
+            {
+                joint = joint.limits([-s, s]);
             }
             world.insert_multibody_joint(parent, h, joint)?;
             bodies.push(h);
@@ -143,8 +143,8 @@ impl Chain {
     /// reports the velocity of the step before (measured), which would make the hydraulics
     /// see a velocity one step late and pump energy into the oil column.
     pub fn velocities(&self, out: &mut [f64]) {
-        for i in 0..self.x_now.len() {
-            out[i] = (self.x_now[i] - self.x_before[i]) / self.dt;
+        for ((o, now), before) in out.iter_mut().zip(&self.x_now).zip(&self.x_before) {
+            *o = (now - before) / self.dt;
         }
     }
 
