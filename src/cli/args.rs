@@ -36,6 +36,10 @@ pub enum PlantArg {
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
 pub enum ControllerArg {
+    /// Acceleration trajectory tracking control (the paper's method).
+    Attc,
+    /// Displacement feedback with command shaping (conventional baseline).
+    Dfcs,
     /// Plain displacement PID on the doubly integrated reference.
     Pid,
 }
@@ -111,6 +115,9 @@ pub struct RunArgs {
     /// PID derivative gain, V·s/m.
     #[arg(long)]
     pub kd: Option<f64>,
+    /// Reuse an identification file (`bench identify --out FILE`) instead of identifying first.
+    #[arg(long)]
+    pub ident: Option<PathBuf>,
     /// Output HDF5 run file (default runs/RECORD_CONTROLLER_SPECIMEN.h5).
     #[arg(long)]
     pub out: Option<PathBuf>,

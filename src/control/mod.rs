@@ -3,8 +3,16 @@
 //! see what a real table controller sees — the reference and the transducer readings —
 //! and are designed from identification results, never from the scene's true parameters.
 
+mod attc;
+mod dfcs;
+mod kalman;
+mod lti;
 mod pid;
 mod traits;
 
+pub use attc::{Attc, AttcParams, AttcSettings, DesignError};
+pub use dfcs::{Dfcs, DfcsParams, DfcsSettings};
+pub use kalman::{KalmanParams, KalmanState, KalmanSummary};
+pub use lti::{DiscreteSs, filter_offline, zoh_discretise};
 pub use pid::{Pid, PidParams};
 pub use traits::{ControlInput, ControlOutput, Controller, ReferenceSample, Sensed};

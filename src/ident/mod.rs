@@ -4,9 +4,13 @@
 //! coherence). Pure: the run itself is orchestrated by the CLI through `sim`.
 
 mod excitation;
+mod fit;
 mod frf;
 mod loop_ctrl;
+mod model;
 
 pub use excitation::{ExcitationParams, periodic_random};
+pub use fit::{FitOptions, fit_rational, fit_rational_auto, model_at};
 pub use frf::{Frf, estimate_frf};
 pub use loop_ctrl::{ExcitationLoop, ExcitationLoopParams};
+pub use model::{RationalModel, poly_from_roots, polyval, roots};

@@ -257,3 +257,49 @@ mod tests {
         );
     }
 }
+
+/// Read a float vector dataset.
+pub fn read_vector(path: &Path, dataset: &str) -> Result<Vec<f64>, H5Error> {
+    let name = path.display().to_string();
+    let f = hdf5::File::open(path).map_err(|source| H5Error::Hdf5 {
+        file: name.clone(),
+        source,
+    })?;
+    f.dataset(dataset)
+        .and_then(|d| d.read_raw())
+        .map_err(|source| H5Error::Hdf5 {
+            file: format!("{name}:{dataset}"),
+            source,
+        })
+}
+
+/// Read a complex vector dataset (h5py compound {r, i}).
+pub fn read_complex(path: &Path, dataset: &str) -> Result<Vec<Complex64>, H5Error> {
+    let name = path.display().to_string();
+    let f = hdf5::File::open(path).map_err(|source| H5Error::Hdf5 {
+        file: name.clone(),
+        source,
+    })?;
+    f.dataset(dataset)
+        .and_then(|d| d.read_raw())
+        .map_err(|source| H5Error::Hdf5 {
+            file: format!("{name}:{dataset}"),
+            source,
+        })
+}
+
+/// Read a float attribute of a group.
+pub fn read_attr_f64(path: &Path, group: &str, key: &str) -> Result<f64, H5Error> {
+    let name = path.display().to_string();
+    let f = hdf5::File::open(path).map_err(|source| H5Error::Hdf5 {
+        file: name.clone(),
+        source,
+    })?;
+    f.group(group)
+        .and_then(|g| g.attr(key))
+        .and_then(|a| a.read_scalar())
+        .map_err(|source| H5Error::Hdf5 {
+            file: format!("{name}:{group}@{key}"),
+            source,
+        })
+}

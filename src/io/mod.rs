@@ -3,4 +3,4 @@
 
 mod h5;
 
-pub use h5::{H5Error, H5Writer};
+pub use h5::{H5Error, H5Writer, read_attr_f64, read_complex, read_vector};

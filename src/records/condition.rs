@@ -176,17 +176,45 @@ pub fn condition(rec: &Record, fs_out: f64, p: &ConditionParams) -> Result<Refer
         v[k] = a[k] / jw;
         d[k] = a[k] / (jw * jw);
     }
+    let mut acc = irfft(&a, n_out);
+    let mut vel = irfft(&v, n_out);
+    let mut dis = irfft(&d, n_out);
+    baseline_correct(&mut acc, &mut vel, &mut dis, 1.0 / fs_out);
     Ok(Reference {
         name: rec.name.clone(),
         source: rec.source.clone(),
         description: rec.description.clone(),
         fs_hz: fs_out,
         scale: p.scale,
-        acceleration: irfft(&a, n_out),
-        velocity: irfft(&v, n_out),
-        displacement: irfft(&d, n_out),
+        acceleration: acc,
+        velocity: vel,
+        displacement: dis,
         pre_pad_s: pad as f64 / fs_in,
     })
+}
+
+/// Spectral integration yields the zero-mean periodic solution, which in general starts
+/// with a small velocity and displacement offset. Subtract the cubic p(t) that matches
+/// d and v at both ends (and p'' from a, p' from v), so the table starts and ends at rest
+/// at mid stroke while a = v̇ = d̈ still holds exactly.
+fn baseline_correct(a: &mut [f64], v: &mut [f64], d: &mut [f64], dt: f64) {
+    let n = d.len();
+    if n < 2 {
+        return;
+    }
+    let t_end = (n - 1) as f64 * dt;
+    let (d0, v0, d1, v1) = (d[0], v[0], d[n - 1], v[n - 1]);
+    // Hermite cubic p(t) = c0 + c1 t + c2 t² + c3 t³.
+    let c0 = d0;
+    let c1 = v0;
+    let c2 = (3.0 * (d1 - d0) / t_end - 2.0 * v0 - v1) / t_end;
+    let c3 = (2.0 * (d0 - d1) / t_end + v0 + v1) / (t_end * t_end);
+    for i in 0..n {
+        let t = i as f64 * dt;
+        d[i] -= c0 + t * (c1 + t * (c2 + t * c3));
+        v[i] -= c1 + t * (2.0 * c2 + 3.0 * c3 * t);
+        a[i] -= 2.0 * c2 + 6.0 * c3 * t;
+    }
 }
 
 #[cfg(test)]
@@ -239,8 +267,10 @@ mod tests {
         let w = std::f64::consts::TAU;
         let hp = butterworth_highpass_gain(1.0, 0.1, 4).powi(2);
         assert!((r.displacement[i] + r.acceleration[i] / (w * w)).abs() < 1e-4 * hp.max(0.5));
-        // Ends are quiet: no drift.
-        assert!(r.displacement[0].abs() < 1e-4 && r.displacement[r.len() - 1].abs() < 1e-4);
+        // The table starts and ends at rest at mid stroke.
+        let n = r.len();
+        assert!(r.displacement[0].abs() < 1e-12 && r.displacement[n - 1].abs() < 1e-12);
+        assert!(r.velocity[0].abs() < 1e-12 && r.velocity[n - 1].abs() < 1e-12);
     }
 
     /// Scale ≤ 0 is refused with the file named.

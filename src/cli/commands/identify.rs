@@ -163,8 +163,13 @@ pub fn write_identification(
     path: &Path,
     p: &SceneParams,
     id: &Identification,
+    lvdt_noise_m: f64,
+    models: &(crate::ident::RationalModel, crate::ident::RationalModel),
 ) -> anyhow::Result<()> {
     let w = H5Writer::create(path)?;
+    super::design::write_model(&w, "/identification/model/acceleration", &models.0)?;
+    super::design::write_model(&w, "/identification/model/displacement", &models.1)?;
+    w.attr_f64("/identification", "lvdt_noise_m", lvdt_noise_m)?;
     w.attr_str("/", "command", "identify")?;
     w.attr_str("/", "scene", &p.scene)?;
     w.attr_str("/", "specimen", &p.specimen)?;
@@ -233,7 +238,9 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
     };
     let t0 = std::time::Instant::now();
     let id = identify(&p, fidelity, &o)?;
-    write_identification(&a.out, &p, &id)?;
+    let lvdt = super::design::measure_lvdt_noise(&p, fidelity, a.seed.wrapping_add(2000))?;
+    let models = super::design::fit_models(&id.frf)?;
+    write_identification(&a.out, &p, &id, lvdt, &models)?;
     let wall = t0.elapsed().as_secs_f64();
     let f = &id.frf;
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
@@ -248,6 +255,8 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
             "mean_coherence_displacement": mean(&f.coherence_displacement),
             "mean_coherence_acceleration": mean(&f.coherence_acceleration),
             "wall_time_s": wall,
+            "lvdt_noise_m": lvdt,
+            "model": { "acceleration": models.0, "displacement": models.1 },
         });
         println!("{v}");
     } else {
@@ -267,6 +276,18 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
             mean(&f.coherence_displacement),
             mean(&f.coherence_acceleration)
         );
+        for (name, m) in [
+            ("valve→acceleration", &models.0),
+            ("valve→displacement", &models.1),
+        ] {
+            let (nb, na) = m.orders();
+            println!(
+                "fit {name}: orders {nb}/{na}, delay {:.2} ms, relative error {:.3}",
+                1e3 * m.delay_s,
+                m.fit_error
+            );
+        }
+        println!("LVDT noise at rest: {:.1} µm", 1e6 * lvdt);
         println!("wrote {} ({wall:.1} s)", a.out.display());
     }
     Ok(())

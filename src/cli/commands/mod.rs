@@ -1,5 +1,6 @@
 //! Command drivers.
 
+pub mod design;
 pub mod identify;
 pub mod run;
 pub mod scene;

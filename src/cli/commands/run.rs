@@ -1,9 +1,12 @@
 //! `bench run`: condition a record, build the twin and controller, run, store, report.
 
+use super::design::{DesignInputs, prepare, write_design_inputs};
 use super::resolve_scene;
 use crate::cli::args::{ControllerArg, PlantArg, RunArgs};
 use crate::cli::exit::BadInput;
-use crate::control::{Controller, Pid, PidParams};
+use crate::control::{
+    Attc, AttcParams, AttcSettings, Controller, Dfcs, DfcsParams, DfcsSettings, Pid, PidParams,
+};
 use crate::io::H5Writer;
 use crate::plant::{Fidelity, Twin, TwinInit};
 use crate::records::{
@@ -18,14 +21,23 @@ use std::path::{Path, PathBuf};
 /// Controller choice with its settings.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ControllerChoice {
+    Attc(AttcSettings),
+    Dfcs(DfcsSettings),
     Pid(PidParams),
 }
 
 impl ControllerChoice {
     pub fn name(&self) -> &'static str {
         match self {
+            ControllerChoice::Attc(_) => "attc",
+            ControllerChoice::Dfcs(_) => "dfcs",
             ControllerChoice::Pid(_) => "pid",
         }
+    }
+
+    /// Whether the controller is designed from an identification.
+    pub fn needs_identification(&self) -> bool {
+        !matches!(self, ControllerChoice::Pid(_))
     }
 }
 
@@ -41,6 +53,7 @@ pub struct RunConfig {
     pub controller: ControllerChoice,
     pub seed: u64,
     pub out: PathBuf,
+    pub ident: Option<PathBuf>,
 }
 
 impl RunConfig {
@@ -73,6 +86,8 @@ impl RunConfig {
             PlantArg::Nonlinear => Fidelity::Nonlinear,
         };
         let controller = match a.controller {
+            ControllerArg::Attc => ControllerChoice::Attc(AttcSettings::default()),
+            ControllerArg::Dfcs => ControllerChoice::Dfcs(DfcsSettings::default()),
             ControllerArg::Pid => {
                 let d = PidParams::default();
                 let pid = PidParams {
@@ -119,6 +134,7 @@ impl RunConfig {
             controller,
             seed: a.seed,
             out,
+            ident: a.ident.clone(),
         })
     }
 }
@@ -153,24 +169,68 @@ pub struct RunOutcome {
     pub metrics: RunMetrics,
     pub peaks: RunPeaks,
     pub design: serde_json::Value,
+    pub design_inputs: Option<DesignInputs>,
     pub wall_time_s: f64,
+    pub design_time_s: f64,
 }
 
 fn peak(v: &[f64]) -> f64 {
     v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
 }
 
-/// Build the controller for a reference.
-pub fn build_controller(c: &ControllerChoice) -> Box<dyn Controller> {
-    match c {
+/// Build the controller for a reference (designed from `d` where it needs a design).
+pub fn build_controller(
+    c: &ControllerChoice,
+    d: Option<&DesignInputs>,
+    reference: &Reference,
+) -> anyhow::Result<Box<dyn Controller>> {
+    let need =
+        || d.ok_or_else(|| anyhow::anyhow!("controller {} needs an identification", c.name()));
+    Ok(match c {
         ControllerChoice::Pid(p) => Box::new(Pid::new(p.clone())),
-    }
+        ControllerChoice::Attc(s) => {
+            let d = need()?;
+            let p = AttcParams::design(
+                &d.h_au,
+                &d.h_xu,
+                d.lvdt_noise_m,
+                &reference.velocity,
+                &reference.displacement,
+                reference.fs_hz,
+                s,
+            )?;
+            Box::new(Attc::new(p))
+        }
+        ControllerChoice::Dfcs(s) => {
+            let d = need()?;
+            let p = DfcsParams::design(&d.h_xu, &reference.displacement, reference.fs_hz, s)
+                .ok_or_else(|| {
+                    anyhow::anyhow!(
+                        "DFCS design failed: the fitted open loop has no phase crossover"
+                    )
+                })?;
+            Box::new(Dfcs::new(p))
+        }
+    })
 }
 
 /// Condition, run and measure (no file written).
 pub fn execute(cfg: &RunConfig) -> anyhow::Result<RunOutcome> {
     let rec = load_record(&cfg.record)?;
     let reference = condition(&rec, cfg.scene.control_rate_hz, &cfg.condition)?;
+    let td = std::time::Instant::now();
+    let design_inputs = if cfg.controller.needs_identification() {
+        Some(prepare(
+            &cfg.scene,
+            cfg.fidelity,
+            cfg.seed,
+            cfg.ident.as_deref(),
+        )?)
+    } else {
+        None
+    };
+    let controller = build_controller(&cfg.controller, design_inputs.as_ref(), &reference)?;
+    let design_time_s = td.elapsed().as_secs_f64();
     let twin = Twin::new(
         &cfg.scene,
         &TwinInit {
@@ -179,7 +239,6 @@ pub fn execute(cfg: &RunConfig) -> anyhow::Result<RunOutcome> {
             fixed_leading: 0,
         },
     )?;
-    let controller = build_controller(&cfg.controller);
     let t0 = std::time::Instant::now();
     let (data, ctrl) = run(
         RunInputs {
@@ -241,8 +300,10 @@ pub fn execute(cfg: &RunConfig) -> anyhow::Result<RunOutcome> {
         },
         peaks,
         design: ctrl.design(),
+        design_inputs,
         data,
         wall_time_s,
+        design_time_s,
     })
 }
 
@@ -321,9 +382,90 @@ pub fn write_run(path: &Path, cfg: &RunConfig, o: &RunOutcome) -> anyhow::Result
     w.attrs_json("/metrics", &serde_json::to_value(&o.metrics)?)?;
     w.attrs_json("/peaks", &serde_json::to_value(&o.peaks)?)?;
     w.attr_str("/controller", "design", &o.design.to_string())?;
+    w.attrs_json("/controller", &scalar_fields(&o.design))?;
+    if let Some(d) = &o.design_inputs {
+        write_design_inputs(&w, d)?;
+    }
     w.attr_str("/controller", "name", cfg.controller.name())?;
     w.commit()?;
     Ok(())
+}
+
+/// The numeric top-level fields of a design (for `/controller` attributes).
+fn scalar_fields(v: &serde_json::Value) -> serde_json::Value {
+    let mut out = serde_json::Map::new();
+    if let Some(m) = v.as_object() {
+        for (k, x) in m {
+            if x.is_number() || x.is_string() {
+                out.insert(k.clone(), x.clone());
+            }
+        }
+        for sub in ["pid", "settings", "kalman"] {
+            if let Some(sm) = m.get(sub).and_then(|x| x.as_object()) {
+                for (k, x) in sm {
+                    if x.is_number() {
+                        out.insert(format!("{sub}_{k}"), x.clone());
+                    }
+                }
+            }
+        }
+    }
+    serde_json::Value::Object(out)
+}
+
+/// One-paragraph design summary for the terminal.
+fn print_design(o: &RunOutcome) {
+    let Some(d) = &o.design_inputs else { return };
+    let show = |name: &str, m: &crate::ident::RationalModel| {
+        let (nb, na) = m.orders();
+        println!(
+            "  fit {name}: {nb}/{na}, delay {:.2} ms, error {:.3}; poles {}",
+            1e3 * m.delay_s,
+            m.fit_error,
+            m.poles()
+                .iter()
+                .filter(|p| p.im >= 0.0)
+                .map(|p| if p.im.abs() > 1e-9 {
+                    format!(
+                        "{:.1}Hz/ζ{:.3}",
+                        p.norm() / std::f64::consts::TAU,
+                        -p.re / p.norm()
+                    )
+                } else {
+                    format!("{:.1}Hz", p.norm() / std::f64::consts::TAU)
+                })
+                .collect::<Vec<_>>()
+                .join(" ")
+        );
+    };
+    println!(
+        "  design from {} ({:.1} s): LVDT noise {:.1} µm",
+        d.source,
+        o.design_time_s,
+        1e6 * d.lvdt_noise_m
+    );
+    show("u→a", &d.h_au);
+    show("u→x", &d.h_xu);
+    let g = &o.design;
+    match g["type"].as_str() {
+        Some("attc") => println!(
+            "  ATTC: G_ff {} Hz order {}, τ_t {:.2} ms, K_p {:.2} V/m, K_d {:.3} V·s/m, Kalman {} states",
+            g["settings"]["gff_corner_hz"],
+            g["settings"]["gff_order"],
+            1e3 * g["intentional_delay_tau_s"].as_f64().unwrap_or(0.0),
+            g["kp_v_per_m"].as_f64().unwrap_or(0.0),
+            g["kd_v_s_per_m"].as_f64().unwrap_or(0.0),
+            g["kalman"]["states"]
+        ),
+        Some("dfcs") => println!(
+            "  DFCS: PI K_p {:.1} V/m, K_i {:.1} V/(m·s) (6 dB gain margin at {:.1} Hz), shaping by 1/T(s), G_ff {} Hz",
+            g["pid"]["kp_v_per_m"].as_f64().unwrap_or(0.0),
+            g["pid"]["ki_v_per_m_s"].as_f64().unwrap_or(0.0),
+            g["phase_crossover_hz"].as_f64().unwrap_or(0.0),
+            g["settings"]["gff_corner_hz"]
+        ),
+        _ => {}
+    }
 }
 
 /// `bench run`.
@@ -354,6 +496,7 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
     }
     let m = &o.metrics.tracking;
     let g = crate::records::G;
+    print_design(&o);
     println!(
         "{} × {:.3} on {} ({} specimen, {} plant), controller {}, seed {}",
         cfg.record_name,

@@ -1,0 +1,218 @@
+//! Acceleration trajectory tracking control (seed paper §3.2), designed from fits only.
+//!
+//! * Feed-forward (eq 3.4) u_ff = G_ff · Ĥ_au⁻¹ · ã, computed offline over the whole
+//!   conditioned record by FFT: a zero-phase, non-causal realisation. Offline this is
+//!   allowed and it is the sensible pseudo-inverse: the zero of Ĥ_au at s = 0 becomes an
+//!   exact integration of the band-limited (high-passed, zero-mean) reference, any
+//!   right-half-plane zero of the fit gets its stable two-sided inverse, and the fitted
+//!   delay is cancelled by preview. G_ff is a zero-phase Butterworth low-pass (|H|² of the
+//!   stated order): it makes the inverse proper and removes content above the band.
+//! * Command shaping (eq 3.5) x̃_a = Ĥ_xu Ĥ_au⁻¹ G_ff ã with the delay-free rational fits.
+//! * Intentional delay (eq 3.6) x̂_a = G_t x̃_a, G_t = (1 − τs)/(1 + τs), τ from
+//!   identification: half the residual delay between the displacement reading and the
+//!   preview-compensated feed-forward (first-order Padé of e^{−s(τ_x − τ_a)}).
+//! * Steady-state Kalman filter on the LVDT (eq 3.7), see `kalman`.
+//! * PD feedback (eq 3.8) u_fb = K_p e + K_d ė, e = x̂_a − x̄_a, with a low crossover so the
+//!   loop only prevents drift; ė by backward difference through a first-order low-pass.
+//! * u = u_ff + u_fb (eq 3.9) at the control rate.
+
+use super::kalman::{KalmanParams, KalmanState};
+use super::lti::filter_offline;
+use super::traits::{ControlInput, ControlOutput, Controller};
+use crate::ident::RationalModel;
+use crate::signal::butterworth_lowpass_gain;
+use num_complex::Complex64;
+use serde::Serialize;
+
+/// Design settings of ATTC (the rules; the numbers come from the fits).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct AttcSettings {
+    /// G_ff corner, Hz, and order of each (zero-phase) pass.
+    pub gff_corner_hz: f64,
+    pub gff_order: u32,
+    /// Displacement-loop crossover K_p·g/(2π), Hz (g = fitted low-frequency x/u integrator gain).
+    pub feedback_crossover_hz: f64,
+    /// Zero of the PD, Hz: K_d = K_p/(2π f).
+    pub pd_zero_hz: f64,
+    /// Derivative low-pass, Hz.
+    pub derivative_filter_hz: f64,
+    /// Kalman process noise (valve command disturbance) σ, V.
+    pub kalman_process_sigma_v: f64,
+}
+
+impl Default for AttcSettings {
+    fn default() -> Self {
+        Self {
+            gff_corner_hz: 80.0,
+            gff_order: 6,
+            feedback_crossover_hz: 0.3,
+            pd_zero_hz: 2.0,
+            derivative_filter_hz: 20.0,
+            kalman_process_sigma_v: 0.05,
+        }
+    }
+}
+
+/// The designed controller's parameters.
+#[derive(Clone, Debug)]
+pub struct AttcParams {
+    pub settings: AttcSettings,
+    pub dt_s: f64,
+    pub u_ff: Vec<f64>,
+    pub x_tilde: Vec<f64>,
+    pub x_hat: Vec<f64>,
+    pub kalman: KalmanParams,
+    pub kp_v_per_m: f64,
+    pub kd_v_s_per_m: f64,
+    pub intentional_delay_tau_s: f64,
+    pub integrator_gain_m_per_s_per_v: f64,
+    pub h_au: RationalModel,
+    pub h_xu: RationalModel,
+}
+
+/// Design errors.
+#[derive(Debug, thiserror::Error)]
+pub enum DesignError {
+    #[error("the fitted {0} model cannot be realised")]
+    Unrealisable(&'static str),
+    #[error("the fitted valve→displacement model has no usable low-frequency gain")]
+    NoGain,
+}
+
+fn jw(f: f64) -> Complex64 {
+    Complex64::new(0.0, std::f64::consts::TAU * f)
+}
+
+impl AttcParams {
+    /// Design ATTC from the fits, the measured LVDT noise and the reference motion.
+    ///
+    /// The inverses are applied to the reference velocity (u_ff = G_ff·(s/Ĥ_au)·ṽ) and
+    /// displacement (x̃_a = G_ff·(s²Ĥ_xu/Ĥ_au)·d̃) rather than to ã: the same signals, but
+    /// each filter is finite at DC, so the table starts and ends at rest.
+    pub fn design(
+        h_au: &RationalModel,
+        h_xu: &RationalModel,
+        lvdt_sigma_m: f64,
+        reference_velocity: &[f64],
+        reference_displacement: &[f64],
+        fs: f64,
+        settings: &AttcSettings,
+    ) -> Result<Self, DesignError> {
+        let s = settings.clone();
+        let gff = |f: f64| butterworth_lowpass_gain(f, s.gff_corner_hz, s.gff_order).powi(2);
+        let pad = (2.0 * fs) as usize;
+        // Evaluate at a tiny frequency instead of exactly 0 (the models have poles/zeros there).
+        let at = |f: f64| jw(f.max(1e-6));
+        let u_ff = filter_offline(reference_velocity, fs, pad, |f| {
+            gff(f) * at(f) / h_au.eval(at(f))
+        });
+        let (xr, ar) = (h_xu.without_delay(), h_au.without_delay());
+        let tau_t = (h_xu.delay_s - h_au.delay_s).max(0.0) / 2.0;
+        let x_tilde = filter_offline(reference_displacement, fs, pad, |f| {
+            gff(f) * at(f) * at(f) * xr.eval(at(f)) / ar.eval(at(f))
+        });
+        let x_hat = filter_offline(&x_tilde, fs, pad, |f| {
+            let st = jw(f) * tau_t;
+            (1.0 - st) / (1.0 + st)
+        });
+        // Low-frequency integrator gain g = lim s·H_xu(s).
+        let g = (jw(1e-4) * xr.eval(jw(1e-4))).norm();
+        if !(g.is_finite() && g > 0.0) {
+            return Err(DesignError::NoGain);
+        }
+        let kp = std::f64::consts::TAU * s.feedback_crossover_hz / g;
+        let kd = kp / (std::f64::consts::TAU * s.pd_zero_hz);
+        let kalman = KalmanParams::design(h_xu, 1.0 / fs, lvdt_sigma_m, s.kalman_process_sigma_v)
+            .ok_or(DesignError::Unrealisable("valve→displacement"))?;
+        Ok(Self {
+            settings: s,
+            dt_s: 1.0 / fs,
+            u_ff,
+            x_tilde,
+            x_hat,
+            kalman,
+            kp_v_per_m: kp,
+            kd_v_s_per_m: kd,
+            intentional_delay_tau_s: tau_t,
+            integrator_gain_m_per_s_per_v: g,
+            h_au: h_au.clone(),
+            h_xu: h_xu.clone(),
+        })
+    }
+}
+
+/// ATTC: parameters + state.
+pub struct Attc {
+    pub params: AttcParams,
+    kf: KalmanState,
+    u_prev: f64,
+    e_prev: f64,
+    de: f64,
+}
+
+impl Attc {
+    pub fn new(params: AttcParams) -> Self {
+        let kf = KalmanState::new(&params.kalman);
+        Self {
+            params,
+            kf,
+            u_prev: 0.0,
+            e_prev: 0.0,
+            de: 0.0,
+        }
+    }
+}
+
+impl Controller for Attc {
+    fn name(&self) -> &str {
+        "attc"
+    }
+
+    fn update(&mut self, input: &ControlInput) -> ControlOutput {
+        let p = &self.params;
+        let k = input.tick as usize;
+        let uff = p.u_ff.get(k).copied().unwrap_or(0.0);
+        let xhat = p.x_hat.get(k).copied().unwrap_or(0.0);
+        let xbar = self
+            .kf
+            .step(&p.kalman, self.u_prev, input.sensed.actuator_displacement_m);
+        let e = xhat - xbar;
+        let tf = 1.0 / (std::f64::consts::TAU * p.settings.derivative_filter_hz);
+        let raw = (e - self.e_prev) / p.dt_s;
+        self.de += (raw - self.de) * p.dt_s / (tf + p.dt_s);
+        self.e_prev = e;
+        let ufb = p.kp_v_per_m * e + p.kd_v_s_per_m * self.de;
+        let u = uff + ufb;
+        self.u_prev = u;
+        ControlOutput {
+            command_v: u,
+            feedforward_v: uff,
+            feedback_v: ufb,
+            displacement_reference_m: xhat,
+            displacement_estimate_m: xbar,
+        }
+    }
+
+    fn reset(&mut self) {
+        self.kf = KalmanState::new(&self.params.kalman);
+        self.u_prev = 0.0;
+        self.e_prev = 0.0;
+        self.de = 0.0;
+    }
+
+    fn design(&self) -> serde_json::Value {
+        let p = &self.params;
+        serde_json::json!({
+            "type": "attc",
+            "settings": p.settings,
+            "kp_v_per_m": p.kp_v_per_m,
+            "kd_v_s_per_m": p.kd_v_s_per_m,
+            "intentional_delay_tau_s": p.intentional_delay_tau_s,
+            "integrator_gain_m_per_s_per_v": p.integrator_gain_m_per_s_per_v,
+            "kalman": p.kalman.summary(),
+            "kalman_gain": p.kalman.gain.as_slice(),
+            "h_au": p.h_au,
+            "h_xu": p.h_xu,
+        })
+    }
+}

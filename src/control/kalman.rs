@@ -1,0 +1,182 @@
+//! Steady-state Kalman filter on the actuator displacement (paper eq 3.7): model = the
+//! fitted valve → displacement transfer function (ZOH-discretised) with its identified
+//! delay as an input shift register; measurement noise = the LVDT noise measured on the
+//! twin at rest; process noise = a valve-command disturbance of stated σ.
+
+use super::lti::zoh_discretise;
+use crate::ident::RationalModel;
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+
+/// Design of the steady-state filter.
+#[derive(Clone, Debug)]
+pub struct KalmanParams {
+    pub phi: DMatrix<f64>,
+    pub gamma: DVector<f64>,
+    pub c: DVector<f64>,
+    /// Steady-state gain L.
+    pub gain: DVector<f64>,
+    pub delay_samples: usize,
+    pub measurement_sigma_m: f64,
+    pub process_sigma_v: f64,
+}
+
+/// Printable summary of the design.
+#[derive(Clone, Debug, Serialize)]
+pub struct KalmanSummary {
+    pub states: usize,
+    pub delay_samples: usize,
+    pub measurement_sigma_m: f64,
+    pub process_sigma_v: f64,
+    /// DC gain from measurement to estimate through the filter (≈ 1).
+    pub gain_norm: f64,
+}
+
+impl KalmanParams {
+    /// Design from the fitted u → x model; `None` if it cannot be realised.
+    pub fn design(
+        model: &RationalModel,
+        dt: f64,
+        measurement_sigma_m: f64,
+        process_sigma_v: f64,
+    ) -> Option<Self> {
+        let ss = zoh_discretise(model, dt)?;
+        let n0 = ss.phi.nrows();
+        let d = (model.delay_s / dt - 0.5).round().max(0.0) as usize;
+        let n = n0 + d;
+        // Augment: input shift register w_1..w_d (w_d = u delayed by d), plant driven by w_d.
+        let mut phi = DMatrix::<f64>::zeros(n, n);
+        phi.view_mut((0, 0), (n0, n0)).copy_from(&ss.phi);
+        let mut gamma = DVector::<f64>::zeros(n);
+        if d == 0 {
+            gamma.rows_mut(0, n0).copy_from(&ss.gamma);
+        } else {
+            for i in 0..n0 {
+                phi[(i, n0 + d - 1)] = ss.gamma[i];
+            }
+            for j in 1..d {
+                phi[(n0 + j, n0 + j - 1)] = 1.0;
+            }
+            gamma[n0] = 1.0;
+        }
+        let mut c = DVector::<f64>::zeros(n);
+        c.rows_mut(0, n0).copy_from(&ss.c);
+        // Process noise enters with the command into the plant.
+        let mut g_noise = DVector::<f64>::zeros(n);
+        if d == 0 {
+            g_noise.rows_mut(0, n0).copy_from(&ss.gamma);
+        } else {
+            for i in 0..n0 {
+                g_noise[i] = ss.gamma[i];
+            }
+        }
+        let q = &g_noise * g_noise.transpose() * process_sigma_v.powi(2);
+        let r = measurement_sigma_m.powi(2).max(1e-18);
+        let mut p = DMatrix::<f64>::identity(n, n) * 1e-6;
+        let mut gain = DVector::<f64>::zeros(n);
+        for _ in 0..50_000 {
+            let pm = &phi * &p * phi.transpose() + &q;
+            let pc = &pm * &c;
+            let s = c.dot(&pc) + r;
+            let l = &pc / s;
+            let pn = &pm - &l * pc.transpose();
+            let delta = (&l - &gain).amax();
+            gain = l;
+            p = (&pn + pn.transpose()) * 0.5;
+            if delta < 1e-13 * gain.amax().max(1e-30) {
+                break;
+            }
+        }
+        if !gain.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        Some(Self {
+            phi,
+            gamma,
+            c,
+            gain,
+            delay_samples: d,
+            measurement_sigma_m,
+            process_sigma_v,
+        })
+    }
+
+    pub fn summary(&self) -> KalmanSummary {
+        KalmanSummary {
+            states: self.phi.nrows(),
+            delay_samples: self.delay_samples,
+            measurement_sigma_m: self.measurement_sigma_m,
+            process_sigma_v: self.process_sigma_v,
+            gain_norm: self.c.dot(&self.gain),
+        }
+    }
+}
+
+/// Filter state.
+#[derive(Clone, Debug)]
+pub struct KalmanState {
+    x: DVector<f64>,
+    pred: DVector<f64>,
+}
+
+impl KalmanState {
+    pub fn new(p: &KalmanParams) -> Self {
+        Self {
+            x: DVector::zeros(p.phi.nrows()),
+            pred: DVector::zeros(p.phi.nrows()),
+        }
+    }
+
+    /// One step: predict with the previous command, correct with the reading `y`;
+    /// returns the current displacement estimate.
+    pub fn step(&mut self, p: &KalmanParams, u_prev: f64, y: f64) -> f64 {
+        self.pred.gemv(1.0, &p.phi, &self.x, 0.0);
+        self.pred.axpy(u_prev, &p.gamma, 1.0);
+        let innov = y - p.c.dot(&self.pred);
+        self.x.copy_from(&self.pred);
+        self.x.axpy(innov, &p.gain, 1.0);
+        p.c.dot(&self.x)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::signal::NoiseRng;
+
+    /// On its own model with white LVDT noise, the filter reduces the noise and tracks.
+    #[test]
+    fn kalman_reduces_noise_on_its_own_model() {
+        let dt = 1.0 / 4096.0;
+        // k_v/A / (s (1 + s/200)): an actuator with a valve lag.
+        let m = RationalModel {
+            num: vec![0.083 * 200.0],
+            den: vec![1.0, 200.0],
+            integrators: 1,
+            delay_s: 0.002,
+            fit_error: 0.0,
+        };
+        let kp = KalmanParams::design(&m, dt, 16e-6, 0.05).expect("design");
+        let mut ks = KalmanState::new(&kp);
+        // Simulate the same model (truth) with the same delay.
+        let mut truth = DVector::<f64>::zeros(kp.phi.nrows());
+        let mut rng = NoiseRng::new(1);
+        let (mut e_raw, mut e_est) = (0.0, 0.0);
+        let mut u_prev = 0.0;
+        let n = 40_000;
+        for k in 0..n {
+            let u = 0.5 * (std::f64::consts::TAU * 1.0 * k as f64 * dt).sin();
+            let x_true = kp.c.dot(&truth);
+            let y = x_true + 16e-6 * rng.normal();
+            let est = ks.step(&kp, u_prev, y);
+            if k > 4096 {
+                e_raw += (y - x_true).powi(2);
+                e_est += (est - x_true).powi(2);
+            }
+            truth = &kp.phi * &truth + &kp.gamma * u;
+            u_prev = u;
+        }
+        let ratio = (e_est / e_raw).sqrt();
+        assert!(ratio < 0.5, "noise ratio {ratio}");
+    }
+}

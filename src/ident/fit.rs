@@ -1,0 +1,325 @@
+//! Rational fitting of measured FRFs by Sanathanan–Koerner iterations.
+//!
+//! In the normalised variable x = s/ω₀ the model is N(x)/D(x) with D monic; each iteration
+//! solves the linear least-squares problem Σ w_k |(N(x_k) − H_k D(x_k)) / (H_k D_prev(x_k))|²
+//! (relative error, so every decade counts), with w_k = line density (1/f: a log-spaced
+//! grid) × coherence weight γ²/(1 − γ²) (capped). Unstable poles are reflected into the
+//! left half-plane and the numerator refitted. A pure delay is searched on a grid and the
+//! best one kept. Poles at the origin (integrators) are imposed: H·s^m is fitted.
+
+use super::model::{RationalModel, poly_from_roots, roots};
+use nalgebra::{DMatrix, DVector};
+use num_complex::Complex64;
+
+/// Fit settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FitOptions {
+    pub num_order: usize,
+    /// Denominator order excluding the imposed integrators.
+    pub den_order: usize,
+    /// Poles (positive) or zeros (negative) imposed at the origin.
+    pub integrators: i32,
+    /// Fitted band, Hz.
+    pub band_hz: (f64, f64),
+    /// Delay search range and step, s.
+    pub delay_max_s: f64,
+    pub delay_step_s: f64,
+    pub iterations: usize,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        Self {
+            num_order: 3,
+            den_order: 5,
+            integrators: 0,
+            band_hz: (0.5, 100.0),
+            delay_max_s: 0.015,
+            delay_step_s: 1.0 / 8192.0,
+            iterations: 25,
+        }
+    }
+}
+
+fn weights(f: &[f64], coh: &[f64]) -> Vec<f64> {
+    f.iter()
+        .zip(coh)
+        .map(|(&fi, &c)| {
+            let c = c.clamp(0.0, 0.999);
+            let cw = (c / (1.0 - c)).min(100.0);
+            cw / fi.max(1e-9)
+        })
+        .collect()
+}
+
+/// SK fit of N/D (monic D) to `h` at normalised points `x`; returns (num, den) in x,
+/// ascending powers, and the weighted relative error.
+fn sk(
+    x: &[Complex64],
+    h: &[Complex64],
+    w: &[f64],
+    nb: usize,
+    na: usize,
+    iters: usize,
+) -> (Vec<f64>, Vec<f64>, f64) {
+    let n = x.len();
+    let cols = nb + 1 + na;
+    let mut dprev = vec![Complex64::new(1.0, 0.0); n];
+    let mut num = vec![0.0; nb + 1];
+    let mut den = vec![0.0; na + 1];
+    den[na] = 1.0;
+    for _ in 0..iters {
+        let mut a = DMatrix::<f64>::zeros(2 * n, cols);
+        let mut b = DVector::<f64>::zeros(2 * n);
+        for k in 0..n {
+            let sc = w[k].sqrt() / (h[k] * dprev[k]).norm().max(1e-300);
+            let mut xp = Complex64::new(1.0, 0.0);
+            for i in 0..=nb {
+                let v = xp * sc;
+                a[(2 * k, i)] = v.re;
+                a[(2 * k + 1, i)] = v.im;
+                xp *= x[k];
+            }
+            let mut xp = Complex64::new(1.0, 0.0);
+            for j in 0..na {
+                let v = -h[k] * xp * sc;
+                a[(2 * k, nb + 1 + j)] = v.re;
+                a[(2 * k + 1, nb + 1 + j)] = v.im;
+                xp *= x[k];
+            }
+            let rhs = h[k] * xp * sc; // xp = x^na
+            b[2 * k] = rhs.re;
+            b[2 * k + 1] = rhs.im;
+        }
+        let svd = a.svd(true, true);
+        let Ok(sol) = svd.solve(&b, 1e-14) else { break };
+        num.copy_from_slice(&sol.as_slice()[..=nb]);
+        den[..na].copy_from_slice(&sol.as_slice()[nb + 1..]);
+        for k in 0..n {
+            dprev[k] = asc_eval(&den, x[k]);
+        }
+    }
+    // Reflect unstable poles, refit the numerator with the denominator fixed.
+    let den_hi: Vec<f64> = den.iter().rev().copied().collect();
+    let mut r = roots(&den_hi);
+    if r.iter().any(|p| p.re > 0.0) {
+        for p in r.iter_mut() {
+            if p.re > 0.0 {
+                p.re = -p.re;
+            }
+        }
+        let d2: Vec<f64> = poly_from_roots(&r, 1.0).into_iter().rev().collect();
+        den = d2;
+        let mut a = DMatrix::<f64>::zeros(2 * n, nb + 1);
+        let mut b = DVector::<f64>::zeros(2 * n);
+        for k in 0..n {
+            let dk = asc_eval(&den, x[k]);
+            let sc = w[k].sqrt() / (h[k] * dk).norm().max(1e-300);
+            let mut xp = Complex64::new(1.0, 0.0);
+            for i in 0..=nb {
+                let v = xp * sc;
+                a[(2 * k, i)] = v.re;
+                a[(2 * k + 1, i)] = v.im;
+                xp *= x[k];
+            }
+            let rhs = h[k] * dk * sc;
+            b[2 * k] = rhs.re;
+            b[2 * k + 1] = rhs.im;
+        }
+        if let Ok(sol) = a.svd(true, true).solve(&b, 1e-14) {
+            num.copy_from_slice(sol.as_slice());
+        }
+    }
+    let wsum: f64 = w.iter().sum::<f64>().max(1e-300);
+    let err = (x
+        .iter()
+        .zip(h)
+        .zip(w)
+        .map(|((&xk, &hk), &wk)| {
+            wk * ((asc_eval(&num, xk) / asc_eval(&den, xk) - hk) / hk).norm_sqr()
+        })
+        .sum::<f64>()
+        / wsum)
+        .sqrt();
+    (num, den, err)
+}
+
+fn asc_eval(c: &[f64], x: Complex64) -> Complex64 {
+    c.iter()
+        .rev()
+        .fold(Complex64::new(0.0, 0.0), |acc, &a| acc * x + a)
+}
+
+/// Fit a rational model to FRF lines `h` at `f_hz` with coherence `coh`.
+pub fn fit_rational(
+    f_hz: &[f64],
+    h: &[Complex64],
+    coh: &[f64],
+    o: &FitOptions,
+) -> Option<RationalModel> {
+    let sel: Vec<usize> = (0..f_hz.len())
+        .filter(|&k| {
+            f_hz[k] >= o.band_hz.0
+                && f_hz[k] <= o.band_hz.1
+                && h[k].norm() > 0.0
+                && h[k].is_finite()
+        })
+        .collect();
+    if sel.len() < o.num_order + o.den_order + 2 {
+        return None;
+    }
+    let f: Vec<f64> = sel.iter().map(|&k| f_hz[k]).collect();
+    let c: Vec<f64> = sel.iter().map(|&k| coh[k]).collect();
+    let w = weights(&f, &c);
+    let w0 = std::f64::consts::TAU * (f[0] * f[f.len() - 1]).sqrt();
+    let s: Vec<Complex64> = f
+        .iter()
+        .map(|&fi| Complex64::new(0.0, std::f64::consts::TAU * fi))
+        .collect();
+    let x: Vec<Complex64> = s.iter().map(|&si| si / w0).collect();
+    let mut best: Option<(f64, f64, Vec<f64>, Vec<f64>)> = None;
+    let steps = (o.delay_max_s / o.delay_step_s).round().max(0.0) as usize;
+    for i in 0..=steps {
+        let tau = i as f64 * o.delay_step_s;
+        let hh: Vec<Complex64> = sel
+            .iter()
+            .zip(&s)
+            .map(|(&k, &si)| h[k] * (si * tau).exp() * si.powi(o.integrators))
+            .collect();
+        let (num, den, err) = sk(&x, &hh, &w, o.num_order, o.den_order, o.iterations);
+        if err.is_finite() && best.as_ref().is_none_or(|b| err < b.0) {
+            best = Some((err, tau, num, den));
+        }
+    }
+    let (err, tau, num_x, den_x) = best?;
+    // Back to s: x = s/ω₀, so a_i x^i = (a_i/ω₀^i) s^i. Highest first.
+    let to_s = |c: &[f64]| -> Vec<f64> {
+        c.iter()
+            .enumerate()
+            .map(|(i, &a)| a / w0.powi(i as i32))
+            .rev()
+            .collect()
+    };
+    let mut num = to_s(&num_x);
+    let mut den = to_s(&den_x);
+    // Normalise so the denominator is monic in s.
+    let lead = den[0];
+    if lead != 0.0 {
+        num.iter_mut().for_each(|a| *a /= lead);
+        den.iter_mut().for_each(|a| *a /= lead);
+    }
+    Some(RationalModel {
+        num,
+        den,
+        integrators: o.integrators,
+        delay_s: tau,
+        fit_error: err,
+    })
+}
+
+/// Fit with the base orders, then add pole/zero pairs (up to `max_extra`) while the fit
+/// error falls by more than a third per pair — the structure a specimen mode adds to
+/// eqs 2.8–2.10 (H_F,a is rational, two poles and two zeros per mode).
+pub fn fit_rational_auto(
+    f_hz: &[f64],
+    h: &[Complex64],
+    coh: &[f64],
+    o: &FitOptions,
+    max_extra: usize,
+) -> Option<RationalModel> {
+    let mut best = fit_rational(f_hz, h, coh, o)?;
+    for extra in 1..=max_extra {
+        let oo = FitOptions {
+            num_order: o.num_order + 2 * extra,
+            den_order: o.den_order + 2 * extra,
+            ..o.clone()
+        };
+        match fit_rational(f_hz, h, coh, &oo) {
+            Some(m) if m.fit_error < 0.67 * best.fit_error => best = m,
+            _ => break,
+        }
+    }
+    Some(best)
+}
+
+/// Evaluate a model at a frequency in Hz.
+pub fn model_at(m: &RationalModel, f_hz: f64) -> Complex64 {
+    m.eval(Complex64::new(0.0, std::f64::consts::TAU * f_hz))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An exact 3/5 model with a delay is recovered: poles, delay and response.
+    #[test]
+    fn sk_recovers_a_known_model_and_delay() {
+        // Lightly damped 28 Hz mode, 53 Hz mode, 30 Hz valve pole; zero at 0 and a pair at 50 Hz.
+        let w1 = std::f64::consts::TAU * 28.0;
+        let w2 = std::f64::consts::TAU * 53.0;
+        let wv = std::f64::consts::TAU * 30.0;
+        let zr = std::f64::consts::TAU * 50.0;
+        let poles = vec![
+            Complex64::new(-0.05 * w1, w1 * (1.0f64 - 0.0025).sqrt()),
+            Complex64::new(-0.05 * w1, -w1 * (1.0f64 - 0.0025).sqrt()),
+            Complex64::new(-0.06 * w2, w2),
+            Complex64::new(-0.06 * w2, -w2),
+            Complex64::new(-wv, 0.0),
+        ];
+        let zeros = vec![
+            Complex64::new(0.0, 0.0),
+            Complex64::new(-0.05 * zr, zr),
+            Complex64::new(-0.05 * zr, -zr),
+        ];
+        let truth = RationalModel {
+            num: poly_from_roots(&zeros, 3.0e6),
+            den: poly_from_roots(&poles, 1.0),
+            integrators: 0,
+            delay_s: 0.005,
+            fit_error: 0.0,
+        };
+        let f: Vec<f64> = (1..800).map(|i| i as f64 * 0.125).collect();
+        let h: Vec<Complex64> = f.iter().map(|&x| model_at(&truth, x)).collect();
+        let coh = vec![0.99; f.len()];
+        let m = fit_rational(
+            &f,
+            &h,
+            &coh,
+            &FitOptions {
+                delay_step_s: 0.00025,
+                ..Default::default()
+            },
+        )
+        .expect("fit");
+        assert!((m.delay_s - 0.005).abs() < 1e-9, "delay {}", m.delay_s);
+        assert!(m.fit_error < 1e-6, "err {}", m.fit_error);
+        for &x in &[2.0, 28.0, 50.0, 90.0] {
+            let e = model_at(&m, x) / model_at(&truth, x);
+            assert!((e - 1.0).norm() < 1e-5, "{x} Hz: {e}");
+        }
+    }
+
+    /// Integrators are imposed: the fitted model keeps its pole at the origin.
+    #[test]
+    fn imposed_integrator_is_kept() {
+        let f: Vec<f64> = (1..400).map(|i| i as f64 * 0.25).collect();
+        let h: Vec<Complex64> = f
+            .iter()
+            .map(|&x| {
+                let s = Complex64::new(0.0, std::f64::consts::TAU * x);
+                10.0 / (s * (s / 200.0 + 1.0))
+            })
+            .collect();
+        let o = FitOptions {
+            num_order: 0,
+            den_order: 1,
+            integrators: 1,
+            delay_max_s: 0.0,
+            ..Default::default()
+        };
+        let m = fit_rational(&f, &h, &vec![0.99; f.len()], &o).expect("fit");
+        assert_eq!(m.integrators, 1);
+        assert!(m.poles().iter().any(|p| p.norm() == 0.0));
+        assert!(m.fit_error < 1e-8);
+    }
+}
