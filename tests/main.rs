@@ -4,3 +4,4 @@ mod cli;
 mod common;
 mod fidelity;
 mod records;
+mod tracking;

@@ -50,6 +50,8 @@ pub enum Command {
     Run(RunArgs),
     /// Identify the open-loop FRFs (valve → displacement, valve → acceleration).
     Identify(IdentifyArgs),
+    /// Closed-loop transfer functions of controllers (the paper's Fig 5).
+    Tf(TfArgs),
     /// Scene inspection.
     Scene {
         #[command(subcommand)]
@@ -152,6 +154,38 @@ pub struct IdentifyArgs {
     pub seed: u64,
     /// Output HDF5 file.
     #[arg(long, default_value = "runs/identify.h5")]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct TfArgs {
+    /// Controller(s), comma separated: attc, dfcs, pid.
+    #[arg(long, default_value = "attc")]
+    pub controller: String,
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    #[arg(long, value_enum, default_value = "nonlinear")]
+    pub plant: PlantArg,
+    /// Band of the white-noise reference acceleration, LO:HI Hz.
+    #[arg(long, default_value = "0.3:80")]
+    pub band_hz: String,
+    /// RMS of the reference acceleration, m/s².
+    #[arg(long, default_value_t = 1.0)]
+    pub rms: f64,
+    /// Period of the reference, s.
+    #[arg(long, default_value_t = 4.0)]
+    pub period: f64,
+    /// Number of periods (first and last discarded).
+    #[arg(long, default_value_t = 6)]
+    pub periods: usize,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Reuse an identification file.
+    #[arg(long)]
+    pub ident: Option<PathBuf>,
+    #[arg(long, default_value = "runs/tf.h5")]
     pub out: PathBuf,
     #[arg(long)]
     pub json: bool,

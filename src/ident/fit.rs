@@ -22,9 +22,13 @@ pub struct FitOptions {
     /// Fitted band, Hz.
     pub band_hz: (f64, f64),
     /// Delay search range and step, s.
+    pub delay_min_s: f64,
     pub delay_max_s: f64,
     pub delay_step_s: f64,
     pub iterations: usize,
+    /// Starting poles (s-domain) for the iterations, as in vector fitting; used when their
+    /// count equals `den_order`.
+    pub initial_poles: Vec<Complex64>,
 }
 
 impl Default for FitOptions {
@@ -34,23 +38,27 @@ impl Default for FitOptions {
             den_order: 5,
             integrators: 0,
             band_hz: (0.5, 100.0),
+            delay_min_s: 0.0,
             delay_max_s: 0.015,
             delay_step_s: 1.0 / 8192.0,
             iterations: 25,
+            initial_poles: Vec::new(),
         }
     }
 }
 
-fn weights(f: &[f64], coh: &[f64]) -> Vec<f64> {
-    f.iter()
-        .zip(coh)
-        .map(|(&fi, &c)| {
+/// Coherence weight γ²/(1 − γ²), capped.
+fn weights(coh: &[f64]) -> Vec<f64> {
+    coh.iter()
+        .map(|&c| {
             let c = c.clamp(0.0, 0.999);
-            let cw = (c / (1.0 - c)).min(100.0);
-            cw / fi.max(1e-9)
+            (c / (1.0 - c)).min(100.0)
         })
         .collect()
 }
+
+/// Lines per decade of the log-spaced fitting grid.
+const LINES_PER_DECADE: f64 = 100.0;
 
 /// SK fit of N/D (monic D) to `h` at normalised points `x`; returns (num, den) in x,
 /// ascending powers, and the weighted relative error.
@@ -61,10 +69,14 @@ fn sk(
     nb: usize,
     na: usize,
     iters: usize,
+    init_den: Option<&[f64]>,
 ) -> (Vec<f64>, Vec<f64>, f64) {
     let n = x.len();
     let cols = nb + 1 + na;
-    let mut dprev = vec![Complex64::new(1.0, 0.0); n];
+    let mut dprev: Vec<Complex64> = match init_den {
+        Some(d) => x.iter().map(|&xk| asc_eval(d, xk)).collect(),
+        None => vec![Complex64::new(1.0, 0.0); n],
+    };
     let mut num = vec![0.0; nb + 1];
     let mut den = vec![0.0; na + 1];
     den[na] = 1.0;
@@ -157,38 +169,81 @@ pub fn fit_rational(
     coh: &[f64],
     o: &FitOptions,
 ) -> Option<RationalModel> {
-    let sel: Vec<usize> = (0..f_hz.len())
-        .filter(|&k| {
-            f_hz[k] >= o.band_hz.0
-                && f_hz[k] <= o.band_hz.1
-                && h[k].norm() > 0.0
-                && h[k].is_finite()
-        })
-        .collect();
+    // Log-spaced grid: keep a line when it is at least 1/100 decade above the last kept.
+    let step = 10f64.powf(1.0 / LINES_PER_DECADE);
+    let mut sel: Vec<usize> = Vec::new();
+    for k in 0..f_hz.len() {
+        let ok = f_hz[k] >= o.band_hz.0
+            && f_hz[k] <= o.band_hz.1
+            && h[k].norm() > 0.0
+            && h[k].is_finite();
+        if ok && sel.last().is_none_or(|&j| f_hz[k] >= f_hz[j] * step) {
+            sel.push(k);
+        }
+    }
     if sel.len() < o.num_order + o.den_order + 2 {
         return None;
     }
     let f: Vec<f64> = sel.iter().map(|&k| f_hz[k]).collect();
     let c: Vec<f64> = sel.iter().map(|&k| coh[k]).collect();
-    let w = weights(&f, &c);
+    let w = weights(&c);
     let w0 = std::f64::consts::TAU * (f[0] * f[f.len() - 1]).sqrt();
     let s: Vec<Complex64> = f
         .iter()
         .map(|&fi| Complex64::new(0.0, std::f64::consts::TAU * fi))
         .collect();
     let x: Vec<Complex64> = s.iter().map(|&si| si / w0).collect();
+    // Starting denominator in x (ascending, monic) from the given poles.
+    let init: Option<Vec<f64>> =
+        (o.initial_poles.len() == o.den_order && o.den_order > 0).then(|| {
+            let scaled: Vec<Complex64> = o.initial_poles.iter().map(|p| p / w0).collect();
+            poly_from_roots(&scaled, 1.0).into_iter().rev().collect()
+        });
     let mut best: Option<(f64, f64, Vec<f64>, Vec<f64>)> = None;
-    let steps = (o.delay_max_s / o.delay_step_s).round().max(0.0) as usize;
-    for i in 0..=steps {
-        let tau = i as f64 * o.delay_step_s;
+    // Coarse-to-fine delay search: 8 fine steps per coarse step, refined around the best.
+    let span = (o.delay_max_s - o.delay_min_s).max(0.0);
+    let coarse = if span > 16.0 * o.delay_step_s {
+        8.0 * o.delay_step_s
+    } else {
+        o.delay_step_s
+    };
+    let steps = (span / coarse).round() as usize;
+    let mut taus: Vec<f64> = (0..=steps)
+        .map(|i| o.delay_min_s + i as f64 * coarse)
+        .collect();
+    let mut refined = false;
+    let mut i = 0;
+    while i < taus.len() {
+        let tau = taus[i];
+        i += 1;
         let hh: Vec<Complex64> = sel
             .iter()
             .zip(&s)
             .map(|(&k, &si)| h[k] * (si * tau).exp() * si.powi(o.integrators))
             .collect();
-        let (num, den, err) = sk(&x, &hh, &w, o.num_order, o.den_order, o.iterations);
+        let (num, den, err) = sk(
+            &x,
+            &hh,
+            &w,
+            o.num_order,
+            o.den_order,
+            o.iterations,
+            init.as_deref(),
+        );
         if err.is_finite() && best.as_ref().is_none_or(|b| err < b.0) {
             best = Some((err, tau, num, den));
+        }
+        if i == taus.len() && !refined && coarse > o.delay_step_s {
+            refined = true;
+            if let Some(b) = &best {
+                let c = b.1;
+                taus.extend(
+                    (-7..=7)
+                        .filter(|j| *j != 0)
+                        .map(|j| c + j as f64 * o.delay_step_s)
+                        .filter(|t| *t >= 0.0),
+                );
+            }
         }
     }
     let (err, tau, num_x, den_x) = best?;
@@ -217,9 +272,12 @@ pub fn fit_rational(
     })
 }
 
-/// Fit with the base orders, then add pole/zero pairs (up to `max_extra`) while the fit
-/// error falls by more than a third per pair — the structure a specimen mode adds to
-/// eqs 2.8–2.10 (H_F,a is rational, two poles and two zeros per mode).
+/// Fit with the base orders, then with 1..=`max_extra` added pole/zero pairs — the
+/// structure each specimen mode adds to eqs 2.8–2.10 (H_F,a is rational, two poles and two
+/// zeros per mode) — and keep an extension only if it cuts the fit error by more than 10 %
+/// against the best so far. All extensions are tried: a single pair can fail to lock onto
+/// one of several modes while the full set fits. The delay belongs to valve and sensors,
+/// not to the specimen: extensions search it only within ±2 steps of the base fit's.
 pub fn fit_rational_auto(
     f_hz: &[f64],
     h: &[Complex64],
@@ -228,15 +286,35 @@ pub fn fit_rational_auto(
     max_extra: usize,
 ) -> Option<RationalModel> {
     let mut best = fit_rational(f_hz, h, coh, o)?;
+    let base_delay = best.delay_s;
     for extra in 1..=max_extra {
+        // Seed: the current poles (delay-free denominator, without imposed integrators)
+        // plus a lightly damped pair where the current fit misses the data most.
+        let mut worst = (0.0, 0.0);
+        for (k, &f) in f_hz.iter().enumerate() {
+            if f >= o.band_hz.0 && f <= o.band_hz.1 && coh[k] > 0.9 && h[k].norm() > 0.0 {
+                let r = (model_at(&best, f) / h[k] - 1.0).norm();
+                if r > worst.0 {
+                    worst = (r, f);
+                }
+            }
+        }
+        let wr = std::f64::consts::TAU * worst.1.max(1e-3);
+        let mut seed_poles = roots(&best.den);
+        seed_poles.push(Complex64::new(-0.02 * wr, wr));
+        seed_poles.push(Complex64::new(-0.02 * wr, -wr));
         let oo = FitOptions {
             num_order: o.num_order + 2 * extra,
             den_order: o.den_order + 2 * extra,
+            delay_min_s: (base_delay - 2.0 * o.delay_step_s).max(0.0),
+            delay_max_s: base_delay + 2.0 * o.delay_step_s,
+            initial_poles: seed_poles,
             ..o.clone()
         };
-        match fit_rational(f_hz, h, coh, &oo) {
-            Some(m) if m.fit_error < 0.67 * best.fit_error => best = m,
-            _ => break,
+        if let Some(m) = fit_rational(f_hz, h, coh, &oo)
+            && m.fit_error < 0.9 * best.fit_error
+        {
+            best = m;
         }
     }
     Some(best)

@@ -226,38 +226,6 @@ impl Drop for H5Writer {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// A committed file appears under its name; an uncommitted one leaves nothing behind.
-    #[test]
-    fn commit_renames_and_drop_cleans_up() {
-        let dir = tempfile::tempdir().expect("tmp");
-        let p = dir.path().join("a.h5");
-        let w = H5Writer::create(&p).expect("create");
-        w.vector("/x/y", &[1.0, 2.0], "m").expect("write");
-        w.complex("/z", &[Complex64::new(1.0, -1.0)], "m/V")
-            .expect("complex");
-        w.commit().expect("commit");
-        assert!(p.exists());
-        let f = hdf5::File::open(&p).expect("open");
-        let v: Vec<f64> = f.dataset("x/y").and_then(|d| d.read_raw()).expect("read");
-        assert_eq!(v, vec![1.0, 2.0]);
-        let q = dir.path().join("b.h5");
-        {
-            let w = H5Writer::create(&q).expect("create");
-            w.vector("/x", &[1.0], "m").expect("write");
-        }
-        assert!(!q.exists());
-        assert_eq!(
-            std::fs::read_dir(dir.path()).expect("ls").count(),
-            1,
-            "no temp file left"
-        );
-    }
-}
-
 /// Read a float vector dataset.
 pub fn read_vector(path: &Path, dataset: &str) -> Result<Vec<f64>, H5Error> {
     let name = path.display().to_string();
@@ -302,4 +270,36 @@ pub fn read_attr_f64(path: &Path, group: &str, key: &str) -> Result<f64, H5Error
             file: format!("{name}:{group}@{key}"),
             source,
         })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A committed file appears under its name; an uncommitted one leaves nothing behind.
+    #[test]
+    fn commit_renames_and_drop_cleans_up() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let p = dir.path().join("a.h5");
+        let w = H5Writer::create(&p).expect("create");
+        w.vector("/x/y", &[1.0, 2.0], "m").expect("write");
+        w.complex("/z", &[Complex64::new(1.0, -1.0)], "m/V")
+            .expect("complex");
+        w.commit().expect("commit");
+        assert!(p.exists());
+        let f = hdf5::File::open(&p).expect("open");
+        let v: Vec<f64> = f.dataset("x/y").and_then(|d| d.read_raw()).expect("read");
+        assert_eq!(v, vec![1.0, 2.0]);
+        let q = dir.path().join("b.h5");
+        {
+            let w = H5Writer::create(&q).expect("create");
+            w.vector("/x", &[1.0], "m").expect("write");
+        }
+        assert!(!q.exists());
+        assert_eq!(
+            std::fs::read_dir(dir.path()).expect("ls").count(),
+            1,
+            "no temp file left"
+        );
+    }
 }

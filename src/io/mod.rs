@@ -2,5 +2,6 @@
 //! The only module that knows HDF5.
 
 mod h5;
+pub mod plots;
 
 pub use h5::{H5Error, H5Writer, read_attr_f64, read_complex, read_vector};

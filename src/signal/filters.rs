@@ -15,6 +15,35 @@ pub fn butterworth_lowpass_gain(f: f64, fc: f64, order: u32) -> f64 {
     1.0 / (1.0 + r).sqrt()
 }
 
+/// Zero-phase Butterworth low-pass (|H|² of `order`, i.e. forward-backward) by FFT with
+/// `pad` zeros at each end.
+pub fn lowpass_zero_phase(x: &[f64], fs: f64, fc: f64, order: u32) -> Vec<f64> {
+    use super::fft::{irfft, next_fast_len, rfft};
+    let pad = (fs / fc.max(1e-3)).ceil() as usize * 4;
+    let n = next_fast_len(x.len() + 2 * pad);
+    let mut buf = vec![0.0; n];
+    // Hold the end values in the padding so the ends do not ring.
+    let (first, last) = (
+        x.first().copied().unwrap_or(0.0),
+        x.last().copied().unwrap_or(0.0),
+    );
+    for (i, b) in buf.iter_mut().enumerate() {
+        *b = if i < pad {
+            first
+        } else if i < pad + x.len() {
+            x[i - pad]
+        } else {
+            last
+        };
+    }
+    let mut spec = rfft(&buf);
+    for (k, c) in spec.iter_mut().enumerate() {
+        let f = k as f64 * fs / n as f64;
+        *c *= butterworth_lowpass_gain(f, fc, order).powi(2);
+    }
+    irfft(&spec, n)[pad..pad + x.len()].to_vec()
+}
+
 /// Apply a half-cosine (Tukey) taper of `n_taper` samples at both ends, in place.
 pub fn cosine_taper(x: &mut [f64], n_taper: usize) {
     let n = x.len();

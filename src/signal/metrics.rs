@@ -2,6 +2,8 @@
 //! plus peak and correlation).
 
 use super::fft::{irfft, next_fast_len, rfft};
+use super::welch::{Window, cross_spectra};
+use nalgebra::{Matrix2, Vector2};
 use serde::Serialize;
 
 /// Tracking metrics of `achieved` against `reference`.
@@ -21,6 +23,63 @@ pub struct TrackingMetrics {
     pub reference_peak: f64,
     /// Peak |achieved| (m/s²).
     pub achieved_peak: f64,
+    /// Band average of |10·log10(P_a/P_r)| of the acceleration PSDs, 1–10 Hz (dB).
+    pub psd_error_db_1_10hz: f64,
+    /// Same, 10–50 Hz (dB) — where displacement feedback's "pitching" shows.
+    pub psd_error_db_10_50hz: f64,
+    /// Min and max over 1.3–33 Hz of the ratio of 5 %-damped pseudo-acceleration spectra.
+    pub rs_ratio_min: f64,
+    pub rs_ratio_max: f64,
+}
+
+/// Band-averaged |dB| difference of two PSDs over [lo, hi] Hz. A floor of 1e-6 of the
+/// reference's peak density keeps bins without reference content finite.
+pub fn psd_error_db(reference: &[f64], achieved: &[f64], fs: f64, lo: f64, hi: f64) -> f64 {
+    let seg = (2.0 * fs).round() as usize;
+    let seg = seg.min(reference.len()).max(16);
+    let s = cross_spectra(reference, &[achieved], fs, seg, seg / 2, Window::Hann);
+    let floor = 1e-6 * s.sxx.iter().cloned().fold(0.0, f64::max);
+    let (mut sum, mut n) = (0.0, 0usize);
+    for (k, &f) in s.frequency_hz.iter().enumerate() {
+        if f >= lo && f <= hi {
+            sum += (10.0 * ((s.syy[0][k] + floor) / (s.sxx[k] + floor)).log10()).abs();
+            n += 1;
+        }
+    }
+    if n == 0 { f64::NAN } else { sum / n as f64 }
+}
+
+/// 5 %-damped (or `zeta`) pseudo-acceleration response spectrum ω²·max|x| of ground
+/// acceleration `a` at frequencies `f_hz`; exact discrete SDOF transition with the input
+/// held over each sample.
+pub fn response_spectrum(a: &[f64], fs: f64, f_hz: &[f64], zeta: f64) -> Vec<f64> {
+    let dt = 1.0 / fs;
+    f_hz.iter()
+        .map(|&f| {
+            let w = std::f64::consts::TAU * f;
+            let am = Matrix2::new(0.0, 1.0, -w * w, -2.0 * zeta * w);
+            let phi = (am * dt).exp();
+            // Γ = A⁻¹(Φ − I)B with B = (0, −1).
+            let gamma = am
+                .try_inverse()
+                .map(|ai| ai * (phi - Matrix2::identity()) * Vector2::new(0.0, -1.0))
+                .unwrap_or_else(|| Vector2::new(0.0, -dt));
+            let mut x = Vector2::zeros();
+            let mut peak: f64 = 0.0;
+            for &ag in a {
+                x = phi * x + gamma * ag;
+                peak = peak.max(x[0].abs());
+            }
+            w * w * peak
+        })
+        .collect()
+}
+
+/// Log-spaced frequencies from lo to hi (n points).
+pub fn log_space(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|i| lo * (hi / lo).powf(i as f64 / (n.max(2) - 1) as f64))
+        .collect()
 }
 
 fn std_dev(x: &[f64]) -> f64 {
@@ -100,7 +159,15 @@ pub fn tracking_metrics(reference: &[f64], achieved: &[f64], fs: f64) -> Trackin
             f64::NAN
         }
     };
+    let fr = log_space(1.3, 33.0, 40);
+    let rs_r = response_spectrum(r, fs, &fr, 0.05);
+    let rs_a = response_spectrum(a, fs, &fr, 0.05);
+    let ratios: Vec<f64> = rs_a.iter().zip(&rs_r).map(|(x, y)| x / y).collect();
     TrackingMetrics {
+        psd_error_db_1_10hz: psd_error_db(r, a, fs, 1.0, 10.0),
+        psd_error_db_10_50hz: psd_error_db(r, a, fs, 10.0, 50.0),
+        rs_ratio_min: ratios.iter().cloned().fold(f64::INFINITY, f64::min),
+        rs_ratio_max: ratios.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
         j1_delay_ms: 1000.0 * lag / fs,
         j2_nrmse_pct: pct(std_dev(&e), sr),
         j3_peak_error_pct: pct(peak(&e), pr),
@@ -139,6 +206,28 @@ mod tests {
         d[7..].copy_from_slice(&r[..4000 - 7]);
         let m = tracking_metrics(&r, &d, 1000.0);
         assert!((m.j1_delay_ms - 7.0).abs() < 0.05, "{}", m.j1_delay_ms);
+    }
+
+    /// A 5 %-damped SDOF driven at resonance by a long sine reaches the steady amplitude
+    /// 1/(2ζ): the response spectrum integrator is right.
+    #[test]
+    fn response_spectrum_matches_resonant_amplification() {
+        let fs = 2000.0;
+        let a: Vec<f64> = (0..(60.0 * fs) as usize)
+            .map(|i| (std::f64::consts::TAU * 5.0 * i as f64 / fs).sin())
+            .collect();
+        let rs = response_spectrum(&a, fs, &[5.0], 0.05);
+        assert!((rs[0] - 10.0).abs() / 10.0 < 0.01, "{}", rs[0]);
+    }
+
+    /// Identical signals have 0 dB PSD error; a 2× gain has 6.02 dB.
+    #[test]
+    fn psd_error_of_a_gain_is_its_db() {
+        let mut rng = crate::signal::NoiseRng::new(9);
+        let r: Vec<f64> = (0..20_000).map(|_| rng.normal()).collect();
+        assert!(psd_error_db(&r, &r, 1000.0, 1.0, 10.0).abs() < 1e-9);
+        let a: Vec<f64> = r.iter().map(|v| 2.0 * v).collect();
+        assert!((psd_error_db(&r, &a, 1000.0, 1.0, 10.0) - 6.0206).abs() < 0.05);
     }
 
     /// J2 of a 10 % gain error is 10 %.

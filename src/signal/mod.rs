@@ -8,7 +8,11 @@ mod rng;
 mod welch;
 
 pub use fft::{irfft, next_fast_len, rfft, rfft_freqs};
-pub use filters::{butterworth_highpass_gain, butterworth_lowpass_gain, cosine_taper};
-pub use metrics::{TrackingMetrics, tracking_metrics};
+pub use filters::{
+    butterworth_highpass_gain, butterworth_lowpass_gain, cosine_taper, lowpass_zero_phase,
+};
+pub use metrics::{
+    TrackingMetrics, log_space, psd_error_db, response_spectrum, tracking_metrics, xcorr_lag,
+};
 pub use rng::{NoiseRng, derive_seed};
 pub use welch::{CrossSpectra, Window, cross_spectra, hann};

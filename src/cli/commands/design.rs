@@ -128,8 +128,8 @@ pub fn prepare(
         }
         None => {
             let o = IdentifyOptions {
-                duration_s: 24.0,
-                period_s: 4.0,
+                duration_s: 64.0,
+                period_s: 16.0,
                 seed: seed.wrapping_add(1000),
                 ..Default::default()
             };

@@ -46,9 +46,13 @@ pub struct Identification {
     pub excitation: Vec<f64>,
     pub period: usize,
     pub periods: usize,
+    pub skip_periods: usize,
     pub options: IdentifyOptions,
     pub fidelity: Fidelity,
 }
+
+/// Start-up transient discarded before averaging, s.
+pub const SETTLE_S: f64 = 10.0;
 
 /// How samples are aligned in the FRFs (stored in the file).
 pub const ALIGNMENT: &str = "u[k] is the valve command computed at tick k and held (ZOH) over \
@@ -89,7 +93,7 @@ pub fn identify(
     }
     if !(o.period_s > 0.0 && o.duration_s >= 2.0 * o.period_s) {
         return Err(BadInput(format!(
-            "--duration {} s must hold at least two periods of {} s (the first is discarded)",
+            "--duration {} s must hold at least two periods of {} s (leading periods are discarded)",
             o.duration_s, o.period_s
         ))
         .into());
@@ -98,7 +102,10 @@ pub fn identify(
         return Err(BadInput(format!("--amplitude-v {} must be > 0", o.amplitude_v)).into());
     }
     let period = next_fast_len((o.period_s * fs).round() as usize);
-    let periods = ((o.duration_s * fs) as usize / period).max(2);
+    // Discard whole periods covering at least SETTLE_S of start-up transient (a 2 %-damped
+    // 3 Hz specimen mode decays with τ ≈ 2.7 s), then average at least two more.
+    let skip_periods = ((SETTLE_S * fs) / period as f64).ceil().max(1.0) as usize;
+    let periods = ((o.duration_s * fs) as usize / period).max(skip_periods + 2);
     let exc = ExcitationParams {
         fs_hz: fs,
         period,
@@ -144,7 +151,7 @@ pub fn identify(
         &data.table_acceleration,
         fs,
         period,
-        period,
+        skip_periods * period,
         o.band_hz,
     );
     Ok(Identification {
@@ -153,6 +160,7 @@ pub fn identify(
         excitation: r,
         period,
         periods,
+        skip_periods,
         options: o.clone(),
         fidelity,
     })
@@ -180,11 +188,12 @@ pub fn write_identification(
     w.attr_str("/", "scene_json", &serde_json::to_string(p)?)?;
     let g = "/identification";
     w.attr_str(g, "alignment", ALIGNMENT)?;
-    w.attr_str(g, "estimator", "H1 with the excitation r as instrument: H = S_ry/S_ru; rectangular window, segments = excitation period, first period discarded")?;
+    w.attr_str(g, "estimator", "H1 with the excitation r as instrument: H = S_ry/S_ru; rectangular window, segments = excitation period, leading periods (≥ 10 s) discarded")?;
     w.attr_f64(g, "band_lo_hz", id.options.band_hz.0)?;
     w.attr_f64(g, "band_hi_hz", id.options.band_hz.1)?;
     w.attr_u64(g, "period_samples", id.period as u64)?;
     w.attr_u64(g, "periods", id.periods as u64)?;
+    w.attr_u64(g, "discarded_periods", id.skip_periods as u64)?;
     w.attr_f64(g, "excitation_rms_v", id.options.amplitude_v)?;
     w.attr_f64(g, "loop_kp_v_per_m", id.options.loop_kp_v_per_m)?;
     w.vector("/identification/frequency_hz", &id.frf.frequency_hz, "Hz")?;
@@ -241,6 +250,18 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
     let lvdt = super::design::measure_lvdt_noise(&p, fidelity, a.seed.wrapping_add(2000))?;
     let models = super::design::fit_models(&id.frf)?;
     write_identification(&a.out, &p, &id, lvdt, &models)?;
+    let png = super::figures::png_beside(&a.out, "");
+    super::figures::fig4(
+        &png,
+        &format!(
+            "Open-loop FRFs — {} specimen, {} plant",
+            p.specimen,
+            fidelity.name()
+        ),
+        &id.frf,
+        &models.1,
+        &models.0,
+    )?;
     let wall = t0.elapsed().as_secs_f64();
     let f = &id.frf;
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
@@ -288,7 +309,11 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
             );
         }
         println!("LVDT noise at rest: {:.1} µm", 1e6 * lvdt);
-        println!("wrote {} ({wall:.1} s)", a.out.display());
+        println!(
+            "wrote {} and {} ({wall:.1} s)",
+            a.out.display(),
+            png.display()
+        );
     }
     Ok(())
 }

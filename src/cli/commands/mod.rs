@@ -1,9 +1,11 @@
 //! Command drivers.
 
 pub mod design;
+pub mod figures;
 pub mod identify;
 pub mod run;
 pub mod scene;
+pub mod tf;
 
 use super::args::{Cli, Command, SceneArgs, SceneCommand};
 use super::exit::BadInput;
@@ -14,6 +16,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Run(a) => run::command(a),
         Command::Identify(a) => identify::command(a),
+        Command::Tf(a) => tf::command(a),
         Command::Scene { action } => match action {
             SceneCommand::Show {
                 scene,

@@ -13,7 +13,11 @@ use crate::records::{
     ConditionParams, RecordSpec, Reference, condition, load_record, resolve_record,
 };
 use crate::scene::{SceneParams, SceneSource};
-use crate::signal::{TrackingMetrics, tracking_metrics};
+use crate::signal::{TrackingMetrics, lowpass_zero_phase, tracking_metrics};
+
+/// Analysis bandwidth of the tracking metrics, Hz (zero-phase 4th-order Butterworth,
+/// applied forward and backward to the measured table acceleration).
+pub const ANALYSIS_LOWPASS_HZ: f64 = 100.0;
 use crate::sim::{RunData, RunInputs, run};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -216,18 +220,24 @@ pub fn build_controller(
 
 /// Condition, run and measure (no file written).
 pub fn execute(cfg: &RunConfig) -> anyhow::Result<RunOutcome> {
+    execute_with(cfg, None)
+}
+
+/// As [`execute`], with design inputs already at hand (e.g. one identification shared by
+/// several runs); `None` identifies (or reads `cfg.ident`) when the controller needs it.
+pub fn execute_with(cfg: &RunConfig, design: Option<DesignInputs>) -> anyhow::Result<RunOutcome> {
     let rec = load_record(&cfg.record)?;
     let reference = condition(&rec, cfg.scene.control_rate_hz, &cfg.condition)?;
     let td = std::time::Instant::now();
-    let design_inputs = if cfg.controller.needs_identification() {
-        Some(prepare(
+    let design_inputs = match design {
+        Some(d) => Some(d),
+        None if cfg.controller.needs_identification() => Some(prepare(
             &cfg.scene,
             cfg.fidelity,
             cfg.seed,
             cfg.ident.as_deref(),
-        )?)
-    } else {
-        None
+        )?),
+        None => None,
     };
     let controller = build_controller(&cfg.controller, design_inputs.as_ref(), &reference)?;
     let design_time_s = td.elapsed().as_secs_f64();
@@ -253,11 +263,15 @@ pub fn execute(cfg: &RunConfig) -> anyhow::Result<RunOutcome> {
         |_, _| {},
     )?;
     let wall_time_s = t0.elapsed().as_secs_f64();
-    let tracking = tracking_metrics(
-        &data.reference_acceleration,
+    // Metrics in the analysis bandwidth: the measured acceleration through a zero-phase
+    // low-pass, as labs filter accelerometer data before comparing.
+    let measured = lowpass_zero_phase(
         &data.table_acceleration,
         reference.fs_hz,
+        ANALYSIS_LOWPASS_HZ,
+        4,
     );
+    let tracking = tracking_metrics(&data.reference_acceleration, &measured, reference.fs_hz);
     let truth = tracking_metrics(
         &data.reference_acceleration,
         &data.table_acceleration_true,
@@ -380,6 +394,7 @@ pub fn write_run(path: &Path, cfg: &RunConfig, o: &RunOutcome) -> anyhow::Result
         "m",
     )?;
     w.attrs_json("/metrics", &serde_json::to_value(&o.metrics)?)?;
+    w.attr_f64("/metrics", "analysis_lowpass_hz", ANALYSIS_LOWPASS_HZ)?;
     w.attrs_json("/peaks", &serde_json::to_value(&o.peaks)?)?;
     w.attr_str("/controller", "design", &o.design.to_string())?;
     w.attrs_json("/controller", &scalar_fields(&o.design))?;

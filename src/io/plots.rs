@@ -1,0 +1,209 @@
+//! PNG figures (plotters, bitmap backend, DejaVu Sans embedded: no system fonts needed).
+//! Files are written under a temporary name and renamed into place.
+
+use num_complex::Complex64;
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+use std::path::Path;
+use std::sync::Once;
+
+static FONT: Once = Once::new();
+
+fn ensure_font() {
+    FONT.call_once(|| {
+        // Registration can only fail if the embedded font bytes are invalid.
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            dejavu::sans::regular(),
+        );
+    });
+}
+
+/// One frequency-response curve.
+pub struct Curve<'a> {
+    pub label: String,
+    pub f_hz: &'a [f64],
+    pub h: &'a [Complex64],
+    pub color: RGBColor,
+    /// Draw as points (measured data) instead of a line (model).
+    pub points: bool,
+}
+
+/// A column of a Bode grid: magnitude on top, phase below.
+pub struct BodeColumn<'a> {
+    pub title: String,
+    /// Magnitude units, e.g. "m/V".
+    pub units: String,
+    pub curves: Vec<Curve<'a>>,
+}
+
+fn unwrap_deg(h: &[Complex64]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(h.len());
+    let mut off = 0.0;
+    let mut prev: Option<f64> = None;
+    for c in h {
+        let p = c.arg().to_degrees();
+        if let Some(q) = prev {
+            let d = p + off - q;
+            if d > 180.0 {
+                off -= 360.0;
+            } else if d < -180.0 {
+                off += 360.0;
+            }
+        }
+        let v = p + off;
+        out.push(v);
+        prev = Some(v);
+    }
+    out
+}
+
+fn err<E: std::fmt::Display>(e: E) -> String {
+    e.to_string()
+}
+
+/// Write a Bode grid PNG (magnitude dB / phase deg vs log frequency).
+pub fn bode_png(
+    path: &Path,
+    title: &str,
+    f_range: (f64, f64),
+    columns: &[BodeColumn],
+) -> Result<(), String> {
+    ensure_font();
+    let tmp = path.with_file_name(format!(
+        ".{}.tmp-{}.png",
+        path.file_name()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        std::process::id()
+    ));
+    {
+        let w = 700 * columns.len().max(1) as u32;
+        let root = BitMapBackend::new(&tmp, (w, 900)).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let root = root.titled(title, ("sans-serif", 26)).map_err(err)?;
+        let cols = root.split_evenly((2, columns.len().max(1)));
+        for (ci, col) in columns.iter().enumerate() {
+            for row in 0..2 {
+                let area = &cols[row * columns.len() + ci];
+                let ys: Vec<Vec<f64>> = col
+                    .curves
+                    .iter()
+                    .map(|c| {
+                        if row == 0 {
+                            c.h.iter()
+                                .map(|v| 20.0 * v.norm().max(1e-300).log10())
+                                .collect()
+                        } else {
+                            unwrap_deg(c.h)
+                        }
+                    })
+                    .collect();
+                let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+                for (c, y) in col.curves.iter().zip(&ys) {
+                    for (f, v) in c.f_hz.iter().zip(y) {
+                        if *f >= f_range.0 && *f <= f_range.1 && v.is_finite() {
+                            lo = lo.min(*v);
+                            hi = hi.max(*v);
+                        }
+                    }
+                }
+                if !lo.is_finite() {
+                    (lo, hi) = (-1.0, 1.0);
+                }
+                let pad = 0.05 * (hi - lo).max(1.0);
+                let ylabel = if row == 0 {
+                    format!("|H| (dB re 1 {})", col.units)
+                } else {
+                    "phase (deg)".to_string()
+                };
+                let caption = if row == 0 {
+                    col.title.clone()
+                } else {
+                    String::new()
+                };
+                let mut chart = ChartBuilder::on(area)
+                    .caption(caption, ("sans-serif", 20))
+                    .margin(12)
+                    .x_label_area_size(40)
+                    .y_label_area_size(70)
+                    .build_cartesian_2d((f_range.0..f_range.1).log_scale(), (lo - pad)..(hi + pad))
+                    .map_err(err)?;
+                chart
+                    .configure_mesh()
+                    .x_desc("frequency (Hz)")
+                    .y_desc(ylabel)
+                    .label_style(("sans-serif", 14))
+                    .draw()
+                    .map_err(err)?;
+                for (c, y) in col.curves.iter().zip(&ys) {
+                    let pts: Vec<(f64, f64)> = c
+                        .f_hz
+                        .iter()
+                        .zip(y)
+                        .filter(|(f, v)| **f >= f_range.0 && **f <= f_range.1 && v.is_finite())
+                        .map(|(f, v)| (*f, *v))
+                        .collect();
+                    let color = c.color;
+                    let series = if c.points {
+                        chart
+                            .draw_series(pts.iter().map(|p| Circle::new(*p, 2, color.filled())))
+                            .map_err(err)?
+                    } else {
+                        chart
+                            .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+                            .map_err(err)?
+                    };
+                    if row == 0 {
+                        series.label(c.label.clone()).legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(3))
+                        });
+                    }
+                }
+                if row == 0 {
+                    chart
+                        .configure_series_labels()
+                        .background_style(WHITE.mix(0.85))
+                        .border_style(BLACK)
+                        .label_font(("sans-serif", 14))
+                        .draw()
+                        .map_err(err)?;
+                }
+            }
+        }
+        root.present().map_err(err)?;
+    }
+    std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A Bode plot renders to a non-blank PNG without system fonts.
+    #[test]
+    fn bode_png_is_written_and_not_blank() {
+        let dir = tempfile::tempdir().expect("tmp");
+        let p = dir.path().join("b.png");
+        let f: Vec<f64> = (1..200).map(|i| i as f64 * 0.5).collect();
+        let h: Vec<Complex64> = f
+            .iter()
+            .map(|&x| 1.0 / Complex64::new(1.0, x / 10.0))
+            .collect();
+        let col = BodeColumn {
+            title: "test".into(),
+            units: "1".into(),
+            curves: vec![Curve {
+                label: "lag".into(),
+                f_hz: &f,
+                h: &h,
+                color: BLUE,
+                points: false,
+            }],
+        };
+        bode_png(&p, "t", (0.5, 100.0), &[col]).expect("png");
+        let bytes = std::fs::read(&p).expect("read");
+        assert!(bytes.len() > 10_000, "{} bytes", bytes.len());
+    }
+}

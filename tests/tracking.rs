@@ -1,0 +1,211 @@
+//! Regression tests on tracking error: the paper's claims on the nonlinear twin, with
+//! thresholds set from measured figures plus an honest margin (see README).
+
+use crate::common::scene;
+use shakebench::cli::commands::design::{DesignInputs, prepare};
+use shakebench::cli::commands::run::{ControllerChoice, RunConfig, RunMetrics, execute_with};
+use shakebench::control::{AttcSettings, DfcsSettings};
+use shakebench::plant::Fidelity;
+use shakebench::records::{ConditionParams, resolve_record};
+use shakebench::scene::SceneSource;
+use std::collections::HashMap;
+use std::sync::{Mutex, OnceLock};
+
+/// One identification per (specimen, plant), shared by the tests.
+fn design(spec: &str, fidelity: Fidelity) -> DesignInputs {
+    static CACHE: OnceLock<Mutex<HashMap<String, DesignInputs>>> = OnceLock::new();
+    let key = format!("{spec}-{fidelity:?}");
+    let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+    if let Some(d) = cache.lock().expect("lock").get(&key) {
+        return d.clone();
+    }
+    let d = prepare(&scene(spec, &[]), fidelity, 1, None).expect("identification");
+    cache.lock().expect("lock").insert(key, d.clone());
+    d
+}
+
+struct Case {
+    record: &'static str,
+    scale: f64,
+    start: f64,
+    duration: f64,
+}
+
+const KOBE: Case = Case {
+    record: "kobe",
+    scale: 0.3,
+    start: 4.0,
+    duration: 10.0,
+};
+const LOMA: Case = Case {
+    record: "loma-prieta",
+    scale: 0.5,
+    start: 1.0,
+    duration: 10.0,
+};
+
+fn run(c: &Case, spec: &str, controller: &str, seed: u64, fidelity: Fidelity) -> RunMetrics {
+    let p = scene(spec, &[]);
+    let choice = match controller {
+        "attc" => ControllerChoice::Attc(AttcSettings::default()),
+        _ => ControllerChoice::Dfcs(DfcsSettings::default()),
+    };
+    let cfg = RunConfig {
+        record: resolve_record(c.record, None).expect("shared record"),
+        record_name: c.record.into(),
+        condition: ConditionParams {
+            scale: c.scale,
+            start_s: c.start,
+            duration_s: Some(c.duration),
+            pad_s: 2.0,
+            ..Default::default()
+        },
+        scene: p,
+        source: SceneSource::default(),
+        fidelity,
+        controller: choice,
+        seed,
+        out: std::path::PathBuf::from("unused.h5"),
+        ident: None,
+    };
+    let o = execute_with(&cfg, Some(design(spec, fidelity))).expect("run");
+    let m = o.metrics;
+    println!(
+        "{} {spec} {controller} seed {seed}: J1 {:.2} ms, J2 {:.2} %, PSD10-50 {:.1} dB",
+        c.record, m.tracking.j1_delay_ms, m.tracking.j2_nrmse_pct, m.tracking.psd_error_db_10_50hz
+    );
+    m
+}
+
+/// ATTC on Kobe and Loma Prieta, bare and 3-story, nonlinear twin: J1 ≤ 1.5 ms and J2
+/// below its measured value plus margin; and it beats DFCS on J2 and on the 10–50 Hz PSD
+/// error (the paper's "no pitching").
+#[test]
+fn attc_tracks_records_and_beats_dfcs() {
+    // (case, specimen, J2 limit %) — measured 10 s windows: see README's table.
+    let limits = [
+        (&KOBE, "bare", 6.0),
+        (&LOMA, "bare", 6.0),
+        (&KOBE, "3story", 9.0),
+        (&LOMA, "3story", 9.0),
+    ];
+    for (c, spec, j2_limit) in limits {
+        let a = run(c, spec, "attc", 1, Fidelity::Nonlinear);
+        let d = run(c, spec, "dfcs", 1, Fidelity::Nonlinear);
+        assert!(
+            a.tracking.j1_delay_ms.abs() <= 1.5,
+            "{} {spec}: J1 {}",
+            c.record,
+            a.tracking.j1_delay_ms
+        );
+        assert!(
+            a.tracking.j2_nrmse_pct <= j2_limit,
+            "{} {spec}: J2 {}",
+            c.record,
+            a.tracking.j2_nrmse_pct
+        );
+        assert!(
+            a.tracking.j2_nrmse_pct < d.tracking.j2_nrmse_pct,
+            "{} {spec}: ATTC J2 not below DFCS",
+            c.record
+        );
+        assert!(
+            a.tracking.psd_error_db_10_50hz < d.tracking.psd_error_db_10_50hz,
+            "{} {spec}: ATTC 10–50 Hz PSD error not below DFCS",
+            c.record
+        );
+    }
+}
+
+/// Repeatability over 5 sensor-noise seeds: the spread of ATTC's J2 stays within 10 % of
+/// its mean.
+#[test]
+fn attc_is_repeatable_over_noise_seeds() {
+    let j2: Vec<f64> = (1..=5)
+        .map(|s| {
+            run(&KOBE, "bare", "attc", s, Fidelity::Nonlinear)
+                .tracking
+                .j2_nrmse_pct
+        })
+        .collect();
+    let mean = j2.iter().sum::<f64>() / 5.0;
+    let spread =
+        j2.iter().cloned().fold(f64::MIN, f64::max) - j2.iter().cloned().fold(f64::MAX, f64::min);
+    println!("J2 over seeds {j2:?}: spread {spread:.3} % of mean {mean:.3} %");
+    assert!(spread <= 0.1 * mean);
+}
+
+/// On the linear twin (the design model's class) ATTC designed from identification is
+/// near exact, with the specimen: the remaining error on the nonlinear twin is the
+/// nonlinearity, not the method.
+#[test]
+fn attc_is_near_exact_on_the_linear_plant() {
+    let m = run(&KOBE, "3story", "attc", 1, Fidelity::Linear);
+    assert!(
+        m.tracking.j2_nrmse_pct < 1.0,
+        "J2 {}",
+        m.tracking.j2_nrmse_pct
+    );
+    assert!(m.tracking.j1_delay_ms.abs() < 0.2);
+}
+
+/// Closed-loop acceleration TF (Fig 5): ATTC stays within ±1 dB and ±10° on at least 95 %
+/// of the lines from 0.5 to 50 Hz, and DFCS deviates more above 10 Hz.
+#[test]
+fn closed_loop_tf_attc_flat_dfcs_worse_above_10hz() {
+    use shakebench::cli::commands::tf::closed_loop_tf;
+    let p = scene("bare", &[]);
+    let d = design("bare", Fidelity::Nonlinear);
+    let dir = tempfile::tempdir().expect("tmp");
+    let ident = dir.path().join("id.h5");
+    let w = shakebench::io::H5Writer::create(&ident).expect("h5");
+    shakebench::cli::commands::design::write_design_inputs(&w, &d).expect("write");
+    w.commit().expect("commit");
+    let tf = |c: ControllerChoice| {
+        closed_loop_tf(
+            &p,
+            Fidelity::Nonlinear,
+            &c,
+            1,
+            (0.3, 80.0),
+            1.0,
+            4.0,
+            5,
+            Some(&ident),
+        )
+        .expect("tf")
+    };
+    let a = tf(ControllerChoice::Attc(AttcSettings::default()));
+    let b = tf(ControllerChoice::Dfcs(DfcsSettings::default()));
+    let frac_within = |t: &shakebench::cli::commands::tf::ClosedLoopTf| {
+        let lines: Vec<_> = t
+            .frequency_hz
+            .iter()
+            .zip(&t.acceleration)
+            .filter(|(f, _)| (0.5..=50.0).contains(*f))
+            .collect();
+        let ok = lines
+            .iter()
+            .filter(|(_, h)| {
+                (20.0 * h.norm().log10()).abs() <= 1.0 && h.arg().to_degrees().abs() <= 10.0
+            })
+            .count();
+        ok as f64 / lines.len() as f64
+    };
+    let worst_above_10 = |t: &shakebench::cli::commands::tf::ClosedLoopTf| {
+        t.frequency_hz
+            .iter()
+            .zip(&t.acceleration)
+            .filter(|(f, _)| (10.0..=50.0).contains(*f))
+            .map(|(_, h)| (20.0 * h.norm().log10()).abs())
+            .fold(0.0, f64::max)
+    };
+    println!(
+        "ATTC within ±1 dB/±10°: {:.1} % of lines; worst 10–50 Hz: ATTC {:.2} dB, DFCS {:.2} dB",
+        100.0 * frac_within(&a),
+        worst_above_10(&a),
+        worst_above_10(&b)
+    );
+    assert!(frac_within(&a) >= 0.95);
+    assert!(worst_above_10(&b) > worst_above_10(&a));
+}
