@@ -11,10 +11,10 @@ pub enum SceneError {
     },
     #[error("{file}: {message}")]
     Parse { file: String, message: String },
-    #[error("{file}:{line}: `{key}` = {value}: {reason}")]
+    #[error("{location}: `{key}` = {value}: {reason}")]
     Invalid {
-        file: String,
-        line: usize,
+        /// `file:line`, or the `--set KEY=VALUE` that set it.
+        location: String,
         key: String,
         value: String,
         reason: String,
