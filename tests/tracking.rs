@@ -67,6 +67,7 @@ fn run(c: &Case, spec: &str, controller: &str, seed: u64, fidelity: Fidelity) ->
         seed,
         out: std::path::PathBuf::from("unused.h5"),
         ident: None,
+        profile: false,
     };
     let o = execute_with(&cfg, Some(design(spec, fidelity))).expect("run");
     let m = o.metrics;

@@ -52,6 +52,8 @@ pub enum Command {
     Identify(IdentifyArgs),
     /// Closed-loop transfer functions of controllers (the paper's Fig 5).
     Tf(TfArgs),
+    /// Real-time factor per specimen with a breakdown by schedule stage.
+    Perf(PerfArgs),
     /// Scene inspection.
     Scene {
         #[command(subcommand)]
@@ -187,6 +189,25 @@ pub struct TfArgs {
     pub ident: Option<PathBuf>,
     #[arg(long, default_value = "runs/tf.h5")]
     pub out: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct PerfArgs {
+    /// Specimens, comma separated.
+    #[arg(long, default_value = "bare,1story,3story")]
+    pub specimens: String,
+    /// Controller: attc, dfcs or pid.
+    #[arg(long, default_value = "attc")]
+    pub controller: String,
+    #[arg(long, default_value = "jhu")]
+    pub scene: String,
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// Simulated seconds per specimen (synthetic motion).
+    #[arg(long, default_value_t = 10.0)]
+    pub seconds: f64,
     #[arg(long)]
     pub json: bool,
 }

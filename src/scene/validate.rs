@@ -9,7 +9,11 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
     let fail = |key: &str, value: String, reason: &str| {
         let (file, line) = src.locate(key);
         Err(SceneError::Invalid {
-            location: if line > 0 { format!("{file}:{line}") } else { file },
+            location: if line > 0 {
+                format!("{file}:{line}")
+            } else {
+                file
+            },
             key: key.to_string(),
             value,
             reason: reason.to_string(),

@@ -6,4 +6,4 @@ mod data;
 mod schedule;
 
 pub use data::RunData;
-pub use schedule::{RunInputs, SimError, run};
+pub use schedule::{RunInputs, STAGES, SimError, StageTimes, run, run_profiled};

@@ -70,10 +70,49 @@ struct Recorder(RunData);
 #[derive(Resource, Default)]
 struct Fault(Option<&'static str>);
 
+/// Per-stage wall time, accumulated when profiling is on.
+#[derive(Resource, Default)]
+struct Profile {
+    enabled: bool,
+    last: Option<std::time::Instant>,
+    acc_ns: [u64; 6],
+}
+
+impl Profile {
+    fn lap(&mut self, stage: usize) {
+        if !self.enabled {
+            return;
+        }
+        let now = std::time::Instant::now();
+        if let Some(t) = self.last {
+            self.acc_ns[stage] += (now - t).as_nanos() as u64;
+        }
+        self.last = Some(now);
+    }
+}
+
+/// Names of the stages, in schedule order.
+pub const STAGES: [&str; 6] = [
+    "reference",
+    "sense",
+    "control",
+    "hydraulics",
+    "physics",
+    "record",
+];
+
+/// Wall time per stage over a run, ns (all zero unless profiling was requested).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct StageTimes {
+    pub total_ns: [u64; 6],
+    pub ticks: u64,
+}
+
 fn reference_system(
     clock: Res<Clock>,
     stream: Res<ReferenceStream>,
     mut cur: ResMut<CurrentReference>,
+    mut prof: ResMut<Profile>,
 ) {
     let k = clock.tick as usize;
     let at = |v: &Vec<f64>| v.get(k).copied().unwrap_or(0.0);
@@ -82,6 +121,7 @@ fn reference_system(
         velocity: at(&stream.velocity),
         displacement: at(&stream.displacement),
     };
+    prof.lap(0);
 }
 
 fn sense_system(
@@ -89,6 +129,7 @@ fn sense_system(
     mut truth: ResMut<Truth>,
     mut reading: ResMut<Reading>,
     mut fault: ResMut<Fault>,
+    mut prof: ResMut<Profile>,
 ) {
     plant.0.truth(&mut truth.0);
     let t = &truth.0;
@@ -100,6 +141,7 @@ fn sense_system(
         fault.0 = Some("actuator force");
     }
     reading.0 = plant.0.sense(&truth.0);
+    prof.lap(1);
 }
 
 fn control_system(
@@ -108,6 +150,7 @@ fn control_system(
     reading: Res<Reading>,
     mut ctrl: ResMut<Ctrl>,
     mut cmd: ResMut<Command>,
+    mut prof: ResMut<Profile>,
 ) {
     let m = reading.0;
     let input = ControlInput {
@@ -120,14 +163,17 @@ fn control_system(
         },
     };
     cmd.0 = ctrl.0.update(&input);
+    prof.lap(2);
 }
 
-fn hydraulics_system(cmd: Res<Command>, mut plant: ResMut<Plant>) {
+fn hydraulics_system(cmd: Res<Command>, mut plant: ResMut<Plant>, mut prof: ResMut<Profile>) {
     plant.0.apply_command(cmd.0.command_v);
+    prof.lap(3);
 }
 
-fn physics_system(mut plant: ResMut<Plant>) {
+fn physics_system(mut plant: ResMut<Plant>, mut prof: ResMut<Profile>) {
     plant.0.advance();
+    prof.lap(4);
 }
 
 fn record_system(
@@ -137,6 +183,7 @@ fn record_system(
     cmd: Res<Command>,
     plant: Res<Plant>,
     mut rec: ResMut<Recorder>,
+    mut prof: ResMut<Profile>,
 ) {
     let r = &mut rec.0;
     let t = &truth.0;
@@ -168,6 +215,7 @@ fn record_system(
         r.story_drift[i].push(t.story_drift_m[i]);
         r.floor_displacement[i].push(t.floor_displacement_m[i]);
     }
+    prof.lap(5);
 }
 
 fn advance_clock(mut clock: ResMut<Clock>) {
@@ -183,6 +231,8 @@ pub struct RunInputs {
     pub reference_velocity: Vec<f64>,
     pub reference_displacement: Vec<f64>,
     pub ticks: u64,
+    /// Measure wall time per stage (small overhead).
+    pub profile: bool,
 }
 
 fn build_schedule() -> Schedule {
@@ -218,8 +268,16 @@ fn build_schedule() -> Schedule {
 /// and the controller (for its design/state).
 pub fn run(
     inputs: RunInputs,
-    mut progress: impl FnMut(u64, u64),
+    progress: impl FnMut(u64, u64),
 ) -> Result<(RunData, Box<dyn Controller>), SimError> {
+    run_profiled(inputs, progress).map(|(d, c, _)| (d, c))
+}
+
+/// As [`run`], also returning the per-stage wall time (when `inputs.profile`).
+pub fn run_profiled(
+    inputs: RunInputs,
+    mut progress: impl FnMut(u64, u64),
+) -> Result<(RunData, Box<dyn Controller>, StageTimes), SimError> {
     if (inputs.reference_acceleration.len() as u64) < inputs.ticks {
         return Err(SimError::ShortReference {
             reference: inputs.reference_acceleration.len(),
@@ -249,12 +307,21 @@ pub fn run(
         inputs.fs_hz,
     )));
     world.insert_resource(Fault::default());
+    world.insert_resource(Profile {
+        enabled: inputs.profile,
+        ..Default::default()
+    });
     let mut schedule = build_schedule();
     schedule
         .initialize(&mut world)
         .map_err(|e| SimError::Schedule(format!("{e:?}")))?;
     let report_every = (inputs.fs_hz as u64).max(1);
     for k in 0..inputs.ticks {
+        if let Some(mut p) = world.get_resource_mut::<Profile>() {
+            if p.enabled {
+                p.last = Some(std::time::Instant::now());
+            }
+        }
         schedule.run(&mut world);
         if let Some(what) = world.resource::<Fault>().0 {
             let fs = world.resource::<Clock>().fs_hz;
@@ -277,12 +344,39 @@ pub fn run(
         .remove_resource::<Ctrl>()
         .map(|c| c.0)
         .ok_or_else(|| SimError::Schedule("controller resource vanished".into()))?;
-    Ok((data, ctrl))
+    let times = StageTimes {
+        total_ns: world
+            .get_resource::<Profile>()
+            .map(|p| p.acc_ns)
+            .unwrap_or_default(),
+        ticks: inputs.ticks,
+    };
+    Ok((data, ctrl, times))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Ambiguity detection really fails on two unordered systems writing one resource, so
+    /// the check above can fail.
+    #[test]
+    fn ambiguity_detection_catches_unordered_writers() {
+        fn a(mut p: ResMut<Profile>) {
+            p.lap(0);
+        }
+        fn b(mut p: ResMut<Profile>) {
+            p.lap(1);
+        }
+        let mut world = World::new();
+        let mut s = Schedule::default();
+        s.set_build_settings(ScheduleBuildSettings {
+            ambiguity_detection: LogLevel::Error,
+            ..Default::default()
+        });
+        s.add_systems((a, b));
+        assert!(s.initialize(&mut world).is_err());
+    }
 
     /// The schedule builds with ambiguity detection on: every stage is ordered.
     #[test]

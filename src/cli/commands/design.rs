@@ -90,6 +90,7 @@ pub fn measure_lvdt_noise(p: &SceneParams, fidelity: Fidelity, seed: u64) -> any
             reference_velocity: zeros.clone(),
             reference_displacement: zeros,
             ticks: n as u64,
+            profile: false,
         },
         |_, _| {},
     )?;

@@ -141,6 +141,7 @@ pub fn identify(
             reference_velocity: zeros.clone(),
             reference_displacement: zeros,
             ticks,
+            profile: false,
         },
         |_, _| {},
     )?;

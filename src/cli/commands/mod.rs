@@ -3,6 +3,7 @@
 pub mod design;
 pub mod figures;
 pub mod identify;
+pub mod perf;
 pub mod run;
 pub mod scene;
 pub mod tf;
@@ -17,6 +18,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Run(a) => run::command(a),
         Command::Identify(a) => identify::command(a),
         Command::Tf(a) => tf::command(a),
+        Command::Perf(a) => perf::command(a),
         Command::Scene { action } => match action {
             SceneCommand::Show {
                 scene,

@@ -18,7 +18,7 @@ use crate::signal::{TrackingMetrics, lowpass_zero_phase, tracking_metrics};
 /// Analysis bandwidth of the tracking metrics, Hz (zero-phase 4th-order Butterworth,
 /// applied forward and backward to the measured table acceleration).
 pub const ANALYSIS_LOWPASS_HZ: f64 = 100.0;
-use crate::sim::{RunData, RunInputs, run};
+use crate::sim::{RunData, RunInputs, run_profiled};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -58,6 +58,8 @@ pub struct RunConfig {
     pub seed: u64,
     pub out: PathBuf,
     pub ident: Option<PathBuf>,
+    /// Measure wall time per schedule stage.
+    pub profile: bool,
 }
 
 impl RunConfig {
@@ -139,6 +141,7 @@ impl RunConfig {
             seed: a.seed,
             out,
             ident: a.ident.clone(),
+            profile: false,
         })
     }
 }
@@ -176,6 +179,7 @@ pub struct RunOutcome {
     pub design_inputs: Option<DesignInputs>,
     pub wall_time_s: f64,
     pub design_time_s: f64,
+    pub stage_times: crate::sim::StageTimes,
 }
 
 fn peak(v: &[f64]) -> f64 {
@@ -250,7 +254,7 @@ pub fn execute_with(cfg: &RunConfig, design: Option<DesignInputs>) -> anyhow::Re
         },
     )?;
     let t0 = std::time::Instant::now();
-    let (data, ctrl) = run(
+    let (data, ctrl, stage_times) = run_profiled(
         RunInputs {
             twin,
             controller,
@@ -259,6 +263,7 @@ pub fn execute_with(cfg: &RunConfig, design: Option<DesignInputs>) -> anyhow::Re
             reference_velocity: reference.velocity.clone(),
             reference_displacement: reference.displacement.clone(),
             ticks: reference.len() as u64,
+            profile: cfg.profile,
         },
         |_, _| {},
     )?;
@@ -318,6 +323,7 @@ pub fn execute_with(cfg: &RunConfig, design: Option<DesignInputs>) -> anyhow::Re
         data,
         wall_time_s,
         design_time_s,
+        stage_times,
     })
 }
 

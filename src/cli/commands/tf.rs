@@ -126,6 +126,7 @@ pub fn closed_loop_tf(
             reference_velocity: reference.velocity.clone(),
             reference_displacement: reference.displacement.clone(),
             ticks: reference.len() as u64,
+            profile: false,
         },
         |_, _| {},
     )?;
