@@ -34,8 +34,6 @@ fn run_writes_documented_schema_and_json() {
             "3story",
             "--duration",
             "4",
-            "--pad",
-            "1",
             "--json",
             "--out",
         ])
@@ -58,7 +56,8 @@ fn run_writes_documented_schema_and_json() {
     assert!(v["metrics"]["j2_nrmse_pct"].as_f64().is_some());
     let f = hdf5::File::open(&out).expect("h5");
     let n = read_vec(&f, "/time_s").len();
-    assert_eq!(n, 6 * 4096);
+    // 4 s window + 2 × 5 s padding at 4096 Hz.
+    assert_eq!(n, 14 * 4096);
     for (p, u) in [
         ("/time_s", "s"),
         ("/reference/acceleration", "m/s^2"),
@@ -288,8 +287,6 @@ fn kobe_runs_from_shared_records() {
             "5",
             "--duration",
             "6",
-            "--pad",
-            "1",
             "--json",
             "--out",
         ])
@@ -303,4 +300,58 @@ fn kobe_runs_from_shared_records() {
         .as_f64()
         .unwrap_or(0.0);
     assert!(pk > 0.15 * 9.8, "Kobe strong motion window reached: {pk}");
+}
+
+/// A record beyond the table's envelope is refused before the run: exit code 3, the
+/// report names the failing limit, no file is written; `--scale fit` runs it at the
+/// largest passing scale × 0.9.
+#[test]
+fn over_envelope_record_is_refused_and_scale_fit_runs() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("k.h5");
+    let o = bench()
+        .args(["run", "kobe", "--scale", "1", "--duration", "20", "--out"])
+        .arg(&out)
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(err.contains("stroke") && err.contains("FAIL"), "{err}");
+    assert!(!out.exists());
+    let o = bench()
+        .args([
+            "check",
+            "kobe",
+            "--scale",
+            "0.2",
+            "--duration",
+            "20",
+            "--json",
+        ])
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(0));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    let max = v["max_scale"].as_f64().expect("max_scale");
+    let o = bench()
+        .args([
+            "run",
+            "kobe",
+            "--scale",
+            "fit",
+            "--duration",
+            "20",
+            "--json",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    let s = v["scale"].as_f64().expect("scale");
+    assert!(
+        (s - 0.9 * max).abs() < 1e-6 * max,
+        "fit scale {s} vs 0.9 × {max}"
+    );
 }

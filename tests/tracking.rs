@@ -68,6 +68,8 @@ fn run(c: &Case, spec: &str, controller: &str, seed: u64, fidelity: Fidelity) ->
         out: std::path::PathBuf::from("unused.h5"),
         ident: None,
         profile: false,
+        fit_scale: false,
+        force: false,
     };
     let o = execute_with(&cfg, Some(design(spec, fidelity))).expect("run");
     let m = o.metrics;

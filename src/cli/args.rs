@@ -54,6 +54,8 @@ pub enum Command {
     Tf(TfArgs),
     /// Real-time factor per specimen with a breakdown by schedule stage.
     Perf(PerfArgs),
+    /// Pre-test envelope check: stroke, velocity, flow, force, pressure vs the table.
+    Check(CheckArgs),
     /// Scene inspection.
     Scene {
         #[command(subcommand)]
@@ -87,9 +89,12 @@ pub struct RunArgs {
     pub controller: ControllerArg,
     #[command(flatten)]
     pub scene: SceneArgs,
-    /// Amplitude scale of the record.
-    #[arg(long, default_value_t = 1.0)]
-    pub scale: f64,
+    /// Amplitude scale of the record, or `fit` (largest scale passing the pre-test check × 0.9).
+    #[arg(long, default_value = "1")]
+    pub scale: String,
+    /// Run even if the pre-test envelope check fails.
+    #[arg(long)]
+    pub force: bool,
     #[arg(long, value_enum, default_value = "nonlinear")]
     pub plant: PlantArg,
     /// Sensor-noise seed.
@@ -208,6 +213,32 @@ pub struct PerfArgs {
     /// Simulated seconds per specimen (synthetic motion).
     #[arg(long, default_value_t = 10.0)]
     pub seconds: f64,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct CheckArgs {
+    /// Record (as for `bench run`).
+    #[arg(default_value = "synthetic")]
+    pub record: String,
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Amplitude scale, or `fit`.
+    #[arg(long, default_value = "1")]
+    pub scale: String,
+    #[arg(long)]
+    pub duration: Option<f64>,
+    #[arg(long, default_value_t = 0.0)]
+    pub start: f64,
+    /// High-pass corner of the conditioning, Hz (as for `bench run`).
+    #[arg(long, default_value_t = 0.1)]
+    pub highpass_hz: f64,
+    /// Zero padding before and after, s (as for `bench run`).
+    #[arg(long, default_value_t = 5.0)]
+    pub pad: f64,
+    #[arg(long)]
+    pub records: Option<PathBuf>,
     #[arg(long)]
     pub json: bool,
 }

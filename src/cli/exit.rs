@@ -1,4 +1,5 @@
-//! Exit codes: 2 for bad input (arguments, scenes, records), 1 for everything else.
+//! Exit codes: 2 for bad input (arguments, scenes, records), 3 for a record beyond the
+//! table's envelope, 1 for everything else.
 
 use crate::records::RecordError;
 use crate::scene::SceneError;
@@ -8,9 +9,17 @@ use crate::scene::SceneError;
 #[error("{0}")]
 pub struct BadInput(pub String);
 
+/// The record asks more of the table than its envelope allows (exit code 3).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct EnvelopeExceeded(pub String);
+
 /// The process exit code for an error.
 pub fn exit_code(e: &anyhow::Error) -> u8 {
     for cause in e.chain() {
+        if cause.is::<EnvelopeExceeded>() {
+            return 3;
+        }
         if cause.is::<BadInput>() || cause.is::<SceneError>() || cause.is::<RecordError>() {
             return 2;
         }

@@ -7,7 +7,7 @@ pub mod commands;
 mod exit;
 
 pub use args::{Cli, Command};
-pub use exit::{BadInput, exit_code};
+pub use exit::{BadInput, EnvelopeExceeded, exit_code};
 
 use clap::Parser;
 use std::process::ExitCode;

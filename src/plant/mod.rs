@@ -2,6 +2,7 @@
 //! transducers (`sensors`), the coupled twin (`twin`), and the paper's analytic linear
 //! model (`linear_model`) against which the twin is checked.
 
+pub mod envelope;
 pub mod hydraulics;
 pub mod linear_model;
 pub mod mechanics;

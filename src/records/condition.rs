@@ -142,12 +142,22 @@ pub fn condition(rec: &Record, fs_out: f64, p: &ConditionParams) -> Result<Refer
     x.iter_mut().for_each(|v| *v -= mean);
     cosine_taper(&mut x, (p.taper_s * fs_in).round() as usize);
     let pad = (p.pad_s * fs_in).round() as usize;
-    let want = x.len() + 2 * pad;
+    // The zero-phase high-pass has tails of several 1/f_c: filter inside at least 4/f_c of
+    // zeros on each side (a whole number of resampling blocks), then crop to `pad`, so a
+    // short padding does not wrap the tails around.
+    let tail = if p.highpass_hz > 0.0 {
+        (4.0 / p.highpass_hz * fs_in).ceil() as usize
+    } else {
+        0
+    };
+    let extra = tail.saturating_sub(pad).div_ceil(den as usize) * den as usize;
+    let lead = pad + extra;
+    let want = x.len() + 2 * lead;
     let m = next_fast_len(want.div_ceil(den as usize));
     let n_in = m * den as usize;
     let n_out = m * num as usize;
     let mut xin = vec![0.0; n_in];
-    xin[pad..pad + x.len()].copy_from_slice(&x);
+    xin[lead..lead + x.len()].copy_from_slice(&x);
     let xf = rfft(&xin);
     let nb_out = n_out / 2 + 1;
     let kmax = (n_in / 2).min(n_out / 2);
@@ -176,9 +186,12 @@ pub fn condition(rec: &Record, fs_out: f64, p: &ConditionParams) -> Result<Refer
         v[k] = a[k] / jw;
         d[k] = a[k] / (jw * jw);
     }
-    let mut acc = irfft(&a, n_out);
-    let mut vel = irfft(&v, n_out);
-    let mut dis = irfft(&d, n_out);
+    let o0 = extra / den as usize * num as usize;
+    let olen = (((x.len() + 2 * pad) as f64 * ratio).round() as usize).min(n_out - o0);
+    let crop = |c: &[Complex64]| irfft(c, n_out)[o0..o0 + olen].to_vec();
+    let mut acc = crop(&a);
+    let mut vel = crop(&v);
+    let mut dis = crop(&d);
     baseline_correct(&mut acc, &mut vel, &mut dis, 1.0 / fs_out);
     Ok(Reference {
         name: rec.name.clone(),
@@ -268,7 +281,9 @@ mod tests {
         let i = ((5.0 + 15.0) * 4096.0) as usize;
         let w = std::f64::consts::TAU;
         let hp = butterworth_highpass_gain(1.0, 0.1, 4).powi(2);
-        assert!((r.displacement[i] + r.acceleration[i] / (w * w)).abs() < 1e-4 * hp.max(0.5));
+        // Exact up to the baseline correction's cubic: within 1 % of the amplitude 1/ω².
+        let err = (r.displacement[i] + r.acceleration[i] / (w * w)).abs();
+        assert!(err < 0.01 * hp / (w * w), "err {err}");
         // The table starts and ends at rest at mid stroke.
         let n = r.len();
         assert!(r.displacement[0].abs() < 1e-12 && r.displacement[n - 1].abs() < 1e-12);

@@ -317,10 +317,10 @@ pub fn run_profiled(
         .map_err(|e| SimError::Schedule(format!("{e:?}")))?;
     let report_every = (inputs.fs_hz as u64).max(1);
     for k in 0..inputs.ticks {
-        if let Some(mut p) = world.get_resource_mut::<Profile>() {
-            if p.enabled {
-                p.last = Some(std::time::Instant::now());
-            }
+        if let Some(mut p) = world.get_resource_mut::<Profile>()
+            && p.enabled
+        {
+            p.last = Some(std::time::Instant::now());
         }
         schedule.run(&mut world);
         if let Some(what) = world.resource::<Fault>().0 {

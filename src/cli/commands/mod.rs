@@ -1,5 +1,6 @@
 //! Command drivers.
 
+pub mod check;
 pub mod design;
 pub mod figures;
 pub mod identify;
@@ -19,6 +20,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Identify(a) => identify::command(a),
         Command::Tf(a) => tf::command(a),
         Command::Perf(a) => perf::command(a),
+        Command::Check(a) => check::command(a),
         Command::Scene { action } => match action {
             SceneCommand::Show {
                 scene,

@@ -82,6 +82,8 @@ pub fn command(a: PerfArgs) -> anyhow::Result<()> {
             out: dir.join(format!("perf-{spec}.h5")),
             ident: None,
             profile: true,
+            fit_scale: false,
+            force: false,
         };
         let o = execute_with(&cfg, design)?;
         let t0 = std::time::Instant::now();

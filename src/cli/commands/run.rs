@@ -60,17 +60,17 @@ pub struct RunConfig {
     pub ident: Option<PathBuf>,
     /// Measure wall time per schedule stage.
     pub profile: bool,
+    /// `--scale fit`: use the largest scale passing the pre-test check × the safety factor.
+    pub fit_scale: bool,
+    /// Run even if the pre-test check fails.
+    pub force: bool,
 }
 
 impl RunConfig {
     /// Resolve and validate raw arguments.
     pub fn from_args(a: &RunArgs) -> anyhow::Result<Self> {
         let (scene, source) = resolve_scene(&a.scene)?;
-        if !(a.scale.is_finite() && a.scale > 0.0) {
-            return Err(
-                BadInput(format!("--scale {}: must be a finite number > 0", a.scale)).into(),
-            );
-        }
+        let scale_arg = super::check::parse_scale(&a.scale)?;
         if let Some(d) = a.duration
             && !(d.is_finite() && d > 0.0)
         {
@@ -129,7 +129,7 @@ impl RunConfig {
             condition: ConditionParams {
                 highpass_hz: a.highpass_hz,
                 pad_s: a.pad,
-                scale: a.scale,
+                scale: scale_arg.unwrap_or(1.0),
                 start_s: a.start,
                 duration_s: a.duration,
                 ..Default::default()
@@ -142,6 +142,8 @@ impl RunConfig {
             out,
             ident: a.ident.clone(),
             profile: false,
+            fit_scale: scale_arg.is_none(),
+            force: a.force,
         })
     }
 }
@@ -231,7 +233,25 @@ pub fn execute(cfg: &RunConfig) -> anyhow::Result<RunOutcome> {
 /// several runs); `None` identifies (or reads `cfg.ident`) when the controller needs it.
 pub fn execute_with(cfg: &RunConfig, design: Option<DesignInputs>) -> anyhow::Result<RunOutcome> {
     let rec = load_record(&cfg.record)?;
-    let reference = condition(&rec, cfg.scene.control_rate_hz, &cfg.condition)?;
+    let mut reference = condition(&rec, cfg.scene.control_rate_hz, &cfg.condition)?;
+    if cfg.fit_scale {
+        let s = super::check::FIT_SAFETY_FACTOR
+            * super::check::check_reference(&cfg.scene, &reference).max_scale;
+        let cond = ConditionParams {
+            scale: s * cfg.condition.scale,
+            ..cfg.condition.clone()
+        };
+        reference = condition(&rec, cfg.scene.control_rate_hz, &cond)?;
+    }
+    let envelope = super::check::check_reference(&cfg.scene, &reference);
+    if !envelope.pass && !cfg.force {
+        return Err(crate::cli::EnvelopeExceeded(format!(
+            "{}\nrefusing to run {} (use --scale fit, a smaller --scale, or --force)",
+            super::check::format_report(&cfg.record_name, &envelope),
+            cfg.record_name
+        ))
+        .into());
+    }
     let td = std::time::Instant::now();
     let design_inputs = match design {
         Some(d) => Some(d),
@@ -339,7 +359,7 @@ pub fn write_run(path: &Path, cfg: &RunConfig, o: &RunOutcome) -> anyhow::Result
     w.attr_str("/", "specimen", &p.specimen)?;
     w.attr_str("/", "scene", &p.scene)?;
     w.attr_str("/", "plant", cfg.fidelity.name())?;
-    w.attr_f64("/", "scale", cfg.condition.scale)?;
+    w.attr_f64("/", "scale", o.reference.scale)?;
     w.attr_u64("/", "seed", cfg.seed)?;
     w.attr_f64("/", "control_rate_hz", p.control_rate_hz)?;
     w.attr_str("/", "shakebench_version", crate::VERSION)?;
@@ -502,7 +522,7 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
             "specimen": cfg.scene.specimen,
             "scene": cfg.scene.scene,
             "plant": cfg.fidelity.name(),
-            "scale": cfg.condition.scale,
+            "scale": o.reference.scale,
             "seed": cfg.seed,
             "out": cfg.out.display().to_string(),
             "duration_s": sim_s,

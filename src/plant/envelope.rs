@@ -1,0 +1,238 @@
+//! Pre-test envelope check, as a lab does before every test: from the conditioned
+//! reference and the specimen's masses and modes, predict what the record asks of the
+//! actuator — stroke, velocity, oil flow, force, chamber pressure — and compare each with
+//! the table's envelope.
+//!
+//! Predictions: actuator displacement ≈ reference table displacement (the base moves
+//! microns); force = m_t·ã + specimen base shear (the shear building driven by ã, exact
+//! discrete response) + guide friction; chamber pressures P₁,₂ = P_m ± F/(2A); the flow
+//! needed A·|ṽ| against what the valve can pass at that load,
+//! q_max·sqrt(1 − |F|/(A(P_s − P_r))) (square-root law, no-load flow q_max = U_fs·k_v).
+
+use crate::scene::SceneParams;
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+
+/// One limit.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct LimitCheck {
+    pub name: String,
+    pub units: String,
+    pub needed: f64,
+    pub limit: f64,
+    /// 100·(limit/needed − 1): how much headroom is left (negative: exceeded).
+    pub margin_pct: f64,
+    pub pass: bool,
+    /// When the worst demand occurs, s.
+    pub at_s: f64,
+}
+
+/// The whole report.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct EnvelopeReport {
+    pub scale: f64,
+    pub limits: Vec<LimitCheck>,
+    pub pass: bool,
+    /// Largest scale (relative to this reference's) that passes every limit.
+    pub max_scale: f64,
+}
+
+/// Specimen base shear on the table for table acceleration `a` (exact ZOH response of the
+/// linear shear building in coordinates relative to the table).
+fn base_shear(p: &SceneParams, a: &[f64], fs: f64) -> Vec<f64> {
+    let n = p.stories();
+    if n == 0 {
+        return vec![0.0; a.len()];
+    }
+    let m = &p.story_mass_kg;
+    let k = &p.story_stiffness_n_per_m;
+    let c = &p.story_damping_ns_per_m;
+    // State [z; ż], z_i = floor i relative to the table. M z̈ + C ż + K z = −M·1·a.
+    let mut kk = DMatrix::<f64>::zeros(n, n);
+    let mut cc = DMatrix::<f64>::zeros(n, n);
+    for i in 0..n {
+        kk[(i, i)] += k[i];
+        cc[(i, i)] += c[i];
+        if i + 1 < n {
+            kk[(i, i)] += k[i + 1];
+            cc[(i, i)] += c[i + 1];
+            kk[(i, i + 1)] -= k[i + 1];
+            kk[(i + 1, i)] -= k[i + 1];
+            cc[(i, i + 1)] -= c[i + 1];
+            cc[(i + 1, i)] -= c[i + 1];
+        }
+    }
+    let dt = 1.0 / fs;
+    let mut aug = DMatrix::<f64>::zeros(2 * n + 1, 2 * n + 1);
+    for i in 0..n {
+        aug[(i, n + i)] = dt;
+        for j in 0..n {
+            aug[(n + i, j)] = -kk[(i, j)] / m[i] * dt;
+            aug[(n + i, n + j)] = -cc[(i, j)] / m[i] * dt;
+        }
+        aug[(n + i, 2 * n)] = -dt;
+    }
+    let e = aug.exp();
+    let phi = e.view((0, 0), (2 * n, 2 * n)).into_owned();
+    let gam = e.view((0, 2 * n), (2 * n, 1)).column(0).into_owned();
+    let mut x = DVector::<f64>::zeros(2 * n);
+    a.iter()
+        .map(|&ai| {
+            // Base shear the specimen exerts on the table: first story spring + damper.
+            let f = k[0] * x[0] + c[0] * x[n];
+            x = &phi * &x + &gam * ai;
+            f
+        })
+        .collect()
+}
+
+fn check(name: &str, units: &str, needed: f64, limit: f64, at_s: f64) -> LimitCheck {
+    let margin = if needed > 0.0 {
+        100.0 * (limit / needed - 1.0)
+    } else {
+        f64::INFINITY
+    };
+    LimitCheck {
+        name: name.into(),
+        units: units.into(),
+        needed,
+        limit,
+        margin_pct: margin,
+        pass: needed <= limit,
+        at_s,
+    }
+}
+
+fn argmax_abs(v: &[f64]) -> (usize, f64) {
+    v.iter().enumerate().fold(
+        (0, 0.0),
+        |b, (i, x)| if x.abs() > b.1 { (i, x.abs()) } else { b },
+    )
+}
+
+/// Check a reference (acceleration, velocity, displacement at `fs`) scaled by `scale`.
+pub fn envelope_check(
+    p: &SceneParams,
+    acc: &[f64],
+    vel: &[f64],
+    disp: &[f64],
+    fs: f64,
+    scale: f64,
+) -> EnvelopeReport {
+    let fs_shear = base_shear(p, acc, fs);
+    let weight = (p.table_mass_kg + p.specimen_mass_kg()) * 9.81;
+    let friction = p.guide_friction_coefficient * weight;
+    let area = p.piston_area_m2;
+    let dp = p.supply_pressure_pa - p.return_pressure_pa;
+    let pm = 0.5 * (p.supply_pressure_pa + p.return_pressure_pa);
+    let q_max = p.command_limit_v * p.valve_gain_m3_per_s_per_v;
+    let eval = |s: f64| {
+        let force: Vec<f64> = acc
+            .iter()
+            .zip(&fs_shear)
+            .zip(vel)
+            .map(|((a, fsh), v)| s * (p.table_mass_kg * a + fsh) + friction * (v * s / 1e-3).tanh())
+            .collect();
+        let (id, d) = argmax_abs(disp);
+        let (iv, v) = argmax_abs(vel);
+        let (if_, f) = argmax_abs(&force);
+        // Flow needed vs available at the simultaneous load, per sample.
+        let mut worst_ratio = 0.0;
+        let mut iq = 0;
+        for (i, (vi, fi)) in vel.iter().zip(&force).enumerate() {
+            let load = (fi.abs() / (area * dp)).min(1.0);
+            let avail = q_max * (1.0 - load).sqrt();
+            let need = area * (vi * s).abs();
+            let r = if avail > 0.0 {
+                need / avail
+            } else if need > 0.0 {
+                f64::INFINITY
+            } else {
+                0.0
+            };
+            if r > worst_ratio {
+                worst_ratio = r;
+                iq = i;
+            }
+        }
+        let pmax = pm + f * s.signum() / (2.0 * area);
+        let t = |i: usize| i as f64 / fs;
+        vec![
+            check("stroke", "m", s * d, p.stroke_m, t(id)),
+            check("velocity", "m/s", s * v, q_max / area, t(iv)),
+            check(
+                "oil flow at load",
+                "fraction of available flow",
+                worst_ratio,
+                1.0,
+                t(iq),
+            ),
+            check("force", "N", f, area * dp, t(if_)),
+            check("chamber pressure", "Pa", pmax, p.supply_pressure_pa, t(if_)),
+        ]
+    };
+    let limits = eval(scale);
+    let pass = limits.iter().all(|l| l.pass);
+    // Largest passing scale by bisection (demands grow monotonically with scale).
+    let ok = |s: f64| eval(s).iter().all(|l| l.pass);
+    let (mut lo, mut hi) = (0.0, scale.max(1e-6));
+    while ok(hi) && hi < 1e6 {
+        lo = hi;
+        hi *= 2.0;
+    }
+    for _ in 0..50 {
+        let mid = 0.5 * (lo + hi);
+        if ok(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    EnvelopeReport {
+        scale,
+        limits,
+        pass,
+        max_scale: lo,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::load_scene;
+
+    fn sine(f: f64, amp_m: f64, fs: f64, secs: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let w = std::f64::consts::TAU * f;
+        let n = (secs * fs) as usize;
+        let t = |i: usize| i as f64 / fs;
+        (
+            (0..n).map(|i| -amp_m * w * w * (w * t(i)).sin()).collect(),
+            (0..n).map(|i| amp_m * w * (w * t(i)).cos()).collect(),
+            (0..n).map(|i| amp_m * (w * t(i)).sin()).collect(),
+        )
+    }
+
+    /// A 1 Hz, 5 cm sine passes on the bare table; 10 cm exceeds the ±7.6 cm stroke, and
+    /// the largest passing scale is stroke/amplitude.
+    #[test]
+    fn stroke_limit_and_max_scale() {
+        let (p, _) = load_scene("jhu", "bare", &[]).expect("scene");
+        let (a, v, d) = sine(1.0, 0.05, 1000.0, 3.0);
+        let r = envelope_check(&p, &a, &v, &d, 1000.0, 1.0);
+        assert!(r.pass, "{r:?}");
+        assert!((r.max_scale - 0.076 / 0.05).abs() < 1e-3, "{}", r.max_scale);
+        let r2 = envelope_check(&p, &a, &v, &d, 1000.0, 2.0);
+        assert!(!r2.pass && !r2.limits[0].pass);
+    }
+
+    /// The 3-story specimen at resonance adds base shear: the force demand exceeds m_t·a.
+    #[test]
+    fn specimen_base_shear_raises_the_force_demand() {
+        let (bare, _) = load_scene("jhu", "bare", &[]).expect("scene");
+        let (s3, _) = load_scene("jhu", "3story", &[]).expect("scene");
+        let (a, v, d) = sine(3.0, 0.005, 1000.0, 20.0);
+        let fb = envelope_check(&bare, &a, &v, &d, 1000.0, 1.0).limits[3].needed;
+        let f3 = envelope_check(&s3, &a, &v, &d, 1000.0, 1.0).limits[3].needed;
+        assert!(f3 > 3.0 * fb, "bare {fb} N, 3story {f3} N");
+    }
+}
