@@ -355,3 +355,48 @@ fn over_envelope_record_is_refused_and_scale_fit_runs() {
         "fit scale {s} vs 0.9 × {max}"
     );
 }
+
+/// An unstable loop trips an interlock: exit code 4, the run file is complete with
+/// status "tripped", reason and tick, and the command ramps to 0 V without a step.
+#[test]
+fn interlock_trip_stops_in_a_controlled_way_and_writes_the_file() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("t.h5");
+    let o = bench()
+        .args(["run", "--kp", "3000", "--duration", "5", "--out"])
+        .arg(&out)
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(4), "{err}");
+    assert!(err.contains("interlock tripped"), "{err}");
+    let f = hdf5::File::open(&out).expect("file written");
+    let status: hdf5::types::VarLenUnicode = f
+        .attr("status")
+        .and_then(|a| a.read_scalar())
+        .expect("status");
+    assert_eq!(status.as_str(), "tripped");
+    let reason: hdf5::types::VarLenUnicode = f
+        .attr("trip_reason")
+        .and_then(|a| a.read_scalar())
+        .expect("reason");
+    assert!(!reason.as_str().is_empty());
+    let tick: u64 = f
+        .attr("trip_tick")
+        .and_then(|a| a.read_scalar())
+        .expect("tick");
+    let u = read_vec(&f, "/valve/command");
+    let k = tick as usize;
+    let peak = u[k].abs();
+    let max_step = u[k..]
+        .windows(2)
+        .map(|w| (w[1] - w[0]).abs())
+        .fold(0.0, f64::max);
+    // Linear ramp over 0.1 s: steps of at most |u|/(0.1·4096) (plus rounding).
+    assert!(
+        max_step <= 1.01 * peak / (0.1 * 4096.0),
+        "step {max_step} from {peak}"
+    );
+    assert!(u[u.len() - 1].abs() < 1e-12, "valve nulled at the end");
+    assert_eq!(read_vec(&f, "/time_s").len(), u.len());
+}

@@ -1,5 +1,5 @@
 //! Exit codes: 2 for bad input (arguments, scenes, records), 3 for a record beyond the
-//! table's envelope, 1 for everything else.
+//! table's envelope, 4 for a run stopped by an interlock, 1 for everything else.
 
 use crate::records::RecordError;
 use crate::scene::SceneError;
@@ -14,9 +14,17 @@ pub struct BadInput(pub String);
 #[error("{0}")]
 pub struct EnvelopeExceeded(pub String);
 
+/// An interlock tripped during the run (exit code 4; the run file was written).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct Tripped(pub String);
+
 /// The process exit code for an error.
 pub fn exit_code(e: &anyhow::Error) -> u8 {
     for cause in e.chain() {
+        if cause.is::<Tripped>() {
+            return 4;
+        }
         if cause.is::<EnvelopeExceeded>() {
             return 3;
         }

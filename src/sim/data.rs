@@ -1,10 +1,29 @@
 //! Columns recorded by a run (one value per control tick).
 
+/// How a run ended.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub enum RunStatus {
+    #[default]
+    Completed,
+    /// An interlock tripped at `tick`; the run ended after a controlled stop.
+    Tripped { reason: String, tick: u64 },
+}
+
+impl RunStatus {
+    pub fn name(&self) -> &'static str {
+        match self {
+            RunStatus::Completed => "completed",
+            RunStatus::Tripped { .. } => "tripped",
+        }
+    }
+}
+
 /// Everything a run records, sampled at the control rate. Tick k holds the state at
 /// t = k/fs (before u[k] acts) and the command u[k] computed from it.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct RunData {
     pub fs_hz: f64,
+    pub status: RunStatus,
     pub reference_acceleration: Vec<f64>,
     pub reference_displacement: Vec<f64>,
     pub table_acceleration: Vec<f64>,
@@ -36,6 +55,7 @@ impl RunData {
         let v = || Vec::with_capacity(n);
         Self {
             fs_hz,
+            status: RunStatus::Completed,
             reference_acceleration: v(),
             reference_displacement: v(),
             table_acceleration: v(),
@@ -67,6 +87,41 @@ impl RunData {
 
     pub fn is_empty(&self) -> bool {
         self.valve_command.is_empty()
+    }
+
+    /// Keep the first `n` samples of every column.
+    pub fn truncate(&mut self, n: usize) {
+        for c in [
+            &mut self.reference_acceleration,
+            &mut self.reference_displacement,
+            &mut self.table_acceleration,
+            &mut self.table_acceleration_true,
+            &mut self.table_displacement_true,
+            &mut self.actuator_displacement,
+            &mut self.actuator_displacement_true,
+            &mut self.actuator_displacement_estimate,
+            &mut self.actuator_displacement_reference,
+            &mut self.actuator_force,
+            &mut self.actuator_force_true,
+            &mut self.chamber_pressure_1,
+            &mut self.chamber_pressure_2,
+            &mut self.valve_command,
+            &mut self.valve_held,
+            &mut self.command_feedforward,
+            &mut self.command_feedback,
+            &mut self.base_displacement,
+        ] {
+            c.truncate(n);
+        }
+        for rows in [
+            &mut self.floor_acceleration,
+            &mut self.story_drift,
+            &mut self.floor_displacement,
+        ] {
+            for r in rows.iter_mut() {
+                r.truncate(n);
+            }
+        }
     }
 
     /// Time of each sample, s (from the integer tick).

@@ -1,8 +1,9 @@
 //! World, resources, systems and the per-tick schedule.
 
-use super::data::RunData;
+use super::data::{RunData, RunStatus};
 use crate::control::{ControlInput, ControlOutput, Controller, ReferenceSample, Sensed};
 use crate::plant::{Measurement, TrueState, Twin};
+use crate::scene::SceneParams;
 use bevy_ecs::prelude::*;
 use bevy_ecs::schedule::{LogLevel, ScheduleBuildSettings, SingleThreadedExecutor};
 use thiserror::Error;
@@ -69,6 +70,48 @@ struct Recorder(RunData);
 
 #[derive(Resource, Default)]
 struct Fault(Option<&'static str>);
+
+/// Interlock limits: the safety layer of a table controller. Trips on the LVDT reading
+/// beyond the soft stroke limit, actuator velocity beyond the valve's no-load velocity,
+/// a chamber pressure at supply or near return (cavitation), a displacement tracking
+/// error beyond its limit, or a non-finite state.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InterlockParams {
+    pub stroke_m: f64,
+    pub velocity_m_per_s: f64,
+    pub pressure_max_pa: f64,
+    pub pressure_min_pa: f64,
+    pub tracking_error_m: f64,
+    /// Controlled stop: the command ramps linearly to 0 V over this time, s.
+    pub ramp_s: f64,
+    /// Then the run goes on this long with the valve nulled, s.
+    pub settle_s: f64,
+}
+
+impl InterlockParams {
+    /// Limits a lab sets from the table's ratings.
+    pub fn from_scene(p: &SceneParams) -> Self {
+        let span = p.supply_pressure_pa - p.return_pressure_pa;
+        Self {
+            stroke_m: 0.97 * p.stroke_m,
+            velocity_m_per_s: p.command_limit_v * p.valve_gain_m3_per_s_per_v / p.piston_area_m2,
+            pressure_max_pa: p.supply_pressure_pa - 0.005 * span,
+            pressure_min_pa: p.return_pressure_pa + 0.005 * span,
+            tracking_error_m: 0.5 * p.stroke_m,
+            ramp_s: 0.1,
+            settle_s: 0.25,
+        }
+    }
+}
+
+#[derive(Resource)]
+struct Safety {
+    limits: Option<InterlockParams>,
+    trip: Option<(String, u64)>,
+    ramp_from: f64,
+    stop_tick: Option<u64>,
+    fs_hz: f64,
+}
 
 /// Per-stage wall time, accumulated when profiling is on.
 #[derive(Resource, Default)]
@@ -166,6 +209,88 @@ fn control_system(
     prof.lap(2);
 }
 
+fn interlock_system(
+    clock: Res<Clock>,
+    truth: Res<Truth>,
+    reading: Res<Reading>,
+    fault: Res<Fault>,
+    mut cmd: ResMut<Command>,
+    mut safety: ResMut<Safety>,
+) {
+    let k = clock.tick;
+    if safety.trip.is_none() {
+        let t = &truth.0;
+        let reason = if let Some(what) = fault.0 {
+            Some(format!("divergence: {what} is not finite"))
+        } else if let Some(l) = &safety.limits {
+            let x = reading.0.actuator_displacement_m;
+            let e = x - cmd.0.displacement_reference_m;
+            let (p1, p2) = (t.hydraulics.p1_pa, t.hydraulics.p2_pa);
+            if x.abs() > l.stroke_m {
+                Some(format!(
+                    "stroke: actuator at {:.1} mm, limit ±{:.1} mm",
+                    1e3 * x,
+                    1e3 * l.stroke_m
+                ))
+            } else if t.actuator_velocity_m_per_s.abs() > l.velocity_m_per_s {
+                Some(format!(
+                    "velocity: {:.3} m/s, limit ±{:.3} m/s",
+                    t.actuator_velocity_m_per_s, l.velocity_m_per_s
+                ))
+            } else if p1.max(p2) > l.pressure_max_pa || p1.min(p2) < l.pressure_min_pa {
+                Some(format!(
+                    "pressure: chambers at {:.2} / {:.2} MPa, limits {:.2}–{:.2} MPa",
+                    p1 / 1e6,
+                    p2 / 1e6,
+                    l.pressure_min_pa / 1e6,
+                    l.pressure_max_pa / 1e6
+                ))
+            } else if e.abs() > l.tracking_error_m {
+                Some(format!(
+                    "tracking error: {:.1} mm, limit {:.1} mm",
+                    1e3 * e,
+                    1e3 * l.tracking_error_m
+                ))
+            } else {
+                None
+            }
+        } else {
+            None
+        };
+        if let Some(r) = reason {
+            let ramp_from = if cmd.0.command_v.is_finite() {
+                cmd.0.command_v
+            } else {
+                0.0
+            };
+            let (ramp, settle) = safety
+                .limits
+                .as_ref()
+                .map_or((0.0, 0.0), |l| (l.ramp_s, l.settle_s));
+            let fs = safety.fs_hz;
+            let stop = if fault.0.is_some() {
+                k
+            } else {
+                k + ((ramp + settle) * fs).ceil() as u64
+            };
+            safety.trip = Some((r, k));
+            safety.ramp_from = ramp_from;
+            safety.stop_tick = Some(stop);
+        }
+    }
+    if let Some((_, k0)) = &safety.trip {
+        let ramp_ticks = safety
+            .limits
+            .as_ref()
+            .map_or(1.0, |l| (l.ramp_s * safety.fs_hz).max(1.0));
+        let frac = (1.0 - (k - k0) as f64 / ramp_ticks).max(0.0);
+        let u = safety.ramp_from * frac;
+        cmd.0.command_v = u;
+        cmd.0.feedforward_v = 0.0;
+        cmd.0.feedback_v = u;
+    }
+}
+
 fn hydraulics_system(cmd: Res<Command>, mut plant: ResMut<Plant>, mut prof: ResMut<Profile>) {
     plant.0.apply_command(cmd.0.command_v);
     prof.lap(3);
@@ -233,6 +358,8 @@ pub struct RunInputs {
     pub ticks: u64,
     /// Measure wall time per stage (small overhead).
     pub profile: bool,
+    /// Interlocks (None: only divergence stops the run).
+    pub interlocks: Option<InterlockParams>,
 }
 
 fn build_schedule() -> Schedule {
@@ -256,7 +383,9 @@ fn build_schedule() -> Schedule {
     s.add_systems((
         reference_system.in_set(Stage::Reference),
         sense_system.in_set(Stage::Sense),
-        control_system.in_set(Stage::Control),
+        (control_system, interlock_system)
+            .chain()
+            .in_set(Stage::Control),
         hydraulics_system.in_set(Stage::Hydraulics),
         physics_system.in_set(Stage::Physics),
         (record_system, advance_clock).chain().in_set(Stage::Record),
@@ -311,6 +440,13 @@ pub fn run_profiled(
         enabled: inputs.profile,
         ..Default::default()
     });
+    world.insert_resource(Safety {
+        limits: inputs.interlocks.clone(),
+        trip: None,
+        ramp_from: 0.0,
+        stop_tick: None,
+        fs_hz: inputs.fs_hz,
+    });
     let mut schedule = build_schedule();
     schedule
         .initialize(&mut world)
@@ -324,22 +460,35 @@ pub fn run_profiled(
         }
         schedule.run(&mut world);
         if let Some(what) = world.resource::<Fault>().0 {
-            let fs = world.resource::<Clock>().fs_hz;
-            return Err(SimError::Diverged {
-                tick: k,
-                time_s: k as f64 / fs,
-                what,
-            });
+            if inputs.interlocks.is_none() {
+                let fs = world.resource::<Clock>().fs_hz;
+                return Err(SimError::Diverged {
+                    tick: k,
+                    time_s: k as f64 / fs,
+                    what,
+                });
+            }
+            // Interlocked run: keep what was recorded before the non-finite tick.
+            if let Some(mut r) = world.get_resource_mut::<Recorder>() {
+                r.0.truncate(k as usize);
+            }
+            break;
+        }
+        if world.resource::<Safety>().stop_tick.is_some_and(|s| k >= s) {
+            break;
         }
         if k % report_every == 0 {
             progress(k, inputs.ticks);
         }
     }
     progress(inputs.ticks, inputs.ticks);
-    let data = world
+    let mut data = world
         .remove_resource::<Recorder>()
         .map(|r| r.0)
         .unwrap_or_default();
+    if let Some((reason, tick)) = world.get_resource::<Safety>().and_then(|s| s.trip.clone()) {
+        data.status = RunStatus::Tripped { reason, tick };
+    }
     let ctrl = world
         .remove_resource::<Ctrl>()
         .map(|c| c.0)

@@ -91,6 +91,7 @@ pub fn measure_lvdt_noise(p: &SceneParams, fidelity: Fidelity, seed: u64) -> any
             reference_displacement: zeros,
             ticks: n as u64,
             profile: false,
+            interlocks: None,
         },
         |_, _| {},
     )?;

@@ -142,6 +142,7 @@ pub fn identify(
             reference_displacement: zeros,
             ticks,
             profile: false,
+            interlocks: None,
         },
         |_, _| {},
     )?;

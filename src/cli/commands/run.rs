@@ -284,6 +284,7 @@ pub fn execute_with(cfg: &RunConfig, design: Option<DesignInputs>) -> anyhow::Re
             reference_displacement: reference.displacement.clone(),
             ticks: reference.len() as u64,
             profile: cfg.profile,
+            interlocks: Some(crate::sim::InterlockParams::from_scene(&cfg.scene)),
         },
         |_, _| {},
     )?;
@@ -363,7 +364,12 @@ pub fn write_run(path: &Path, cfg: &RunConfig, o: &RunOutcome) -> anyhow::Result
     w.attr_u64("/", "seed", cfg.seed)?;
     w.attr_f64("/", "control_rate_hz", p.control_rate_hz)?;
     w.attr_str("/", "shakebench_version", crate::VERSION)?;
-    w.attr_str("/", "status", "completed")?;
+    w.attr_str("/", "status", d.status.name())?;
+    if let crate::sim::RunStatus::Tripped { reason, tick } = &d.status {
+        w.attr_str("/", "trip_reason", reason)?;
+        w.attr_u64("/", "trip_tick", *tick)?;
+        w.attr_f64("/", "trip_time_s", *tick as f64 / p.control_rate_hz)?;
+    }
     w.attr_str("/", "scene_json", &serde_json::to_string(p)?)?;
     w.attr_f64("/", "highpass_hz", cfg.condition.highpass_hz)?;
     w.attr_f64("/", "pre_pad_s", o.reference.pre_pad_s)?;
@@ -530,10 +536,10 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
             "real_time_factor": sim_s / o.wall_time_s.max(1e-9),
             "metrics": o.metrics,
             "peaks": o.peaks,
-            "status": "completed",
+            "status": o.data.status.name(),
         });
         println!("{v}");
-        return Ok(());
+        return tripped(&o, &cfg);
     }
     let m = &o.metrics.tracking;
     let g = crate::records::G;
@@ -567,5 +573,18 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
         m.j1_delay_ms, m.j2_nrmse_pct, m.j3_peak_error_pct, m.pga_error_pct, m.correlation
     );
     println!("  wrote {}", cfg.out.display());
-    Ok(())
+    tripped(&o, &cfg)
+}
+
+/// A tripped run ends with an error (exit code 4) after its file is written.
+fn tripped(o: &RunOutcome, cfg: &RunConfig) -> anyhow::Result<()> {
+    match &o.data.status {
+        crate::sim::RunStatus::Completed => Ok(()),
+        crate::sim::RunStatus::Tripped { reason, tick } => Err(crate::cli::exit::Tripped(format!(
+            "interlock tripped at t = {:.4} s (tick {tick}): {reason}; controlled stop done, run file {} has status \"tripped\"",
+            *tick as f64 / cfg.scene.control_rate_hz,
+            cfg.out.display()
+        ))
+        .into()),
+    }
 }

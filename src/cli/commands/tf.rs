@@ -127,6 +127,7 @@ pub fn closed_loop_tf(
             reference_displacement: reference.displacement.clone(),
             ticks: reference.len() as u64,
             profile: false,
+            interlocks: None,
         },
         |_, _| {},
     )?;
