@@ -226,8 +226,8 @@ impl Drop for H5Writer {
     }
 }
 
-/// Read a float vector dataset.
-pub fn read_vector(path: &Path, dataset: &str) -> Result<Vec<f64>, H5Error> {
+/// Read a 1-D dataset of any HDF5 element type.
+fn read_dataset<T: hdf5::H5Type>(path: &Path, dataset: &str) -> Result<Vec<T>, H5Error> {
     let name = path.display().to_string();
     let f = hdf5::File::open(path).map_err(|source| H5Error::Hdf5 {
         file: name.clone(),
@@ -241,19 +241,14 @@ pub fn read_vector(path: &Path, dataset: &str) -> Result<Vec<f64>, H5Error> {
         })
 }
 
+/// Read a float vector dataset.
+pub fn read_vector(path: &Path, dataset: &str) -> Result<Vec<f64>, H5Error> {
+    read_dataset(path, dataset)
+}
+
 /// Read a complex vector dataset (h5py compound {r, i}).
 pub fn read_complex(path: &Path, dataset: &str) -> Result<Vec<Complex64>, H5Error> {
-    let name = path.display().to_string();
-    let f = hdf5::File::open(path).map_err(|source| H5Error::Hdf5 {
-        file: name.clone(),
-        source,
-    })?;
-    f.dataset(dataset)
-        .and_then(|d| d.read_raw())
-        .map_err(|source| H5Error::Hdf5 {
-            file: format!("{name}:{dataset}"),
-            source,
-        })
+    read_dataset(path, dataset)
 }
 
 /// Read a float attribute of a group.
