@@ -400,3 +400,78 @@ fn interlock_trip_stops_in_a_controlled_way_and_writes_the_file() {
     assert!(u[u.len() - 1].abs() < 1e-12, "valve nulled at the end");
     assert_eq!(read_vec(&f, "/time_s").len(), u.len());
 }
+
+fn signal(child: &std::process::Child, sig: &str) {
+    let ok = Command::new("kill")
+        .args([sig, &child.id().to_string()])
+        .status()
+        .expect("kill");
+    assert!(ok.success());
+}
+
+/// Killing runs at different moments never leaves a partial file under the requested
+/// name: SIGINT stops like a trip (status "interrupted", exit 130, complete file); SIGKILL
+/// leaves either no file or a complete, readable one.
+#[test]
+fn killed_runs_leave_no_partial_file() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let long = [
+        "run",
+        "kobe",
+        "--scale",
+        "0.3",
+        "--specimen",
+        "1story",
+        "--out",
+    ];
+    // SIGINT mid-run.
+    let out = dir.path().join("int.h5");
+    let mut c = bench()
+        .args(long)
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn");
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    signal(&c, "-INT");
+    let st = c.wait().expect("wait");
+    assert_eq!(st.code(), Some(130));
+    let f = hdf5::File::open(&out).expect("complete file after SIGINT");
+    let s: hdf5::types::VarLenUnicode = f
+        .attr("status")
+        .and_then(|a| a.read_scalar())
+        .expect("status");
+    assert_eq!(s.as_str(), "interrupted");
+    assert!(
+        read_vec(&f, "/valve/command")
+            .last()
+            .is_some_and(|u| u.abs() < 1e-12)
+    );
+    // SIGKILL at several moments (before, during and around the write).
+    for (i, ms) in [50u64, 400, 1200, 2500, 4200, 6000].iter().enumerate() {
+        let out = dir.path().join(format!("kill{i}.h5"));
+        let mut c = bench()
+            .args(long)
+            .arg(&out)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("spawn");
+        std::thread::sleep(std::time::Duration::from_millis(*ms));
+        let _ = Command::new("kill")
+            .args(["-KILL", &c.id().to_string()])
+            .status();
+        let _ = c.wait();
+        if out.exists() {
+            let f = hdf5::File::open(&out).expect("a file under the requested name is complete");
+            let n = read_vec(&f, "/time_s").len();
+            assert_eq!(read_vec(&f, "/valve/command").len(), n);
+            let s: hdf5::types::VarLenUnicode = f
+                .attr("status")
+                .and_then(|a| a.read_scalar())
+                .expect("status");
+            assert_eq!(s.as_str(), "completed");
+        }
+    }
+}

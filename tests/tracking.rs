@@ -70,6 +70,7 @@ fn run(c: &Case, spec: &str, controller: &str, seed: u64, fidelity: Fidelity) ->
         profile: false,
         fit_scale: false,
         force: false,
+        interrupt: None,
     };
     let o = execute_with(&cfg, Some(design(spec, fidelity))).expect("run");
     let m = o.metrics;

@@ -1,5 +1,6 @@
 //! Exit codes: 2 for bad input (arguments, scenes, records), 3 for a record beyond the
-//! table's envelope, 4 for a run stopped by an interlock, 1 for everything else.
+//! table's envelope, 4 for a run stopped by an interlock, 130 for a run stopped
+//! by SIGINT/SIGTERM, 1 for everything else.
 
 use crate::records::RecordError;
 use crate::scene::SceneError;
@@ -19,9 +20,17 @@ pub struct EnvelopeExceeded(pub String);
 #[error("{0}")]
 pub struct Tripped(pub String);
 
+/// The run was stopped by SIGINT/SIGTERM (exit code 130; the run file was written).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct Interrupted(pub String);
+
 /// The process exit code for an error.
 pub fn exit_code(e: &anyhow::Error) -> u8 {
     for cause in e.chain() {
+        if cause.is::<Interrupted>() {
+            return 130;
+        }
         if cause.is::<Tripped>() {
             return 4;
         }

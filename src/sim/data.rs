@@ -7,6 +7,8 @@ pub enum RunStatus {
     Completed,
     /// An interlock tripped at `tick`; the run ended after a controlled stop.
     Tripped { reason: String, tick: u64 },
+    /// SIGINT/SIGTERM at `tick`; the run ended after the same controlled stop.
+    Interrupted { tick: u64 },
 }
 
 impl RunStatus {
@@ -14,6 +16,7 @@ impl RunStatus {
         match self {
             RunStatus::Completed => "completed",
             RunStatus::Tripped { .. } => "tripped",
+            RunStatus::Interrupted { .. } => "interrupted",
         }
     }
 }

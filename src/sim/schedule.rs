@@ -106,6 +106,9 @@ impl InterlockParams {
 
 #[derive(Resource)]
 struct Safety {
+    /// Set by a signal handler: stop like a trip, status "interrupted".
+    interrupt: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    interrupted: bool,
     limits: Option<InterlockParams>,
     trip: Option<(String, u64)>,
     ramp_from: f64,
@@ -220,7 +223,16 @@ fn interlock_system(
     let k = clock.tick;
     if safety.trip.is_none() {
         let t = &truth.0;
-        let reason = if let Some(what) = fault.0 {
+        let signalled = safety
+            .interrupt
+            .as_ref()
+            .is_some_and(|f| f.load(std::sync::atomic::Ordering::Relaxed));
+        if signalled {
+            safety.interrupted = true;
+        }
+        let reason = if signalled {
+            Some("interrupted by a signal".to_string())
+        } else if let Some(what) = fault.0 {
             Some(format!("divergence: {what} is not finite"))
         } else if let Some(l) = &safety.limits {
             let x = reading.0.actuator_displacement_m;
@@ -360,6 +372,8 @@ pub struct RunInputs {
     pub profile: bool,
     /// Interlocks (None: only divergence stops the run).
     pub interlocks: Option<InterlockParams>,
+    /// A flag set on SIGINT/SIGTERM: the run stops like a trip (status "interrupted").
+    pub interrupt: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 fn build_schedule() -> Schedule {
@@ -441,6 +455,8 @@ pub fn run_profiled(
         ..Default::default()
     });
     world.insert_resource(Safety {
+        interrupt: inputs.interrupt.clone(),
+        interrupted: false,
         limits: inputs.interlocks.clone(),
         trip: None,
         ramp_from: 0.0,
@@ -486,8 +502,14 @@ pub fn run_profiled(
         .remove_resource::<Recorder>()
         .map(|r| r.0)
         .unwrap_or_default();
-    if let Some((reason, tick)) = world.get_resource::<Safety>().and_then(|s| s.trip.clone()) {
-        data.status = RunStatus::Tripped { reason, tick };
+    if let Some(sf) = world.get_resource::<Safety>()
+        && let Some((reason, tick)) = sf.trip.clone()
+    {
+        data.status = if sf.interrupted {
+            RunStatus::Interrupted { tick }
+        } else {
+            RunStatus::Tripped { reason, tick }
+        };
     }
     let ctrl = world
         .remove_resource::<Ctrl>()

@@ -92,6 +92,7 @@ pub fn measure_lvdt_noise(p: &SceneParams, fidelity: Fidelity, seed: u64) -> any
             ticks: n as u64,
             profile: false,
             interlocks: None,
+            interrupt: None,
         },
         |_, _| {},
     )?;

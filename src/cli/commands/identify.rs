@@ -143,6 +143,7 @@ pub fn identify(
             ticks,
             profile: false,
             interlocks: None,
+            interrupt: None,
         },
         |_, _| {},
     )?;

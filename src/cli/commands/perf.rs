@@ -84,6 +84,7 @@ pub fn command(a: PerfArgs) -> anyhow::Result<()> {
             profile: true,
             fit_scale: false,
             force: false,
+            interrupt: None,
         };
         let o = execute_with(&cfg, design)?;
         let t0 = std::time::Instant::now();

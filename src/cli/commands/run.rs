@@ -64,6 +64,8 @@ pub struct RunConfig {
     pub fit_scale: bool,
     /// Run even if the pre-test check fails.
     pub force: bool,
+    /// Set by SIGINT/SIGTERM (the CLI registers the handlers).
+    pub interrupt: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 impl RunConfig {
@@ -144,6 +146,7 @@ impl RunConfig {
             profile: false,
             fit_scale: scale_arg.is_none(),
             force: a.force,
+            interrupt: None,
         })
     }
 }
@@ -285,6 +288,7 @@ pub fn execute_with(cfg: &RunConfig, design: Option<DesignInputs>) -> anyhow::Re
             ticks: reference.len() as u64,
             profile: cfg.profile,
             interlocks: Some(crate::sim::InterlockParams::from_scene(&cfg.scene)),
+            interrupt: cfg.interrupt.clone(),
         },
         |_, _| {},
     )?;
@@ -365,10 +369,17 @@ pub fn write_run(path: &Path, cfg: &RunConfig, o: &RunOutcome) -> anyhow::Result
     w.attr_f64("/", "control_rate_hz", p.control_rate_hz)?;
     w.attr_str("/", "shakebench_version", crate::VERSION)?;
     w.attr_str("/", "status", d.status.name())?;
-    if let crate::sim::RunStatus::Tripped { reason, tick } = &d.status {
-        w.attr_str("/", "trip_reason", reason)?;
-        w.attr_u64("/", "trip_tick", *tick)?;
-        w.attr_f64("/", "trip_time_s", *tick as f64 / p.control_rate_hz)?;
+    match &d.status {
+        crate::sim::RunStatus::Tripped { reason, tick } => {
+            w.attr_str("/", "trip_reason", reason)?;
+            w.attr_u64("/", "trip_tick", *tick)?;
+            w.attr_f64("/", "trip_time_s", *tick as f64 / p.control_rate_hz)?;
+        }
+        crate::sim::RunStatus::Interrupted { tick } => {
+            w.attr_u64("/", "trip_tick", *tick)?;
+            w.attr_f64("/", "trip_time_s", *tick as f64 / p.control_rate_hz)?;
+        }
+        crate::sim::RunStatus::Completed => {}
     }
     w.attr_str("/", "scene_json", &serde_json::to_string(p)?)?;
     w.attr_f64("/", "highpass_hz", cfg.condition.highpass_hz)?;
@@ -515,9 +526,19 @@ fn print_design(o: &RunOutcome) {
     }
 }
 
+/// SIGINT and SIGTERM set a flag that stops the run like a trip.
+fn interrupt_flag() -> Option<std::sync::Arc<std::sync::atomic::AtomicBool>> {
+    let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, flag.clone()).ok()?;
+    }
+    Some(flag)
+}
+
 /// `bench run`.
 pub fn command(a: RunArgs) -> anyhow::Result<()> {
-    let cfg = RunConfig::from_args(&a)?;
+    let mut cfg = RunConfig::from_args(&a)?;
+    cfg.interrupt = interrupt_flag();
     let o = execute(&cfg)?;
     write_run(&cfg.out, &cfg, &o)?;
     let sim_s = o.data.len() as f64 / o.reference.fs_hz;
@@ -580,6 +601,12 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
 fn tripped(o: &RunOutcome, cfg: &RunConfig) -> anyhow::Result<()> {
     match &o.data.status {
         crate::sim::RunStatus::Completed => Ok(()),
+        crate::sim::RunStatus::Interrupted { tick } => Err(crate::cli::exit::Interrupted(format!(
+            "interrupted at t = {:.4} s (tick {tick}); controlled stop done, run file {} has status \"interrupted\"",
+            *tick as f64 / cfg.scene.control_rate_hz,
+            cfg.out.display()
+        ))
+        .into()),
         crate::sim::RunStatus::Tripped { reason, tick } => Err(crate::cli::exit::Tripped(format!(
             "interlock tripped at t = {:.4} s (tick {tick}): {reason}; controlled stop done, run file {} has status \"tripped\"",
             *tick as f64 / cfg.scene.control_rate_hz,

@@ -128,6 +128,7 @@ pub fn closed_loop_tf(
             ticks: reference.len() as u64,
             profile: false,
             interlocks: None,
+            interrupt: None,
         },
         |_, _| {},
     )?;
