@@ -3,5 +3,6 @@
 mod cli;
 mod common;
 mod fidelity;
+mod properties;
 mod records;
 mod tracking;
