@@ -5,7 +5,6 @@ use super::design::prepare;
 use super::run::{ControllerChoice, RunConfig, execute_with, write_run};
 use crate::cli::args::PerfArgs;
 use crate::cli::exit::BadInput;
-use crate::control::{AttcSettings, DfcsSettings, PidParams};
 use crate::plant::Fidelity;
 use crate::records::{ConditionParams, RecordSpec, SyntheticParams};
 use crate::scene::load_scene;
@@ -42,19 +41,7 @@ pub fn command(a: PerfArgs) -> anyhow::Result<()> {
         .filter(|s| !s.is_empty())
     {
         let (p, source) = load_scene(&a.scene, spec, &sets)?;
-        let controller = match a.controller.as_str() {
-            "attc" => ControllerChoice::Attc(AttcSettings::default()),
-            "dfcs" => ControllerChoice::Dfcs(DfcsSettings::default()),
-            "pid" => ControllerChoice::Pid(PidParams {
-                dt_s: p.dt(),
-                ..Default::default()
-            }),
-            other => {
-                return Err(
-                    BadInput(format!("--controller {other}: expected attc, dfcs or pid")).into(),
-                );
-            }
-        };
+        let controller = ControllerChoice::from_name(a.controller.as_str(), p.dt())?;
         let design = if controller.needs_identification() {
             if !a.json {
                 eprintln!(

@@ -39,6 +39,21 @@ impl ControllerChoice {
         }
     }
 
+    /// A controller by name (`attc`, `dfcs`, `pid`) with its default settings.
+    pub fn from_name(name: &str, dt_s: f64) -> Result<Self, BadInput> {
+        match name {
+            "attc" => Ok(ControllerChoice::Attc(AttcSettings::default())),
+            "dfcs" => Ok(ControllerChoice::Dfcs(DfcsSettings::default())),
+            "pid" => Ok(ControllerChoice::Pid(PidParams {
+                dt_s,
+                ..Default::default()
+            })),
+            other => Err(BadInput(format!(
+                "--controller {other}: expected attc, dfcs or pid"
+            ))),
+        }
+    }
+
     /// Whether the controller is designed from an identification.
     pub fn needs_identification(&self) -> bool {
         !matches!(self, ControllerChoice::Pid(_))

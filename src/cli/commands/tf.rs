@@ -9,7 +9,6 @@ use super::resolve_scene;
 use super::run::{ControllerChoice, build_controller};
 use crate::cli::args::{PlantArg, TfArgs};
 use crate::cli::exit::BadInput;
-use crate::control::{AttcSettings, DfcsSettings, PidParams};
 use crate::ident::{ExcitationParams, periodic_random};
 use crate::io::H5Writer;
 use crate::plant::{Fidelity, Twin, TwinInit};
@@ -198,19 +197,7 @@ pub fn command(a: TfArgs) -> anyhow::Result<()> {
         .map(str::trim)
         .filter(|s| !s.is_empty())
     {
-        let choice = match name {
-            "attc" => ControllerChoice::Attc(AttcSettings::default()),
-            "dfcs" => ControllerChoice::Dfcs(DfcsSettings::default()),
-            "pid" => ControllerChoice::Pid(PidParams {
-                dt_s: p.dt(),
-                ..Default::default()
-            }),
-            other => {
-                return Err(
-                    BadInput(format!("--controller {other}: expected attc, dfcs or pid")).into(),
-                );
-            }
-        };
+        let choice = ControllerChoice::from_name(name, p.dt())?;
         results.push(closed_loop_tf(
             &p,
             fidelity,
