@@ -85,13 +85,7 @@ fn sk(
         let mut b = DVector::<f64>::zeros(2 * n);
         for k in 0..n {
             let sc = w[k].sqrt() / (h[k] * dprev[k]).norm().max(1e-300);
-            let mut xp = Complex64::new(1.0, 0.0);
-            for i in 0..=nb {
-                let v = xp * sc;
-                a[(2 * k, i)] = v.re;
-                a[(2 * k + 1, i)] = v.im;
-                xp *= x[k];
-            }
+            fill_powers(&mut a, k, 0, nb + 1, x[k], sc);
             let mut xp = Complex64::new(1.0, 0.0);
             for j in 0..na {
                 let v = -h[k] * xp * sc;
@@ -127,13 +121,7 @@ fn sk(
         for k in 0..n {
             let dk = asc_eval(&den, x[k]);
             let sc = w[k].sqrt() / (h[k] * dk).norm().max(1e-300);
-            let mut xp = Complex64::new(1.0, 0.0);
-            for i in 0..=nb {
-                let v = xp * sc;
-                a[(2 * k, i)] = v.re;
-                a[(2 * k + 1, i)] = v.im;
-                xp *= x[k];
-            }
+            fill_powers(&mut a, k, 0, nb + 1, x[k], sc);
             let rhs = h[k] * dk * sc;
             b[2 * k] = rhs.re;
             b[2 * k + 1] = rhs.im;
@@ -154,6 +142,24 @@ fn sk(
         / wsum)
         .sqrt();
     (num, den, err)
+}
+
+/// Row pair 2k, 2k+1 (real, imaginary), columns col0..col0+count: scale·x^i, i = 0, 1, ….
+fn fill_powers(
+    a: &mut DMatrix<f64>,
+    k: usize,
+    col0: usize,
+    count: usize,
+    x: Complex64,
+    scale: f64,
+) {
+    let mut xp = Complex64::new(1.0, 0.0);
+    for i in 0..count {
+        let v = xp * scale;
+        a[(2 * k, col0 + i)] = v.re;
+        a[(2 * k + 1, col0 + i)] = v.im;
+        xp *= x;
+    }
 }
 
 fn asc_eval(c: &[f64], x: Complex64) -> Complex64 {

@@ -168,22 +168,23 @@ impl H5Writer {
             .map_err(|e| self.err(e))
     }
 
-    /// Float attribute on the group at `path`.
-    pub fn attr_f64(&self, path: &str, key: &str, value: f64) -> Result<(), H5Error> {
+    /// Scalar attribute of any HDF5 type on the group at `path`.
+    fn attr_scalar<T: hdf5::H5Type>(&self, path: &str, key: &str, value: T) -> Result<(), H5Error> {
         let g = self.group(path)?;
-        g.new_attr::<f64>()
+        g.new_attr::<T>()
             .create(key)
             .and_then(|a| a.write_scalar(&value))
             .map_err(|e| self.err(e))
     }
 
+    /// Float attribute on the group at `path`.
+    pub fn attr_f64(&self, path: &str, key: &str, value: f64) -> Result<(), H5Error> {
+        self.attr_scalar(path, key, value)
+    }
+
     /// Integer attribute on the group at `path`.
     pub fn attr_u64(&self, path: &str, key: &str, value: u64) -> Result<(), H5Error> {
-        let g = self.group(path)?;
-        g.new_attr::<u64>()
-            .create(key)
-            .and_then(|a| a.write_scalar(&value))
-            .map_err(|e| self.err(e))
+        self.attr_scalar(path, key, value)
     }
 
     /// Flatten a JSON object into attributes of `path` (numbers → f64, rest → strings).
