@@ -266,3 +266,47 @@ fn refining_substeps_converges() {
     println!("substeps 2 vs 8: worst {worst:.4} dB");
     assert!(worst < 0.05, "not converged: {worst} dB");
 }
+
+/// Why: the fast reduced-coordinate stepper is only allowed because it is rapier's own
+/// multibody model: on the nonlinear 3-story twin under a multisine (friction, orifice flow,
+/// noise) the identified FRFs agree with rapier's full pipeline to round-off.
+#[test]
+fn reduced_stepper_matches_rapier_pipeline_on_the_full_twin() {
+    use shakebench::cli::commands::identify::{IdentifyOptions, identify};
+    let o = IdentifyOptions {
+        duration_s: 4.0,
+        period_s: 1.0,
+        ..Default::default()
+    };
+    let a = identify(
+        &scene("3story", &[("physics_stepper", "rapier")]),
+        Fidelity::Nonlinear,
+        &o,
+    )
+    .expect("rapier");
+    let b = identify(
+        &scene("3story", &[("physics_stepper", "reduced")]),
+        Fidelity::Nonlinear,
+        &o,
+    )
+    .expect("reduced");
+    let mut worst: f64 = 0.0;
+    for (i, &f) in a.frf.frequency_hz.iter().enumerate() {
+        if (1.0..=100.0).contains(&f) {
+            for (x, y) in [
+                (
+                    a.frf.valve_to_acceleration[i],
+                    b.frf.valve_to_acceleration[i],
+                ),
+                (
+                    a.frf.valve_to_displacement[i],
+                    b.frf.valve_to_displacement[i],
+                ),
+            ] {
+                worst = worst.max(((x - y) / y).norm());
+            }
+        }
+    }
+    println!("reduced vs rapier pipeline: worst relative FRF difference {worst:.2e}");
+    assert!(worst < 1e-6, "steppers differ: {worst:e}");
+}

@@ -5,4 +5,6 @@ mod common;
 mod fidelity;
 mod properties;
 mod records;
+mod sweep;
 mod tracking;
+mod viewers;

@@ -71,6 +71,7 @@ fn run(c: &Case, spec: &str, controller: &str, seed: u64, fidelity: Fidelity) ->
         fit_scale: false,
         force: false,
         interrupt: None,
+        show_progress: false,
     };
     let o = execute_with(&cfg, Some(design(spec, fidelity))).expect("run");
     let m = o.metrics;

@@ -56,6 +56,14 @@ pub enum Command {
     Perf(PerfArgs),
     /// Pre-test envelope check: stroke, velocity, flow, force, pressure vs the table.
     Check(CheckArgs),
+    /// Records × controllers × specimens × seeds in parallel, with a summary table.
+    Sweep(SweepArgs),
+    /// Several controllers (or specimens) on one record, side by side, in one recording.
+    Compare(CompareArgs),
+    /// Open a stored run file in the Rerun viewer (or save it as .rrd).
+    View(ViewArgs),
+    /// The paper's figures (Figs 4, 5, 6 and response spectra) with an index page.
+    Report(ReportArgs),
     /// Scene inspection.
     Scene {
         #[command(subcommand)]
@@ -131,6 +139,144 @@ pub struct RunArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// One JSON object on stdout instead of the human summary.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub rerun: RerunArgs,
+}
+
+/// Rerun streaming (live, during the run).
+#[derive(Args, Debug, Clone, Default)]
+pub struct RerunArgs {
+    /// Spawn a Rerun viewer (when `rerun` is on PATH) and stream the run to it live.
+    #[arg(long)]
+    pub rerun: bool,
+    /// Stream to a running viewer [default: rerun+http://127.0.0.1:9876/proxy].
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "rerun+http://127.0.0.1:9876/proxy")]
+    pub rerun_connect: Option<String>,
+    /// Write the recording to FILE.rrd.
+    #[arg(long, value_name = "FILE.rrd")]
+    pub rerun_save: Option<PathBuf>,
+    /// Displacement exaggeration of the 3D view.
+    #[arg(long, default_value_t = 10.0)]
+    pub exaggeration: f64,
+}
+
+/// Run options shared by `sweep`, `compare` and `report`.
+#[derive(Args, Debug, Clone)]
+pub struct RecordArgs {
+    /// Amplitude scale of the record, or `fit` (largest passing scale × 0.9).
+    #[arg(long, default_value = "fit")]
+    pub scale: String,
+    #[arg(long, value_enum, default_value = "nonlinear")]
+    pub plant: PlantArg,
+    /// Window of the record to run, s (default: whole record).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Window start in the record, s.
+    #[arg(long, default_value_t = 0.0)]
+    pub start: f64,
+    /// Zero padding before and after the record, s.
+    #[arg(long, default_value_t = 5.0)]
+    pub pad: f64,
+    /// Record search folder (before $SHAKEBENCH_RECORDS, records/, ../shared/records).
+    #[arg(long = "record-dir")]
+    pub record_dir: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct SweepArgs {
+    /// Records, comma separated.
+    #[arg(long, default_value = "kobe,loma-prieta")]
+    pub records: String,
+    /// Controllers, comma separated.
+    #[arg(long, default_value = "attc,dfcs")]
+    pub controllers: String,
+    /// Specimens, comma separated.
+    #[arg(long, default_value = "bare,1story,3story")]
+    pub specimens: String,
+    /// Noise seeds per combination (1..=N).
+    #[arg(long, default_value_t = 5)]
+    pub seeds: u64,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    #[arg(long, default_value = "jhu")]
+    pub scene: String,
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    #[command(flatten)]
+    pub run: RecordArgs,
+    /// Output folder: one HDF5 file per run, summary.csv and summary.md.
+    #[arg(long, default_value = "runs/sweep")]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct CompareArgs {
+    /// Record (as for `bench run`).
+    #[arg(default_value = "kobe")]
+    pub record: String,
+    /// Controllers, comma separated (one specimen).
+    #[arg(long, default_value = "attc,dfcs")]
+    pub controllers: String,
+    /// One controller across several specimens (with --specimens).
+    #[arg(long)]
+    pub controller: Option<String>,
+    /// Specimens, comma separated (with --controller).
+    #[arg(long)]
+    pub specimens: Option<String>,
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    #[command(flatten)]
+    pub run: RecordArgs,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Output folder for the per-run HDF5 files.
+    #[arg(long, default_value = "runs/compare")]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub rerun: RerunArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct ViewArgs {
+    /// Run file(s) written by `bench run`, `compare` or `sweep`.
+    #[arg(required = true)]
+    pub files: Vec<PathBuf>,
+    /// Save as .rrd instead of spawning a viewer.
+    #[arg(long, value_name = "FILE.rrd")]
+    pub save: Option<PathBuf>,
+    /// Stream to a running viewer at ADDR.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "rerun+http://127.0.0.1:9876/proxy")]
+    pub connect: Option<String>,
+    #[arg(long, default_value_t = 10.0)]
+    pub exaggeration: f64,
+}
+
+#[derive(Args, Debug)]
+pub struct ReportArgs {
+    /// Records (default: kobe and loma-prieta).
+    #[arg(default_values_t = ["kobe".to_string(), "loma-prieta".to_string()])]
+    pub records: Vec<String>,
+    /// Specimen.
+    #[arg(long, default_value = "bare")]
+    pub specimen: String,
+    #[arg(long, default_value = "jhu")]
+    pub scene: String,
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    #[command(flatten)]
+    pub run: RecordArgs,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Output folder.
+    #[arg(long, default_value = "runs/report")]
+    pub out: PathBuf,
     #[arg(long)]
     pub json: bool,
 }
@@ -213,6 +359,12 @@ pub struct PerfArgs {
     /// Simulated seconds per specimen (synthetic motion).
     #[arg(long, default_value_t = 10.0)]
     pub seconds: f64,
+    /// Timed repetitions per specimen; the median is reported.
+    #[arg(long, default_value_t = 3)]
+    pub repeat: usize,
+    /// Also time each run while streaming it to a .rrd (Rerun's extra cost).
+    #[arg(long)]
+    pub rerun: bool,
     #[arg(long)]
     pub json: bool,
 }

@@ -5,6 +5,7 @@
 mod args;
 pub mod commands;
 mod exit;
+pub mod progress;
 
 pub use args::{Cli, Command};
 pub use exit::{BadInput, EnvelopeExceeded, exit_code};

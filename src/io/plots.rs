@@ -177,6 +177,168 @@ pub fn bode_png(
     std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
 }
 
+/// One line of an x–y panel.
+pub struct Line<'a> {
+    pub label: String,
+    pub x: &'a [f64],
+    pub y: &'a [f64],
+    pub color: RGBColor,
+    pub width: u32,
+}
+
+/// Axis scaling of a panel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Axes {
+    Linear,
+    /// Log x, log y (spectra).
+    LogLog,
+    /// Log x, linear y (response spectra).
+    LogX,
+}
+
+/// One panel of a figure.
+pub struct Panel<'a> {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub axes: Axes,
+    /// x range; `None` for the data's.
+    pub x_range: Option<(f64, f64)>,
+    pub lines: Vec<Line<'a>>,
+}
+
+fn data_range(lines: &[Line], xr: (f64, f64), positive: bool, of_x: bool) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for l in lines {
+        for (x, v) in l.x.iter().zip(if of_x { l.x } else { l.y }) {
+            if *x >= xr.0 && *x <= xr.1 && v.is_finite() && (!positive || *v > 0.0) {
+                lo = lo.min(*v);
+                hi = hi.max(*v);
+            }
+        }
+    }
+    if !lo.is_finite() {
+        return if positive { (1e-3, 1.0) } else { (-1.0, 1.0) };
+    }
+    if hi <= lo {
+        hi = lo + lo.abs().max(1e-12);
+    }
+    (lo, hi)
+}
+
+macro_rules! draw_panel {
+    ($area:expr, $p:expr, $xr:expr, $yr:expr, $x0:expr, $x1:expr) => {{
+        let mut chart = ChartBuilder::on($area)
+            .caption($p.title.clone(), ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(80)
+            .build_cartesian_2d($xr, $yr)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc($p.x_label.clone())
+            .y_desc($p.y_label.clone())
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(err)?;
+        let positive = $p.axes == Axes::LogLog;
+        for l in &$p.lines {
+            let pts: Vec<(f64, f64)> =
+                l.x.iter()
+                    .zip(l.y)
+                    .filter(|(x, y)| {
+                        **x >= $x0 && **x <= $x1 && y.is_finite() && (!positive || **y > 0.0)
+                    })
+                    .map(|(x, y)| (*x, *y))
+                    .collect();
+            let color = l.color;
+            chart
+                .draw_series(LineSeries::new(pts, color.stroke_width(l.width)))
+                .map_err(err)?
+                .label(l.label.clone())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], color.stroke_width(3))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(err)?;
+    }};
+}
+
+/// Write a figure of panels stacked in `rows` × `cols` (x–y lines, shared style).
+pub fn panels_png(
+    path: &Path,
+    title: &str,
+    (rows, cols): (usize, usize),
+    panels: &[Panel],
+) -> Result<(), String> {
+    ensure_font();
+    let tmp = path.with_file_name(format!(
+        ".{}.tmp-{}.png",
+        path.file_name()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        std::process::id()
+    ));
+    {
+        let (rows, cols) = (rows.max(1), cols.max(1));
+        let root = BitMapBackend::new(&tmp, (800 * cols as u32, 380 * rows as u32 + 50))
+            .into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let root = root.titled(title, ("sans-serif", 26)).map_err(err)?;
+        let areas = root.split_evenly((rows, cols));
+        for (area, p) in areas.iter().zip(panels) {
+            let xr = p.x_range.unwrap_or_else(|| {
+                data_range(
+                    &p.lines,
+                    (f64::NEG_INFINITY, f64::INFINITY),
+                    p.axes != Axes::Linear,
+                    true,
+                )
+            });
+            let (x0, x1) = xr;
+            match p.axes {
+                Axes::Linear => {
+                    let (lo, hi) = data_range(&p.lines, xr, false, false);
+                    let pad = 0.05 * (hi - lo);
+                    draw_panel!(area, p, x0..x1, (lo - pad)..(hi + pad), x0, x1);
+                }
+                Axes::LogX => {
+                    let (lo, hi) = data_range(&p.lines, xr, false, false);
+                    let pad = 0.05 * (hi - lo);
+                    draw_panel!(
+                        area,
+                        p,
+                        (x0..x1).log_scale(),
+                        (lo - pad).min(0.0)..(hi + pad),
+                        x0,
+                        x1
+                    );
+                }
+                Axes::LogLog => {
+                    let (lo, hi) = data_range(&p.lines, xr, true, false);
+                    draw_panel!(
+                        area,
+                        p,
+                        (x0..x1).log_scale(),
+                        (lo * 0.8..hi * 1.25).log_scale(),
+                        x0,
+                        x1
+                    );
+                }
+            }
+        }
+        root.present().map_err(err)?;
+    }
+    std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

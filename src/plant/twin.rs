@@ -131,6 +131,7 @@ impl Twin {
             table_stroke_m: nl.then_some(p.stroke_m + 0.004),
             dt_s: h,
             fixed_leading: init.fixed_leading,
+            stepper: p.physics_stepper,
         })
         .ok_or(PlantError::Chain)?;
         let ap = ActuatorParams {

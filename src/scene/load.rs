@@ -1,7 +1,7 @@
 //! Reading scene and specimen TOML (embedded defaults or files), applying `--set`.
 
 use super::error::SceneError;
-use super::params::{SceneParams, SpecimenParams, ValveModel};
+use super::params::{MechanicsStepper, SceneParams, SpecimenParams, ValveModel};
 use super::validate::validate;
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -53,6 +53,12 @@ struct SceneFile {
 struct ControlSection {
     control_rate_hz: f64,
     physics_substeps: f64,
+    #[serde(default = "default_stepper")]
+    physics_stepper: MechanicsStepper,
+}
+
+fn default_stepper() -> MechanicsStepper {
+    MechanicsStepper::Reduced
 }
 
 #[derive(Deserialize)]
@@ -170,9 +176,43 @@ fn read_named(
         known: embedded
             .iter()
             .map(|(n, _, _)| *n)
+            .chain((what == "specimen").then_some("shear-N (N = 1…100, generated)"))
             .collect::<Vec<_>>()
             .join(", "),
     })
+}
+
+/// Floors allowed in a generated `shear-N` specimen.
+pub const MAX_GENERATED_STORIES: usize = 100;
+
+/// A generated uniform shear building `shear-N` (N = 1…100): the 3-story specimen's
+/// 300 kg payload split over N floors, uniform story stiffness for a 3.0 Hz first mode on a
+/// fixed base (ω₁² = 4 sin²(π/(2(2N+1)))·k/m) and stiffness-proportional dampers for 2 % in
+/// mode 1. For cost-scaling measurements and studies of taller specimens.
+pub fn generated_specimen(name: &str) -> Option<String> {
+    let n: usize = name.strip_prefix("shear-")?.parse().ok()?;
+    if n == 0 || n > MAX_GENERATED_STORIES {
+        return None;
+    }
+    let m = 300.0 / n as f64;
+    let w1 = std::f64::consts::TAU * 3.0;
+    let s = (std::f64::consts::PI / (2.0 * (2 * n + 1) as f64)).sin();
+    let k = m * w1 * w1 / (4.0 * s * s);
+    let c = 2.0 * 0.02 * k / w1;
+    let list = |v: f64| vec![format!("{v:.6e}"); n].join(", ");
+    Some(format!(
+        "# generated: uniform {n}-story shear building, 300 kg, f1 = 3.0 Hz, zeta1 = 2 %\n\
+         name = \"{name}\"\n\
+         description = \"{n} floors x {m:.3} kg, f1 = 3.0 Hz, zeta1 = 2 % (generated)\"\n\
+         story_mass_kg = [{}]\n\
+         story_stiffness_n_per_m = [{}]\n\
+         story_damping_ns_per_m = [{}]\n\
+         story_height_m = {:.4}\n",
+        list(m),
+        list(k),
+        list(c),
+        (1.8 / n as f64).max(0.05)
+    ))
 }
 
 fn parse_err(file: &str, e: toml::de::Error) -> SceneError {
@@ -190,21 +230,35 @@ pub fn load_scene(
     sets: &[(String, String)],
 ) -> Result<(SceneParams, SceneSource), SceneError> {
     let (scene_file, scene_text) = read_named("scene", scene, EMBEDDED_SCENES)?;
-    let (spec_file, spec_text) = read_named("specimen", specimen, EMBEDDED_SPECIMENS)?;
-    let sf: SceneFile = toml::from_str(&scene_text).map_err(|e| parse_err(&scene_file, e))?;
-    let sp: SpecimenParams = toml::from_str(&spec_text).map_err(|e| parse_err(&spec_file, e))?;
+    let (spec_file, spec_text) = match generated_specimen(specimen) {
+        Some(text) => (format!("{specimen} (generated)"), text),
+        None => read_named("specimen", specimen, EMBEDDED_SPECIMENS)?,
+    };
+    load_scene_text((&scene_file, &scene_text), (&spec_file, &spec_text), sets)
+}
+
+/// As [`load_scene`], from the texts of a scene and a specimen file (names for messages).
+pub fn load_scene_text(
+    (scene_file, scene_text): (&str, &str),
+    (spec_file, spec_text): (&str, &str),
+    sets: &[(String, String)],
+) -> Result<(SceneParams, SceneSource), SceneError> {
+    let (scene_file, spec_file) = (scene_file.to_string(), spec_file.to_string());
+    let sf: SceneFile = toml::from_str(scene_text).map_err(|e| parse_err(&scene_file, e))?;
+    let sp: SpecimenParams = toml::from_str(spec_text).map_err(|e| parse_err(&spec_file, e))?;
     let mut source = SceneSource {
         scene_file: scene_file.clone(),
         specimen_file: spec_file.clone(),
         origin: BTreeMap::new(),
     };
-    key_lines(&scene_text, &scene_file, &mut source.origin);
-    key_lines(&spec_text, &spec_file, &mut source.origin);
+    key_lines(scene_text, &scene_file, &mut source.origin);
+    key_lines(spec_text, &spec_file, &mut source.origin);
 
     let mut p = SceneParams {
         scene: sf.name,
         control_rate_hz: sf.control.control_rate_hz,
         physics_substeps: sf.control.physics_substeps,
+        physics_stepper: sf.control.physics_stepper,
         table_mass_kg: sf.table.table_mass_kg,
         table_size_m: sf.table.table_size_m,
         stroke_m: sf.table.stroke_m,
@@ -295,6 +349,26 @@ pub fn apply_set(p: &mut SceneParams, key: &str, value: &str) -> Result<(), Scen
 
 #[cfg(test)]
 mod tests {
+
+    /// Why: generated `shear-N` specimens are used for scaling studies; each must be the
+    /// documented building (300 kg, first mode 3.0 Hz) for every N.
+    #[test]
+    fn generated_shear_buildings_have_a_3hz_first_mode() {
+        for n in [1usize, 3, 10, 30] {
+            let (p, _) = load_scene("jhu", &format!("shear-{n}"), &[]).expect("generated");
+            assert_eq!(p.stories(), n);
+            let total: f64 = p.story_mass_kg.iter().sum();
+            assert!((total - 300.0).abs() < 1e-6);
+            let f = crate::plant::shear_building_frequencies_hz(
+                &p.story_mass_kg,
+                &p.story_stiffness_n_per_m,
+            );
+            assert!((f[0] - 3.0).abs() < 1e-4, "shear-{n}: f1 = {}", f[0]);
+        }
+        assert!(load_scene("jhu", "shear-0", &[]).is_err());
+        assert!(load_scene("jhu", "shear-101", &[]).is_err());
+    }
+
     use super::*;
 
     /// Every embedded scene and specimen must load and validate.

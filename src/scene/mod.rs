@@ -8,6 +8,9 @@ mod params;
 mod validate;
 
 pub use error::SceneError;
-pub use load::{EMBEDDED_SCENES, EMBEDDED_SPECIMENS, SceneSource, load_scene};
-pub use params::{SceneParams, SpecimenParams, ValveModel};
+pub use load::{
+    EMBEDDED_SCENES, EMBEDDED_SPECIMENS, SceneSource, generated_specimen, load_scene,
+    load_scene_text,
+};
+pub use params::{MechanicsStepper, SceneParams, SpecimenParams, ValveModel};
 pub use validate::validate;

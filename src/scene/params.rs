@@ -12,6 +12,19 @@ pub enum ValveModel {
     SecondOrder,
 }
 
+/// How the multibody chain is stepped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MechanicsStepper {
+    /// The rapier multibody's equations of motion in its own reduced (joint) coordinates,
+    /// integrated directly with the same symplectic Euler step, skipping rapier's per-step
+    /// pipeline (islands, broad phase, constraint assembly). Equal to `rapier` to
+    /// round-off (tested); ~10× cheaper.
+    Reduced,
+    /// Rapier's full `PhysicsWorld::step` every substep: the reference implementation.
+    Rapier,
+}
+
 /// A specimen: a shear building, stories listed bottom to top.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -42,6 +55,8 @@ pub struct SceneParams {
     // control
     pub control_rate_hz: f64,
     pub physics_substeps: f64,
+    /// How the mechanics are stepped (`reduced` or `rapier`).
+    pub physics_stepper: MechanicsStepper,
     // table and guides
     pub table_mass_kg: f64,
     pub table_size_m: f64,
@@ -122,6 +137,7 @@ impl SceneParams {
         &[
             "control_rate_hz",
             "physics_substeps",
+            "physics_stepper",
             "table_mass_kg",
             "table_size_m",
             "stroke_m",

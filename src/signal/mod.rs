@@ -15,4 +15,4 @@ pub use metrics::{
     TrackingMetrics, log_space, psd_error_db, response_spectrum, tracking_metrics, xcorr_lag,
 };
 pub use rng::{NoiseRng, derive_seed};
-pub use welch::{CrossSpectra, Window, cross_spectra, hann};
+pub use welch::{CrossSpectra, Window, cross_spectra, hann, psd};

@@ -137,8 +137,30 @@ pub fn cross_spectra(
     }
 }
 
+/// One-sided Welch PSD of `x` with Hann segments of `segment` samples and 50 % overlap:
+/// (frequencies, Hz; density, units²/Hz).
+pub fn psd(x: &[f64], fs: f64, segment: usize) -> (Vec<f64>, Vec<f64>) {
+    let seg = segment.min(x.len()).max(16);
+    let s = cross_spectra(x, &[x], fs, seg, seg / 2, Window::Hann);
+    (s.frequency_hz, s.sxx)
+}
+
 #[cfg(test)]
 mod tests {
+
+    /// Why: a PSD must integrate to the signal's variance (Parseval), or every spectrum
+    /// plotted from it is mis-scaled.
+    #[test]
+    fn psd_integrates_to_the_variance() {
+        let fs = 1000.0;
+        let mut rng = crate::signal::NoiseRng::new(3);
+        let x: Vec<f64> = (0..200_000).map(|_| rng.normal()).collect();
+        let (f, p) = super::psd(&x, fs, 1024);
+        let df = f[1] - f[0];
+        let var: f64 = p.iter().sum::<f64>() * df;
+        assert!((var - 1.0).abs() < 0.03, "∫PSD = {var}");
+    }
+
     use super::*;
     use crate::signal::NoiseRng;
 

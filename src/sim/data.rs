@@ -21,6 +21,35 @@ impl RunStatus {
     }
 }
 
+/// Run-file dataset path and units of each column of [`RunData`], in field order.
+pub const COLUMNS: [(&str, &str); 18] = [
+    ("/reference/acceleration", "m/s^2"),
+    ("/reference/displacement", "m"),
+    ("/table/acceleration", "m/s^2"),
+    ("/table/acceleration_true", "m/s^2"),
+    ("/table/displacement_true", "m"),
+    ("/actuator/displacement", "m"),
+    ("/actuator/displacement_true", "m"),
+    ("/actuator/displacement_estimate", "m"),
+    ("/actuator/displacement_reference", "m"),
+    ("/actuator/force", "N"),
+    ("/actuator/force_true", "N"),
+    ("/actuator/pressure_1", "Pa"),
+    ("/actuator/pressure_2", "Pa"),
+    ("/valve/command", "V"),
+    ("/valve/held", "V"),
+    ("/command/feedforward", "V"),
+    ("/command/feedback", "V"),
+    ("/base/displacement", "m"),
+];
+
+/// Run-file dataset path and units of the floors × samples matrices.
+pub const MATRICES: [(&str, &str); 3] = [
+    ("/specimen/floor_acceleration", "m/s^2"),
+    ("/specimen/drift", "m"),
+    ("/specimen/floor_displacement", "m"),
+];
+
 /// Everything a run records, sampled at the control rate. Tick k holds the state at
 /// t = k/fs (before u[k] acts) and the command u[k] computed from it.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -94,37 +123,85 @@ impl RunData {
 
     /// Keep the first `n` samples of every column.
     pub fn truncate(&mut self, n: usize) {
-        for c in [
-            &mut self.reference_acceleration,
-            &mut self.reference_displacement,
-            &mut self.table_acceleration,
-            &mut self.table_acceleration_true,
-            &mut self.table_displacement_true,
-            &mut self.actuator_displacement,
-            &mut self.actuator_displacement_true,
-            &mut self.actuator_displacement_estimate,
-            &mut self.actuator_displacement_reference,
-            &mut self.actuator_force,
-            &mut self.actuator_force_true,
-            &mut self.chamber_pressure_1,
-            &mut self.chamber_pressure_2,
-            &mut self.valve_command,
-            &mut self.valve_held,
-            &mut self.command_feedforward,
-            &mut self.command_feedback,
-            &mut self.base_displacement,
-        ] {
+        for (_, _, c) in self.columns_mut() {
             c.truncate(n);
         }
-        for rows in [
-            &mut self.floor_acceleration,
-            &mut self.story_drift,
-            &mut self.floor_displacement,
-        ] {
+        for (_, _, rows) in self.matrices_mut() {
             for r in rows.iter_mut() {
                 r.truncate(n);
             }
         }
+    }
+
+    /// The per-tick columns with their run-file dataset path and units (one table shared
+    /// by the writer, the reader and the viewers).
+    pub fn columns(&self) -> [(&'static str, &'static str, &Vec<f64>); 18] {
+        let [a, b, c, d, e, f, g, h, i, j, k, l, m, n, o, p, q, r] = COLUMNS;
+        [
+            (a.0, a.1, &self.reference_acceleration),
+            (b.0, b.1, &self.reference_displacement),
+            (c.0, c.1, &self.table_acceleration),
+            (d.0, d.1, &self.table_acceleration_true),
+            (e.0, e.1, &self.table_displacement_true),
+            (f.0, f.1, &self.actuator_displacement),
+            (g.0, g.1, &self.actuator_displacement_true),
+            (h.0, h.1, &self.actuator_displacement_estimate),
+            (i.0, i.1, &self.actuator_displacement_reference),
+            (j.0, j.1, &self.actuator_force),
+            (k.0, k.1, &self.actuator_force_true),
+            (l.0, l.1, &self.chamber_pressure_1),
+            (m.0, m.1, &self.chamber_pressure_2),
+            (n.0, n.1, &self.valve_command),
+            (o.0, o.1, &self.valve_held),
+            (p.0, p.1, &self.command_feedforward),
+            (q.0, q.1, &self.command_feedback),
+            (r.0, r.1, &self.base_displacement),
+        ]
+    }
+
+    /// As [`RunData::columns`], mutable (same order).
+    pub fn columns_mut(&mut self) -> [(&'static str, &'static str, &mut Vec<f64>); 18] {
+        let [a, b, c, d, e, f, g, h, i, j, k, l, m, n, o, p, q, r] = COLUMNS;
+        [
+            (a.0, a.1, &mut self.reference_acceleration),
+            (b.0, b.1, &mut self.reference_displacement),
+            (c.0, c.1, &mut self.table_acceleration),
+            (d.0, d.1, &mut self.table_acceleration_true),
+            (e.0, e.1, &mut self.table_displacement_true),
+            (f.0, f.1, &mut self.actuator_displacement),
+            (g.0, g.1, &mut self.actuator_displacement_true),
+            (h.0, h.1, &mut self.actuator_displacement_estimate),
+            (i.0, i.1, &mut self.actuator_displacement_reference),
+            (j.0, j.1, &mut self.actuator_force),
+            (k.0, k.1, &mut self.actuator_force_true),
+            (l.0, l.1, &mut self.chamber_pressure_1),
+            (m.0, m.1, &mut self.chamber_pressure_2),
+            (n.0, n.1, &mut self.valve_command),
+            (o.0, o.1, &mut self.valve_held),
+            (p.0, p.1, &mut self.command_feedforward),
+            (q.0, q.1, &mut self.command_feedback),
+            (r.0, r.1, &mut self.base_displacement),
+        ]
+    }
+
+    /// The per-floor matrices (floors × samples) with dataset path and units.
+    pub fn matrices(&self) -> [(&'static str, &'static str, &Vec<Vec<f64>>); 3] {
+        let [a, b, c] = MATRICES;
+        [
+            (a.0, a.1, &self.floor_acceleration),
+            (b.0, b.1, &self.story_drift),
+            (c.0, c.1, &self.floor_displacement),
+        ]
+    }
+
+    /// As [`RunData::matrices`], mutable.
+    pub fn matrices_mut(&mut self) -> [(&'static str, &'static str, &mut Vec<Vec<f64>>); 3] {
+        let [a, b, c] = MATRICES;
+        [
+            (a.0, a.1, &mut self.floor_acceleration),
+            (b.0, b.1, &mut self.story_drift),
+            (c.0, c.1, &mut self.floor_displacement),
+        ]
     }
 
     /// Time of each sample, s (from the integer tick).

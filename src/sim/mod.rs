@@ -5,5 +5,5 @@
 mod data;
 mod schedule;
 
-pub use data::{RunData, RunStatus};
+pub use data::{COLUMNS, MATRICES, RunData, RunStatus};
 pub use schedule::{InterlockParams, RunInputs, STAGES, SimError, StageTimes, run, run_profiled};

@@ -409,17 +409,20 @@ fn build_schedule() -> Schedule {
 
 /// Run the twin under the controller for `ticks` control ticks; returns the recorded data
 /// and the controller (for its design/state).
+///
+/// `observe(data, done, total)` is called every 1/8 s of simulated time (and once at the
+/// end) with the columns recorded so far: progress bars and live viewers read it.
 pub fn run(
     inputs: RunInputs,
-    progress: impl FnMut(u64, u64),
+    observe: impl FnMut(&RunData, u64, u64),
 ) -> Result<(RunData, Box<dyn Controller>), SimError> {
-    run_profiled(inputs, progress).map(|(d, c, _)| (d, c))
+    run_profiled(inputs, observe).map(|(d, c, _)| (d, c))
 }
 
 /// As [`run`], also returning the per-stage wall time (when `inputs.profile`).
 pub fn run_profiled(
     inputs: RunInputs,
-    mut progress: impl FnMut(u64, u64),
+    mut observe: impl FnMut(&RunData, u64, u64),
 ) -> Result<(RunData, Box<dyn Controller>, StageTimes), SimError> {
     if (inputs.reference_acceleration.len() as u64) < inputs.ticks {
         return Err(SimError::ShortReference {
@@ -467,7 +470,7 @@ pub fn run_profiled(
     schedule
         .initialize(&mut world)
         .map_err(|e| SimError::Schedule(format!("{e:?}")))?;
-    let report_every = (inputs.fs_hz as u64).max(1);
+    let report_every = ((inputs.fs_hz / 8.0) as u64).max(1);
     for k in 0..inputs.ticks {
         if let Some(mut p) = world.get_resource_mut::<Profile>()
             && p.enabled
@@ -493,11 +496,12 @@ pub fn run_profiled(
         if world.resource::<Safety>().stop_tick.is_some_and(|s| k >= s) {
             break;
         }
-        if k % report_every == 0 {
-            progress(k, inputs.ticks);
+        if (k + 1) % report_every == 0
+            && let Some(r) = world.get_resource::<Recorder>()
+        {
+            observe(&r.0, k + 1, inputs.ticks);
         }
     }
-    progress(inputs.ticks, inputs.ticks);
     let mut data = world
         .remove_resource::<Recorder>()
         .map(|r| r.0)
@@ -511,6 +515,7 @@ pub fn run_profiled(
             RunStatus::Tripped { reason, tick }
         };
     }
+    observe(&data, inputs.ticks, inputs.ticks);
     let ctrl = world
         .remove_resource::<Ctrl>()
         .map(|c| c.0)

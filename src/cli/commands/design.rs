@@ -94,7 +94,7 @@ pub fn measure_lvdt_noise(p: &SceneParams, fidelity: Fidelity, seed: u64) -> any
             interlocks: None,
             interrupt: None,
         },
-        |_, _| {},
+        |_, _, _| {},
     )?;
     let y = &d.actuator_displacement;
     let dy: Vec<f64> = y.windows(2).map(|w| w[1] - w[0]).collect();

@@ -145,7 +145,7 @@ pub fn identify(
             interlocks: None,
             interrupt: None,
         },
-        |_, _| {},
+        |_, _, _| {},
     )?;
     let frf = estimate_frf(
         &r,

@@ -1,13 +1,18 @@
 //! Command drivers.
 
 pub mod check;
+pub mod compare;
 pub mod design;
 pub mod figures;
 pub mod identify;
+pub mod live;
 pub mod perf;
+pub mod report;
 pub mod run;
 pub mod scene;
+pub mod sweep;
 pub mod tf;
+pub mod view;
 
 use super::args::{Cli, Command, SceneArgs, SceneCommand};
 use super::exit::BadInput;
@@ -21,6 +26,10 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Tf(a) => tf::command(a),
         Command::Perf(a) => perf::command(a),
         Command::Check(a) => check::command(a),
+        Command::Sweep(a) => sweep::command(a),
+        Command::Compare(a) => compare::command(a),
+        Command::View(a) => view::command(a),
+        Command::Report(a) => report::command(a),
         Command::Scene { action } => match action {
             SceneCommand::Show {
                 scene,

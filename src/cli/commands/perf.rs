@@ -20,8 +20,13 @@ pub struct PerfRow {
     pub simulated_s: f64,
     pub run_wall_s: f64,
     pub hdf5_write_s: f64,
+    /// Median over `--repeat` unprofiled runs, HDF5 write included.
     pub real_time_factor: f64,
     pub us_per_tick: f64,
+    /// Every repetition's real-time factor.
+    pub real_time_factors: Vec<f64>,
+    /// Extra wall time of streaming the run live into a .rrd (`--rerun`), % of the run.
+    pub rerun_extra_pct: Option<f64>,
     /// µs per tick per stage (reference, sense, control, hydraulics, physics, record).
     pub stage_us_per_tick: Vec<(String, f64)>,
 }
@@ -30,6 +35,9 @@ pub struct PerfRow {
 pub fn command(a: PerfArgs) -> anyhow::Result<()> {
     if !(a.seconds.is_finite() && a.seconds > 0.0) {
         return Err(BadInput(format!("--seconds {}: must be > 0", a.seconds)).into());
+    }
+    if a.repeat == 0 {
+        return Err(BadInput("--repeat 0: need at least one".into()).into());
     }
     let sets = super::parse_sets(&a.sets)?;
     let dir = std::env::temp_dir().join(format!("shakebench-perf-{}", std::process::id()));
@@ -72,12 +80,40 @@ pub fn command(a: PerfArgs) -> anyhow::Result<()> {
             fit_scale: false,
             force: false,
             interrupt: None,
+            show_progress: false,
         };
-        let o = execute_with(&cfg, design)?;
-        let t0 = std::time::Instant::now();
-        write_run(&cfg.out, &cfg, &o)?;
-        let h5 = t0.elapsed().as_secs_f64();
-        let _ = std::fs::remove_file(&cfg.out);
+        // The stage breakdown from one profiled run (timers cost ≈ 0.1 µs per tick) …
+        let o = execute_with(&cfg, design.clone())?;
+        // … the real-time factor from unprofiled runs, median of `--repeat`.
+        let plain = RunConfig {
+            profile: false,
+            ..cfg.clone()
+        };
+        let mut rts = Vec::new();
+        let mut walls = Vec::new();
+        let mut run_walls = Vec::new();
+        let mut h5 = 0.0;
+        for _ in 0..a.repeat {
+            let o = execute_with(&plain, design.clone())?;
+            let t0 = std::time::Instant::now();
+            write_run(&plain.out, &plain, &o)?;
+            h5 = t0.elapsed().as_secs_f64();
+            let _ = std::fs::remove_file(&plain.out);
+            let wall = o.wall_time_s + h5;
+            walls.push(wall);
+            run_walls.push(o.wall_time_s);
+            rts.push(o.data.len() as f64 / p.control_rate_hz / wall);
+        }
+        let rerun_extra_pct = if a.rerun {
+            Some(rerun_extra(
+                &plain,
+                design.clone(),
+                median(&run_walls),
+                &dir,
+            )?)
+        } else {
+            None
+        };
         let ticks = o.stage_times.ticks.max(1) as f64;
         let sim_s = ticks / p.control_rate_hz;
         let stage: Vec<(String, f64)> = STAGES
@@ -85,7 +121,7 @@ pub fn command(a: PerfArgs) -> anyhow::Result<()> {
             .zip(o.stage_times.total_ns)
             .map(|(n, t)| (n.to_string(), t as f64 / 1e3 / ticks))
             .collect();
-        let wall = o.wall_time_s + h5;
+        let wall = median(&walls);
         rows.push(PerfRow {
             specimen: spec.to_string(),
             stories: p.stories(),
@@ -93,8 +129,10 @@ pub fn command(a: PerfArgs) -> anyhow::Result<()> {
             simulated_s: sim_s,
             run_wall_s: o.wall_time_s,
             hdf5_write_s: h5,
-            real_time_factor: sim_s / wall,
+            real_time_factor: median(&rts),
             us_per_tick: 1e6 * wall / ticks,
+            real_time_factors: rts,
+            rerun_extra_pct,
             stage_us_per_tick: stage,
         });
     }
@@ -114,7 +152,7 @@ pub fn command(a: PerfArgs) -> anyhow::Result<()> {
     );
     for r in &rows {
         println!(
-            "{:<9} {:>4} {:>6} {:>8.1}× {:>8.2}   {}  (+HDF5 {:.2} µs)",
+            "{:<9} {:>4} {:>6} {:>8.1}× {:>8.2}   {}  (HDF5 write {:.2} µs){}",
             r.specimen,
             r.stories + 2,
             r.controller,
@@ -125,8 +163,66 @@ pub fn command(a: PerfArgs) -> anyhow::Result<()> {
                 .map(|(_, v)| format!("{v:.2}"))
                 .collect::<Vec<_>>()
                 .join(" / "),
-            1e6 * r.hdf5_write_s / (r.simulated_s * 4096.0_f64.max(1.0))
+            1e6 * r.hdf5_write_s / (r.simulated_s * 4096.0_f64.max(1.0)),
+            r.rerun_extra_pct
+                .map(|x| format!("; Rerun streaming +{x:.1} %"))
+                .unwrap_or_default()
         );
     }
     Ok(())
+}
+
+/// Median of a non-empty list.
+fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    let n = s.len();
+    if n == 0 {
+        f64::NAN
+    } else if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    }
+}
+
+/// Extra wall time, % of `base_run_s`, of a run streamed live into a .rrd.
+#[cfg(feature = "rerun")]
+fn rerun_extra(
+    cfg: &RunConfig,
+    design: Option<super::design::DesignInputs>,
+    base_run_s: f64,
+    dir: &std::path::Path,
+) -> anyhow::Result<f64> {
+    use super::live::{LaneSpec, Live, Target};
+    let rrd = dir.join("perf.rrd");
+    let mut live = Live::open(
+        &Target::Save(rrd.clone()),
+        "perf",
+        &[LaneSpec::from_scene(cfg.controller.name(), &cfg.scene)],
+        10.0,
+    )?;
+    let o = super::run::execute_observed(cfg, design, &mut |d, _, _| {
+        if let Some(l) = live.as_mut() {
+            l.push(0, d);
+        }
+    })?;
+    let t0 = std::time::Instant::now();
+    if let Some(l) = live {
+        l.finish()?;
+    }
+    // The run's own wall time includes the live pushes; add the final flush.
+    let streamed = o.wall_time_s + t0.elapsed().as_secs_f64();
+    let _ = std::fs::remove_file(&rrd);
+    Ok(100.0 * (streamed - base_run_s) / base_run_s)
+}
+
+#[cfg(not(feature = "rerun"))]
+fn rerun_extra(
+    _cfg: &RunConfig,
+    _design: Option<super::design::DesignInputs>,
+    _base_run_s: f64,
+    _dir: &std::path::Path,
+) -> anyhow::Result<f64> {
+    Err(BadInput("--rerun: built without the `rerun` feature".into()).into())
 }

@@ -81,6 +81,8 @@ pub struct RunConfig {
     pub force: bool,
     /// Set by SIGINT/SIGTERM (the CLI registers the handlers).
     pub interrupt: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    /// Draw progress on stderr (off with `--json` or when stderr is not a terminal).
+    pub show_progress: bool,
 }
 
 impl RunConfig {
@@ -162,6 +164,7 @@ impl RunConfig {
             fit_scale: scale_arg.is_none(),
             force: a.force,
             interrupt: None,
+            show_progress: crate::cli::progress::visible(a.json),
         })
     }
 }
@@ -250,6 +253,16 @@ pub fn execute(cfg: &RunConfig) -> anyhow::Result<RunOutcome> {
 /// As [`execute`], with design inputs already at hand (e.g. one identification shared by
 /// several runs); `None` identifies (or reads `cfg.ident`) when the controller needs it.
 pub fn execute_with(cfg: &RunConfig, design: Option<DesignInputs>) -> anyhow::Result<RunOutcome> {
+    execute_observed(cfg, design, &mut |_, _, _| {})
+}
+
+/// As [`execute_with`], calling `observe(data so far, done ticks, total ticks)` during the
+/// run (live viewers); a progress bar is drawn when `cfg.show_progress`.
+pub fn execute_observed(
+    cfg: &RunConfig,
+    design: Option<DesignInputs>,
+    observe: &mut dyn FnMut(&RunData, u64, u64),
+) -> anyhow::Result<RunOutcome> {
     let rec = load_record(&cfg.record)?;
     let mut reference = condition(&rec, cfg.scene.control_rate_hz, &cfg.condition)?;
     if cfg.fit_scale {
@@ -273,12 +286,19 @@ pub fn execute_with(cfg: &RunConfig, design: Option<DesignInputs>) -> anyhow::Re
     let td = std::time::Instant::now();
     let design_inputs = match design {
         Some(d) => Some(d),
-        None if cfg.controller.needs_identification() => Some(prepare(
-            &cfg.scene,
-            cfg.fidelity,
-            cfg.seed,
-            cfg.ident.as_deref(),
-        )?),
+        None if cfg.controller.needs_identification() => {
+            let spin = crate::cli::progress::spinner(
+                if cfg.ident.is_some() {
+                    "fitting the identified FRFs"
+                } else {
+                    "identifying the open loop (64 s multisine) and fitting"
+                },
+                !cfg.show_progress,
+            );
+            let d = prepare(&cfg.scene, cfg.fidelity, cfg.seed, cfg.ident.as_deref());
+            spin.finish_and_clear();
+            Some(d?)
+        }
         None => None,
     };
     let controller = build_controller(&cfg.controller, design_inputs.as_ref(), &reference)?;
@@ -292,6 +312,12 @@ pub fn execute_with(cfg: &RunConfig, design: Option<DesignInputs>) -> anyhow::Re
         },
     )?;
     let t0 = std::time::Instant::now();
+    let bar = crate::cli::progress::SimProgress::new(
+        cfg.controller.name(),
+        reference.len() as u64,
+        reference.fs_hz,
+        !cfg.show_progress,
+    );
     let (data, ctrl, stage_times) = run_profiled(
         RunInputs {
             twin,
@@ -305,8 +331,12 @@ pub fn execute_with(cfg: &RunConfig, design: Option<DesignInputs>) -> anyhow::Re
             interlocks: Some(crate::sim::InterlockParams::from_scene(&cfg.scene)),
             interrupt: cfg.interrupt.clone(),
         },
-        |_, _| {},
+        |d, done, total| {
+            bar.update(done);
+            observe(d, done, total);
+        },
     )?;
+    bar.finish();
     let wall_time_s = t0.elapsed().as_secs_f64();
     // Metrics in the analysis bandwidth: the measured acceleration through a zero-phase
     // low-pass, as labs filter accelerometer data before comparing.
@@ -400,57 +430,12 @@ pub fn write_run(path: &Path, cfg: &RunConfig, o: &RunOutcome) -> anyhow::Result
     w.attr_f64("/", "highpass_hz", cfg.condition.highpass_hz)?;
     w.attr_f64("/", "pre_pad_s", o.reference.pre_pad_s)?;
     w.vector("/time_s", &d.time_s(), "s")?;
-    w.vector(
-        "/reference/acceleration",
-        &d.reference_acceleration,
-        "m/s^2",
-    )?;
-    w.vector("/reference/displacement", &d.reference_displacement, "m")?;
-    w.vector("/table/acceleration", &d.table_acceleration, "m/s^2")?;
-    w.vector(
-        "/table/acceleration_true",
-        &d.table_acceleration_true,
-        "m/s^2",
-    )?;
-    w.vector("/table/displacement_true", &d.table_displacement_true, "m")?;
-    w.vector("/actuator/displacement", &d.actuator_displacement, "m")?;
-    w.vector(
-        "/actuator/displacement_true",
-        &d.actuator_displacement_true,
-        "m",
-    )?;
-    w.vector(
-        "/actuator/displacement_estimate",
-        &d.actuator_displacement_estimate,
-        "m",
-    )?;
-    w.vector(
-        "/actuator/displacement_reference",
-        &d.actuator_displacement_reference,
-        "m",
-    )?;
-    w.vector("/actuator/force", &d.actuator_force, "N")?;
-    w.vector("/actuator/force_true", &d.actuator_force_true, "N")?;
-    w.vector("/actuator/pressure_1", &d.chamber_pressure_1, "Pa")?;
-    w.vector("/actuator/pressure_2", &d.chamber_pressure_2, "Pa")?;
-    w.vector("/valve/command", &d.valve_command, "V")?;
-    w.vector("/valve/held", &d.valve_held, "V")?;
-    w.vector("/command/feedforward", &d.command_feedforward, "V")?;
-    w.vector("/command/feedback", &d.command_feedback, "V")?;
-    w.vector("/base/displacement", &d.base_displacement, "m")?;
-    w.matrix(
-        "/specimen/floor_acceleration",
-        &d.floor_acceleration,
-        d.len(),
-        "m/s^2",
-    )?;
-    w.matrix("/specimen/drift", &d.story_drift, d.len(), "m")?;
-    w.matrix(
-        "/specimen/floor_displacement",
-        &d.floor_displacement,
-        d.len(),
-        "m",
-    )?;
+    for (path, units, col) in d.columns() {
+        w.vector(path, col, units)?;
+    }
+    for (path, units, rows) in d.matrices() {
+        w.matrix(path, rows, d.len(), units)?;
+    }
     w.attrs_json("/metrics", &serde_json::to_value(&o.metrics)?)?;
     w.attr_f64("/metrics", "analysis_lowpass_hz", ANALYSIS_LOWPASS_HZ)?;
     w.attrs_json("/peaks", &serde_json::to_value(&o.peaks)?)?;
@@ -554,8 +539,36 @@ fn interrupt_flag() -> Option<std::sync::Arc<std::sync::atomic::AtomicBool>> {
 pub fn command(a: RunArgs) -> anyhow::Result<()> {
     let mut cfg = RunConfig::from_args(&a)?;
     cfg.interrupt = interrupt_flag();
-    let o = execute(&cfg)?;
+    let target = super::live::target(&a.rerun)?;
+    let mut live = match &target {
+        Some(t) => super::live::Live::open(
+            t,
+            &format!(
+                "{} {} {}",
+                cfg.record_name,
+                cfg.controller.name(),
+                cfg.scene.specimen
+            ),
+            &[super::live::LaneSpec::from_scene(
+                cfg.controller.name(),
+                &cfg.scene,
+            )],
+            a.rerun.exaggeration,
+        )?,
+        None => None,
+    };
+    let o = execute_observed(&cfg, None, &mut |d, _, _| {
+        if let Some(l) = live.as_mut() {
+            l.push(0, d);
+        }
+    })?;
     write_run(&cfg.out, &cfg, &o)?;
+    if let Some(l) = live
+        && let Some(rrd) = l.finish()?
+        && !a.json
+    {
+        println!("  wrote {}", rrd.display());
+    }
     let sim_s = o.data.len() as f64 / o.reference.fs_hz;
     if a.json {
         let v = serde_json::json!({
@@ -583,7 +596,7 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
     println!(
         "{} × {:.3} on {} ({} specimen, {} plant), controller {}, seed {}",
         cfg.record_name,
-        cfg.condition.scale,
+        o.reference.scale,
         cfg.scene.scene,
         cfg.scene.specimen,
         cfg.fidelity.name(),

@@ -129,7 +129,7 @@ pub fn closed_loop_tf(
             interlocks: None,
             interrupt: None,
         },
-        |_, _| {},
+        |_, _, _| {},
     )?;
     let s = period;
     let n = period * (periods - 1);

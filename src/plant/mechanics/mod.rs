@@ -4,4 +4,4 @@
 
 mod chain;
 
-pub use chain::{Chain, ChainParams};
+pub use chain::{Chain, ChainParams, MechanicsStepper};

@@ -1,0 +1,182 @@
+//! The Rerun side of the commands: which sink the flags ask for, lanes from scenes, and a
+//! live observer that sends each new batch of samples as the run records it. Compiles to a
+//! clear refusal when the binary was built without the `rerun` feature.
+
+use crate::cli::args::RerunArgs;
+use crate::cli::exit::BadInput;
+use crate::scene::SceneParams;
+use crate::sim::RunData;
+use std::path::PathBuf;
+
+/// One run in a recording, without any Rerun type.
+#[derive(Clone, Debug)]
+pub struct LaneSpec {
+    pub name: String,
+    pub floors: usize,
+    pub floor_heights_m: Vec<f64>,
+    pub table_size_m: f64,
+}
+
+impl LaneSpec {
+    pub fn from_scene(name: &str, p: &SceneParams) -> Self {
+        Self {
+            name: name.to_string(),
+            floors: p.stories(),
+            floor_heights_m: (1..=p.stories())
+                .map(|i| p.story_height_m * i as f64)
+                .collect(),
+            table_size_m: p.table_size_m,
+        }
+    }
+}
+
+/// What the flags ask for.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Target {
+    Spawn,
+    Connect(String),
+    Save(PathBuf),
+}
+
+/// The target of `--rerun`, `--rerun-connect`, `--rerun-save` (at most one).
+pub fn target(a: &RerunArgs) -> Result<Option<Target>, BadInput> {
+    let mut t = Vec::new();
+    if a.rerun {
+        t.push(Target::Spawn);
+    }
+    if let Some(u) = &a.rerun_connect {
+        t.push(Target::Connect(u.clone()));
+    }
+    if let Some(p) = &a.rerun_save {
+        if p.extension().is_none_or(|e| e != "rrd") {
+            return Err(BadInput(format!(
+                "--rerun-save {}: expected a .rrd file name",
+                p.display()
+            )));
+        }
+        t.push(Target::Save(p.clone()));
+    }
+    if !(a.exaggeration.is_finite() && a.exaggeration > 0.0) {
+        return Err(BadInput(format!(
+            "--exaggeration {}: must be > 0",
+            a.exaggeration
+        )));
+    }
+    match t.len() {
+        0 => Ok(None),
+        1 => Ok(t.pop()),
+        _ => Err(BadInput(
+            "use one of --rerun, --rerun-connect, --rerun-save".into(),
+        )),
+    }
+}
+
+/// Whether a `rerun` viewer executable is on PATH.
+pub fn viewer_on_path() -> bool {
+    std::env::var_os("PATH")
+        .is_some_and(|paths| std::env::split_paths(&paths).any(|d| d.join("rerun").is_file()))
+}
+
+#[cfg(feature = "rerun")]
+mod imp {
+    use super::*;
+    use crate::io::rerun_sink::{Lane, PALETTE, RerunOptions, RerunSink, RerunTarget};
+
+    /// An open recording fed during runs.
+    pub struct Live {
+        sink: RerunSink,
+        error: Option<String>,
+    }
+
+    impl Live {
+        pub fn open(
+            target: &Target,
+            recording: &str,
+            lanes: &[LaneSpec],
+            exaggeration: f64,
+        ) -> anyhow::Result<Option<Self>> {
+            let t = match target {
+                Target::Spawn => {
+                    if !viewer_on_path() {
+                        eprintln!(
+                            "warning: --rerun: no `rerun` viewer on PATH (pip install \"rerun-sdk==0.36.3\"); running without a viewer (use --rerun-save FILE.rrd to keep a recording)"
+                        );
+                        return Ok(None);
+                    }
+                    RerunTarget::Spawn
+                }
+                Target::Connect(u) => RerunTarget::Connect(u.clone()),
+                Target::Save(p) => RerunTarget::Save(p.clone()),
+            };
+            let lanes = lanes
+                .iter()
+                .enumerate()
+                .map(|(i, l)| Lane {
+                    name: l.name.clone(),
+                    floors: l.floors,
+                    floor_heights_m: l.floor_heights_m.clone(),
+                    table_size_m: l.table_size_m,
+                    color: PALETTE[i % PALETTE.len()],
+                })
+                .collect();
+            let sink = RerunSink::open(
+                &t,
+                recording,
+                lanes,
+                RerunOptions {
+                    exaggeration,
+                    ..Default::default()
+                },
+            )?;
+            Ok(Some(Self { sink, error: None }))
+        }
+
+        /// Send what `data` holds beyond what was sent; the first error is kept and
+        /// reported by [`Live::finish`] (a viewer going away must not stop a table run).
+        pub fn push(&mut self, lane: usize, data: &RunData) {
+            if self.error.is_none()
+                && let Err(e) = self.sink.push(lane, data)
+            {
+                self.error = Some(e.to_string());
+            }
+        }
+
+        pub fn finish(self) -> anyhow::Result<Option<PathBuf>> {
+            if let Some(e) = self.error {
+                anyhow::bail!("streaming to Rerun failed: {e}");
+            }
+            Ok(self.sink.finish()?)
+        }
+    }
+}
+
+#[cfg(not(feature = "rerun"))]
+mod imp {
+    use super::*;
+
+    /// Built without Rerun: asking for it is an error.
+    pub struct Live;
+
+    impl Live {
+        pub fn open(
+            _target: &Target,
+            _recording: &str,
+            _lanes: &[LaneSpec],
+            _exaggeration: f64,
+        ) -> anyhow::Result<Option<Self>> {
+            Err(BadInput(
+                "this bench was built without the `rerun` feature (cargo build --features rerun)"
+                    .into(),
+            )
+            .into())
+        }
+
+        pub fn push(&mut self, _lane: usize, _data: &RunData) {}
+
+        pub fn finish(self) -> anyhow::Result<Option<PathBuf>> {
+            Ok(None)
+        }
+    }
+}
+
+pub use imp::Live;

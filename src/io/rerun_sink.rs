@@ -1,0 +1,500 @@
+//! Rerun sink: streams runs to a viewer (spawned or connected) or into a `.rrd`, live,
+//! in column batches (`send_columns`) as the schedule's observer hands them over.
+//!
+//! # Entity paths (one *lane* per run: a controller or a specimen name)
+//! - `/reference/acceleration`: the reference table acceleration, shared by all lanes.
+//! - `/{lane}/table/acceleration`: measured table acceleration, m/s².
+//! - `/{lane}/actuator/displacement/{reference,measured,estimate}`, m.
+//! - `/{lane}/valve/{command,feedforward,feedback}`, V.
+//! - `/{lane}/actuator/force` (N), `/{lane}/actuator/pressure/{chamber_1,chamber_2}` (Pa).
+//! - `/{lane}/specimen/floor_{i}/acceleration` (m/s²), `/{lane}/specimen/story_{i}/drift` (m).
+//! - `/{lane}/scene/{base,table,floor_i}`: boxes moving along x in the 3D view, with the
+//!   displacement multiplied by [`RerunOptions::exaggeration`] (stated in the labels).
+//!
+//! Time series are on the `sim_time` timeline in seconds, from the integer tick (k/fs).
+
+use crate::sim::RunData;
+use rerun::{RecordingStream, TimeColumn};
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum RerunError {
+    #[error("rerun: {0}")]
+    Stream(String),
+    #[error("cannot write {file}: {source}")]
+    Io {
+        file: String,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+fn stream_err(e: impl std::fmt::Display) -> RerunError {
+    RerunError::Stream(e.to_string())
+}
+
+/// Where the recording goes.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RerunTarget {
+    /// Spawn a native viewer (`rerun` on PATH) and stream to it.
+    Spawn,
+    /// Stream to a running viewer, e.g. `rerun+http://127.0.0.1:9876/proxy`.
+    Connect(String),
+    /// Write an `.rrd` file (temporary name, renamed when complete).
+    Save(PathBuf),
+}
+
+/// The default gRPC address of a local viewer.
+pub const DEFAULT_CONNECT: &str = "rerun+http://127.0.0.1:9876/proxy";
+
+/// Rendering options.
+#[derive(Clone, Debug)]
+pub struct RerunOptions {
+    /// Displacements in the 3D view are multiplied by this.
+    pub exaggeration: f64,
+    /// 3D poses are sent every this many ticks (time series go at the full rate).
+    pub pose_stride: usize,
+}
+
+impl Default for RerunOptions {
+    fn default() -> Self {
+        Self {
+            exaggeration: 10.0,
+            pose_stride: 32,
+        }
+    }
+}
+
+/// One run in the recording.
+#[derive(Clone, Debug)]
+pub struct Lane {
+    /// Entity-path prefix and legend name (`attc`, `3story`, …).
+    pub name: String,
+    /// Floors of the specimen.
+    pub floors: usize,
+    /// Heights of the floors above the table, m (drawing).
+    pub floor_heights_m: Vec<f64>,
+    /// Table side, m (drawing).
+    pub table_size_m: f64,
+    /// Colour of the lane's series, RGB.
+    pub color: [u8; 3],
+}
+
+struct LaneState {
+    lane: Lane,
+    sent: usize,
+    /// Lateral offset of the lane's 3D model, m.
+    y_m: f64,
+}
+
+/// An open recording.
+pub struct RerunSink {
+    rec: RecordingStream,
+    lanes: Vec<LaneState>,
+    reference_sent: usize,
+    opts: RerunOptions,
+    /// `Save` target: (temporary file, final name).
+    save: Option<(PathBuf, PathBuf)>,
+}
+
+/// Lane colours that read well on the viewer's dark background.
+pub const PALETTE: [[u8; 3]; 5] = [
+    [66, 160, 255],
+    [255, 140, 40],
+    [90, 200, 90],
+    [230, 80, 200],
+    [240, 220, 60],
+];
+const REFERENCE: [u8; 3] = [200, 200, 200];
+
+fn shade(c: [u8; 3], f: f32) -> rerun::Color {
+    let s = |v: u8| ((v as f32 * f).round().clamp(0.0, 255.0)) as u8;
+    rerun::Color::from_rgb(s(c[0]), s(c[1]), s(c[2]))
+}
+
+fn tmp_name(dest: &Path) -> PathBuf {
+    let fname = dest
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "recording.rrd".into());
+    dest.with_file_name(format!(".{fname}.tmp-{}", std::process::id()))
+}
+
+impl RerunSink {
+    /// Open a recording named `recording` with the given lanes, log the static scene
+    /// (3D boxes, series styles) and send the blueprint.
+    pub fn open(
+        target: &RerunTarget,
+        recording: &str,
+        lanes: Vec<Lane>,
+        opts: RerunOptions,
+    ) -> Result<Self, RerunError> {
+        let builder = rerun::RecordingStreamBuilder::new("shakebench").recording_name(recording);
+        let mut save = None;
+        let rec = match target {
+            RerunTarget::Spawn => builder.spawn().map_err(stream_err)?,
+            RerunTarget::Connect(url) => {
+                builder.connect_grpc_opts(url.clone()).map_err(stream_err)?
+            }
+            RerunTarget::Save(path) => {
+                if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+                    std::fs::create_dir_all(parent).map_err(|source| RerunError::Io {
+                        file: path.display().to_string(),
+                        source,
+                    })?;
+                }
+                let tmp = tmp_name(path);
+                let rec = builder.save(&tmp).map_err(stream_err)?;
+                save = Some((tmp, path.clone()));
+                rec
+            }
+        };
+        let lanes = lanes
+            .into_iter()
+            .enumerate()
+            .map(|(i, lane)| LaneState {
+                y_m: 1.8 * i as f64,
+                lane,
+                sent: 0,
+            })
+            .collect();
+        let mut sink = Self {
+            rec,
+            lanes,
+            reference_sent: 0,
+            opts,
+            save,
+        };
+        sink.log_static()?;
+        sink.send_blueprint()?;
+        Ok(sink)
+    }
+
+    fn series_style(&self, path: &str, name: &str, color: rerun::Color) -> Result<(), RerunError> {
+        self.rec
+            .log_static(
+                path,
+                &rerun::SeriesLines::new()
+                    .with_names([name])
+                    .with_colors([color])
+                    .with_widths([1.5]),
+            )
+            .map_err(stream_err)
+    }
+
+    fn log_static(&mut self) -> Result<(), RerunError> {
+        self.rec
+            .log_static("/", &rerun::ViewCoordinates::RIGHT_HAND_Z_UP())
+            .map_err(stream_err)?;
+        self.series_style(
+            "/reference/acceleration",
+            "reference [m/s²]",
+            shade(REFERENCE, 1.0),
+        )?;
+        let x = self.opts.exaggeration;
+        for ls in &self.lanes {
+            let l = &ls.lane;
+            let p = format!("/{}", l.name);
+            let c = l.color;
+            for (path, name, f) in [
+                ("table/acceleration", "table acceleration [m/s²]", 1.0),
+                (
+                    "actuator/displacement/reference",
+                    "displacement reference [m]",
+                    0.6,
+                ),
+                (
+                    "actuator/displacement/measured",
+                    "displacement measured (LVDT) [m]",
+                    1.0,
+                ),
+                (
+                    "actuator/displacement/estimate",
+                    "displacement Kalman estimate [m]",
+                    1.4,
+                ),
+                ("valve/command", "valve command [V]", 1.0),
+                ("valve/feedforward", "feed-forward part [V]", 0.6),
+                ("valve/feedback", "feedback part [V]", 1.4),
+                ("actuator/force", "actuator force [N]", 1.0),
+                (
+                    "actuator/pressure/chamber_1",
+                    "chamber 1 pressure [Pa]",
+                    0.7,
+                ),
+                (
+                    "actuator/pressure/chamber_2",
+                    "chamber 2 pressure [Pa]",
+                    1.3,
+                ),
+            ] {
+                self.series_style(
+                    &format!("{p}/{path}"),
+                    &format!("{} {name}", l.name),
+                    shade(c, f),
+                )?;
+            }
+            for i in 0..l.floors {
+                let f = 0.6 + 0.8 * (i as f32 + 1.0) / l.floors as f32;
+                self.series_style(
+                    &format!("{p}/specimen/floor_{}/acceleration", i + 1),
+                    &format!("{} floor {} acceleration [m/s²]", l.name, i + 1),
+                    shade(c, f),
+                )?;
+                self.series_style(
+                    &format!("{p}/specimen/story_{}/drift", i + 1),
+                    &format!("{} story {} drift [m]", l.name, i + 1),
+                    shade(c, f),
+                )?;
+            }
+            // The 3D model: boxes along z at their heights, offset in y per lane.
+            let s = l.table_size_m as f32;
+            let mut bodies = vec![
+                ("base", [0.5 * s + 0.2, 0.5 * s + 0.2, 0.15], 0.4),
+                ("table", [0.5 * s, 0.5 * s, 0.05], 1.0),
+            ];
+            let floor_names: Vec<String> = (1..=l.floors).map(|i| format!("floor_{i}")).collect();
+            for n in &floor_names {
+                bodies.push((n.as_str(), [0.35 * s, 0.35 * s, 0.04], 1.2));
+            }
+            for (i, (name, half, f)) in bodies.iter().enumerate() {
+                let label = if i == 0 {
+                    format!("{} (x ×{x})", l.name)
+                } else {
+                    String::new()
+                };
+                self.rec
+                    .log_static(
+                        format!("{p}/scene/{name}"),
+                        &rerun::Boxes3D::from_half_sizes([(half[0], half[1], half[2])])
+                            .with_colors([shade(c, *f)])
+                            .with_fill_mode(rerun::FillMode::Solid)
+                            .with_labels([label]),
+                    )
+                    .map_err(stream_err)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn send_blueprint(&self) -> Result<(), RerunError> {
+        use rerun::blueprint::{
+            Blueprint, BlueprintActivation, Horizontal, Spatial3DView, TimeSeriesView, Vertical,
+        };
+        let per_lane = |sub: &str| -> Vec<String> {
+            self.lanes
+                .iter()
+                .map(|l| format!("+ /{}/{sub}/**", l.lane.name))
+                .collect()
+        };
+        let mut acc = vec!["+ /reference/**".to_string()];
+        acc.extend(per_lane("table"));
+        let scene3d = Spatial3DView::new(format!(
+            "table and specimen (displacement ×{})",
+            self.opts.exaggeration
+        ))
+        .with_contents(per_lane("scene"));
+        let acceleration = TimeSeriesView::new("table acceleration: reference vs measured [m/s²]")
+            .with_contents(acc);
+        let disp = TimeSeriesView::new("actuator displacement [m]")
+            .with_contents(per_lane("actuator/displacement"));
+        let valve =
+            TimeSeriesView::new("valve command and its parts [V]").with_contents(per_lane("valve"));
+        let force =
+            TimeSeriesView::new("actuator force [N]").with_contents(per_lane("actuator/force"));
+        let pressure = TimeSeriesView::new("chamber pressures [Pa]")
+            .with_contents(per_lane("actuator/pressure"));
+        let mut floors = Vec::new();
+        let mut drifts = Vec::new();
+        for l in &self.lanes {
+            for i in 1..=l.lane.floors {
+                floors.push(format!("+ /{}/specimen/floor_{i}/**", l.lane.name));
+                drifts.push(format!("+ /{}/specimen/story_{i}/**", l.lane.name));
+            }
+        }
+        let mut right = vec![disp.into(), valve.into(), force.into(), pressure.into()];
+        if !floors.is_empty() {
+            right.push(
+                TimeSeriesView::new("floor accelerations [m/s²]")
+                    .with_contents(floors)
+                    .into(),
+            );
+            right.push(
+                TimeSeriesView::new("story drifts [m]")
+                    .with_contents(drifts)
+                    .into(),
+            );
+        }
+        let left =
+            Vertical::new([scene3d.into(), acceleration.into()]).with_row_shares([0.45, 0.55]);
+        let bp = Blueprint::new(
+            Horizontal::new([left.into(), Vertical::new(right).into()])
+                .with_column_shares([0.5, 0.5]),
+        )
+        .with_auto_views(false);
+        bp.send(&self.rec, BlueprintActivation::default())
+            .map_err(stream_err)
+    }
+
+    fn scalars(&self, path: &str, t: &[f64], v: &[f64]) -> Result<(), RerunError> {
+        if v.is_empty() {
+            return Ok(());
+        }
+        let cols = rerun::Scalars::new(v.iter().copied())
+            .columns_of_unit_batches()
+            .map_err(stream_err)?;
+        self.rec
+            .send_columns(
+                path,
+                [TimeColumn::new_duration_secs("sim_time", t.iter().copied())],
+                cols,
+            )
+            .map_err(stream_err)
+    }
+
+    /// Send the rows of `data` not yet sent for lane `lane` (and the shared reference).
+    pub fn push(&mut self, lane: usize, data: &RunData) -> Result<(), RerunError> {
+        let Some(ls) = self.lanes.get(lane) else {
+            return Err(RerunError::Stream(format!("no lane {lane}")));
+        };
+        let (from, to) = (ls.sent, data.len());
+        if to <= from {
+            return Ok(());
+        }
+        let fs = data.fs_hz;
+        let t: Vec<f64> = (from..to).map(|k| k as f64 / fs).collect();
+        let p = format!("/{}", ls.lane.name);
+        let r = from..to;
+        if self.reference_sent < to {
+            let a = self.reference_sent;
+            let tr: Vec<f64> = (a..to).map(|k| k as f64 / fs).collect();
+            self.scalars(
+                "/reference/acceleration",
+                &tr,
+                &data.reference_acceleration[a..to],
+            )?;
+            self.reference_sent = to;
+        }
+        for (path, col) in [
+            ("table/acceleration", &data.table_acceleration),
+            (
+                "actuator/displacement/reference",
+                &data.actuator_displacement_reference,
+            ),
+            (
+                "actuator/displacement/measured",
+                &data.actuator_displacement,
+            ),
+            (
+                "actuator/displacement/estimate",
+                &data.actuator_displacement_estimate,
+            ),
+            ("valve/command", &data.valve_command),
+            ("valve/feedforward", &data.command_feedforward),
+            ("valve/feedback", &data.command_feedback),
+            ("actuator/force", &data.actuator_force),
+            ("actuator/pressure/chamber_1", &data.chamber_pressure_1),
+            ("actuator/pressure/chamber_2", &data.chamber_pressure_2),
+        ] {
+            self.scalars(&format!("{p}/{path}"), &t, &col[r.clone()])?;
+        }
+        for (i, (a, d)) in data
+            .floor_acceleration
+            .iter()
+            .zip(&data.story_drift)
+            .enumerate()
+        {
+            self.scalars(
+                &format!("{p}/specimen/floor_{}/acceleration", i + 1),
+                &t,
+                &a[r.clone()],
+            )?;
+            self.scalars(
+                &format!("{p}/specimen/story_{}/drift", i + 1),
+                &t,
+                &d[r.clone()],
+            )?;
+        }
+        self.poses(lane, data, from, to)?;
+        if let Some(ls) = self.lanes.get_mut(lane) {
+            ls.sent = to;
+        }
+        Ok(())
+    }
+
+    /// 3D poses every `pose_stride` ticks in [from, to).
+    fn poses(&self, lane: usize, data: &RunData, from: usize, to: usize) -> Result<(), RerunError> {
+        let Some(ls) = self.lanes.get(lane) else {
+            return Ok(());
+        };
+        let stride = self.opts.pose_stride.max(1);
+        let first = from.div_ceil(stride) * stride;
+        let ks: Vec<usize> = (first..to).step_by(stride).collect();
+        if ks.is_empty() {
+            return Ok(());
+        }
+        let fs = data.fs_hz;
+        let x = self.opts.exaggeration;
+        let y = ls.y_m as f32;
+        let p = format!("/{}", ls.lane.name);
+        let t = || TimeColumn::new_duration_secs("sim_time", ks.iter().map(|&k| k as f64 / fs));
+        let send = |name: String, z: f32, xs: Vec<f32>| -> Result<(), RerunError> {
+            let cols = rerun::Transform3D::default()
+                .with_many_translation(xs.into_iter().map(|xv| [xv, y, z]))
+                .columns_of_unit_batches()
+                .map_err(stream_err)?;
+            self.rec
+                .send_columns(format!("{p}/scene/{name}"), [t()], cols)
+                .map_err(stream_err)
+        };
+        let table: Vec<f32> = ks
+            .iter()
+            .map(|&k| (x * data.table_displacement_true[k]) as f32)
+            .collect();
+        let base: Vec<f32> = ks
+            .iter()
+            .map(|&k| (x * data.base_displacement[k]) as f32)
+            .collect();
+        send("base".into(), 0.0, base)?;
+        send("table".into(), 0.25, table)?;
+        for (i, row) in data.floor_displacement.iter().enumerate() {
+            let z = 0.3
+                + ls.lane
+                    .floor_heights_m
+                    .get(i)
+                    .copied()
+                    .unwrap_or(0.6 * (i + 1) as f64) as f32;
+            let xs = ks.iter().map(|&k| (x * row[k]) as f32).collect();
+            send(format!("floor_{}", i + 1), z, xs)?;
+        }
+        Ok(())
+    }
+
+    /// Flush; a saved recording is renamed into place only now.
+    pub fn finish(mut self) -> Result<Option<PathBuf>, RerunError> {
+        self.rec.flush_blocking().map_err(stream_err)?;
+        let save = self.save.take();
+        // Closing the stream writes the file's end; only then is it complete.
+        let rec = std::mem::replace(&mut self.rec, RecordingStream::disabled());
+        drop(rec);
+        if let Some((tmp, dest)) = save {
+            std::fs::rename(&tmp, &dest).map_err(|source| RerunError::Io {
+                file: dest.display().to_string(),
+                source,
+            })?;
+            return Ok(Some(dest));
+        }
+        Ok(None)
+    }
+}
+
+impl Drop for RerunSink {
+    /// A recording abandoned before [`RerunSink::finish`] leaves no file behind.
+    fn drop(&mut self) {
+        if let Some((tmp, _)) = self.save.take() {
+            let _ = self.rec.flush_blocking();
+            let _ = std::fs::remove_file(tmp);
+        }
+    }
+}

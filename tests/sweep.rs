@@ -1,0 +1,95 @@
+//! `bench sweep`: parallel runs, summaries, and results independent of the thread count.
+
+use std::process::Command;
+
+fn bench() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_bench"))
+}
+
+fn sweep(dir: &std::path::Path, threads: &str) -> std::process::Output {
+    bench()
+        .args([
+            "sweep",
+            "--records",
+            "synthetic,synthetic:7",
+            "--controllers",
+            "pid,attc",
+            "--specimens",
+            "bare,1story",
+            "--seeds",
+            "2",
+            "--duration",
+            "3",
+            "--pad",
+            "1",
+            "--threads",
+            threads,
+            "--out",
+        ])
+        .arg(dir)
+        .output()
+        .expect("sweep runs")
+}
+
+/// Why: a sweep's numbers must not depend on how many threads ran it (issue 5 §5): every
+/// dataset of every run file is bit-identical between 1 and 2 threads, and the summary
+/// lists every run.
+#[test]
+fn sweep_results_are_bit_identical_across_thread_counts() {
+    let root = tempfile::tempdir().expect("tmp");
+    let (d1, d2) = (root.path().join("t1"), root.path().join("t2"));
+    let o1 = sweep(&d1, "1");
+    assert!(
+        o1.status.success(),
+        "{}",
+        String::from_utf8_lossy(&o1.stderr)
+    );
+    let o2 = sweep(&d2, "2");
+    assert!(
+        o2.status.success(),
+        "{}",
+        String::from_utf8_lossy(&o2.stderr)
+    );
+    let csv = std::fs::read_to_string(d2.join("summary.csv")).expect("csv");
+    assert_eq!(csv.lines().count(), 1 + 2 * 2 * 2 * 2, "{csv}");
+    let md = std::fs::read_to_string(d2.join("summary.md")).expect("md");
+    assert!(md.contains("| synthetic | 1story | attc | 2 |"), "{md}");
+    let mut files = 0;
+    for entry in std::fs::read_dir(&d1).expect("dir") {
+        let p = entry.expect("entry").path();
+        if p.extension().is_none_or(|e| e != "h5") {
+            continue;
+        }
+        files += 1;
+        let a = hdf5::File::open(&p).expect("h5 a");
+        let b = hdf5::File::open(d2.join(p.file_name().expect("name"))).expect("h5 b");
+        for (ds, _) in shakebench::sim::COLUMNS
+            .iter()
+            .chain(&shakebench::sim::MATRICES)
+        {
+            let x: Vec<f64> = a.dataset(ds).and_then(|d| d.read_raw()).expect(ds);
+            let y: Vec<f64> = b.dataset(ds).and_then(|d| d.read_raw()).expect(ds);
+            assert_eq!(x.len(), y.len(), "{ds}");
+            assert!(
+                x.iter().zip(&y).all(|(u, v)| u.to_bits() == v.to_bits()),
+                "{} {ds} differs between 1 and 2 threads",
+                p.display()
+            );
+        }
+    }
+    assert_eq!(files, 16);
+}
+
+/// Why: a sweep with an unknown name must fail before doing any work, with exit code 2.
+#[test]
+fn sweep_rejects_unknown_names_up_front() {
+    let root = tempfile::tempdir().expect("tmp");
+    let o = bench()
+        .args(["sweep", "--controllers", "attc,fuzzy", "--out"])
+        .arg(root.path())
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("fuzzy"));
+    assert!(!root.path().join("summary.csv").exists());
+}
