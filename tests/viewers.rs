@@ -75,39 +75,40 @@ fn compare_recording_holds_both_controllers_for_the_python_sdk() {
     assert_eq!(runs.len(), 2);
     assert!(runs[1]["metrics"]["j2_nrmse_pct"].as_f64().expect("j2") > 0.0);
     let h5 = Path::new(runs[0]["file"].as_str().expect("file")).to_path_buf();
-    let n = ticks(&h5);
+    // The viewer gets every 4th tick by default (--rerun-rate-hz 1024 at 4096 Hz).
+    let n = ticks(&h5).div_ceil(4);
     assert!(rrd.exists());
     let Some(r) = python("check_rrd.py", &rrd) else {
         return;
     };
     assert_eq!(r["version"], "0.36.3");
     let counts = &r["scalar_rows"];
-    let mut expected = vec!["/reference/acceleration".to_string()];
+    let mut expected = vec![("/reference/acceleration".to_string(), 1)];
     for lane in ["pid", "attc"] {
-        for p in [
-            "table/acceleration",
-            "actuator/displacement/reference",
-            "actuator/displacement/measured",
-            "actuator/displacement/estimate",
-            "valve/command",
-            "valve/feedforward",
-            "valve/feedback",
-            "actuator/force",
-            "actuator/pressure/chamber_1",
-            "actuator/pressure/chamber_2",
-            "specimen/floor_1/acceleration",
-            "specimen/story_1/drift",
+        for (p, k) in [
+            ("table/acceleration", 1),
+            ("actuator/displacement", 3),
+            ("valve/command", 3),
+            ("actuator/force", 1),
+            ("actuator/pressure", 2),
+            ("specimen/floor_acceleration", 1),
+            ("specimen/story_drift", 1),
         ] {
-            expected.push(format!("/{lane}/{p}"));
+            expected.push((format!("/{lane}/{p}"), k));
         }
     }
-    for e in &expected {
+    for (e, k) in &expected {
         assert_eq!(
             counts[e].as_u64(),
             Some(n as u64),
-            "{e}: {} samples in the recording, {n} in the run file; columns {}",
+            "{e}: {} samples in the recording, expected {n}; columns {}",
             counts[e],
             r["columns"]
+        );
+        assert_eq!(
+            r["series"][e].as_u64(),
+            Some(*k as u64),
+            "{e}: series per row"
         );
     }
     let cols = r["columns"].to_string();
@@ -155,13 +156,14 @@ fn view_replays_a_stored_run_into_a_recording() {
         return;
     };
     let n = ticks(&h5) as u64;
-    for e in [
-        "/reference/acceleration",
-        "/pid/table/acceleration",
-        "/pid/specimen/floor_3/acceleration",
-        "/pid/specimen/story_3/drift",
+    for (e, k) in [
+        ("/reference/acceleration", 1),
+        ("/pid/table/acceleration", 1),
+        ("/pid/specimen/floor_acceleration", 3),
+        ("/pid/specimen/story_drift", 3),
     ] {
         assert_eq!(r["scalar_rows"][e].as_u64(), Some(n), "{e}");
+        assert_eq!(r["series"][e].as_u64(), Some(k), "{e}: series per row");
     }
 }
 

@@ -146,7 +146,7 @@ pub struct RunArgs {
 }
 
 /// Rerun streaming (live, during the run).
-#[derive(Args, Debug, Clone, Default)]
+#[derive(Args, Debug, Clone)]
 pub struct RerunArgs {
     /// Spawn a Rerun viewer (when `rerun` is on PATH) and stream the run to it live.
     #[arg(long)]
@@ -160,6 +160,23 @@ pub struct RerunArgs {
     /// Displacement exaggeration of the 3D view.
     #[arg(long, default_value_t = 10.0)]
     pub exaggeration: f64,
+    /// Sample rate of the viewer's time series, Hz (a divisor of the control rate; the run
+    /// file keeps every tick).
+    #[arg(long, default_value_t = 1024.0)]
+    pub rerun_rate_hz: f64,
+}
+
+impl Default for RerunArgs {
+    /// No viewer, and the flags' defaults.
+    fn default() -> Self {
+        Self {
+            rerun: false,
+            rerun_connect: None,
+            rerun_save: None,
+            exaggeration: 10.0,
+            rerun_rate_hz: 1024.0,
+        }
+    }
 }
 
 /// Run options shared by `sweep`, `compare` and `report`.
@@ -256,6 +273,9 @@ pub struct ViewArgs {
     pub connect: Option<String>,
     #[arg(long, default_value_t = 10.0)]
     pub exaggeration: f64,
+    /// Sample rate of the viewer's time series, Hz (a divisor of the control rate).
+    #[arg(long, default_value_t = 1024.0)]
+    pub rerun_rate_hz: f64,
 }
 
 #[derive(Args, Debug)]

@@ -2,12 +2,14 @@
 //! in column batches (`send_columns`) as the schedule's observer hands them over.
 //!
 //! # Entity paths (one *lane* per run: a controller or a specimen name)
-//! - `/reference/acceleration`: the reference table acceleration, shared by all lanes.
+//! Each time-series entity holds one or more series (one scalar each per row):
+//! - `/reference/acceleration`: the reference table acceleration, m/s², shared by lanes.
 //! - `/{lane}/table/acceleration`: measured table acceleration, m/s².
-//! - `/{lane}/actuator/displacement/{reference,measured,estimate}`, m.
-//! - `/{lane}/valve/{command,feedforward,feedback}`, V.
-//! - `/{lane}/actuator/force` (N), `/{lane}/actuator/pressure/{chamber_1,chamber_2}` (Pa).
-//! - `/{lane}/specimen/floor_{i}/acceleration` (m/s²), `/{lane}/specimen/story_{i}/drift` (m).
+//! - `/{lane}/actuator/displacement`: reference, measured (LVDT), Kalman estimate, m.
+//! - `/{lane}/valve/command`: command, its feed-forward part, its feedback part, V.
+//! - `/{lane}/actuator/force` (N); `/{lane}/actuator/pressure`: chambers 1 and 2, Pa.
+//! - `/{lane}/specimen/floor_acceleration` (floors 1…n, m/s²) and
+//!   `/{lane}/specimen/story_drift` (stories 1…n, m).
 //! - `/{lane}/scene/{base,table,floor_i}`: boxes moving along x in the 3D view, with the
 //!   displacement multiplied by [`RerunOptions::exaggeration`] (stated in the labels).
 //!
@@ -53,8 +55,11 @@ pub const DEFAULT_CONNECT: &str = "rerun+http://127.0.0.1:9876/proxy";
 pub struct RerunOptions {
     /// Displacements in the 3D view are multiplied by this.
     pub exaggeration: f64,
-    /// 3D poses are sent every this many ticks (time series go at the full rate).
+    /// 3D poses are sent every this many ticks.
     pub pose_stride: usize,
+    /// Time series are sent every this many ticks (1: every tick). The run file always
+    /// holds every tick; the viewer gets a display rate.
+    pub series_stride: usize,
 }
 
 impl Default for RerunOptions {
@@ -62,6 +67,7 @@ impl Default for RerunOptions {
         Self {
             exaggeration: 10.0,
             pose_stride: 32,
+            series_stride: 4,
         }
     }
 }
@@ -84,8 +90,8 @@ pub struct Lane {
 struct LaneState {
     lane: Lane,
     sent: usize,
-    /// Lateral offset of the lane's 3D model, m.
-    y_m: f64,
+    /// Offset of the lane's 3D model along x (beside the others), m.
+    x_m: f64,
 }
 
 /// An open recording.
@@ -121,6 +127,109 @@ fn tmp_name(dest: &Path) -> PathBuf {
     dest.with_file_name(format!(".{fname}.tmp-{}", std::process::id()))
 }
 
+/// Which recorded column a series shows.
+#[derive(Clone, Copy, Debug)]
+enum Col {
+    TableAcceleration,
+    DisplacementReference,
+    Displacement,
+    DisplacementEstimate,
+    Command,
+    Feedforward,
+    Feedback,
+    Force,
+    Pressure1,
+    Pressure2,
+    Floor(usize),
+    Drift(usize),
+}
+
+impl Col {
+    fn get(self, d: &RunData) -> &[f64] {
+        let empty: &[f64] = &[];
+        match self {
+            Col::TableAcceleration => &d.table_acceleration,
+            Col::DisplacementReference => &d.actuator_displacement_reference,
+            Col::Displacement => &d.actuator_displacement,
+            Col::DisplacementEstimate => &d.actuator_displacement_estimate,
+            Col::Command => &d.valve_command,
+            Col::Feedforward => &d.command_feedforward,
+            Col::Feedback => &d.command_feedback,
+            Col::Force => &d.actuator_force,
+            Col::Pressure1 => &d.chamber_pressure_1,
+            Col::Pressure2 => &d.chamber_pressure_2,
+            Col::Floor(i) => d.floor_acceleration.get(i).map_or(empty, |v| v),
+            Col::Drift(i) => d.story_drift.get(i).map_or(empty, |v| v),
+        }
+    }
+}
+
+/// A time-series entity of a lane and its series.
+struct Group {
+    path: &'static str,
+    units: &'static str,
+    series: Vec<(String, Col)>,
+}
+
+fn groups(floors: usize) -> Vec<Group> {
+    let s = |n: &str, c: Col| (n.to_string(), c);
+    let mut g = vec![
+        Group {
+            path: "table/acceleration",
+            units: "m/s²",
+            series: vec![s("table acceleration (measured)", Col::TableAcceleration)],
+        },
+        Group {
+            path: "actuator/displacement",
+            units: "m",
+            series: vec![
+                s("displacement reference", Col::DisplacementReference),
+                s("displacement measured (LVDT)", Col::Displacement),
+                s("displacement Kalman estimate", Col::DisplacementEstimate),
+            ],
+        },
+        Group {
+            path: "valve/command",
+            units: "V",
+            series: vec![
+                s("valve command", Col::Command),
+                s("feed-forward part", Col::Feedforward),
+                s("feedback part", Col::Feedback),
+            ],
+        },
+        Group {
+            path: "actuator/force",
+            units: "N",
+            series: vec![s("actuator force", Col::Force)],
+        },
+        Group {
+            path: "actuator/pressure",
+            units: "Pa",
+            series: vec![
+                s("chamber 1 pressure", Col::Pressure1),
+                s("chamber 2 pressure", Col::Pressure2),
+            ],
+        },
+    ];
+    if floors > 0 {
+        g.push(Group {
+            path: "specimen/floor_acceleration",
+            units: "m/s²",
+            series: (0..floors)
+                .map(|i| (format!("floor {} acceleration", i + 1), Col::Floor(i)))
+                .collect(),
+        });
+        g.push(Group {
+            path: "specimen/story_drift",
+            units: "m",
+            series: (0..floors)
+                .map(|i| (format!("story {} drift", i + 1), Col::Drift(i)))
+                .collect(),
+        });
+    }
+    g
+}
+
 impl RerunSink {
     /// Open a recording named `recording` with the given lanes, log the static scene
     /// (3D boxes, series styles) and send the blueprint.
@@ -154,7 +263,7 @@ impl RerunSink {
             .into_iter()
             .enumerate()
             .map(|(i, lane)| LaneState {
-                y_m: 1.8 * i as f64,
+                x_m: 3.5 * i as f64,
                 lane,
                 sent: 0,
             })
@@ -197,56 +306,25 @@ impl RerunSink {
             let l = &ls.lane;
             let p = format!("/{}", l.name);
             let c = l.color;
-            for (path, name, f) in [
-                ("table/acceleration", "table acceleration [m/s²]", 1.0),
-                (
-                    "actuator/displacement/reference",
-                    "displacement reference [m]",
-                    0.6,
-                ),
-                (
-                    "actuator/displacement/measured",
-                    "displacement measured (LVDT) [m]",
-                    1.0,
-                ),
-                (
-                    "actuator/displacement/estimate",
-                    "displacement Kalman estimate [m]",
-                    1.4,
-                ),
-                ("valve/command", "valve command [V]", 1.0),
-                ("valve/feedforward", "feed-forward part [V]", 0.6),
-                ("valve/feedback", "feedback part [V]", 1.4),
-                ("actuator/force", "actuator force [N]", 1.0),
-                (
-                    "actuator/pressure/chamber_1",
-                    "chamber 1 pressure [Pa]",
-                    0.7,
-                ),
-                (
-                    "actuator/pressure/chamber_2",
-                    "chamber 2 pressure [Pa]",
-                    1.3,
-                ),
-            ] {
-                self.series_style(
-                    &format!("{p}/{path}"),
-                    &format!("{} {name}", l.name),
-                    shade(c, f),
-                )?;
-            }
-            for i in 0..l.floors {
-                let f = 0.6 + 0.8 * (i as f32 + 1.0) / l.floors as f32;
-                self.series_style(
-                    &format!("{p}/specimen/floor_{}/acceleration", i + 1),
-                    &format!("{} floor {} acceleration [m/s²]", l.name, i + 1),
-                    shade(c, f),
-                )?;
-                self.series_style(
-                    &format!("{p}/specimen/story_{}/drift", i + 1),
-                    &format!("{} story {} drift [m]", l.name, i + 1),
-                    shade(c, f),
-                )?;
+            for g in groups(l.floors) {
+                let k = g.series.len();
+                let names: Vec<String> = g
+                    .series
+                    .iter()
+                    .map(|(n, _)| format!("{} {n} [{}]", l.name, g.units))
+                    .collect();
+                let colors: Vec<rerun::Color> = (0..k)
+                    .map(|i| shade(c, 0.55 + 0.9 * (i as f32 + 0.5) / k as f32))
+                    .collect();
+                self.rec
+                    .log_static(
+                        format!("{p}/{}", g.path),
+                        &rerun::SeriesLines::new()
+                            .with_names(names)
+                            .with_colors(colors)
+                            .with_widths(vec![1.5; k]),
+                    )
+                    .map_err(stream_err)?;
             }
             // The 3D model: boxes along z at their heights, offset in y per lane.
             let s = l.table_size_m as f32;
@@ -279,8 +357,10 @@ impl RerunSink {
     }
 
     fn send_blueprint(&self) -> Result<(), RerunError> {
+        use rerun::blueprint::components::PanelState;
         use rerun::blueprint::{
-            Blueprint, BlueprintActivation, Horizontal, Spatial3DView, TimeSeriesView, Vertical,
+            Blueprint, BlueprintActivation, BlueprintPanel, Horizontal, SelectionPanel,
+            Spatial3DView, TimePanel, TimeSeriesView, Vertical,
         };
         let per_lane = |sub: &str| -> Vec<String> {
             self.lanes
@@ -305,16 +385,11 @@ impl RerunSink {
             TimeSeriesView::new("actuator force [N]").with_contents(per_lane("actuator/force"));
         let pressure = TimeSeriesView::new("chamber pressures [Pa]")
             .with_contents(per_lane("actuator/pressure"));
-        let mut floors = Vec::new();
-        let mut drifts = Vec::new();
-        for l in &self.lanes {
-            for i in 1..=l.lane.floors {
-                floors.push(format!("+ /{}/specimen/floor_{i}/**", l.lane.name));
-                drifts.push(format!("+ /{}/specimen/story_{i}/**", l.lane.name));
-            }
-        }
+        let floors = per_lane("specimen/floor_acceleration");
+        let drifts = per_lane("specimen/story_drift");
+        let any_floors = self.lanes.iter().any(|l| l.lane.floors > 0);
         let mut right = vec![disp.into(), valve.into(), force.into(), pressure.into()];
-        if !floors.is_empty() {
+        if any_floors {
             right.push(
                 TimeSeriesView::new("floor accelerations [m/s²]")
                     .with_contents(floors)
@@ -332,25 +407,43 @@ impl RerunSink {
             Horizontal::new([left.into(), Vertical::new(right).into()])
                 .with_column_shares([0.5, 0.5]),
         )
-        .with_auto_views(false);
+        .with_auto_views(false)
+        .with_blueprint_panel(BlueprintPanel::from_state(PanelState::Collapsed))
+        .with_selection_panel(SelectionPanel::from_state(PanelState::Collapsed))
+        .with_time_panel(
+            TimePanel::new()
+                .with_timeline("sim_time")
+                .with_state(PanelState::Collapsed),
+        );
         bp.send(&self.rec, BlueprintActivation::default())
             .map_err(stream_err)
     }
 
-    fn scalars(&self, path: &str, t: &[f64], v: &[f64]) -> Result<(), RerunError> {
-        if v.is_empty() {
+    /// `v` holds rows of `width` scalars each, row-major.
+    fn scalars(
+        &self,
+        path: &str,
+        t: &TimeColumn,
+        v: &[f64],
+        width: usize,
+    ) -> Result<(), RerunError> {
+        if v.is_empty() || width == 0 {
             return Ok(());
         }
+        let rows = v.len() / width;
         let cols = rerun::Scalars::new(v.iter().copied())
-            .columns_of_unit_batches()
+            .columns(std::iter::repeat_n(width, rows))
             .map_err(stream_err)?;
         self.rec
-            .send_columns(
-                path,
-                [TimeColumn::new_duration_secs("sim_time", t.iter().copied())],
-                cols,
-            )
+            .send_columns(path, [t.clone()], cols)
             .map_err(stream_err)
+    }
+
+    /// Rows of `data` not yet sent for lane `lane`.
+    pub fn pending(&self, lane: usize, data: &RunData) -> usize {
+        self.lanes
+            .get(lane)
+            .map_or(0, |l| data.len().saturating_sub(l.sent))
     }
 
     /// Send the rows of `data` not yet sent for lane `lane` (and the shared reference).
@@ -363,58 +456,34 @@ impl RerunSink {
             return Ok(());
         }
         let fs = data.fs_hz;
-        let t: Vec<f64> = (from..to).map(|k| k as f64 / fs).collect();
+        // Ticks on the series grid (every `series_stride`-th tick) in [a, b).
+        let stride = self.opts.series_stride.max(1);
+        let grid = |a: usize, b: usize| (a.div_ceil(stride) * stride..b).step_by(stride);
+        let time = |a: usize, b: usize| {
+            TimeColumn::new_duration_secs("sim_time", grid(a, b).map(|k| k as f64 / fs))
+        };
+        let t = time(from, to);
         let p = format!("/{}", ls.lane.name);
-        let r = from..to;
+
         if self.reference_sent < to {
             let a = self.reference_sent;
-            let tr: Vec<f64> = (a..to).map(|k| k as f64 / fs).collect();
-            self.scalars(
-                "/reference/acceleration",
-                &tr,
-                &data.reference_acceleration[a..to],
-            )?;
+            let v: Vec<f64> = grid(a, to)
+                .map(|k| data.reference_acceleration[k])
+                .collect();
+            self.scalars("/reference/acceleration", &time(a, to), &v, 1)?;
             self.reference_sent = to;
         }
-        for (path, col) in [
-            ("table/acceleration", &data.table_acceleration),
-            (
-                "actuator/displacement/reference",
-                &data.actuator_displacement_reference,
-            ),
-            (
-                "actuator/displacement/measured",
-                &data.actuator_displacement,
-            ),
-            (
-                "actuator/displacement/estimate",
-                &data.actuator_displacement_estimate,
-            ),
-            ("valve/command", &data.valve_command),
-            ("valve/feedforward", &data.command_feedforward),
-            ("valve/feedback", &data.command_feedback),
-            ("actuator/force", &data.actuator_force),
-            ("actuator/pressure/chamber_1", &data.chamber_pressure_1),
-            ("actuator/pressure/chamber_2", &data.chamber_pressure_2),
-        ] {
-            self.scalars(&format!("{p}/{path}"), &t, &col[r.clone()])?;
-        }
-        for (i, (a, d)) in data
-            .floor_acceleration
-            .iter()
-            .zip(&data.story_drift)
-            .enumerate()
-        {
-            self.scalars(
-                &format!("{p}/specimen/floor_{}/acceleration", i + 1),
-                &t,
-                &a[r.clone()],
-            )?;
-            self.scalars(
-                &format!("{p}/specimen/story_{}/drift", i + 1),
-                &t,
-                &d[r.clone()],
-            )?;
+        for g in groups(ls.lane.floors) {
+            let k = g.series.len();
+            let cols: Vec<&[f64]> = g.series.iter().map(|(_, c)| c.get(data)).collect();
+            if cols.iter().any(|c| c.len() < to) {
+                continue;
+            }
+            let mut flat = Vec::with_capacity(k * (to - from) / stride + k);
+            for row in grid(from, to) {
+                flat.extend(cols.iter().map(|c| c[row]));
+            }
+            self.scalars(&format!("{p}/{}", g.path), &t, &flat, k)?;
         }
         self.poses(lane, data, from, to)?;
         if let Some(ls) = self.lanes.get_mut(lane) {
@@ -436,12 +505,12 @@ impl RerunSink {
         }
         let fs = data.fs_hz;
         let x = self.opts.exaggeration;
-        let y = ls.y_m as f32;
+        let x0 = ls.x_m as f32;
         let p = format!("/{}", ls.lane.name);
         let t = || TimeColumn::new_duration_secs("sim_time", ks.iter().map(|&k| k as f64 / fs));
         let send = |name: String, z: f32, xs: Vec<f32>| -> Result<(), RerunError> {
             let cols = rerun::Transform3D::default()
-                .with_many_translation(xs.into_iter().map(|xv| [xv, y, z]))
+                .with_many_translation(xs.into_iter().map(|xv| [x0 + xv, 0.0, z]))
                 .columns_of_unit_batches()
                 .map_err(stream_err)?;
             self.rec

@@ -180,7 +180,8 @@ pub fn envelope_check(
         lo = hi;
         hi *= 2.0;
     }
-    for _ in 0..50 {
+    // To 1e-6 relative (≈ 20 halvings): each evaluation is a pass over the record.
+    while hi - lo > 1e-6 * hi {
         let mid = 0.5 * (lo + hi);
         if ok(mid) {
             lo = mid;

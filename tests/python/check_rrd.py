@@ -23,6 +23,7 @@ finally:
         pass
 
 counts = {}
+widths = {}
 for name in table.column_names:
     # Columns are named "<entity path>:<Archetype>:<component>".
     if not name.endswith(":Scalars:scalars"):
@@ -30,11 +31,14 @@ for name in table.column_names:
     entity = name.split(":")[0]
     col = table.column(name)
     counts[entity] = len(col) - col.null_count
+    # Series per row: the length of the first non-null list.
+    widths[entity] = next((len(v) for v in col.to_pylist() if v is not None), 0)
 times = table.column("sim_time")
 print(json.dumps({
     "version": rr.__version__,
     "rows": table.num_rows,
     "scalar_rows": counts,
+    "series": widths,
     "columns": table.column_names,
     "sim_time_type": str(times.type),
 }))

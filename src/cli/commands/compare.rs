@@ -162,7 +162,12 @@ pub fn command(a: CompareArgs) -> anyhow::Result<()> {
             &t,
             &format!("compare {rec_name}: {}", seen.join(" vs ")),
             &lanes,
-            a.rerun.exaggeration,
+            &super::live::ViewOpts::new(
+                a.rerun.exaggeration,
+                a.rerun.rerun_rate_hz,
+                cfgs.first()
+                    .map_or(4096.0, |(_, c)| c.scene.control_rate_hz),
+            )?,
         )?,
         None => None,
     };
@@ -191,9 +196,9 @@ pub fn command(a: CompareArgs) -> anyhow::Result<()> {
         } else {
             None
         };
-        let o: RunOutcome = execute_observed(cfg, design, &mut |d, _, _| {
+        let o: RunOutcome = execute_observed(cfg, design, &mut |d, done, total| {
             if let Some(l) = live.as_mut() {
-                l.push(i, d);
+                l.push(i, d, done == total);
             }
         })?;
         write_run(&cfg.out, cfg, &o)?;

@@ -30,6 +30,42 @@ impl LaneSpec {
     }
 }
 
+/// How the recording looks.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ViewOpts {
+    /// 3D displacement exaggeration.
+    pub exaggeration: f64,
+    /// Time series every this many ticks.
+    pub series_stride: usize,
+}
+
+impl ViewOpts {
+    /// From `--exaggeration` and `--rerun-rate-hz` at control rate `fs_hz`.
+    pub fn new(exaggeration: f64, rate_hz: f64, fs_hz: f64) -> Result<Self, BadInput> {
+        if !(exaggeration.is_finite() && exaggeration > 0.0) {
+            return Err(BadInput(format!(
+                "--exaggeration {exaggeration}: must be > 0"
+            )));
+        }
+        let stride = (fs_hz / rate_hz).round();
+        if !(rate_hz.is_finite() && rate_hz > 0.0)
+            || stride < 1.0
+            || (stride * rate_hz - fs_hz).abs() > 1e-9 * fs_hz
+        {
+            return Err(BadInput(format!(
+                "--rerun-rate-hz {rate_hz}: must divide the control rate {fs_hz} Hz (e.g. {}, {} or {})",
+                fs_hz,
+                fs_hz / 2.0,
+                fs_hz / 4.0
+            )));
+        }
+        Ok(Self {
+            exaggeration,
+            series_stride: stride as usize,
+        })
+    }
+}
+
 /// What the flags ask for.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Target {
@@ -56,12 +92,6 @@ pub fn target(a: &RerunArgs) -> Result<Option<Target>, BadInput> {
         }
         t.push(Target::Save(p.clone()));
     }
-    if !(a.exaggeration.is_finite() && a.exaggeration > 0.0) {
-        return Err(BadInput(format!(
-            "--exaggeration {}: must be > 0",
-            a.exaggeration
-        )));
-    }
     match t.len() {
         0 => Ok(None),
         1 => Ok(t.pop()),
@@ -86,6 +116,8 @@ mod imp {
     pub struct Live {
         sink: RerunSink,
         error: Option<String>,
+        /// Wall time spent sending, on the run's thread.
+        busy: std::time::Duration,
     }
 
     impl Live {
@@ -93,7 +125,7 @@ mod imp {
             target: &Target,
             recording: &str,
             lanes: &[LaneSpec],
-            exaggeration: f64,
+            view: &ViewOpts,
         ) -> anyhow::Result<Option<Self>> {
             let t = match target {
                 Target::Spawn => {
@@ -124,21 +156,36 @@ mod imp {
                 recording,
                 lanes,
                 RerunOptions {
-                    exaggeration,
+                    exaggeration: view.exaggeration,
+                    series_stride: view.series_stride,
                     ..Default::default()
                 },
             )?;
-            Ok(Some(Self { sink, error: None }))
+            Ok(Some(Self {
+                sink,
+                error: None,
+                busy: std::time::Duration::ZERO,
+            }))
         }
 
-        /// Send what `data` holds beyond what was sent; the first error is kept and
-        /// reported by [`Live::finish`] (a viewer going away must not stop a table run).
-        pub fn push(&mut self, lane: usize, data: &RunData) {
-            if self.error.is_none()
-                && let Err(e) = self.sink.push(lane, data)
-            {
-                self.error = Some(e.to_string());
+        /// Send what `data` holds beyond what was sent, once a second of simulated time has
+        /// gathered or when `last`: fewer, larger column batches keep streaming cheap. The
+        /// first error is kept and reported by [`Live::finish`] (a viewer going away must
+        /// not stop a table run).
+        pub fn push(&mut self, lane: usize, data: &RunData, last: bool) {
+            let batch = data.fs_hz.max(1.0) as usize;
+            if self.error.is_none() && (last || self.sink.pending(lane, data) >= batch) {
+                let t0 = std::time::Instant::now();
+                if let Err(e) = self.sink.push(lane, data) {
+                    self.error = Some(e.to_string());
+                }
+                self.busy += t0.elapsed();
             }
+        }
+
+        /// Wall time spent sending so far, s.
+        pub fn busy_s(&self) -> f64 {
+            self.busy.as_secs_f64()
         }
 
         pub fn finish(self) -> anyhow::Result<Option<PathBuf>> {
@@ -162,7 +209,7 @@ mod imp {
             _target: &Target,
             _recording: &str,
             _lanes: &[LaneSpec],
-            _exaggeration: f64,
+            _view: &ViewOpts,
         ) -> anyhow::Result<Option<Self>> {
             Err(BadInput(
                 "this bench was built without the `rerun` feature (cargo build --features rerun)"
@@ -171,7 +218,11 @@ mod imp {
             .into())
         }
 
-        pub fn push(&mut self, _lane: usize, _data: &RunData) {}
+        pub fn push(&mut self, _lane: usize, _data: &RunData, _last: bool) {}
+
+        pub fn busy_s(&self) -> f64 {
+            0.0
+        }
 
         pub fn finish(self) -> anyhow::Result<Option<PathBuf>> {
             Ok(None)

@@ -200,21 +200,24 @@ fn rerun_extra(
         &Target::Save(rrd.clone()),
         "perf",
         &[LaneSpec::from_scene(cfg.controller.name(), &cfg.scene)],
-        10.0,
+        &super::live::ViewOpts::new(10.0, 1024.0, cfg.scene.control_rate_hz)?,
     )?;
-    let o = super::run::execute_observed(cfg, design, &mut |d, _, _| {
+    let o = super::run::execute_observed(cfg, design, &mut |d, done, total| {
         if let Some(l) = live.as_mut() {
-            l.push(0, d);
+            l.push(0, d, done == total);
         }
     })?;
     let t0 = std::time::Instant::now();
+    let busy = live.as_ref().map_or(0.0, |l| l.busy_s());
     if let Some(l) = live {
         l.finish()?;
     }
-    // The run's own wall time includes the live pushes; add the final flush.
-    let streamed = o.wall_time_s + t0.elapsed().as_secs_f64();
+    let flush = t0.elapsed().as_secs_f64();
     let _ = std::fs::remove_file(&rrd);
-    Ok(100.0 * (streamed - base_run_s) / base_run_s)
+    // What streaming adds to the run's thread: the sends during the run and the final
+    // flush (differencing two whole runs would drown it in run-to-run noise).
+    let _ = o;
+    Ok(100.0 * (busy + flush) / base_run_s)
 }
 
 #[cfg(not(feature = "rerun"))]

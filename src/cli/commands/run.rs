@@ -553,13 +553,17 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
                 cfg.controller.name(),
                 &cfg.scene,
             )],
-            a.rerun.exaggeration,
+            &super::live::ViewOpts::new(
+                a.rerun.exaggeration,
+                a.rerun.rerun_rate_hz,
+                cfg.scene.control_rate_hz,
+            )?,
         )?,
         None => None,
     };
-    let o = execute_observed(&cfg, None, &mut |d, _, _| {
+    let o = execute_observed(&cfg, None, &mut |d, done, total| {
         if let Some(l) = live.as_mut() {
-            l.push(0, d);
+            l.push(0, d, done == total);
         }
     })?;
     write_run(&cfg.out, &cfg, &o)?;

@@ -64,11 +64,13 @@ pub fn command(a: ViewArgs) -> anyhow::Result<()> {
         .first()
         .map(|r| format!("{} (stored)", r.2.record))
         .unwrap_or_default();
-    let Some(mut live) = Live::open(&target, &title, &lanes, a.exaggeration)? else {
+    let fs = runs.first().map_or(4096.0, |r| r.2.control_rate_hz);
+    let view = super::live::ViewOpts::new(a.exaggeration, a.rerun_rate_hz, fs)?;
+    let Some(mut live) = Live::open(&target, &title, &lanes, &view)? else {
         return Ok(());
     };
     for (i, r) in runs.iter().enumerate() {
-        live.push(i, &r.1);
+        live.push(i, &r.1, true);
     }
     if let Some(p) = live.finish()? {
         println!("wrote {}", p.display());
