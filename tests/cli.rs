@@ -424,11 +424,13 @@ fn killed_runs_leave_no_partial_file() {
         "1story",
         "--out",
     ];
-    // SIGINT mid-run.
+    // SIGINT mid-run (rapier's full pipeline makes the run last ≈ 10 s, so 1.5 s is
+    // surely inside it).
     let out = dir.path().join("int.h5");
     let mut c = bench()
         .args(long)
         .arg(&out)
+        .args(["--set", "physics_stepper=rapier"])
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .spawn()
@@ -448,8 +450,19 @@ fn killed_runs_leave_no_partial_file() {
             .last()
             .is_some_and(|u| u.abs() < 1e-12)
     );
-    // SIGKILL at several moments (before, during and around the write).
-    for (i, ms) in [50u64, 400, 1200, 2500, 4200, 6000].iter().enumerate() {
+    // SIGKILL at several moments, and (None) the moment the HDF5 write begins: the
+    // hidden temporary file appearing.
+    let moments = [
+        Some(50u64),
+        Some(400),
+        Some(900),
+        Some(1400),
+        Some(2200),
+        None,
+        None,
+    ];
+    let mut during_write = 0;
+    for (i, ms) in moments.iter().enumerate() {
         let out = dir.path().join(format!("kill{i}.h5"));
         let mut c = bench()
             .args(long)
@@ -458,7 +471,19 @@ fn killed_runs_leave_no_partial_file() {
             .stderr(std::process::Stdio::null())
             .spawn()
             .expect("spawn");
-        std::thread::sleep(std::time::Duration::from_millis(*ms));
+        match ms {
+            Some(ms) => std::thread::sleep(std::time::Duration::from_millis(*ms)),
+            None => {
+                let tmp = dir.path().join(format!(".kill{i}.h5.tmp-{}", c.id()));
+                let t0 = std::time::Instant::now();
+                while !tmp.exists() && t0.elapsed().as_secs() < 60 {
+                    std::thread::sleep(std::time::Duration::from_micros(200));
+                }
+                if tmp.exists() {
+                    during_write += 1;
+                }
+            }
+        }
         let _ = Command::new("kill")
             .args(["-KILL", &c.id().to_string()])
             .status();
@@ -473,5 +498,8 @@ fn killed_runs_leave_no_partial_file() {
                 .expect("status");
             assert_eq!(s.as_str(), "completed");
         }
+        // A killed write leaves its hidden temporary behind, never the requested name:
+        // the requested name exists only if the rename (the last step) happened.
     }
+    assert!(during_write >= 1, "never caught a write in progress");
 }

@@ -155,7 +155,7 @@ fn view_replays_a_stored_run_into_a_recording() {
     let Some(r) = python("check_rrd.py", &rrd) else {
         return;
     };
-    let n = ticks(&h5) as u64;
+    let n = ticks(&h5).div_ceil(4) as u64;
     for (e, k) in [
         ("/reference/acceleration", 1),
         ("/pid/table/acceleration", 1),

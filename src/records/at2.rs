@@ -14,6 +14,9 @@ fn number_after(line: &str, key: &str) -> Option<f64> {
     rest[..end].parse().ok()
 }
 
+/// Most samples accepted in one record (10⁸: 27 h at 1 kHz), far beyond any real one.
+pub const MAX_NPTS: usize = 100_000_000;
+
 fn parse_npts_dt(line: &str) -> Option<(usize, f64)> {
     let up = line.to_ascii_uppercase();
     if up.contains("NPTS") && up.contains('=') {
@@ -79,7 +82,14 @@ pub fn parse_at2(text: &str, file: &str, name: &str) -> Result<Record, RecordErr
     if npts == 0 {
         return Err(fmt(4, "NPTS = 0: the record is empty".to_string()));
     }
-    let mut acc = Vec::with_capacity(npts);
+    if npts > MAX_NPTS {
+        return Err(fmt(
+            4,
+            format!("NPTS = {npts} is beyond the {MAX_NPTS} samples a record can have"),
+        ));
+    }
+    // Every value takes at least two characters: never reserve more than the text holds.
+    let mut acc = Vec::with_capacity(npts.min(text.len() / 2 + 1));
     for (i, line) in lines.iter().enumerate().skip(4) {
         for tok in line.split_whitespace() {
             let v: f64 = tok.parse().map_err(|_| RecordError::BadValue {
@@ -115,6 +125,19 @@ pub fn parse_at2(text: &str, file: &str, name: &str) -> Result<Record, RecordErr
 
 #[cfg(test)]
 mod tests {
+
+    /// Why: found by `cargo fuzz run at2` — an absurd NPTS made the reader reserve
+    /// usize::MAX samples and abort; it must be a clear error naming the line instead.
+    #[test]
+    fn absurd_npts_is_an_error_not_an_abort() {
+        let text = WEST2.replace("NPTS=      6,", &format!("NPTS=   7{},", "8".repeat(120)));
+        let e = parse_at2(&text, "x.AT2", "x").expect_err("absurd NPTS");
+        let msg = e.to_string();
+        assert!(msg.contains("x.AT2") && msg.contains("NPTS"), "{msg}");
+        let text = WEST2.replace("NPTS=      6,", "NPTS=   4000000000,");
+        assert!(parse_at2(&text, "x.AT2", "x").is_err());
+    }
+
     use super::*;
 
     const WEST2: &str = "PEER NGA STRONG MOTION DATABASE RECORD\r\nKobe Japan, 1/16/1995, KJMA, 0\r\nACCELERATION TIME SERIES IN UNITS OF G\r\nNPTS=      6, DT=   .0200 SEC,\r\n  .1E-01  .2E-01 -.3E-01\r\n  .4E-01  .5E-01  .6E-01\r\n";
