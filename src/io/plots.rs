@@ -235,14 +235,30 @@ macro_rules! draw_panel {
             .y_label_area_size(80)
             .build_cartesian_2d($xr, $yr)
             .map_err(err)?;
+        let sci = |v: &f64| format!("{v:.0e}");
+        let plain = |v: &f64| {
+            let t = format!("{v:.3}");
+            let t = t.trim_end_matches('0').trim_end_matches('.').to_string();
+            if t == "-0" { "0".to_string() } else { t }
+        };
+        let log_y = $p.axes == Axes::LogLog;
+        let xfmt = |v: &f64| {
+            if $p.axes == Axes::Linear {
+                plain(v)
+            } else {
+                format!("{v}")
+            }
+        };
         chart
             .configure_mesh()
             .x_desc($p.x_label.clone())
             .y_desc($p.y_label.clone())
+            .x_label_formatter(&xfmt)
+            .y_label_formatter(if log_y { &sci } else { &plain })
             .label_style(("sans-serif", 14))
             .draw()
             .map_err(err)?;
-        let positive = $p.axes == Axes::LogLog;
+        let positive = log_y;
         for l in &$p.lines {
             let pts: Vec<(f64, f64)> =
                 l.x.iter()
@@ -323,6 +339,9 @@ pub fn panels_png(
                 }
                 Axes::LogLog => {
                     let (lo, hi) = data_range(&p.lines, xr, true, false);
+                    // Nine decades at most: a record's empty band above its Nyquist
+                    // frequency must not squash the rest.
+                    let lo = lo.max(hi * 1e-9);
                     draw_panel!(
                         area,
                         p,

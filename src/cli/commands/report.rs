@@ -43,25 +43,50 @@ fn achieved(o: &RunOutcome) -> Vec<f64> {
     )
 }
 
-/// The reference and each run's achieved acceleration against time.
+/// Each run's achieved acceleration, then the reference on top, against time.
 fn lines<'a>(t: &'a [f64], r: &'a [f64], ys: &'a [(String, Vec<f64>)]) -> Vec<Line<'a>> {
-    let mut v = vec![Line {
-        label: "reference".into(),
-        x: t,
-        y: r,
-        color: REF,
-        width: 2,
-    }];
-    for (n, y) in ys {
-        v.push(Line {
+    let mut v: Vec<Line> = ys
+        .iter()
+        .rev()
+        .map(|(n, y)| Line {
             label: n.to_uppercase(),
             x: t,
             y,
             color: color(n),
             width: 1,
-        });
-    }
+        })
+        .collect();
+    v.push(Line {
+        label: "reference".into(),
+        x: t,
+        y: r,
+        color: REF,
+        width: 1,
+    });
     v
+}
+
+/// The 5–95 % Arias-intensity (significant duration) window of `a`, sample indices.
+pub fn arias_window(a: &[f64]) -> (usize, usize) {
+    let total: f64 = a.iter().map(|x| x * x).sum();
+    if total <= 0.0 {
+        return (0, a.len());
+    }
+    let mut acc = 0.0;
+    let (mut i5, mut i95) = (0, a.len());
+    let mut seen5 = false;
+    for (i, x) in a.iter().enumerate() {
+        acc += x * x;
+        if !seen5 && acc >= 0.05 * total {
+            i5 = i;
+            seen5 = true;
+        }
+        if acc >= 0.95 * total {
+            i95 = i;
+            break;
+        }
+    }
+    (i5, i95)
 }
 
 /// Fig 6 for one record: wide window, narrow window around the peak, PSD.
@@ -83,36 +108,29 @@ pub fn fig6(path: &Path, record: &str, runs: &[(String, RunOutcome)]) -> anyhow:
         )
         .0;
     let tpk = t.get(kpk).copied().unwrap_or(0.0);
-    let record_s = (r.len() as f64 / fs - 2.0 * pre).max(1.0);
+    let (i5, i95) = arias_window(r);
+    let (w0, w1) = (
+        t.get(i5).copied().unwrap_or(0.0) - 2.0,
+        t.get(i95).copied().unwrap_or(1.0) + 2.0,
+    );
     let seg = (4.0 * fs) as usize;
     let (f, pr) = psd(r, fs, seg);
     let psds: Vec<(String, Vec<f64>)> = ach
         .iter()
         .map(|(n, y)| (n.clone(), psd(y, fs, seg).1))
         .collect();
-    let mut psd_lines = vec![Line {
-        label: "reference".into(),
-        x: &f,
-        y: &pr,
-        color: REF,
-        width: 2,
-    }];
-    for (n, p) in &psds {
-        psd_lines.push(Line {
-            label: n.to_uppercase(),
-            x: &f,
-            y: p,
-            color: color(n),
-            width: 1,
-        });
-    }
+    let psd_lines = lines(&f, &pr, &psds);
     let panels = [
         Panel {
-            title: format!("{record}: whole record"),
+            title: format!(
+                "{record}: strong motion (5–95 % Arias intensity ± 2 s: {:.1}–{:.1} s)",
+                w0 + 2.0,
+                w1 - 2.0
+            ),
             x_label: "time (s)".into(),
             y_label: "table acceleration (m/s²)".into(),
             axes: Axes::Linear,
-            x_range: Some((0.0, record_s)),
+            x_range: Some((w0, w1)),
             lines: lines(&t, r, &ach),
         },
         Panel {
@@ -124,7 +142,9 @@ pub fn fig6(path: &Path, record: &str, runs: &[(String, RunOutcome)]) -> anyhow:
             lines: lines(&t, r, &ach),
         },
         Panel {
-            title: "acceleration PSD (Welch, 4 s Hann segments)".into(),
+            title: format!(
+                "acceleration PSD (Welch, 4 s Hann); measured through a {ANALYSIS_LOWPASS_HZ:.0} Hz zero-phase low-pass"
+            ),
             x_label: "frequency (Hz)".into(),
             y_label: "PSD ((m/s²)²/Hz)".into(),
             axes: Axes::LogLog,
@@ -134,9 +154,7 @@ pub fn fig6(path: &Path, record: &str, runs: &[(String, RunOutcome)]) -> anyhow:
     ];
     panels_png(
         path,
-        &format!(
-            "Fig 6 — {record}: reference vs achieved table acceleration (measured, {ANALYSIS_LOWPASS_HZ:.0} Hz zero-phase low-pass)"
-        ),
+        &format!("Fig 6 — {record}: table acceleration, ATTC vs DFCS"),
         (3, 1),
         &panels,
     )
@@ -167,22 +185,7 @@ pub fn spectra(path: &Path, record: &str, runs: &[(String, RunOutcome)]) -> anyh
             )
         })
         .collect();
-    let mut lines = vec![Line {
-        label: "reference".into(),
-        x: &f,
-        y: &rs_ref,
-        color: REF,
-        width: 2,
-    }];
-    for (n, y) in &rs {
-        lines.push(Line {
-            label: n.to_uppercase(),
-            x: &f,
-            y,
-            color: color(n),
-            width: 2,
-        });
-    }
+    let lines = lines(&f, &rs_ref, &rs);
     panels_png(
         path,
         &format!("{record}: 5 %-damped response spectra of the table acceleration"),
@@ -372,4 +375,22 @@ pub fn command(a: ReportArgs) -> anyhow::Result<()> {
         println!("wrote {}", index.display());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Why: Fig 6's wide window is the 5–95 % Arias window; for a uniform burst inside
+    /// silence it must be the burst's 5 %–95 % points.
+    #[test]
+    fn arias_window_of_a_uniform_burst() {
+        let mut a = vec![0.0; 1000];
+        for (i, v) in a.iter_mut().enumerate().take(600).skip(200) {
+            *v = if i % 2 == 0 { 1.0 } else { -1.0 };
+        }
+        let (i5, i95) = arias_window(&a);
+        assert!((i5 as i64 - 220).abs() <= 1, "{i5}");
+        assert!((i95 as i64 - 580).abs() <= 1, "{i95}");
+    }
 }
