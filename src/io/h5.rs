@@ -44,15 +44,13 @@ impl H5Writer {
                 source,
             })?;
         }
-        let fname = dest
-            .file_name()
-            .ok_or_else(|| H5Error::Other {
-                file: name.clone(),
+        if dest.file_name().is_none() {
+            return Err(H5Error::Other {
+                file: name,
                 message: "not a file name".into(),
-            })?
-            .to_string_lossy()
-            .into_owned();
-        let tmp = dest.with_file_name(format!(".{fname}.tmp-{}", std::process::id()));
+            });
+        }
+        let tmp = super::temp_path(dest, "");
         let file =
             hdf5::File::create(&tmp).map_err(|source| H5Error::Hdf5 { file: name, source })?;
         Ok(Self {

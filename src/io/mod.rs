@@ -1,11 +1,13 @@
 //! Input/output at the edge: HDF5 run files (written to a temporary name, then renamed).
 //! The only module that knows HDF5 and Rerun.
 
+mod atomic;
 mod h5;
 pub mod plots;
 #[cfg(feature = "rerun")]
 pub mod rerun_sink;
 mod run_file;
 
+pub use atomic::{temp_path, write_atomic};
 pub use h5::{H5Error, H5Writer, read_attr_f64, read_complex, read_vector};
 pub use run_file::{RunFileInfo, read_run};

@@ -71,13 +71,7 @@ pub fn bode_png(
     columns: &[BodeColumn],
 ) -> Result<(), String> {
     ensure_font();
-    let tmp = path.with_file_name(format!(
-        ".{}.tmp-{}.png",
-        path.file_name()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default(),
-        std::process::id()
-    ));
+    let tmp = super::temp_path(path, ".png");
     {
         let w = 700 * columns.len().max(1) as u32;
         let root = BitMapBackend::new(&tmp, (w, 900)).into_drawing_area();
@@ -295,13 +289,7 @@ pub fn panels_png(
     panels: &[Panel],
 ) -> Result<(), String> {
     ensure_font();
-    let tmp = path.with_file_name(format!(
-        ".{}.tmp-{}.png",
-        path.file_name()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default(),
-        std::process::id()
-    ));
+    let tmp = super::temp_path(path, ".png");
     {
         let (rows, cols) = (rows.max(1), cols.max(1));
         let root = BitMapBackend::new(&tmp, (800 * cols as u32, 380 * rows as u32 + 50))

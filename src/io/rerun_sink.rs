@@ -17,7 +17,7 @@
 
 use crate::sim::RunData;
 use rerun::{RecordingStream, TimeColumn};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use thiserror::Error;
 
 #[derive(Debug, Error)]
@@ -117,14 +117,6 @@ const REFERENCE: [u8; 3] = [200, 200, 200];
 fn shade(c: [u8; 3], f: f32) -> rerun::Color {
     let s = |v: u8| ((v as f32 * f).round().clamp(0.0, 255.0)) as u8;
     rerun::Color::from_rgb(s(c[0]), s(c[1]), s(c[2]))
-}
-
-fn tmp_name(dest: &Path) -> PathBuf {
-    let fname = dest
-        .file_name()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "recording.rrd".into());
-    dest.with_file_name(format!(".{fname}.tmp-{}", std::process::id()))
 }
 
 /// Which recorded column a series shows.
@@ -253,7 +245,7 @@ impl RerunSink {
                         source,
                     })?;
                 }
-                let tmp = tmp_name(path);
+                let tmp = super::temp_path(path, "");
                 let rec = builder.save(&tmp).map_err(stream_err)?;
                 save = Some((tmp, path.clone()));
                 rec

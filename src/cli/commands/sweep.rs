@@ -98,13 +98,8 @@ pub fn fidelity(p: PlantArg) -> Fidelity {
 
 /// Write `text` to `path` through a temporary file and a rename.
 pub fn write_atomic(path: &Path, text: &str) -> anyhow::Result<()> {
-    let fname = path
-        .file_name()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "out".into());
-    let tmp = path.with_file_name(format!(".{fname}.tmp-{}", std::process::id()));
-    std::fs::write(&tmp, text).map_err(|e| anyhow::anyhow!("writing {}: {e}", tmp.display()))?;
-    std::fs::rename(&tmp, path).map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))
+    crate::io::write_atomic(path, text)
+        .map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))
 }
 
 fn csv(rows: &[SweepRow]) -> String {
