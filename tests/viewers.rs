@@ -35,6 +35,7 @@ fn python(script: &str, arg: &Path) -> Option<serde_json::Value> {
     Some(serde_json::from_slice(&o.stdout).expect("checker prints JSON"))
 }
 
+#[cfg(feature = "rerun")]
 fn ticks(h5: &Path) -> usize {
     let f = hdf5::File::open(h5).expect("h5");
     f.dataset("/valve/command").expect("valve").size()

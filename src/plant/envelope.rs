@@ -131,7 +131,10 @@ pub fn envelope_check(
             .iter()
             .zip(&fs_shear)
             .zip(vel)
-            .map(|((a, fsh), v)| s * (p.table_mass_kg * a + fsh) + friction * (v * s / 1e-3).tanh())
+            .map(|((a, fsh), v)| {
+                s * (p.table_mass_kg * a + fsh)
+                    + friction * crate::signal::smooth_sign(v * s / 1e-3)
+            })
             .collect();
         let (id, d) = argmax_abs(disp);
         let (iv, v) = argmax_abs(vel);
@@ -173,14 +176,29 @@ pub fn envelope_check(
     };
     let limits = eval(scale);
     let pass = limits.iter().all(|l| l.pass);
-    // Largest passing scale by bisection (demands grow monotonically with scale).
+    // Largest passing scale by bisection (demands grow monotonically with scale), in a
+    // bracket around the linear estimate (demands are nearly proportional to the scale),
+    // to 1e-6 relative: each evaluation is a pass over the whole record.
     let ok = |s: f64| eval(s).iter().all(|l| l.pass);
-    let (mut lo, mut hi) = (0.0, scale.max(1e-6));
+    let linear = limits
+        .iter()
+        .filter(|l| l.needed > 0.0)
+        .map(|l| scale * l.limit / l.needed)
+        .fold(f64::INFINITY, f64::min);
+    let guess = if linear.is_finite() && linear > 0.0 {
+        linear
+    } else {
+        scale.max(1e-6)
+    };
+    let (mut lo, mut hi) = (0.8 * guess, 1.25 * guess);
+    while !ok(lo) && lo > 1e-12 {
+        hi = lo;
+        lo *= 0.5;
+    }
     while ok(hi) && hi < 1e6 {
         lo = hi;
         hi *= 2.0;
     }
-    // To 1e-6 relative (≈ 20 halvings): each evaluation is a pass over the record.
     while hi - lo > 1e-6 * hi {
         let mid = 0.5 * (lo + hi);
         if ok(mid) {

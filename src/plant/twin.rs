@@ -284,7 +284,7 @@ impl Twin {
         // Actuator between base and table; guide friction on their relative velocity.
         let vrel = ve(1, &self.v, &self.v_prev) - vb;
         let fric = if self.coulomb_n > 0.0 || self.viscous > 0.0 {
-            -(self.coulomb_n * (vrel / self.v_slip).tanh() + self.viscous * vrel)
+            -(self.coulomb_n * crate::signal::smooth_sign(vrel / self.v_slip) + self.viscous * vrel)
         } else {
             0.0
         };

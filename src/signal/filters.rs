@@ -55,8 +55,28 @@ pub fn cosine_taper(x: &mut [f64], n_taper: usize) {
     }
 }
 
+/// tanh(x), exact to the last bit, skipping libm where the result is ±1.0 in f64
+/// (|x| ≥ 19.1 rounds to ±1); the smooth sign used by friction laws on hot paths.
+#[inline]
+pub fn smooth_sign(x: f64) -> f64 {
+    if x.abs() > 20.0 { x.signum() } else { x.tanh() }
+}
+
 #[cfg(test)]
 mod tests {
+
+    /// Why: the friction fast path must not change any result: it equals libm's tanh bit
+    /// for bit everywhere, including around the ±20 switch.
+    #[test]
+    fn smooth_sign_is_tanh_bit_for_bit() {
+        for k in -400_000..=400_000 {
+            let x = k as f64 * 1e-4;
+            assert_eq!(smooth_sign(x).to_bits(), x.tanh().to_bits(), "x = {x}");
+        }
+        assert_eq!(smooth_sign(1e300), 1.0);
+        assert_eq!(smooth_sign(-1e300), -1.0);
+    }
+
     use super::*;
 
     /// A Butterworth filter is −3 dB at its corner.

@@ -10,6 +10,7 @@ mod welch;
 pub use fft::{irfft, next_fast_len, rfft, rfft_freqs};
 pub use filters::{
     butterworth_highpass_gain, butterworth_lowpass_gain, cosine_taper, lowpass_zero_phase,
+    smooth_sign,
 };
 pub use metrics::{
     TrackingMetrics, log_space, psd_error_db, response_spectrum, tracking_metrics, xcorr_lag,
