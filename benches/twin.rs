@@ -15,7 +15,7 @@ use shakebench::cli::commands::design::{DesignInputs, prepare};
 use shakebench::cli::commands::run::{
     ControllerChoice, RunConfig, build_controller, execute_with, write_run,
 };
-use shakebench::plant::hydraulics::{ActuatorParams, NonlinearActuator};
+use shakebench::plant::hydraulics::NonlinearActuator;
 use shakebench::plant::mechanics::{Chain, ChainParams, MechanicsStepper};
 use shakebench::plant::{Fidelity, Twin, TwinInit};
 use shakebench::records::{ConditionParams, RecordSpec, SyntheticParams, condition, load_record};
@@ -127,20 +127,7 @@ fn chain_step(c: &mut Criterion) {
 
 fn hydraulics_step(c: &mut Criterion) {
     let p = scene("bare");
-    let mut a = NonlinearActuator::new(ActuatorParams {
-        area_m2: p.piston_area_m2,
-        volume_m3: p.chamber_volume_m3,
-        bulk_modulus_pa: p.bulk_modulus_pa,
-        leakage_m3_per_s_per_n: p.leakage_m3_per_s_per_n,
-        supply_pa: p.supply_pressure_pa,
-        return_pa: p.return_pressure_pa,
-        valve_gain: p.valve_gain_m3_per_s_per_v,
-        valve_tau_s: p.valve_time_constant_s,
-        valve_model: p.valve_model,
-        valve_wn_rad_s: std::f64::consts::TAU * p.valve_natural_frequency_hz,
-        valve_zeta: p.valve_damping_ratio,
-        full_scale_v: p.command_limit_v,
-    });
+    let mut a = NonlinearActuator::new(shakebench::plant::actuator_params(&p));
     let h = p.dt() / p.substeps() as f64;
     c.bench_function("hydraulics_step/nonlinear", |b| {
         b.iter(|| a.step(h, black_box(0.3), black_box(0.001), black_box(0.01)))

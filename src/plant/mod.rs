@@ -14,4 +14,4 @@ pub use modal::{
     DerivedFigures, derived_figures, shear_building_frequencies_hz, shear_building_modes,
 };
 pub use sensors::{Measurement, SensorParams, Sensors};
-pub use twin::{Fidelity, PlantError, TrueState, Twin, TwinInit};
+pub use twin::{Fidelity, PlantError, TrueState, Twin, TwinInit, actuator_params};

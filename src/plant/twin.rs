@@ -84,6 +84,24 @@ enum Hydraulics {
     Nonlinear(NonlinearActuator),
 }
 
+/// The actuator and valve of a scene.
+pub fn actuator_params(p: &SceneParams) -> ActuatorParams {
+    ActuatorParams {
+        area_m2: p.piston_area_m2,
+        volume_m3: p.chamber_volume_m3,
+        bulk_modulus_pa: p.bulk_modulus_pa,
+        leakage_m3_per_s_per_n: p.leakage_m3_per_s_per_n,
+        supply_pa: p.supply_pressure_pa,
+        return_pa: p.return_pressure_pa,
+        valve_gain: p.valve_gain_m3_per_s_per_v,
+        valve_tau_s: p.valve_time_constant_s,
+        valve_model: p.valve_model,
+        valve_wn_rad_s: std::f64::consts::TAU * p.valve_natural_frequency_hz,
+        valve_zeta: p.valve_damping_ratio,
+        full_scale_v: p.command_limit_v,
+    }
+}
+
 /// The digital twin of table + specimen.
 pub struct Twin {
     fidelity: Fidelity,
@@ -134,20 +152,7 @@ impl Twin {
             stepper: p.physics_stepper,
         })
         .ok_or(PlantError::Chain)?;
-        let ap = ActuatorParams {
-            area_m2: p.piston_area_m2,
-            volume_m3: p.chamber_volume_m3,
-            bulk_modulus_pa: p.bulk_modulus_pa,
-            leakage_m3_per_s_per_n: p.leakage_m3_per_s_per_n,
-            supply_pa: p.supply_pressure_pa,
-            return_pa: p.return_pressure_pa,
-            valve_gain: p.valve_gain_m3_per_s_per_v,
-            valve_tau_s: p.valve_time_constant_s,
-            valve_model: p.valve_model,
-            valve_wn_rad_s: std::f64::consts::TAU * p.valve_natural_frequency_hz,
-            valve_zeta: p.valve_damping_ratio,
-            full_scale_v: p.command_limit_v,
-        };
+        let ap = actuator_params(p);
         let hyd = if nl {
             Hydraulics::Nonlinear(NonlinearActuator::new(ap))
         } else {

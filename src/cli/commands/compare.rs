@@ -27,12 +27,22 @@ pub struct CompareColumn {
     pub peak_command_v: f64,
 }
 
-fn list(s: &str) -> Vec<String> {
-    s.split(',')
-        .map(str::trim)
-        .filter(|x| !x.is_empty())
-        .map(String::from)
-        .collect()
+impl CompareColumn {
+    /// The column of a finished run `o` of `cfg`, under the lane name `lane`.
+    pub fn new(lane: String, cfg: &RunConfig, o: &RunOutcome) -> Self {
+        Self {
+            lane,
+            controller: cfg.controller.name().into(),
+            specimen: cfg.scene.specimen.clone(),
+            file: cfg.out.display().to_string(),
+            status: o.data.status.name().into(),
+            scale: o.reference.scale,
+            metrics: o.metrics.clone(),
+            peak_stroke_m: o.peaks.actuator_displacement_m,
+            peak_force_n: o.peaks.actuator_force_n,
+            peak_command_v: o.peaks.valve_command_v,
+        }
+    }
 }
 
 /// The rows of the side-by-side table: label and one value per column.
@@ -92,11 +102,11 @@ pub fn print_table(lanes: &[String], rows: &[(String, Vec<String>)]) {
 pub fn command(a: CompareArgs) -> anyhow::Result<()> {
     // (lane, controller, specimen)
     let runs: Vec<(String, String, String)> = match (&a.controller, &a.specimens) {
-        (Some(c), Some(s)) => list(s)
+        (Some(c), Some(s)) => super::split_list(s)
             .into_iter()
             .map(|sp| (sp.clone(), c.clone(), sp))
             .collect(),
-        (None, None) => list(&a.controllers)
+        (None, None) => super::split_list(&a.controllers)
             .into_iter()
             .map(|c| (c.clone(), c, a.scene.specimen.clone()))
             .collect(),
@@ -202,18 +212,7 @@ pub fn command(a: CompareArgs) -> anyhow::Result<()> {
             }
         })?;
         write_run(&cfg.out, cfg, &o)?;
-        cols.push(CompareColumn {
-            lane: lane.clone(),
-            controller: cfg.controller.name().into(),
-            specimen: cfg.scene.specimen.clone(),
-            file: cfg.out.display().to_string(),
-            status: o.data.status.name().into(),
-            scale: o.reference.scale,
-            metrics: o.metrics.clone(),
-            peak_stroke_m: o.peaks.actuator_displacement_m,
-            peak_force_n: o.peaks.actuator_force_n,
-            peak_command_v: o.peaks.valve_command_v,
-        });
+        cols.push(CompareColumn::new(lane.clone(), cfg, &o));
     }
     let rrd = match live {
         Some(l) => l.finish()?,

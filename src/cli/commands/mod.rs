@@ -52,6 +52,15 @@ pub fn parse_sets(sets: &[String]) -> Result<Vec<(String, String)>, BadInput> {
         .collect()
 }
 
+/// A comma-separated list (`attc,dfcs`), blanks dropped.
+pub fn split_list(s: &str) -> Vec<String> {
+    s.split(',')
+        .map(str::trim)
+        .filter(|x| !x.is_empty())
+        .map(String::from)
+        .collect()
+}
+
 /// Resolve the scene arguments.
 pub fn resolve_scene(a: &SceneArgs) -> anyhow::Result<(SceneParams, SceneSource)> {
     let sets = parse_sets(&a.sets)?;

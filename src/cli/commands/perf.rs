@@ -42,12 +42,8 @@ pub fn command(a: PerfArgs) -> anyhow::Result<()> {
     let sets = super::parse_sets(&a.sets)?;
     let dir = std::env::temp_dir().join(format!("shakebench-perf-{}", std::process::id()));
     let mut rows = Vec::new();
-    for spec in a
-        .specimens
-        .split(',')
-        .map(str::trim)
-        .filter(|s| !s.is_empty())
-    {
+    for spec in super::split_list(&a.specimens) {
+        let spec = spec.as_str();
         let (p, source) = load_scene(&a.scene, spec, &sets)?;
         let controller = ControllerChoice::from_name(a.controller.as_str(), p.dt())?;
         let design = if controller.needs_identification() {

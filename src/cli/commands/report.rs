@@ -318,18 +318,11 @@ pub fn command(a: ReportArgs) -> anyhow::Result<()> {
         for cfg in v {
             let o = execute_with(cfg, Some(design.clone()))?;
             write_run(&cfg.out, cfg, &o)?;
-            cols.push(CompareColumn {
-                lane: cfg.controller.name().into(),
-                controller: cfg.controller.name().into(),
-                specimen: cfg.scene.specimen.clone(),
-                file: cfg.out.display().to_string(),
-                status: o.data.status.name().into(),
-                scale: o.reference.scale,
-                metrics: o.metrics.clone(),
-                peak_stroke_m: o.peaks.actuator_displacement_m,
-                peak_force_n: o.peaks.actuator_force_n,
-                peak_command_v: o.peaks.valve_command_v,
-            });
+            cols.push(CompareColumn::new(
+                cfg.controller.name().to_string(),
+                cfg,
+                &o,
+            ));
             runs.push((cfg.controller.name().to_string(), o));
         }
         let name = v

@@ -37,14 +37,6 @@ pub struct SweepRow {
     pub error: String,
 }
 
-fn list(s: &str) -> Vec<String> {
-    s.split(',')
-        .map(str::trim)
-        .filter(|x| !x.is_empty())
-        .map(String::from)
-        .collect()
-}
-
 /// A `RunArgs` for one job, so a sweep's runs are validated exactly as `bench run`'s.
 #[allow(clippy::too_many_arguments)]
 pub fn run_args(
@@ -202,9 +194,9 @@ fn markdown(rows: &[SweepRow], wall_s: f64, threads: usize) -> String {
 
 /// `bench sweep`.
 pub fn command(a: SweepArgs) -> anyhow::Result<()> {
-    let records = list(&a.records);
-    let controllers = list(&a.controllers);
-    let specimens = list(&a.specimens);
+    let records = super::split_list(&a.records);
+    let controllers = super::split_list(&a.controllers);
+    let specimens = super::split_list(&a.specimens);
     if records.is_empty() || controllers.is_empty() || specimens.is_empty() || a.seeds == 0 {
         return Err(BadInput(
             "--records, --controllers, --specimens and --seeds must each name at least one".into(),

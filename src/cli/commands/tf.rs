@@ -191,12 +191,8 @@ pub fn command(a: TfArgs) -> anyhow::Result<()> {
     };
     let band = super::identify::parse_band(&a.band_hz)?;
     let mut results = Vec::new();
-    for name in a
-        .controller
-        .split(',')
-        .map(str::trim)
-        .filter(|s| !s.is_empty())
-    {
+    for name in super::split_list(&a.controller) {
+        let name = name.as_str();
         let choice = ControllerChoice::from_name(name, p.dt())?;
         results.push(closed_loop_tf(
             &p,
