@@ -2,9 +2,7 @@
 
 use std::process::Command;
 
-fn bench() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_bench"))
-}
+use crate::common::bench;
 
 fn read_vec(f: &hdf5::File, path: &str) -> Vec<f64> {
     f.dataset(path)

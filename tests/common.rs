@@ -45,3 +45,8 @@ pub fn log_decrement_damping(x: &[f64]) -> f64 {
     let delta = (peaks[0] / peaks[peaks.len() - 1]).ln() / n;
     delta / (4.0 * std::f64::consts::PI * std::f64::consts::PI + delta * delta).sqrt()
 }
+
+/// The `bench` binary under test.
+pub fn bench() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_bench"))
+}

@@ -1,10 +1,6 @@
 //! `bench sweep`: parallel runs, summaries, and results independent of the thread count.
 
-use std::process::Command;
-
-fn bench() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_bench"))
-}
+use crate::common::bench;
 
 fn sweep(dir: &std::path::Path, threads: &str) -> std::process::Output {
     bench()

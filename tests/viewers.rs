@@ -6,9 +6,7 @@
 use std::path::Path;
 use std::process::Command;
 
-fn bench() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_bench"))
-}
+use crate::common::bench;
 
 /// Run a checker script; `None` only when the Python tools are deliberately absent.
 fn python(script: &str, arg: &Path) -> Option<serde_json::Value> {
