@@ -11,7 +11,7 @@
 //! Kobe benchmark is skipped with a message.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use shakebench::cli::commands::design::{DesignInputs, prepare};
+use shakebench::lab::{DesignInputs, prepare};
 use shakebench::cli::commands::run::{
     ControllerChoice, RunConfig, build_controller, execute_with, write_run,
 };

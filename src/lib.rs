@@ -11,6 +11,7 @@ pub mod cli;
 pub mod control;
 pub mod ident;
 pub mod io;
+pub mod lab;
 pub mod plant;
 pub mod records;
 pub mod scene;

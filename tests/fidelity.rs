@@ -194,7 +194,7 @@ fn worst_error(
 /// twin: mechanics, hydraulics, coupling, sampling alignment and the FRF estimator.
 #[test]
 fn linear_plant_frfs_match_paper_transfer_functions() {
-    use shakebench::cli::commands::identify::{IdentifyOptions, identify};
+    use shakebench::lab::{IdentifyOptions, identify};
     use shakebench::plant::linear_model::LinearModel;
     for spec in ["bare", "3story"] {
         let p = scene(spec, &[]);
@@ -238,7 +238,7 @@ fn linear_plant_frfs_match_paper_transfer_functions() {
 /// fidelity tolerance: the coupled integration has converged.
 #[test]
 fn refining_substeps_converges() {
-    use shakebench::cli::commands::identify::{IdentifyOptions, identify};
+    use shakebench::lab::{IdentifyOptions, identify};
     let o = IdentifyOptions {
         duration_s: 8.0,
         period_s: 2.0,
@@ -272,7 +272,7 @@ fn refining_substeps_converges() {
 /// noise) the identified FRFs agree with rapier's full pipeline to round-off.
 #[test]
 fn reduced_stepper_matches_rapier_pipeline_on_the_full_twin() {
-    use shakebench::cli::commands::identify::{IdentifyOptions, identify};
+    use shakebench::lab::{IdentifyOptions, identify};
     let o = IdentifyOptions {
         duration_s: 4.0,
         period_s: 1.0,

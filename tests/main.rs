@@ -8,3 +8,4 @@ mod records;
 mod sweep;
 mod tracking;
 mod viewers;
+mod workflows;

@@ -2,7 +2,7 @@
 //! thresholds set from measured figures plus an honest margin (see README).
 
 use crate::common::scene;
-use shakebench::cli::commands::design::{DesignInputs, prepare};
+use shakebench::lab::{DesignInputs, prepare};
 use shakebench::cli::commands::run::{ControllerChoice, RunConfig, RunMetrics, execute_with};
 use shakebench::control::{AttcSettings, DfcsSettings};
 use shakebench::plant::Fidelity;
@@ -164,7 +164,7 @@ fn closed_loop_tf_attc_flat_dfcs_worse_above_10hz() {
     let dir = tempfile::tempdir().expect("tmp");
     let ident = dir.path().join("id.h5");
     let w = shakebench::io::H5Writer::create(&ident).expect("h5");
-    shakebench::cli::commands::design::write_design_inputs(&w, &d).expect("write");
+    shakebench::lab::write_design_inputs(&w, &d).expect("write");
     w.commit().expect("commit");
     let tf = |c: ControllerChoice| {
         closed_loop_tf(

@@ -307,22 +307,25 @@ pub struct IdentifyArgs {
     pub scene: SceneArgs,
     #[arg(long, value_enum, default_value = "nonlinear")]
     pub plant: PlantArg,
-    /// Excitation band LO:HI in Hz.
-    #[arg(long, default_value = "0.1:200")]
-    pub band_hz: String,
-    /// Excitation length, s (whole periods; the first period is discarded).
-    #[arg(long, default_value_t = 48.0)]
-    pub duration: f64,
-    /// Period of the excitation, s (sets the FRF resolution 1/period).
-    #[arg(long, default_value_t = 8.0)]
-    pub period: f64,
-    /// RMS of the valve excitation, V.
-    #[arg(long, default_value_t = 0.5)]
-    pub amplitude_v: f64,
-    /// Gain of the centring displacement loop, V/m.
-    #[arg(long, default_value_t = 20.0)]
-    pub loop_kp: f64,
-    /// Sensor-noise seed.
+    /// Excitation band LO:HI in Hz [default: the protocol's 0.1:200].
+    #[arg(long)]
+    pub band_hz: Option<String>,
+    /// Excitation length, s, whole periods; the first ≥ 10 s are discarded [default: the
+    /// protocol's 64 s, as every design inside run/tf/compare/report/sweep uses].
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Period of the excitation, s; sets the FRF resolution 1/period [default: the
+    /// protocol's 16 s].
+    #[arg(long)]
+    pub period: Option<f64>,
+    /// RMS of the valve excitation, V [default: the protocol's 0.5 V].
+    #[arg(long)]
+    pub amplitude_v: Option<f64>,
+    /// Gain of the centring displacement loop, V/m [default: the protocol's 20 V/m].
+    #[arg(long)]
+    pub loop_kp: Option<f64>,
+    /// The run seed this identification is for: `bench run --seed N` identifies exactly
+    /// as `bench identify --seed N` does.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Output HDF5 file.

@@ -2,6 +2,7 @@
 //! table's envelope, 4 for a run stopped by an interlock, 130 for a run stopped
 //! by SIGINT/SIGTERM, 1 for everything else.
 
+use crate::lab::LabError;
 use crate::records::RecordError;
 use crate::scene::SceneError;
 
@@ -37,7 +38,11 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
         if cause.is::<EnvelopeExceeded>() {
             return 3;
         }
-        if cause.is::<BadInput>() || cause.is::<SceneError>() || cause.is::<RecordError>() {
+        if cause.is::<BadInput>()
+            || cause.is::<SceneError>()
+            || cause.is::<RecordError>()
+            || cause.is::<LabError>()
+        {
             return 2;
         }
     }

@@ -32,8 +32,11 @@ pub struct AttcSettings {
     pub gff_order: u32,
     /// Displacement-loop crossover K_p·g/(2π), Hz (g = fitted low-frequency x/u integrator gain).
     pub feedback_crossover_hz: f64,
-    /// Zero of the PD, Hz: K_d = K_p/(2π f).
-    pub pd_zero_hz: f64,
+    /// Zero of the PD, Hz: K_d = K_p/(2π f); `None`: no derivative (K_d = 0). Measured on
+    /// the nonlinear twin: the derivative with its zero at 2 Hz (through the 20 Hz
+    /// low-pass) raised the loop gain at the oil column 11×, leaving 8.4 dB gain margin
+    /// there, and the 20–35 Hz share of J2 from 2.4 % to 8.7 % (Kobe KJM090, bare).
+    pub pd_zero_hz: Option<f64>,
     /// Derivative low-pass, Hz.
     pub derivative_filter_hz: f64,
     /// Kalman process noise (valve command disturbance) σ, V.
@@ -46,7 +49,7 @@ impl Default for AttcSettings {
             gff_corner_hz: 80.0,
             gff_order: 6,
             feedback_crossover_hz: 0.3,
-            pd_zero_hz: 2.0,
+            pd_zero_hz: None,
             derivative_filter_hz: 20.0,
             kalman_process_sigma_v: 0.05,
         }
@@ -79,6 +82,19 @@ pub enum DesignError {
     NoGain,
 }
 
+/// Zero padding for the offline inverse filters, samples: 2 s, or 5 time constants of the
+/// slowest pole of Ĥ_au⁻¹ (the slowest zero of Ĥ_au, the imposed one at s = 0 excepted)
+/// when longer, so the inverse's tail decays to < 1 % before it could wrap around.
+pub fn inverse_padding(h_au: &RationalModel, fs: f64) -> usize {
+    let slowest = h_au
+        .zeros()
+        .iter()
+        .filter(|z| z.norm() > 1e-9)
+        .map(|z| 1.0 / z.re.abs().max(1e-3))
+        .fold(0.0, f64::max);
+    (fs * (5.0 * slowest).clamp(2.0, 120.0)).round() as usize
+}
+
 fn jw(f: f64) -> Complex64 {
     Complex64::new(0.0, std::f64::consts::TAU * f)
 }
@@ -100,7 +116,7 @@ impl AttcParams {
     ) -> Result<Self, DesignError> {
         let s = settings.clone();
         let gff = |f: f64| butterworth_lowpass_gain(f, s.gff_corner_hz, s.gff_order).powi(2);
-        let pad = (2.0 * fs) as usize;
+        let pad = inverse_padding(h_au, fs);
         // Evaluate at a tiny frequency instead of exactly 0 (the models have poles/zeros there).
         let at = |f: f64| jw(f.max(1e-6));
         let u_ff = filter_offline(reference_velocity, fs, pad, |f| {
@@ -121,7 +137,9 @@ impl AttcParams {
             return Err(DesignError::NoGain);
         }
         let kp = std::f64::consts::TAU * s.feedback_crossover_hz / g;
-        let kd = kp / (std::f64::consts::TAU * s.pd_zero_hz);
+        let kd = s
+            .pd_zero_hz
+            .map_or(0.0, |fz| kp / (std::f64::consts::TAU * fz));
         let kalman = KalmanParams::design(h_xu, 1.0 / fs, lvdt_sigma_m, s.kalman_process_sigma_v)
             .ok_or(DesignError::Unrealisable("valve→displacement"))?;
         Ok(Self {
@@ -138,6 +156,85 @@ impl AttcParams {
             h_au: h_au.clone(),
             h_xu: h_xu.clone(),
         })
+    }
+}
+
+impl AttcParams {
+    /// The discrete PD with its derivative low-pass, C(z) at frequency `f` Hz.
+    pub fn pd_response(&self, f: f64) -> Complex64 {
+        let dt = self.dt_s;
+        let zi = Complex64::from_polar(1.0, -std::f64::consts::TAU * f * dt); // z⁻¹
+        let tf = 1.0 / (std::f64::consts::TAU * self.settings.derivative_filter_hz);
+        let beta = dt / (tf + dt);
+        let d = beta * (1.0 - zi) / (dt * (1.0 - (1.0 - beta) * zi));
+        self.kp_v_per_m + self.kd_v_s_per_m * d
+    }
+
+    /// Loop transfer of the displacement loop, L = C(z)·(K_u(z) + K_y(z)·H(f)) (the
+    /// denominator of eq 3.10), with H the plant's command → LVDT response.
+    pub fn loop_gain(&self, h: impl Fn(f64) -> Complex64, f: f64) -> Complex64 {
+        let (ku, ky) = self.kalman.responses(f, self.dt_s);
+        self.pd_response(f) * (ku + ky * h(f))
+    }
+
+    /// Margins of the displacement loop on the fitted model (with its delay), 0.01 Hz to
+    /// Nyquist, and the spectral radius of the discrete closed loop on the Kalman
+    /// filter's own model of the plant.
+    pub fn margins(&self) -> super::margins::LoopMargins {
+        let h = |f: f64| self.h_xu.eval(jw(f));
+        let mut m = super::margins::loop_margins(
+            |f| self.loop_gain(h, f),
+            0.01,
+            0.49 / self.dt_s,
+            4000,
+        );
+        m.closed_loop_spectral_radius = self.closed_loop_spectral_radius();
+        m
+    }
+
+    /// Largest |eigenvalue| of the closed loop: plant = the Kalman model, the filter, the
+    /// filtered PD. State (plant p, filter x, u_prev, e_prev, ė).
+    pub fn closed_loop_spectral_radius(&self) -> f64 {
+        use nalgebra::DMatrix;
+        let k = &self.kalman;
+        let n = k.phi.nrows();
+        let big = 2 * n + 3;
+        let (iu, ie, ide) = (2 * n, 2 * n + 1, 2 * n + 2);
+        let dt = self.dt_s;
+        let tf = 1.0 / (std::f64::consts::TAU * self.settings.derivative_filter_hz);
+        let beta = dt / (tf + dt);
+        // A = I − L c'.
+        let a = DMatrix::<f64>::identity(n, n) - &k.gain * k.c.transpose();
+        let aphi = &a * &k.phi;
+        let agam = &a * &k.gamma;
+        // Filter update row block: x_new = L c' p + AΦ x + AΓ u.
+        let mut xnew = DMatrix::<f64>::zeros(n, big);
+        xnew.view_mut((0, 0), (n, n))
+            .copy_from(&(&k.gain * k.c.transpose()));
+        xnew.view_mut((0, n), (n, n)).copy_from(&aphi);
+        xnew.view_mut((0, iu), (n, 1)).copy_from(&agam);
+        // e_new = −c' x_new.
+        let enew = -(k.c.transpose() * &xnew);
+        // ė_new = (1−β) ė + (β/dt)(e_new − e_old).
+        let mut denew = &enew * (beta / dt);
+        denew[(0, ie)] -= beta / dt;
+        denew[(0, ide)] += 1.0 - beta;
+        let unew = &enew * self.kp_v_per_m + &denew * self.kd_v_s_per_m;
+        let mut m = DMatrix::<f64>::zeros(big, big);
+        // p_new = Φ p + Γ u_new.
+        m.view_mut((0, 0), (n, n)).copy_from(&k.phi);
+        let gu = &k.gamma * &unew;
+        let mut top = m.view_mut((0, 0), (n, big)).into_owned();
+        top += gu;
+        m.view_mut((0, 0), (n, big)).copy_from(&top);
+        m.view_mut((n, 0), (n, big)).copy_from(&xnew);
+        m.view_mut((iu, 0), (1, big)).copy_from(&unew);
+        m.view_mut((ie, 0), (1, big)).copy_from(&enew);
+        m.view_mut((ide, 0), (1, big)).copy_from(&denew);
+        m.complex_eigenvalues()
+            .iter()
+            .map(|z| z.norm())
+            .fold(0.0, f64::max)
     }
 }
 

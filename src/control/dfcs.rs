@@ -107,6 +107,19 @@ impl DfcsParams {
     }
 }
 
+impl DfcsParams {
+    /// Margins of the PI displacement loop C·Ĥ_xu on the fitted model (with its delay).
+    pub fn margins(&self) -> super::margins::LoopMargins {
+        let (kp, ki) = (self.pid.kp_v_per_m, self.pid.ki_v_per_m_s);
+        super::margins::loop_margins(
+            |f| (Complex64::new(kp, 0.0) + ki / jw(f)) * self.h_xu.eval(jw(f)),
+            0.01,
+            0.49 / self.pid.dt_s,
+            4000,
+        )
+    }
+}
+
 /// DFCS: parameters + state.
 pub struct Dfcs {
     pub params: DfcsParams,

@@ -6,6 +6,7 @@
 use super::lti::zoh_discretise;
 use crate::ident::RationalModel;
 use nalgebra::{DMatrix, DVector};
+use num_complex::Complex64;
 use serde::Serialize;
 
 /// Design of the steady-state filter.
@@ -99,6 +100,24 @@ impl KalmanParams {
             measurement_sigma_m,
             process_sigma_v,
         })
+    }
+
+    /// The filter's responses at `f` Hz (period `dt`) from the previous command and from
+    /// the reading to the estimate: x̄ = K_u(z)·u + K_y(z)·y (paper eq 3.7), with
+    /// K_u = c'(zI − AΦ)⁻¹AΓ and K_y = z·c'(zI − AΦ)⁻¹L, A = I − Lc'.
+    pub fn responses(&self, f: f64, dt: f64) -> (Complex64, Complex64) {
+        let n = self.phi.nrows();
+        let z = Complex64::from_polar(1.0, std::f64::consts::TAU * f * dt);
+        let a = DMatrix::<f64>::identity(n, n) - &self.gain * self.c.transpose();
+        let aphi = (&a * &self.phi).map(|v| Complex64::new(v, 0.0));
+        let m = DMatrix::<Complex64>::identity(n, n) * z - aphi;
+        let rhs_u = (&a * &self.gamma).map(|v| Complex64::new(v, 0.0));
+        let rhs_y = self.gain.map(|v| Complex64::new(v, 0.0)) * z;
+        let lu = m.lu();
+        let c = self.c.map(|v| Complex64::new(v, 0.0));
+        let ku = lu.solve(&rhs_u).map(|x| c.dot(&x)).unwrap_or(Complex64::new(f64::NAN, 0.0));
+        let ky = lu.solve(&rhs_y).map(|x| c.dot(&x)).unwrap_or(Complex64::new(f64::NAN, 0.0));
+        (ku, ky)
     }
 
     pub fn summary(&self) -> KalmanSummary {

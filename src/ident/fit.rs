@@ -29,6 +29,11 @@ pub struct FitOptions {
     /// Starting poles (s-domain) for the iterations, as in vector fitting; used when their
     /// count equals `den_order`.
     pub initial_poles: Vec<Complex64>,
+    /// FRF line spacing, Hz: an extension whose poles or zeros are more lightly damped
+    /// than the lines resolve (see `quality::worst_resolution`) is not taken. 0: no check.
+    pub resolution_hz: f64,
+    /// A second delay to search extensions around (e.g. the other channel's), s.
+    pub delay_hint_s: Option<f64>,
 }
 
 impl Default for FitOptions {
@@ -43,12 +48,14 @@ impl Default for FitOptions {
             delay_step_s: 1.0 / 8192.0,
             iterations: 25,
             initial_poles: Vec::new(),
+            resolution_hz: 0.0,
+            delay_hint_s: None,
         }
     }
 }
 
 /// Coherence weight γ²/(1 − γ²), capped.
-fn weights(coh: &[f64]) -> Vec<f64> {
+pub(super) fn weights(coh: &[f64]) -> Vec<f64> {
     coh.iter()
         .map(|&c| {
             let c = c.clamp(0.0, 0.999);
@@ -58,7 +65,13 @@ fn weights(coh: &[f64]) -> Vec<f64> {
 }
 
 /// Lines per decade of the log-spaced fitting grid.
-const LINES_PER_DECADE: f64 = 100.0;
+pub(super) const LINES_PER_DECADE: f64 = 100.0;
+
+/// Spacing of the log-spaced fitting grid at `f_hz` (the fit sees no finer detail there
+/// than this or the FRF's own line spacing, whichever is coarser).
+pub fn fit_grid_spacing_hz(f_hz: f64) -> f64 {
+    f_hz * (10f64.powf(1.0 / LINES_PER_DECADE) - 1.0)
+}
 
 /// SK fit of N/D (monic D) to `h` at normalised points `x`; returns (num, den) in x,
 /// ascending powers, and the weighted relative error.
@@ -145,7 +158,7 @@ fn sk(
 }
 
 /// Row pair 2k, 2k+1 (real, imaginary), columns col0..col0+count: scale·x^i, i = 0, 1, ….
-fn fill_powers(
+pub(super) fn fill_powers(
     a: &mut DMatrix<f64>,
     k: usize,
     col0: usize,
@@ -162,7 +175,7 @@ fn fill_powers(
     }
 }
 
-fn asc_eval(c: &[f64], x: Complex64) -> Complex64 {
+pub(super) fn asc_eval(c: &[f64], x: Complex64) -> Complex64 {
     c.iter()
         .rev()
         .fold(Complex64::new(0.0, 0.0), |acc, &a| acc * x + a)
@@ -281,9 +294,12 @@ pub fn fit_rational(
 /// Fit with the base orders, then with 1..=`max_extra` added pole/zero pairs — the
 /// structure each specimen mode adds to eqs 2.8–2.10 (H_F,a is rational, two poles and two
 /// zeros per mode) — and keep an extension only if it cuts the fit error by more than 10 %
-/// against the best so far. All extensions are tried: a single pair can fail to lock onto
-/// one of several modes while the full set fits. The delay belongs to valve and sensors,
-/// not to the specimen: extensions search it only within ±2 steps of the base fit's.
+/// against the best so far, and only if every pole and zero it has in the band is resolved
+/// by the lines. All extensions are tried: a single pair can fail to lock onto one of
+/// several modes while the full set fits. The delay belongs to valve and sensors, not to
+/// the specimen: extensions search it within ±2 steps of the base fit's, and of
+/// `delay_hint_s` when given (a base structure too poor for the data — a specimen mode it
+/// cannot represent — can trade delay for phase; the extra poles then cannot undo it).
 pub fn fit_rational_auto(
     f_hz: &[f64],
     h: &[Complex64],
@@ -312,18 +328,44 @@ pub fn fit_rational_auto(
         let oo = FitOptions {
             num_order: o.num_order + 2 * extra,
             den_order: o.den_order + 2 * extra,
-            delay_min_s: (base_delay - 2.0 * o.delay_step_s).max(0.0),
-            delay_max_s: base_delay + 2.0 * o.delay_step_s,
             initial_poles: seed_poles,
             ..o.clone()
         };
-        if let Some(m) = fit_rational(f_hz, h, coh, &oo)
+        // Delay windows: around the base fit's, and around the hint (the other channel's
+        // delay: both transducers are sampled by one acquisition) when that differs.
+        let mut centres = vec![base_delay];
+        if let Some(hint) = o.delay_hint_s
+            && (hint - base_delay).abs() > 2.0 * o.delay_step_s
+        {
+            centres.push(hint);
+        }
+        let cand = centres
+            .iter()
+            .filter_map(|&c| {
+                let oo = FitOptions {
+                    delay_min_s: (c - 2.0 * o.delay_step_s).max(0.0),
+                    delay_max_s: c + 2.0 * o.delay_step_s,
+                    ..oo.clone()
+                };
+                fit_rational(f_hz, h, coh, &oo)
+            })
+            .min_by(|a, b| a.fit_error.total_cmp(&b.fit_error));
+        if let Some(m) = cand
             && m.fit_error < 0.9 * best.fit_error
+            && resolved(&m, o)
         {
             best = m;
         }
     }
     Some(best)
+}
+
+/// Whether every pole and zero of `m` in the band is resolved by the lines (no damping
+/// invented below what the data can show).
+pub(super) fn resolved(m: &RationalModel, o: &FitOptions) -> bool {
+    o.resolution_hz <= 0.0
+        || super::quality::worst_resolution(m, o.band_hz, o.resolution_hz)
+            .is_none_or(|(r, _, _)| r >= super::quality::QualityLimits::default().resolution_factor)
 }
 
 /// Evaluate a model at a frequency in Hz.

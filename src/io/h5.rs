@@ -185,7 +185,18 @@ impl H5Writer {
         self.attr_scalar(path, key, value)
     }
 
-    /// Flatten a JSON object into attributes of `path` (numbers → f64, rest → strings).
+    /// 1-D float array attribute on the group at `path`.
+    pub fn attr_f64_array(&self, path: &str, key: &str, values: &[f64]) -> Result<(), H5Error> {
+        let g = self.group(path)?;
+        g.new_attr::<f64>()
+            .shape(values.len())
+            .create(key)
+            .and_then(|a| a.write(values))
+            .map_err(|e| self.err(e))
+    }
+
+    /// Flatten a JSON object into attributes of `path` (numbers → f64, arrays of numbers →
+    /// f64 arrays, rest → strings).
     pub fn attrs_json(&self, path: &str, obj: &serde_json::Value) -> Result<(), H5Error> {
         if let Some(m) = obj.as_object() {
             for (k, v) in m {
@@ -194,6 +205,10 @@ impl H5Writer {
                         self.attr_f64(path, k, n.as_f64().unwrap_or(f64::NAN))?
                     }
                     serde_json::Value::String(s) => self.attr_str(path, k, s)?,
+                    serde_json::Value::Array(a) if a.iter().all(|x| x.is_number()) => {
+                        let v: Vec<f64> = a.iter().filter_map(|x| x.as_f64()).collect();
+                        self.attr_f64_array(path, k, &v)?
+                    }
                     other => self.attr_str(path, k, &other.to_string())?,
                 }
             }

@@ -23,30 +23,97 @@ pub struct TrackingMetrics {
     pub reference_peak: f64,
     /// Peak |achieved| (m/s²).
     pub achieved_peak: f64,
-    /// Band average of |10·log10(P_a/P_r)| of the acceleration PSDs, 1–10 Hz (dB).
+    /// Band average of |10·log10(P_a/P_r)| of the acceleration PSDs, 1–10 Hz, over the
+    /// lines where the reference has content (≥ −40 dB of its peak density) (dB).
     pub psd_error_db_1_10hz: f64,
-    /// Same, 10–50 Hz (dB) — where displacement feedback's "pitching" shows.
+    /// Same, 10–50 Hz (dB) — where displacement feedback's "pitching" shows. 0 when the
+    /// reference has no content there.
     pub psd_error_db_10_50hz: f64,
+    /// RMS of the achieved acceleration on the lines where the reference has no content,
+    /// as % of σ(r): energy the table adds outside the record's band.
+    pub out_of_band_pct: f64,
+    /// J2 split by frequency band of the error: 100·σ(e_band)/σ(r) per band of
+    /// [`J2_BANDS_HZ`] (their squares add up to J2²).
+    pub j2_band_pct: Vec<f64>,
+    /// Each band's share of the error variance σ(e)², %.
+    pub j2_band_share_pct: Vec<f64>,
     /// Min and max over 1.3–33 Hz of the ratio of 5 %-damped pseudo-acceleration spectra.
     pub rs_ratio_min: f64,
     pub rs_ratio_max: f64,
 }
 
-/// Band-averaged |dB| difference of two PSDs over [lo, hi] Hz. A floor of 1e-6 of the
-/// reference's peak density keeps bins without reference content finite.
-pub fn psd_error_db(reference: &[f64], achieved: &[f64], fs: f64, lo: f64, hi: f64) -> f64 {
+/// Band edges of the J2 split, Hz: < 2, 2–10, 10–20, 20–35, > 35 Hz.
+pub const J2_BANDS_HZ: [(f64, f64); 5] = [
+    (0.0, 2.0),
+    (2.0, 10.0),
+    (10.0, 20.0),
+    (20.0, 35.0),
+    (35.0, f64::INFINITY),
+];
+
+/// A line of the reference PSD "has content" at or above this fraction of its peak (−40 dB).
+pub const CONTENT_FLOOR: f64 = 1e-4;
+
+/// Welch PSDs (Hann, 2 s segments, 50 % overlap) of reference and achieved.
+fn psds(reference: &[f64], achieved: &[f64], fs: f64) -> super::welch::CrossSpectra {
     let seg = (2.0 * fs).round() as usize;
     let seg = seg.min(reference.len()).max(16);
-    let s = cross_spectra(reference, &[achieved], fs, seg, seg / 2, Window::Hann);
-    let floor = 1e-6 * s.sxx.iter().cloned().fold(0.0, f64::max);
+    cross_spectra(reference, &[achieved], fs, seg, seg / 2, Window::Hann)
+}
+
+fn psd_error_from(s: &super::welch::CrossSpectra, lo: f64, hi: f64) -> f64 {
+    let peak = s.sxx.iter().cloned().fold(0.0, f64::max);
+    let floor = 1e-6 * peak;
     let (mut sum, mut n) = (0.0, 0usize);
     for (k, &f) in s.frequency_hz.iter().enumerate() {
-        if f >= lo && f <= hi {
+        if f >= lo && f <= hi && s.sxx[k] >= CONTENT_FLOOR * peak && peak > 0.0 {
             sum += (10.0 * ((s.syy[0][k] + floor) / (s.sxx[k] + floor)).log10()).abs();
             n += 1;
         }
     }
-    if n == 0 { f64::NAN } else { sum / n as f64 }
+    if n == 0 { 0.0 } else { sum / n as f64 }
+}
+
+/// Band-averaged |dB| difference of two PSDs over [lo, hi] Hz, on the lines where the
+/// reference has content (PSD ≥ [`CONTENT_FLOOR`] × its peak); 0 if there are none.
+pub fn psd_error_db(reference: &[f64], achieved: &[f64], fs: f64, lo: f64, hi: f64) -> f64 {
+    psd_error_from(&psds(reference, achieved, fs), lo, hi)
+}
+
+/// RMS of `achieved` on the lines where the reference has no content, as % of σ(r).
+fn out_of_band_from(s: &super::welch::CrossSpectra) -> f64 {
+    let peak = s.sxx.iter().cloned().fold(0.0, f64::max);
+    let (mut out, mut tot) = (0.0, 0.0);
+    for k in 1..s.frequency_hz.len() {
+        tot += s.sxx[k];
+        if s.sxx[k] < CONTENT_FLOOR * peak {
+            out += s.syy[0][k];
+        }
+    }
+    if tot > 0.0 { 100.0 * (out / tot).sqrt() } else { 0.0 }
+}
+
+/// σ of `e` per band of [`J2_BANDS_HZ`] by Parseval on its FFT (mean removed), so the
+/// squares add up to the variance of `e`.
+pub fn band_rms(e: &[f64], fs: f64) -> [f64; 5] {
+    let n = e.len();
+    let mut out = [0.0; 5];
+    if n < 2 {
+        return out;
+    }
+    let m = e.iter().sum::<f64>() / n as f64;
+    let x: Vec<f64> = e.iter().map(|v| v - m).collect();
+    let spec = rfft(&x);
+    for (k, c) in spec.iter().enumerate().skip(1) {
+        let f = k as f64 * fs / n as f64;
+        // One-sided: every bin but Nyquist stands for two.
+        let w = if 2 * k == n { 1.0 } else { 2.0 };
+        let p = w * c.norm_sqr() / (n as f64 * n as f64);
+        if let Some(b) = J2_BANDS_HZ.iter().position(|(lo, hi)| f >= *lo && f < *hi) {
+            out[b] += p;
+        }
+    }
+    out.map(f64::sqrt)
 }
 
 /// 5 %-damped (or `zeta`) pseudo-acceleration response spectrum ω²·max|x| of ground
@@ -163,13 +230,22 @@ pub fn tracking_metrics(reference: &[f64], achieved: &[f64], fs: f64) -> Trackin
     let rs_r = response_spectrum(r, fs, &fr, 0.05);
     let rs_a = response_spectrum(a, fs, &fr, 0.05);
     let ratios: Vec<f64> = rs_a.iter().zip(&rs_r).map(|(x, y)| x / y).collect();
+    let spectra = psds(r, a, fs);
+    let bands = band_rms(&e, fs);
+    let se = std_dev(&e);
     TrackingMetrics {
-        psd_error_db_1_10hz: psd_error_db(r, a, fs, 1.0, 10.0),
-        psd_error_db_10_50hz: psd_error_db(r, a, fs, 10.0, 50.0),
+        psd_error_db_1_10hz: psd_error_from(&spectra, 1.0, 10.0),
+        psd_error_db_10_50hz: psd_error_from(&spectra, 10.0, 50.0),
+        out_of_band_pct: out_of_band_from(&spectra),
+        j2_band_pct: bands.iter().map(|b| pct(*b, sr)).collect(),
+        j2_band_share_pct: bands
+            .iter()
+            .map(|b| if se > 0.0 { 100.0 * b * b / (se * se) } else { 0.0 })
+            .collect(),
         rs_ratio_min: ratios.iter().cloned().fold(f64::INFINITY, f64::min),
         rs_ratio_max: ratios.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
         j1_delay_ms: 1000.0 * lag / fs,
-        j2_nrmse_pct: pct(std_dev(&e), sr),
+        j2_nrmse_pct: pct(se, sr),
         j3_peak_error_pct: pct(peak(&e), pr),
         pga_error_pct: pct(pa - pr, pr),
         correlation: if sr > 0.0 && sa > 0.0 {
@@ -228,6 +304,49 @@ mod tests {
         assert!(psd_error_db(&r, &r, 1000.0, 1.0, 10.0).abs() < 1e-9);
         let a: Vec<f64> = r.iter().map(|v| 2.0 * v).collect();
         assert!((psd_error_db(&r, &a, 1000.0, 1.0, 10.0) - 6.0206).abs() < 0.05);
+    }
+
+    /// The band split of J2 adds up to J2 (Parseval) and puts a pure tone's error in its band.
+    #[test]
+    fn j2_band_split_adds_up_and_locates_the_error() {
+        let fs = 1000.0;
+        let r = chirpish(8000);
+        let a: Vec<f64> = r
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v + 0.05 * (std::f64::consts::TAU * 25.0 * i as f64 / fs).sin())
+            .collect();
+        let m = tracking_metrics(&r, &a, fs);
+        let sum2: f64 = m.j2_band_pct.iter().map(|b| b * b).sum();
+        assert!((sum2.sqrt() - m.j2_nrmse_pct).abs() < 1e-9 * m.j2_nrmse_pct);
+        assert!(m.j2_band_share_pct[3] > 99.9, "{:?}", m.j2_band_share_pct);
+    }
+
+    /// Lines without reference content are left out of the PSD error and counted as
+    /// out-of-band energy instead.
+    #[test]
+    fn out_of_band_energy_is_separate_from_psd_error() {
+        let fs = 1000.0;
+        let mut rng = crate::signal::NoiseRng::new(3);
+        // Reference: 1–10 Hz tones only; achieved adds a 40 Hz tone of 10 % of σ(r).
+        let r: Vec<f64> = (0..20_000)
+            .map(|i| {
+                let t = i as f64 / fs;
+                (std::f64::consts::TAU * 3.0 * t).sin() + 0.5 * (std::f64::consts::TAU * 7.0 * t).sin()
+            })
+            .collect();
+        let sr = std_dev(&r);
+        let a: Vec<f64> = r
+            .iter()
+            .enumerate()
+            .map(|(i, v)| {
+                v + 0.1 * sr * 2f64.sqrt() * (std::f64::consts::TAU * 40.0 * i as f64 / fs).sin()
+                    + 1e-9 * rng.normal()
+            })
+            .collect();
+        let m = tracking_metrics(&r, &a, fs);
+        assert!((m.out_of_band_pct - 10.0).abs() < 0.5, "{}", m.out_of_band_pct);
+        assert!(m.psd_error_db_10_50hz.abs() < 1e-9, "{}", m.psd_error_db_10_50hz);
     }
 
     /// J2 of a 10 % gain error is 10 %.

@@ -4,7 +4,7 @@
 //! specimen), streamed live into one recording with the reference shared, one HDF5 file
 //! per run, and a side-by-side metrics table.
 
-use super::design::prepare;
+use crate::lab::prepare;
 use super::live::{LaneSpec, Live, target};
 use super::run::{RunConfig, RunOutcome, execute_observed, write_run};
 use super::sweep::{controller_arg, fidelity, run_args};
@@ -183,7 +183,7 @@ pub fn command(a: CompareArgs) -> anyhow::Result<()> {
     };
     let mut cols = Vec::new();
     // Identify each specimen once; controllers on it share the design.
-    let mut designs: Vec<(String, super::design::DesignInputs)> = Vec::new();
+    let mut designs: Vec<(String, crate::lab::DesignInputs)> = Vec::new();
     for (i, (lane, cfg)) in cfgs.iter().enumerate() {
         let design = if cfg.controller.needs_identification() {
             match designs.iter().find(|(s, _)| *s == cfg.scene.specimen) {

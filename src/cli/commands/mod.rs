@@ -2,7 +2,6 @@
 
 pub mod check;
 pub mod compare;
-pub mod design;
 pub mod figures;
 pub mod identify;
 pub mod live;

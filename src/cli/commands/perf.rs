@@ -1,7 +1,7 @@
 //! `bench perf`: real-time factor (simulated seconds per wall second) of the full twin per
 //! specimen, with the controller and HDF5 recording, and the wall time per schedule stage.
 
-use super::design::prepare;
+use crate::lab::prepare;
 use super::run::{ControllerChoice, RunConfig, execute_with, write_run};
 use crate::cli::args::PerfArgs;
 use crate::cli::exit::BadInput;
@@ -186,7 +186,7 @@ fn median(v: &[f64]) -> f64 {
 #[cfg(feature = "rerun")]
 fn rerun_extra(
     cfg: &RunConfig,
-    design: Option<super::design::DesignInputs>,
+    design: Option<crate::lab::DesignInputs>,
     base_run_s: f64,
     dir: &std::path::Path,
 ) -> anyhow::Result<f64> {
@@ -219,7 +219,7 @@ fn rerun_extra(
 #[cfg(not(feature = "rerun"))]
 fn rerun_extra(
     _cfg: &RunConfig,
-    _design: Option<super::design::DesignInputs>,
+    _design: Option<crate::lab::DesignInputs>,
     _base_run_s: f64,
     _dir: &std::path::Path,
 ) -> anyhow::Result<f64> {

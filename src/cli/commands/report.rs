@@ -9,7 +9,7 @@
 //! - `index.md`: what was run, the metrics side by side, and the figures.
 
 use super::compare::{CompareColumn, table_rows};
-use super::design::prepare;
+use crate::lab::prepare;
 use super::figures::{fig4, fig5};
 use super::run::{ANALYSIS_LOWPASS_HZ, RunConfig, RunOutcome, execute_with, write_run};
 use super::sweep::{controller_arg, fidelity, run_args, write_atomic};

@@ -1,6 +1,6 @@
 //! `bench run`: condition a record, build the twin and controller, run, store, report.
 
-use super::design::{DesignInputs, prepare, write_design_inputs};
+use crate::lab::{DesignInputs, prepare, write_design_inputs};
 use super::resolve_scene;
 use crate::cli::args::{ControllerArg, PlantArg, RunArgs};
 use crate::cli::exit::BadInput;
@@ -230,6 +230,7 @@ pub fn build_controller(
                 reference.fs_hz,
                 s,
             )?;
+            crate::lab::check_design_margins("ATTC", &p.margins())?;
             Box::new(Attc::new(p))
         }
         ControllerChoice::Dfcs(s) => {
@@ -240,6 +241,7 @@ pub fn build_controller(
                         "DFCS design failed: the fitted open loop has no phase crossover"
                     )
                 })?;
+            crate::lab::check_design_margins("DFCS", &p.margins())?;
             Box::new(Dfcs::new(p))
         }
     })
@@ -497,10 +499,11 @@ fn print_design(o: &RunOutcome) {
         );
     };
     println!(
-        "  design from {} ({:.1} s): LVDT noise {:.1} µm",
+        "  design from {} ({:.1} s): LVDT noise {:.1} µm, {} quality gates passed",
         d.source,
         o.design_time_s,
-        1e6 * d.lvdt_noise_m
+        1e6 * d.lvdt_noise_m,
+        d.quality.gates.len()
     );
     show("u→a", &d.h_au);
     show("u→x", &d.h_xu);
@@ -624,6 +627,15 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
     println!(
         "  tracking: J1 delay {:.2} ms, J2 NRMSE {:.1} %, J3 peak error {:.1} %, PGA error {:+.1} %, correlation {:.3}",
         m.j1_delay_ms, m.j2_nrmse_pct, m.j3_peak_error_pct, m.pga_error_pct, m.correlation
+    );
+    println!(
+        "  J2 by error band (<2 | 2–10 | 10–20 | 20–35 | >35 Hz): {} %; out-of-band energy {:.1} %",
+        m.j2_band_pct
+            .iter()
+            .map(|b| format!("{b:.1}"))
+            .collect::<Vec<_>>()
+            .join(" | "),
+        m.out_of_band_pct
     );
     println!("  wrote {}", cfg.out.display());
     tripped(&o, &cfg)

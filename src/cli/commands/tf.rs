@@ -3,7 +3,7 @@
 //! band): reference → measured table acceleration and reference table displacement →
 //! measured actuator displacement, H1 with the reference as input, and coherence.
 
-use super::design::prepare;
+use crate::lab::prepare;
 use super::figures::{fig5, png_beside};
 use super::resolve_scene;
 use super::run::{ControllerChoice, build_controller};

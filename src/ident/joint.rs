@@ -1,0 +1,373 @@
+//! Common-denominator fit of the two open-loop FRFs, as the analytic model has them
+//! (seed paper eqs 2.8–2.10): valve → displacement and valve → acceleration share the
+//! denominator (1 + τs)·D(s) and the delay, and differ in their numerators (and in the
+//! integrator or zero at s = 0). Fitting them apart lets each channel place its own poles
+//! — a specimen mode can land in one fit and not the other, and then the shaping filter
+//! Ĥ_xu·Ĥ_au⁻¹ holds a pole-zero pair that the table does not have. One Sanathanan–Koerner
+//! problem over both channels, with each channel's relative error and coherence weights,
+//! fits one set of poles for both.
+
+use super::fit::{
+    FitOptions, LINES_PER_DECADE, asc_eval, fill_powers, model_at, resolved, weights,
+};
+use super::model::{RationalModel, poly_from_roots, roots};
+use nalgebra::{DMatrix, DVector};
+use num_complex::Complex64;
+
+/// One channel of a joint fit.
+#[derive(Clone, Copy, Debug)]
+pub struct JointChannel<'a> {
+    pub h: &'a [Complex64],
+    pub coh: &'a [f64],
+    /// Numerator order (without the imposed integrators or zeros).
+    pub num_order: usize,
+    /// Poles (positive) or zeros (negative) imposed at the origin.
+    pub integrators: i32,
+}
+
+/// SK iterations over several channels sharing a monic denominator (ascending powers in
+/// x). Returns the numerators, the denominator and each channel's weighted relative RMS
+/// error.
+fn sk_joint(
+    x: &[Complex64],
+    g: &[Vec<Complex64>],
+    w: &[Vec<f64>],
+    nbs: &[usize],
+    na: usize,
+    iters: usize,
+    init_den: Option<&[f64]>,
+) -> (Vec<Vec<f64>>, Vec<f64>, Vec<f64>) {
+    let n = x.len();
+    let nch = g.len();
+    let ncols_num: usize = nbs.iter().map(|b| b + 1).sum();
+    let cols = ncols_num + na;
+    let mut dprev: Vec<Complex64> = match init_den {
+        Some(d) => x.iter().map(|&xk| asc_eval(d, xk)).collect(),
+        None => vec![Complex64::new(1.0, 0.0); n],
+    };
+    let mut nums: Vec<Vec<f64>> = nbs.iter().map(|b| vec![0.0; b + 1]).collect();
+    let mut den = vec![0.0; na + 1];
+    den[na] = 1.0;
+    for _ in 0..iters {
+        let mut a = DMatrix::<f64>::zeros(2 * n * nch, cols);
+        let mut b = DVector::<f64>::zeros(2 * n * nch);
+        let mut col0 = 0;
+        for c in 0..nch {
+            for k in 0..n {
+                let row = c * n + k;
+                let hk = g[c][k];
+                let sc = w[c][k].sqrt() / (hk * dprev[k]).norm().max(1e-300);
+                fill_powers(&mut a, row, col0, nbs[c] + 1, x[k], sc);
+                let mut xp = Complex64::new(1.0, 0.0);
+                for j in 0..na {
+                    let v = -hk * xp * sc;
+                    a[(2 * row, ncols_num + j)] = v.re;
+                    a[(2 * row + 1, ncols_num + j)] = v.im;
+                    xp *= x[k];
+                }
+                let rhs = hk * xp * sc;
+                b[2 * row] = rhs.re;
+                b[2 * row + 1] = rhs.im;
+            }
+            col0 += nbs[c] + 1;
+        }
+        let Ok(sol) = a.svd(true, true).solve(&b, 1e-14) else {
+            break;
+        };
+        let mut col0 = 0;
+        for c in 0..nch {
+            nums[c].copy_from_slice(&sol.as_slice()[col0..col0 + nbs[c] + 1]);
+            col0 += nbs[c] + 1;
+        }
+        den[..na].copy_from_slice(&sol.as_slice()[ncols_num..]);
+        for k in 0..n {
+            dprev[k] = asc_eval(&den, x[k]);
+        }
+    }
+    // Reflect unstable poles, then refit each numerator with the denominator fixed.
+    let den_hi: Vec<f64> = den.iter().rev().copied().collect();
+    let mut r = roots(&den_hi);
+    if r.iter().any(|p| p.re > 0.0) {
+        for p in r.iter_mut() {
+            if p.re > 0.0 {
+                p.re = -p.re;
+            }
+        }
+        den = poly_from_roots(&r, 1.0).into_iter().rev().collect();
+        for c in 0..nch {
+            let mut a = DMatrix::<f64>::zeros(2 * n, nbs[c] + 1);
+            let mut b = DVector::<f64>::zeros(2 * n);
+            for k in 0..n {
+                let dk = asc_eval(&den, x[k]);
+                let sc = w[c][k].sqrt() / (g[c][k] * dk).norm().max(1e-300);
+                fill_powers(&mut a, k, 0, nbs[c] + 1, x[k], sc);
+                let rhs = g[c][k] * dk * sc;
+                b[2 * k] = rhs.re;
+                b[2 * k + 1] = rhs.im;
+            }
+            if let Ok(sol) = a.svd(true, true).solve(&b, 1e-14) {
+                nums[c].copy_from_slice(sol.as_slice());
+            }
+        }
+    }
+    let errs = (0..nch)
+        .map(|c| {
+            let wsum: f64 = w[c].iter().sum::<f64>().max(1e-300);
+            (x.iter()
+                .zip(&g[c])
+                .zip(&w[c])
+                .map(|((&xk, &hk), &wk)| {
+                    wk * ((asc_eval(&nums[c], xk) / asc_eval(&den, xk) - hk) / hk).norm_sqr()
+                })
+                .sum::<f64>()
+                / wsum)
+                .sqrt()
+        })
+        .collect();
+    (nums, den, errs)
+}
+
+/// RMS over channels of their fit errors: what the delay search and the extensions
+/// minimise.
+fn combined(errs: &[f64]) -> f64 {
+    (errs.iter().map(|e| e * e).sum::<f64>() / errs.len().max(1) as f64).sqrt()
+}
+
+/// Fit all `chans` with one denominator of order `o.den_order` (plus each channel's
+/// imposed integrators) and one delay, searched coarse-to-fine in `o`'s range. Each
+/// returned model carries its own channel's fit error.
+pub fn fit_joint(f_hz: &[f64], chans: &[JointChannel], o: &FitOptions) -> Option<Vec<RationalModel>> {
+    let step = 10f64.powf(1.0 / LINES_PER_DECADE);
+    let mut sel: Vec<usize> = Vec::new();
+    for k in 0..f_hz.len() {
+        let ok = f_hz[k] >= o.band_hz.0
+            && f_hz[k] <= o.band_hz.1
+            && chans.iter().all(|c| c.h[k].norm() > 0.0 && c.h[k].is_finite());
+        if ok && sel.last().is_none_or(|&j| f_hz[k] >= f_hz[j] * step) {
+            sel.push(k);
+        }
+    }
+    let max_nb = chans.iter().map(|c| c.num_order).max().unwrap_or(0);
+    if chans.is_empty() || sel.len() < max_nb + o.den_order + 2 {
+        return None;
+    }
+    let f: Vec<f64> = sel.iter().map(|&k| f_hz[k]).collect();
+    let w0 = std::f64::consts::TAU * (f[0] * f[f.len() - 1]).sqrt();
+    let s: Vec<Complex64> = f
+        .iter()
+        .map(|&fi| Complex64::new(0.0, std::f64::consts::TAU * fi))
+        .collect();
+    let x: Vec<Complex64> = s.iter().map(|&si| si / w0).collect();
+    let w: Vec<Vec<f64>> = chans
+        .iter()
+        .map(|c| weights(&sel.iter().map(|&k| c.coh[k]).collect::<Vec<_>>()))
+        .collect();
+    let nbs: Vec<usize> = chans.iter().map(|c| c.num_order).collect();
+    let init: Option<Vec<f64>> =
+        (o.initial_poles.len() == o.den_order && o.den_order > 0).then(|| {
+            let scaled: Vec<Complex64> = o.initial_poles.iter().map(|p| p / w0).collect();
+            poly_from_roots(&scaled, 1.0).into_iter().rev().collect()
+        });
+    type Best = (f64, f64, Vec<Vec<f64>>, Vec<f64>, Vec<f64>);
+    let mut best: Option<Best> = None;
+    let span = (o.delay_max_s - o.delay_min_s).max(0.0);
+    let coarse = if span > 16.0 * o.delay_step_s {
+        8.0 * o.delay_step_s
+    } else {
+        o.delay_step_s
+    };
+    let steps = (span / coarse).round() as usize;
+    let mut taus: Vec<f64> = (0..=steps)
+        .map(|i| o.delay_min_s + i as f64 * coarse)
+        .collect();
+    let mut refined = false;
+    let mut i = 0;
+    while i < taus.len() {
+        let tau = taus[i];
+        i += 1;
+        let g: Vec<Vec<Complex64>> = chans
+            .iter()
+            .map(|c| {
+                sel.iter()
+                    .zip(&s)
+                    .map(|(&k, &si)| c.h[k] * (si * tau).exp() * si.powi(c.integrators))
+                    .collect()
+            })
+            .collect();
+        let (nums, den, errs) = sk_joint(&x, &g, &w, &nbs, o.den_order, o.iterations, init.as_deref());
+        let e = combined(&errs);
+        if e.is_finite() && best.as_ref().is_none_or(|b| e < b.0) {
+            best = Some((e, tau, nums, den, errs));
+        }
+        if i == taus.len() && !refined && coarse > o.delay_step_s {
+            refined = true;
+            if let Some(b) = &best {
+                let c = b.1;
+                taus.extend(
+                    (-7..=7)
+                        .filter(|j| *j != 0)
+                        .map(|j| c + j as f64 * o.delay_step_s)
+                        .filter(|t| *t >= 0.0),
+                );
+            }
+        }
+    }
+    let (_, tau, nums, den_x, errs) = best?;
+    let to_s = |c: &[f64]| -> Vec<f64> {
+        c.iter()
+            .enumerate()
+            .map(|(i, &a)| a / w0.powi(i as i32))
+            .rev()
+            .collect()
+    };
+    let mut den = to_s(&den_x);
+    let lead = den[0];
+    den.iter_mut().for_each(|a| *a /= lead);
+    Some(
+        chans
+            .iter()
+            .zip(nums)
+            .zip(errs)
+            .map(|((c, nx), err)| {
+                let mut num = to_s(&nx);
+                num.iter_mut().for_each(|a| *a /= lead);
+                RationalModel {
+                    num,
+                    den: den.clone(),
+                    integrators: c.integrators,
+                    delay_s: tau,
+                    fit_error: err,
+                }
+            })
+            .collect(),
+    )
+}
+
+/// Joint fit with the base orders, then with 1..=`max_extra` added pole pairs (two zeros
+/// more in every numerator: a specimen mode adds a pair of poles to the shared
+/// denominator and a pair of zeros to each channel, eqs 2.7–2.10). An extension is kept
+/// when it cuts the combined error by more than 5 % against the best so far and every
+/// pole and zero it has in the band is resolved by the lines. Each extension is seeded
+/// where each channel misses its data most, and its delay searched within ±2 steps of the
+/// base fit's and of `o.delay_hint_s`.
+pub fn fit_joint_auto(
+    f_hz: &[f64],
+    chans: &[JointChannel],
+    o: &FitOptions,
+    max_extra: usize,
+) -> Option<Vec<RationalModel>> {
+    let mut best = fit_joint(f_hz, chans, o)?;
+    let err_of = |ms: &[RationalModel]| combined(&ms.iter().map(|m| m.fit_error).collect::<Vec<_>>());
+    let base_delay = best[0].delay_s;
+    // Delay windows: around the base fit's, and around the hint when it differs (a base
+    // structure too poor for the data can trade delay for phase).
+    let mut centres = vec![base_delay];
+    if let Some(hint) = o.delay_hint_s
+        && (hint - base_delay).abs() > 2.0 * o.delay_step_s
+    {
+        centres.push(hint);
+    }
+    for extra in 1..=max_extra {
+        // Seeds: a lightly damped pair where each channel's fit misses its data most.
+        let mut seeds: Vec<f64> = Vec::new();
+        for (c, m) in chans.iter().zip(&best) {
+            let mut worst = (0.0, 0.0);
+            for (k, &f) in f_hz.iter().enumerate() {
+                if f >= o.band_hz.0 && f <= o.band_hz.1 && c.coh[k] > 0.9 && c.h[k].norm() > 0.0 {
+                    let r = (model_at(m, f) / c.h[k] - 1.0).norm();
+                    if r > worst.0 {
+                        worst = (r, f);
+                    }
+                }
+            }
+            if !seeds.iter().any(|s| (s - worst.1).abs() < 1e-9) {
+                seeds.push(worst.1);
+            }
+        }
+        let ext: Vec<JointChannel> = chans
+            .iter()
+            .map(|c| JointChannel {
+                num_order: c.num_order + 2 * extra,
+                ..*c
+            })
+            .collect();
+        let mut cands: Vec<Vec<RationalModel>> = Vec::new();
+        for &fw in &seeds {
+            let wr = std::f64::consts::TAU * fw.max(1e-3);
+            let mut seed = roots(&best[0].den);
+            seed.push(Complex64::new(-0.02 * wr, wr));
+            seed.push(Complex64::new(-0.02 * wr, -wr));
+            for &c in &centres {
+                let oo = FitOptions {
+                    den_order: o.den_order + 2 * extra,
+                    delay_min_s: (c - 2.0 * o.delay_step_s).max(0.0),
+                    delay_max_s: c + 2.0 * o.delay_step_s,
+                    initial_poles: seed.clone(),
+                    ..o.clone()
+                };
+                if let Some(ms) = fit_joint(f_hz, &ext, &oo)
+                    && ms.iter().all(|m| resolved(m, o))
+                {
+                    cands.push(ms);
+                }
+            }
+        }
+        if let Some(ms) = cands
+            .into_iter()
+            .min_by(|a, b| err_of(a).total_cmp(&err_of(b)))
+            && err_of(&ms) < 0.95 * err_of(&best)
+        {
+            best = ms;
+        }
+    }
+    Some(best)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two channels that share poles and delay (a valve→displacement-like and a
+    /// valve→acceleration-like response) are recovered with one denominator.
+    #[test]
+    fn joint_fit_recovers_shared_poles_and_delay() {
+        let w1 = std::f64::consts::TAU * 28.0;
+        let wv = std::f64::consts::TAU * 30.0;
+        let ws = std::f64::consts::TAU * 3.0;
+        let poles = vec![
+            Complex64::new(-0.06 * w1, w1),
+            Complex64::new(-0.06 * w1, -w1),
+            Complex64::new(-0.03 * ws, ws),
+            Complex64::new(-0.03 * ws, -ws),
+            Complex64::new(-wv, 0.0),
+        ];
+        let den = poly_from_roots(&poles, 1.0);
+        let za = vec![Complex64::new(-0.02 * 2.9 * 6.28, 2.9 * 6.28), Complex64::new(-0.02 * 2.9 * 6.28, -2.9 * 6.28)];
+        let zx = vec![Complex64::new(-300.0, 0.0), Complex64::new(-0.05 * 3.1 * 6.28, 3.1 * 6.28), Complex64::new(-0.05 * 3.1 * 6.28, -3.1 * 6.28)];
+        let ta = RationalModel { num: poly_from_roots(&za, 4e6), den: den.clone(), integrators: -1, delay_s: 0.005, fit_error: 0.0 };
+        let tx = RationalModel { num: poly_from_roots(&zx, 3e4), den: den.clone(), integrators: 1, delay_s: 0.005, fit_error: 0.0 };
+        let f: Vec<f64> = (1..1600).map(|i| i as f64 * 0.0625).collect();
+        let ha: Vec<Complex64> = f.iter().map(|&v| model_at(&ta, v)).collect();
+        let hx: Vec<Complex64> = f.iter().map(|&v| model_at(&tx, v)).collect();
+        let coh = vec![0.99; f.len()];
+        let o = FitOptions { num_order: 2, den_order: 5, band_hz: (0.3, 90.0), delay_step_s: 0.00025, ..Default::default() };
+        let ms = fit_joint(
+            &f,
+            &[
+                JointChannel { h: &ha, coh: &coh, num_order: 2, integrators: -1 },
+                JointChannel { h: &hx, coh: &coh, num_order: 3, integrators: 1 },
+            ],
+            &o,
+        )
+        .expect("fit");
+        assert!((ms[0].delay_s - 0.005).abs() < 1e-9 && ms[0].delay_s == ms[1].delay_s);
+        assert_eq!(ms[0].den, ms[1].den);
+        for (m, t) in ms.iter().zip([&ta, &tx]) {
+            assert!(m.fit_error < 1e-6, "err {}", m.fit_error);
+            for &v in &[1.0, 3.0, 28.0, 60.0] {
+                let e = model_at(m, v) / model_at(t, v);
+                assert!((e - 1.0).norm() < 1e-5, "{v} Hz: {e}");
+            }
+        }
+    }
+}

@@ -1,0 +1,334 @@
+//! From identification to design inputs: FRFs (measured now or read from an
+//! identification file), LVDT noise measured on the twin at rest, the rational fits and
+//! their quality gates. Nothing here reads the scene's parameters on the controller's
+//! behalf: the scene only builds the twin that is excited, exactly as a lab's table is.
+
+use super::LabError;
+use super::protocol::{ALIGNMENT, Identification, IdentifyOptions, identify, measure_lvdt_noise};
+use crate::ident::{
+    FitOptions, Frf, JointChannel, QualityLimits, QualityReport, RationalModel, fit_joint_auto, fit_rational,
+    identification_gates,
+};
+use crate::io::{H5Writer, read_attr_f64, read_complex, read_vector};
+use crate::plant::Fidelity;
+use crate::scene::SceneParams;
+use std::path::Path;
+
+/// What the controller designs are made from.
+#[derive(Clone, Debug)]
+pub struct DesignInputs {
+    pub frf: Frf,
+    pub lvdt_noise_m: f64,
+    pub h_au: RationalModel,
+    pub h_xu: RationalModel,
+    /// FRF line spacing, Hz.
+    pub resolution_hz: f64,
+    /// The quality gates of identification and fits (all passed, or `prepare` refused).
+    pub quality: QualityReport,
+    pub source: String,
+}
+
+/// Fit band, Hz.
+pub const FIT_BAND_HZ: (f64, f64) = (0.3, 100.0);
+
+/// Fit the paper's model structures with one common denominator and delay, as the
+/// analytic model has them (eqs 2.8–2.10): valve → acceleration 3/5 with the zero at s = 0
+/// imposed, valve → displacement 2/6 with the pole at s = 0 imposed; extended by a pole
+/// pair in the shared denominator and a zero pair in each numerator while the data demand
+/// it (specimen modes).
+/// `resolution_hz` (the FRF line spacing) bounds how lightly damped a fitted pole or zero
+/// may be: an extension that needs one the lines cannot resolve is not taken.
+pub fn fit_models(
+    frf: &Frf,
+    resolution_hz: f64,
+) -> Result<(RationalModel, RationalModel), LabError> {
+    let few = || {
+        LabError::InvalidInput(format!(
+            "cannot fit the FRFs: too few lines in {FIT_BAND_HZ:?} Hz (identify over a band that covers it)"
+        ))
+    };
+    // The acceleration channel alone (coherence ≈ 1 up to the band's edge) pins the
+    // acquisition delay best: its delay is the hint for the joint extensions.
+    let hint = fit_rational(
+        &frf.frequency_hz,
+        &frf.valve_to_acceleration,
+        &frf.coherence_acceleration,
+        &FitOptions {
+            num_order: 2,
+            den_order: 5,
+            integrators: -1,
+            band_hz: FIT_BAND_HZ,
+            ..Default::default()
+        },
+    )
+    .map(|m| m.delay_s);
+    let o = FitOptions {
+        den_order: 5,
+        band_hz: FIT_BAND_HZ,
+        resolution_hz,
+        delay_hint_s: hint,
+        ..Default::default()
+    };
+    let chans = [
+        JointChannel {
+            h: &frf.valve_to_acceleration,
+            coh: &frf.coherence_acceleration,
+            num_order: 2,
+            integrators: -1,
+        },
+        JointChannel {
+            h: &frf.valve_to_displacement,
+            coh: &frf.coherence_displacement,
+            num_order: 2,
+            integrators: 1,
+        },
+    ];
+    let ms = fit_joint_auto(&frf.frequency_hz, &chans, &o, 3).ok_or_else(|| few())?;
+    let (h_au, h_xu) = (ms[0].clone(), ms[1].clone());
+    Ok((h_au, h_xu))
+}
+
+/// The quality gates of an identification and its fits.
+pub fn identification_quality(
+    frf: &Frf,
+    h_au: &RationalModel,
+    h_xu: &RationalModel,
+    resolution_hz: f64,
+) -> QualityReport {
+    identification_gates(frf, h_au, h_xu, resolution_hz, &QualityLimits::default())
+}
+
+/// Line spacing of an FRF read back from a file (the smallest step between lines).
+fn spacing(f: &[f64]) -> f64 {
+    f.windows(2)
+        .map(|w| w[1] - w[0])
+        .filter(|d| *d > 0.0)
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Read the FRFs and LVDT noise of an identification (or run) file.
+pub fn read_design_inputs(path: &Path) -> anyhow::Result<(Frf, f64)> {
+    let frf = Frf {
+        frequency_hz: read_vector(path, "/identification/frequency_hz")?,
+        valve_to_displacement: read_complex(path, "/identification/valve_to_displacement")?,
+        valve_to_acceleration: read_complex(path, "/identification/valve_to_acceleration")?,
+        coherence_displacement: read_vector(path, "/identification/coherence_displacement")?,
+        coherence_acceleration: read_vector(path, "/identification/coherence_acceleration")?,
+    };
+    let lvdt = read_attr_f64(path, "/identification", "lvdt_noise_m")?;
+    Ok((frf, lvdt))
+}
+
+/// Identify the twin with the protocol for `seed` (the same identification `bench
+/// identify --seed` makes) or read `ident`, fit, and pass the quality gates.
+pub fn prepare(
+    p: &SceneParams,
+    fidelity: Fidelity,
+    seed: u64,
+    ident: Option<&Path>,
+) -> anyhow::Result<DesignInputs> {
+    let (frf, lvdt, resolution_hz, source) = match ident {
+        Some(path) => {
+            let (frf, lvdt) = read_design_inputs(path)?;
+            let res = spacing(&frf.frequency_hz);
+            (frf, lvdt, res, path.display().to_string())
+        }
+        None => {
+            let id = identify(p, fidelity, &IdentifyOptions::for_seed(seed))?;
+            let lvdt = measure_lvdt_noise(p, fidelity, seed)?;
+            let res = id.resolution_hz(p.control_rate_hz);
+            (id.frf, lvdt, res, "identified before the run".to_string())
+        }
+    };
+    let (h_au, h_xu) = fit_models(&frf, resolution_hz)?;
+    let quality = identification_quality(&frf, &h_au, &h_xu, resolution_hz);
+    if !quality.pass() {
+        return Err(LabError::QualityGate(format!(
+            "the identification ({source}) does not support a design; failing gates:\n{}",
+            quality.failure_message()
+        ))
+        .into());
+    }
+    Ok(DesignInputs {
+        frf,
+        lvdt_noise_m: lvdt,
+        h_au,
+        h_xu,
+        resolution_hz,
+        quality,
+        source,
+    })
+}
+
+/// Store a fitted model under `group`.
+pub fn write_model(w: &H5Writer, group: &str, m: &RationalModel) -> anyhow::Result<()> {
+    w.vector(
+        &format!("{group}/numerator"),
+        &m.full_num(),
+        "SI, highest power of s first (command in V)",
+    )?;
+    w.vector(
+        &format!("{group}/denominator"),
+        &m.full_den(),
+        "SI, highest power of s first",
+    )?;
+    w.complex(&format!("{group}/poles"), &m.poles(), "rad/s")?;
+    w.complex(&format!("{group}/zeros"), &m.zeros(), "rad/s")?;
+    w.attr_f64(group, "gain", m.gain())?;
+    w.attr_f64(group, "fit_error", m.fit_error)?;
+    w.attr_f64(group, "delay_s", m.delay_s)?;
+    let (nb, na) = m.orders();
+    w.attr_u64(group, "numerator_order", nb as u64)?;
+    w.attr_u64(group, "denominator_order", na as u64)?;
+    w.attr_str(
+        group,
+        "form",
+        "H(s) = numerator(s)/denominator(s) · exp(−s·delay_s)",
+    )?;
+    Ok(())
+}
+
+/// Store the quality gates under `/identification/quality`.
+fn write_quality(w: &H5Writer, q: &QualityReport) -> anyhow::Result<()> {
+    let g = "/identification/quality";
+    w.attr_str(g, "pass", if q.pass() { "true" } else { "false" })?;
+    w.attr_str(g, "gates", &serde_json::to_string(&q.gates)?)?;
+    Ok(())
+}
+
+/// Store design inputs (FRFs, noise, fits, gates) in a run file.
+pub fn write_design_inputs(w: &H5Writer, d: &DesignInputs) -> anyhow::Result<()> {
+    w.attr_str("/identification", "source", &d.source)?;
+    w.attr_f64("/identification", "lvdt_noise_m", d.lvdt_noise_m)?;
+    w.attr_f64("/identification", "resolution_hz", d.resolution_hz)?;
+    write_frf(w, &d.frf)?;
+    write_model(w, "/identification/model/acceleration", &d.h_au)?;
+    write_model(w, "/identification/model/displacement", &d.h_xu)?;
+    write_quality(w, &d.quality)?;
+    Ok(())
+}
+
+fn write_frf(w: &H5Writer, f: &Frf) -> anyhow::Result<()> {
+    w.vector("/identification/frequency_hz", &f.frequency_hz, "Hz")?;
+    w.complex(
+        "/identification/valve_to_displacement",
+        &f.valve_to_displacement,
+        "m/V",
+    )?;
+    w.complex(
+        "/identification/valve_to_acceleration",
+        &f.valve_to_acceleration,
+        "m/s^2/V",
+    )?;
+    w.vector(
+        "/identification/coherence_displacement",
+        &f.coherence_displacement,
+        "1",
+    )?;
+    w.vector(
+        "/identification/coherence_acceleration",
+        &f.coherence_acceleration,
+        "1",
+    )?;
+    Ok(())
+}
+
+/// Write an identification file (`bench identify`): FRFs, raw signals, fits and gates.
+pub fn write_identification(
+    path: &Path,
+    p: &SceneParams,
+    id: &Identification,
+    lvdt_noise_m: f64,
+    models: &(RationalModel, RationalModel),
+    quality: &QualityReport,
+) -> anyhow::Result<()> {
+    let w = H5Writer::create(path)?;
+    write_model(&w, "/identification/model/acceleration", &models.0)?;
+    write_model(&w, "/identification/model/displacement", &models.1)?;
+    write_quality(&w, quality)?;
+    w.attr_f64("/identification", "lvdt_noise_m", lvdt_noise_m)?;
+    w.attr_str("/", "command", "identify")?;
+    w.attr_str("/", "scene", &p.scene)?;
+    w.attr_str("/", "specimen", &p.specimen)?;
+    w.attr_str("/", "plant", id.fidelity.name())?;
+    w.attr_u64("/", "seed", id.options.seed)?;
+    w.attr_f64("/", "control_rate_hz", p.control_rate_hz)?;
+    w.attr_str("/", "shakebench_version", crate::VERSION)?;
+    w.attr_str("/", "scene_json", &serde_json::to_string(p)?)?;
+    let g = "/identification";
+    w.attr_str(g, "alignment", ALIGNMENT)?;
+    w.attr_str(g, "estimator", "H1 with the excitation r as instrument: H = S_ry/S_ru; rectangular window, segments = excitation period, leading periods (≥ 10 s) discarded")?;
+    w.attr_f64(g, "band_lo_hz", id.options.band_hz.0)?;
+    w.attr_f64(g, "band_hi_hz", id.options.band_hz.1)?;
+    w.attr_u64(g, "period_samples", id.period as u64)?;
+    w.attr_u64(g, "periods", id.periods as u64)?;
+    w.attr_u64(g, "discarded_periods", id.skip_periods as u64)?;
+    w.attr_f64(g, "resolution_hz", id.resolution_hz(p.control_rate_hz))?;
+    w.attr_f64(g, "excitation_rms_v", id.options.amplitude_v)?;
+    w.attr_f64(g, "loop_kp_v_per_m", id.options.loop_kp_v_per_m)?;
+    write_frf(&w, &id.frf)?;
+    w.vector("/identification/excitation", &id.excitation, "V")?;
+    w.vector("/time_s", &id.data.time_s(), "s")?;
+    w.vector("/valve/command", &id.data.valve_command, "V")?;
+    w.vector(
+        "/actuator/displacement",
+        &id.data.actuator_displacement,
+        "m",
+    )?;
+    w.vector("/table/acceleration", &id.data.table_acceleration, "m/s^2")?;
+    w.commit()?;
+    Ok(())
+}
+
+/// Gates on a designed loop's stability on the fitted model: gain and phase margins and,
+/// where computed, the discrete closed loop's spectral radius. Refuses the design
+/// (naming gate, value and limit) when any fails.
+pub fn check_design_margins(
+    controller: &str,
+    m: &crate::control::LoopMargins,
+) -> Result<Vec<crate::ident::Gate>, LabError> {
+    use crate::ident::Gate;
+    let lim = QualityLimits::default();
+    let advice = "the fitted model leaves this loop too little margin: check the identification (Fig 4) and its gates";
+    let mut gates = vec![
+        Gate::min(
+            &format!("{controller} gain margin"),
+            m.gain_margin_db,
+            lim.min_gain_margin_db - 0.05,
+            "dB",
+            advice,
+        ),
+        Gate::min(
+            &format!("{controller} phase margin"),
+            m.phase_margin_deg,
+            lim.min_phase_margin_deg,
+            "°",
+            advice,
+        ),
+    ];
+    // No crossing at all is an infinite margin: pass.
+    for g in gates.iter_mut() {
+        if g.value == f64::INFINITY {
+            g.pass = true;
+        }
+    }
+    if m.closed_loop_spectral_radius.is_finite() {
+        gates.push(Gate::max(
+            &format!("{controller} closed-loop spectral radius"),
+            m.closed_loop_spectral_radius,
+            1.0 - 1e-9,
+            "",
+            "the designed loop is unstable on the fitted model",
+        ));
+    }
+    let rep = QualityReport {
+        gates: gates.clone(),
+    };
+    if !rep.pass() {
+        return Err(LabError::QualityGate(format!(
+            "the {controller} design fails its stability gates on the fitted model:\n{}",
+            rep.failure_message()
+        )));
+    }
+    Ok(gates)
+}

@@ -1,0 +1,260 @@
+//! The identification protocol: one set of parameters, named once, used by `bench
+//! identify` (its defaults) and by every design made inside `run`, `tf`, `compare`,
+//! `report` and `sweep`, so that a design from an identification file equals the design
+//! made internally.
+//!
+//! Why the numbers are what they are (README, "Identification protocol"):
+//! * period 16 s → 0.0625 Hz lines: a 2 %-damped 3 Hz specimen mode has a half-power
+//!   bandwidth of 2ζf = 0.12 Hz, so about two lines fall inside it; 8 s periods
+//!   (0.125 Hz) leave one and the fit invents the damping;
+//! * 64 s: one period discarded (≥ 10 s of start-up transient: the 3 Hz, 2 % mode decays
+//!   with τ = 1/(ζω) ≈ 2.7 s), three averaged;
+//! * 0.5 V rms over 0.1–200 Hz: coherence ≥ 0.9 over the design band on the default table
+//!   with the LVDT's 16 µm noise; far below the valve's ±10 V so the valve stays near its
+//!   linearisation;
+//! * centring loop K_p = 20 V/m: crossover ≈ 0.26 Hz, below the fit band (0.3–100 Hz),
+//!   holds the open loop's integrator without shaping the measured lines.
+
+use crate::ident::{
+    ExcitationLoop, ExcitationLoopParams, ExcitationParams, Frf, estimate_frf, periodic_random,
+};
+use crate::plant::{Fidelity, Twin, TwinInit};
+use crate::scene::SceneParams;
+use crate::signal::next_fast_len;
+use crate::sim::{RunData, RunInputs, run};
+use serde::Serialize;
+
+use super::LabError;
+
+/// The identification of a run with seed `s` uses the twin seeded `s + IDENT_SEED_OFFSET`
+/// (sensor noise independent of the run's own).
+pub const IDENT_SEED_OFFSET: u64 = 1000;
+/// The LVDT noise measurement at rest uses the twin seeded `s + LVDT_SEED_OFFSET`.
+pub const LVDT_SEED_OFFSET: u64 = 2000;
+
+/// Identification settings; `Default` is the protocol every design uses.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct IdentifyOptions {
+    /// Excited band, Hz.
+    pub band_hz: (f64, f64),
+    /// Length of the excitation, s (whole periods).
+    pub duration_s: f64,
+    /// Period of the periodic random excitation, s (line spacing = 1/period).
+    pub period_s: f64,
+    /// Excitation rms, V.
+    pub amplitude_v: f64,
+    /// Centring loop gain, V/m.
+    pub loop_kp_v_per_m: f64,
+    /// The run seed this identification belongs to (see [`IDENT_SEED_OFFSET`]).
+    pub seed: u64,
+}
+
+impl Default for IdentifyOptions {
+    fn default() -> Self {
+        Self {
+            band_hz: (0.1, 200.0),
+            duration_s: 64.0,
+            period_s: 16.0,
+            amplitude_v: 0.5,
+            loop_kp_v_per_m: 20.0,
+            seed: 1,
+        }
+    }
+}
+
+impl IdentifyOptions {
+    /// The protocol for a run with `seed`.
+    pub fn for_seed(seed: u64) -> Self {
+        Self {
+            seed,
+            ..Self::default()
+        }
+    }
+
+    /// Check every option's range before anything is allocated.
+    pub fn validate(&self, fs: f64) -> Result<(), LabError> {
+        let bad = |s: String| Err(LabError::InvalidInput(s));
+        let (lo, hi) = self.band_hz;
+        if !(lo.is_finite() && hi.is_finite() && lo >= 0.0 && hi > lo) {
+            return bad(format!("--band-hz {lo}:{hi}: expected 0 ≤ LO < HI in Hz"));
+        }
+        if hi > 0.5 * fs {
+            return bad(format!(
+                "--band-hz: upper edge {hi} Hz is above the Nyquist frequency {} Hz",
+                0.5 * fs
+            ));
+        }
+        if !(self.period_s.is_finite() && (0.5..=600.0).contains(&self.period_s)) {
+            return bad(format!(
+                "--period {} s: must be within 0.5 … 600 s (the line spacing is 1/period)",
+                self.period_s
+            ));
+        }
+        if !(self.duration_s.is_finite() && self.duration_s <= 3600.0) {
+            return bad(format!("--duration {} s: must be ≤ 3600 s", self.duration_s));
+        }
+        // Shorter runs are extended to the discarded start-up plus two averaged periods.
+        if self.duration_s < 2.0 * self.period_s {
+            return bad(format!(
+                "--duration {} s must hold at least two periods of {} s",
+                self.duration_s, self.period_s
+            ));
+        }
+        if !(self.amplitude_v.is_finite() && self.amplitude_v > 0.0 && self.amplitude_v <= 10.0) {
+            return bad(format!(
+                "--amplitude-v {}: must be > 0 and ≤ 10 V (the valve's full scale)",
+                self.amplitude_v
+            ));
+        }
+        if !(self.loop_kp_v_per_m.is_finite() && self.loop_kp_v_per_m > 0.0) {
+            return bad(format!(
+                "--loop-kp {}: must be a finite gain > 0 V/m",
+                self.loop_kp_v_per_m
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Result of an identification run.
+pub struct Identification {
+    pub frf: Frf,
+    pub data: RunData,
+    pub excitation: Vec<f64>,
+    pub period: usize,
+    pub periods: usize,
+    pub skip_periods: usize,
+    pub options: IdentifyOptions,
+    pub fidelity: Fidelity,
+}
+
+impl Identification {
+    /// FRF line spacing, Hz.
+    pub fn resolution_hz(&self, fs: f64) -> f64 {
+        fs / self.period as f64
+    }
+}
+
+/// Start-up transient discarded before averaging, s.
+pub const SETTLE_S: f64 = 10.0;
+
+/// How samples are aligned in the FRFs (stored in the file).
+pub const ALIGNMENT: &str = "u[k] is the valve command computed at tick k and held (ZOH) over \
+[kT,(k+1)T); outputs[k] are the transducer readings at tick k, i.e. the plant state at t=kT \
+before u[k] acts (linear plant: no sensor delay; nonlinear plant: sensor_delay_samples more). \
+The FRFs are therefore the ZOH-discretised open loop from command to reading.";
+
+/// Excite the twin under the centring loop and estimate the open-loop FRFs.
+pub fn identify(
+    p: &SceneParams,
+    fidelity: Fidelity,
+    o: &IdentifyOptions,
+) -> anyhow::Result<Identification> {
+    let fs = p.control_rate_hz;
+    o.validate(fs)?;
+    let seed = o.seed.wrapping_add(IDENT_SEED_OFFSET);
+    let period = next_fast_len((o.period_s * fs).round() as usize);
+    // Discard whole periods covering at least SETTLE_S of start-up transient (a 2 %-damped
+    // 3 Hz specimen mode decays with τ ≈ 2.7 s), then average at least two more.
+    let skip_periods = ((SETTLE_S * fs) / period as f64).ceil().max(1.0) as usize;
+    let periods = ((o.duration_s * fs) as usize / period).max(skip_periods + 2);
+    let exc = ExcitationParams {
+        fs_hz: fs,
+        period,
+        periods,
+        band_lo_hz: o.band_hz.0,
+        band_hi_hz: o.band_hz.1,
+        rms_v: o.amplitude_v,
+        seed: seed.wrapping_add(0x5eed),
+    };
+    let r = periodic_random(&exc);
+    let ticks = r.len() as u64;
+    let twin = Twin::new(
+        p,
+        &TwinInit {
+            fidelity,
+            seed,
+            fixed_leading: 0,
+        },
+    )?;
+    let ctrl = ExcitationLoop::new(
+        ExcitationLoopParams {
+            kp_v_per_m: o.loop_kp_v_per_m,
+        },
+        r.clone(),
+    );
+    let zeros = vec![0.0; r.len()];
+    let (data, _) = run(
+        RunInputs {
+            twin,
+            controller: Box::new(ctrl),
+            fs_hz: fs,
+            reference_acceleration: zeros.clone(),
+            reference_velocity: zeros.clone(),
+            reference_displacement: zeros,
+            ticks,
+            profile: false,
+            interlocks: None,
+            interrupt: None,
+        },
+        |_, _, _| {},
+    )?;
+    let frf = estimate_frf(
+        &r,
+        &data.valve_command,
+        &data.actuator_displacement,
+        &data.table_acceleration,
+        fs,
+        period,
+        skip_periods * period,
+        o.band_hz,
+    );
+    Ok(Identification {
+        frf,
+        data,
+        excitation: r,
+        period,
+        periods,
+        skip_periods,
+        options: o.clone(),
+        fidelity,
+    })
+}
+
+/// LVDT noise σ measured on the twin at rest (centring loop only, no excitation), from
+/// first differences so slow drift does not count: σ = std(Δy)/√2. `seed` is the run's
+/// (see [`LVDT_SEED_OFFSET`]).
+pub fn measure_lvdt_noise(p: &SceneParams, fidelity: Fidelity, seed: u64) -> anyhow::Result<f64> {
+    let n = (p.control_rate_hz as usize).max(1024);
+    let twin = Twin::new(
+        p,
+        &TwinInit {
+            fidelity,
+            seed: seed.wrapping_add(LVDT_SEED_OFFSET),
+            fixed_leading: 0,
+        },
+    )?;
+    let zeros = vec![0.0; n];
+    let ctrl = ExcitationLoop::new(ExcitationLoopParams::default(), zeros.clone());
+    let (d, _) = run(
+        RunInputs {
+            twin,
+            controller: Box::new(ctrl),
+            fs_hz: p.control_rate_hz,
+            reference_acceleration: zeros.clone(),
+            reference_velocity: zeros.clone(),
+            reference_displacement: zeros,
+            ticks: n as u64,
+            profile: false,
+            interlocks: None,
+            interrupt: None,
+        },
+        |_, _, _| {},
+    )?;
+    let y = &d.actuator_displacement;
+    let dy: Vec<f64> = y.windows(2).map(|w| w[1] - w[0]).collect();
+    let m = dy.iter().sum::<f64>() / dy.len().max(1) as f64;
+    let var = dy.iter().map(|v| (v - m).powi(2)).sum::<f64>() / dy.len().max(1) as f64;
+    // A noise-free (linear) plant still gets a floor so the Kalman filter is well posed.
+    Ok((var / 2.0).sqrt().max(1e-7))
+}

@@ -1,0 +1,214 @@
+//! The identification → design chain as users run it: `bench identify` then `--ident`,
+//! or the design made inside `run`; on every shared record, whole, for every shipped
+//! specimen. Limits are measured values plus a stated margin (README, "Results").
+
+use crate::common::{bench, scene};
+use shakebench::cli::commands::run::{ControllerChoice, RunConfig, RunMetrics, execute_with};
+use shakebench::control::{AttcParams, AttcSettings, DfcsSettings};
+use shakebench::lab::{DesignInputs, prepare};
+use shakebench::plant::Fidelity;
+use shakebench::records::{ConditionParams, resolve_record};
+use shakebench::scene::SceneSource;
+use std::collections::HashMap;
+use std::sync::{Mutex, OnceLock};
+
+/// The six shared PEER records.
+const RECORDS: [&str; 6] = [
+    "RSN1106_KOBE_KJM000.AT2",
+    "RSN1106_KOBE_KJM090.AT2",
+    "KOBE_NIS090.AT2",
+    "RSN753_LOMAP_CLS000.AT2",
+    "RSN753_LOMAP_CLS090.AT2",
+    "RSN787_LOMAP_SLC360.AT2",
+];
+
+/// The internal design (protocol for seed 1), once per specimen.
+fn design(spec: &str) -> DesignInputs {
+    static CACHE: OnceLock<Mutex<HashMap<String, DesignInputs>>> = OnceLock::new();
+    let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+    if let Some(d) = cache.lock().expect("lock").get(spec) {
+        return d.clone();
+    }
+    let d = prepare(&scene(spec, &[]), Fidelity::Nonlinear, 1, None).expect("identification");
+    cache.lock().expect("lock").insert(spec.into(), d.clone());
+    d
+}
+
+/// A whole record at `--scale fit`, seed 1.
+fn whole(record: &str, spec: &str, controller: &str) -> RunMetrics {
+    let choice = match controller {
+        "attc" => ControllerChoice::Attc(AttcSettings::default()),
+        _ => ControllerChoice::Dfcs(DfcsSettings::default()),
+    };
+    let cfg = RunConfig {
+        record: resolve_record(record, None).expect("shared record"),
+        record_name: record.into(),
+        condition: ConditionParams::default(),
+        scene: scene(spec, &[]),
+        source: SceneSource::default(),
+        fidelity: Fidelity::Nonlinear,
+        controller: choice,
+        seed: 1,
+        out: std::path::PathBuf::from("unused.h5"),
+        ident: None,
+        profile: false,
+        fit_scale: true,
+        force: false,
+        interrupt: None,
+        show_progress: false,
+    };
+    execute_with(&cfg, Some(design(spec)))
+        .expect("run")
+        .metrics
+}
+
+/// Why: the README teaches `bench identify` then `--ident`; a design from that file must
+/// be the design `bench run` makes internally, bit for bit (one protocol, one seed rule).
+#[test]
+fn identify_file_gives_the_internal_design_bit_for_bit() {
+    let dir = tempfile::tempdir().expect("tmp");
+    for spec in ["bare", "1story", "3story"] {
+        let path = dir.path().join(format!("id_{spec}.h5"));
+        let o = bench()
+            .args(["identify", "--specimen", spec, "--json", "--out"])
+            .arg(&path)
+            .output()
+            .expect("runs");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let from_file =
+            prepare(&scene(spec, &[]), Fidelity::Nonlinear, 1, Some(&path)).expect("file design");
+        let internal = design(spec);
+        assert_eq!(from_file.h_au, internal.h_au, "{spec}: u→a fits differ");
+        assert_eq!(from_file.h_xu, internal.h_xu, "{spec}: u→x fits differ");
+        assert_eq!(from_file.lvdt_noise_m, internal.lvdt_noise_m);
+        assert_eq!(from_file.frf, internal.frf);
+    }
+}
+
+/// Why: the fits must share the acquisition delay and hold the specimen's modes the data
+/// show (the 1story's 18 Hz coupled mode, the 3story's 3 Hz one), without inventing
+/// lightly damped ones; a wrong delay or a missed mode was what made ATTC lose to DFCS.
+#[test]
+fn fits_share_the_delay_and_keep_the_specimen_modes() {
+    for (spec, mode_hz) in [("bare", None), ("1story", Some(18.0)), ("3story", Some(3.0))] {
+        let d = design(spec);
+        assert_eq!(d.h_au.delay_s, d.h_xu.delay_s);
+        // 20-tick valve dead time + 1 sample sensor delay + half a sample of ZOH = 5.25 ms.
+        assert!(
+            (d.h_au.delay_s - 5.25e-3).abs() < 0.3e-3,
+            "{spec}: delay {}",
+            d.h_au.delay_s
+        );
+        assert!(d.quality.pass(), "{spec}: {}", d.quality.failure_message());
+        if let Some(f0) = mode_hz {
+            let near = d.h_au.zeros().iter().chain(d.h_au.poles().iter()).any(|z| {
+                let f = z.norm() / std::f64::consts::TAU;
+                z.im.abs() > 0.0 && (f / f0 - 1.0).abs() < 0.25
+            });
+            assert!(near, "{spec}: no fitted root near {f0} Hz");
+        }
+    }
+}
+
+/// Why: the displacement loop only prevents drift; its gain at the oil column must stay
+/// far below 1 (the former PD left 8.4 dB there and rang the oil column). Measured:
+/// 31 dB on every specimen; the gate refuses less than 6 dB.
+#[test]
+fn attc_loop_keeps_a_wide_margin_at_the_oil_column() {
+    for spec in ["bare", "1story", "3story"] {
+        let d = design(spec);
+        let n = 4096;
+        let zeros = vec![0.0; n];
+        let p = AttcParams::design(
+            &d.h_au,
+            &d.h_xu,
+            d.lvdt_noise_m,
+            &zeros,
+            &zeros,
+            4096.0,
+            &AttcSettings::default(),
+        )
+        .expect("design");
+        let m = p.margins();
+        println!("{spec}: {m:?}");
+        assert!(m.gain_margin_db > 25.0, "{spec}: GM {}", m.gain_margin_db);
+        assert!(m.phase_margin_deg > 60.0, "{spec}: PM {}", m.phase_margin_deg);
+        assert!(m.closed_loop_spectral_radius < 1.0);
+    }
+}
+
+/// Why: the paper's claim must hold where nobody tuned: every shared record, whole, at
+/// `--scale fit`, every specimen: ATTC's J2 never above DFCS's, and below its measured
+/// value + 10 % (README table).
+#[test]
+fn attc_never_worse_than_dfcs_on_whole_shared_records() {
+    // (record, specimen) → measured ATTC J2 %, seed 1 (README, "Results").
+    let measured: HashMap<(&str, &str), f64> = MEASURED_WHOLE.iter().map(|(r, s, j)| ((*r, *s), *j)).collect();
+    let mut failures = Vec::new();
+    for r in RECORDS {
+        for spec in ["bare", "1story", "3story"] {
+            let a = whole(r, spec, "attc");
+            let d = whole(r, spec, "dfcs");
+            let (ja, jd) = (a.tracking.j2_nrmse_pct, d.tracking.j2_nrmse_pct);
+            println!("{r} {spec}: ATTC {ja:.2} %, DFCS {jd:.2} %, bands {:?}", a.tracking.j2_band_pct);
+            let limit = 1.1 * measured[&(r, spec)];
+            if !(ja <= jd) {
+                failures.push(format!("{r} {spec}: ATTC {ja:.2} % above DFCS {jd:.2} %"));
+            }
+            if !(ja <= limit) {
+                failures.push(format!("{r} {spec}: ATTC {ja:.2} % above limit {limit:.2} %"));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// Measured ATTC J2 (%) on whole records at `--scale fit`, seed 1.
+const MEASURED_WHOLE: [(&str, &str, f64); 18] = [
+    ("RSN1106_KOBE_KJM000.AT2", "bare", 3.90),
+    ("RSN1106_KOBE_KJM000.AT2", "1story", 4.93),
+    ("RSN1106_KOBE_KJM000.AT2", "3story", 6.72),
+    ("RSN1106_KOBE_KJM090.AT2", "bare", 4.22),
+    ("RSN1106_KOBE_KJM090.AT2", "1story", 4.99),
+    ("RSN1106_KOBE_KJM090.AT2", "3story", 6.24),
+    ("KOBE_NIS090.AT2", "bare", 3.58),
+    ("KOBE_NIS090.AT2", "1story", 5.35),
+    ("KOBE_NIS090.AT2", "3story", 4.78),
+    ("RSN753_LOMAP_CLS000.AT2", "bare", 5.28),
+    ("RSN753_LOMAP_CLS000.AT2", "1story", 8.30),
+    ("RSN753_LOMAP_CLS000.AT2", "3story", 10.52),
+    ("RSN753_LOMAP_CLS090.AT2", "bare", 3.65),
+    ("RSN753_LOMAP_CLS090.AT2", "1story", 5.31),
+    ("RSN753_LOMAP_CLS090.AT2", "3story", 5.11),
+    ("RSN787_LOMAP_SLC360.AT2", "bare", 3.81),
+    ("RSN787_LOMAP_SLC360.AT2", "1story", 4.72),
+    ("RSN787_LOMAP_SLC360.AT2", "3story", 6.46),
+];
+
+/// Why: a poor identification must never silently become a poor controller: 0.01 V of
+/// excitation is refused at design time with exit 2, naming the gate and what to change.
+#[test]
+fn weak_identification_is_refused_with_the_gate_named() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let id = dir.path().join("weak.h5");
+    let o = bench()
+        .args(["identify", "--amplitude-v", "0.01", "--out"])
+        .arg(&id)
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("FAIL") && out.contains("coherence u→x"), "{out}");
+    let run_out = dir.path().join("run.h5");
+    let o = bench()
+        .args(["run", "--controller", "attc", "--duration", "5", "--ident"])
+        .arg(&id)
+        .arg("--out")
+        .arg(&run_out)
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("coherence u→x (mean γ²)") && err.contains("--amplitude-v"), "{err}");
+    assert!(!run_out.exists());
+}
