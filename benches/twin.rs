@@ -187,6 +187,7 @@ fn kobe_run(c: &mut Criterion) {
         force: false,
         interrupt: None,
         show_progress: false,
+        store: Default::default(),
     };
     let d = design_3story();
     let mut g = c.benchmark_group("kobe_40s");

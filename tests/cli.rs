@@ -235,10 +235,40 @@ fn bad_input_exits_2_with_a_clear_message_and_no_file() {
         (vec!["--scale".into(), "0".into()], "--scale"),
         (vec!["--specimen".into(), "7story".into()], "7story"),
         (vec!["no-such-record".into()], "no-such-record"),
+        // Hostile values (issue "safe, round two"): each is named, none panics or aborts.
+        (vec!["--set".into(), "force_range_n=-5".into()], "force_range_n"),
+        (vec!["--set".into(), "valve_dead_time_s=1e9".into()], "valve_dead_time_s"),
+        (vec!["--set".into(), "table_mass_kg=1e308".into()], "table_mass_kg"),
+        (vec!["--set".into(), "bulk_modulus_pa=1e308".into()], "bulk_modulus_pa"),
+        (vec!["--highpass-hz".into(), "1e-300".into()], "--highpass-hz"),
+        (vec!["--highpass-hz=-5".into()], "--highpass-hz"),
+        (vec!["--highpass-hz".into(), "NaN".into()], "--highpass-hz"),
+        (vec!["--highpass-hz".into(), "5000".into()], "--highpass-hz"),
+        (vec!["--scale".into(), "1e308".into()], "--scale"),
+        (vec!["--pad".into(), "1e9".into()], "--pad"),
     ];
     for (args, needle) in cases {
         let o = bench()
             .arg("run")
+            .args(&args)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!out.exists());
+    }
+    // Identification arguments out of range are named, before anything runs.
+    for (args, needle) in [
+        (vec!["--loop-kp", "NaN"], "--loop-kp"),
+        (vec!["--amplitude-v", "1e308"], "--amplitude-v"),
+        (vec!["--period", "1e-6"], "--period"),
+        (vec!["--duration", "1e9"], "--duration"),
+    ] {
+        let o = bench()
+            .arg("identify")
             .args(&args)
             .arg("--out")
             .arg(&out)
@@ -271,12 +301,17 @@ fn bad_input_exits_2_with_a_clear_message_and_no_file() {
 /// `bench run kobe` finds the shared PEER record and runs it with the 3-story specimen.
 #[test]
 fn kobe_runs_from_shared_records() {
+    if !crate::common::records_available("kobe_runs_from_shared_records") {
+        return;
+    }
     let dir = tempfile::tempdir().expect("tmp");
     let out = dir.path().join("k.h5");
     let o = bench()
         .args([
             "run",
             "kobe",
+            "--controller",
+            "pid",
             "--specimen",
             "3story",
             "--scale",
@@ -300,11 +335,42 @@ fn kobe_runs_from_shared_records() {
     assert!(pk > 0.15 * 9.8, "Kobe strong motion window reached: {pk}");
 }
 
+/// Why: the product's headline command must run as typed — ATTC designed from an
+/// identification, the whole Kobe record at `--scale fit` (the default) — and say which
+/// scale it chose and why, in the output, `--json` and the run file.
+#[test]
+fn headline_command_runs_as_typed_and_states_its_scale() {
+    if !crate::common::records_available("headline_command_runs_as_typed_and_states_its_scale") {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("k.h5");
+    let o = bench()
+        .args(["run", "kobe", "--controller", "attc", "--specimen", "3story", "--out"])
+        .arg(&out)
+        .output()
+        .expect("runs");
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(text.contains("J2 NRMSE") && text.contains("--scale fit"), "{text}");
+    assert!(text.contains("bound by stroke"), "{text}");
+    assert!(text.contains("bench view"), "{text}");
+    let f = hdf5::File::open(&out).expect("h5");
+    let why: hdf5::types::VarLenUnicode = f
+        .attr("scale_reason")
+        .and_then(|a| a.read_scalar())
+        .expect("scale_reason");
+    assert!(why.as_str().contains("largest scale"), "{}", why.as_str());
+}
+
 /// A record beyond the table's envelope is refused before the run: exit code 3, the
 /// report names the failing limit, no file is written; `--scale fit` runs it at the
 /// largest passing scale × 0.9.
 #[test]
 fn over_envelope_record_is_refused_and_scale_fit_runs() {
+    if !crate::common::records_available("over_envelope_record_is_refused_and_scale_fit_runs") {
+        return;
+    }
     let dir = tempfile::tempdir().expect("tmp");
     let out = dir.path().join("k.h5");
     let o = bench()
@@ -361,7 +427,16 @@ fn interlock_trip_stops_in_a_controlled_way_and_writes_the_file() {
     let dir = tempfile::tempdir().expect("tmp");
     let out = dir.path().join("t.h5");
     let o = bench()
-        .args(["run", "--kp", "3000", "--duration", "5", "--out"])
+        .args([
+            "run",
+            "--controller",
+            "pid",
+            "--kp",
+            "3000",
+            "--duration",
+            "5",
+            "--out",
+        ])
         .arg(&out)
         .output()
         .expect("runs");
@@ -412,10 +487,15 @@ fn signal(child: &std::process::Child, sig: &str) {
 /// leaves either no file or a complete, readable one.
 #[test]
 fn killed_runs_leave_no_partial_file() {
+    if !crate::common::records_available("killed_runs_leave_no_partial_file") {
+        return;
+    }
     let dir = tempfile::tempdir().expect("tmp");
     let long = [
         "run",
         "kobe",
+        "--controller",
+        "pid",
         "--scale",
         "0.3",
         "--specimen",

@@ -50,3 +50,39 @@ pub fn log_decrement_damping(x: &[f64]) -> f64 {
 pub fn bench() -> std::process::Command {
     std::process::Command::new(env!("CARGO_BIN_EXE_bench"))
 }
+
+/// The six shared PEER records the record-based tests read (never copied into the repo).
+pub const SHARED_RECORDS: [&str; 6] = [
+    "RSN1106_KOBE_KJM000.AT2",
+    "RSN1106_KOBE_KJM090.AT2",
+    "KOBE_NIS090.AT2",
+    "RSN753_LOMAP_CLS000.AT2",
+    "RSN753_LOMAP_CLS090.AT2",
+    "RSN787_LOMAP_SLC360.AT2",
+];
+
+/// Whether the shared records are on the search path. When one is missing the calling
+/// test is skipped with a message naming it and where to get it, unless
+/// `SHAKEBENCH_REQUIRE_RECORDS=1` (set by `.ci/run`), which makes it a failure.
+pub fn records_available(test: &str) -> bool {
+    let missing: Vec<&str> = SHARED_RECORDS
+        .iter()
+        .copied()
+        .filter(|r| shakebench::records::resolve_record(r, None).is_err())
+        .collect();
+    if missing.is_empty() {
+        return true;
+    }
+    let msg = format!(
+        "{test}: shared record(s) {} not found on the record search path (--records, \
+         $SHAKEBENCH_RECORDS, records/, ../shared/records); they are PEER NGA-West2 AT2 files \
+         (see records/README.md for where to get them)",
+        missing.join(", ")
+    );
+    assert!(
+        std::env::var("SHAKEBENCH_REQUIRE_RECORDS").as_deref() != Ok("1"),
+        "{msg} (SHAKEBENCH_REQUIRE_RECORDS=1)"
+    );
+    eprintln!("skipping {msg}");
+    false
+}

@@ -12,6 +12,9 @@ fn shared(name: &str) -> shakebench::records::Record {
 /// read with PROVENANCE.md's NPTS, DT and PGA.
 #[test]
 fn shared_records_parse_with_documented_npts_dt_and_pga() {
+    if !crate::common::records_available("shared_records_parse_with_documented_npts_dt_and_pga") {
+        return;
+    }
     let pga = |r: &shakebench::records::Record| {
         r.acceleration_m_per_s2
             .iter()

@@ -72,6 +72,7 @@ fn run(c: &Case, spec: &str, controller: &str, seed: u64, fidelity: Fidelity) ->
         force: false,
         interrupt: None,
         show_progress: false,
+        store: Default::default(),
     };
     let o = execute_with(&cfg, Some(design(spec, fidelity))).expect("run");
     let m = o.metrics;
@@ -87,6 +88,9 @@ fn run(c: &Case, spec: &str, controller: &str, seed: u64, fidelity: Fidelity) ->
 /// error (the paper's "no pitching").
 #[test]
 fn attc_tracks_records_and_beats_dfcs() {
+    if !crate::common::records_available("attc_tracks_records_and_beats_dfcs") {
+        return;
+    }
     // (case, specimen, J2 limit %) — measured 10 s windows: see README's table.
     let limits = [
         (&KOBE, "bare", 6.0),
@@ -126,6 +130,9 @@ fn attc_tracks_records_and_beats_dfcs() {
 /// its mean.
 #[test]
 fn attc_is_repeatable_over_noise_seeds() {
+    if !crate::common::records_available("attc_is_repeatable_over_noise_seeds") {
+        return;
+    }
     let j2: Vec<f64> = (1..=5)
         .map(|s| {
             run(&KOBE, "bare", "attc", s, Fidelity::Nonlinear)
@@ -145,6 +152,9 @@ fn attc_is_repeatable_over_noise_seeds() {
 /// nonlinearity, not the method.
 #[test]
 fn attc_is_near_exact_on_the_linear_plant() {
+    if !crate::common::records_available("attc_is_near_exact_on_the_linear_plant") {
+        return;
+    }
     let m = run(&KOBE, "3story", "attc", 1, Fidelity::Linear);
     assert!(
         m.tracking.j2_nrmse_pct < 1.0,

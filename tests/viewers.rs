@@ -129,6 +129,8 @@ fn view_replays_a_stored_run_into_a_recording() {
     let o = bench()
         .args([
             "run",
+            "--controller",
+            "pid",
             "--specimen",
             "3story",
             "--duration",

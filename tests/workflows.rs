@@ -56,6 +56,7 @@ fn whole(record: &str, spec: &str, controller: &str) -> RunMetrics {
         force: false,
         interrupt: None,
         show_progress: false,
+        store: Default::default(),
     };
     execute_with(&cfg, Some(design(spec)))
         .expect("run")
@@ -142,6 +143,9 @@ fn attc_loop_keeps_a_wide_margin_at_the_oil_column() {
 /// value + 10 % (README table).
 #[test]
 fn attc_never_worse_than_dfcs_on_whole_shared_records() {
+    if !crate::common::records_available("attc_never_worse_than_dfcs_on_whole_shared_records") {
+        return;
+    }
     // (record, specimen) → measured ATTC J2 %, seed 1 (README, "Results").
     let measured: HashMap<(&str, &str), f64> = MEASURED_WHOLE.iter().map(|(r, s, j)| ((*r, *s), *j)).collect();
     let mut failures = Vec::new();

@@ -35,6 +35,12 @@ pub enum PlantArg {
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum StoreArg {
+    Compact,
+    Full,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
 pub enum ControllerArg {
     /// Acceleration trajectory tracking control (the paper's method).
     Attc,
@@ -93,12 +99,14 @@ pub struct RunArgs {
     /// record search path, or a path to an AT2 / two-column file.
     #[arg(default_value = "synthetic")]
     pub record: String,
-    #[arg(long, value_enum, default_value = "pid")]
+    /// Controller: the paper's ATTC (designed from identification), DFCS, or a plain PID.
+    #[arg(long, value_enum, default_value = "attc")]
     pub controller: ControllerArg,
     #[command(flatten)]
     pub scene: SceneArgs,
-    /// Amplitude scale of the record, or `fit` (largest scale passing the pre-test check × 0.9).
-    #[arg(long, default_value = "1")]
+    /// Amplitude scale of the record, or `fit` (largest scale passing the pre-test check ×
+    /// 0.9). An explicit scale beyond the envelope is refused (exit 3) unless --force.
+    #[arg(long, default_value = "fit")]
     pub scale: String,
     /// Run even if the pre-test envelope check fails.
     #[arg(long)]
@@ -138,6 +146,14 @@ pub struct RunArgs {
     /// Output HDF5 run file (default runs/RECORD_CONTROLLER_SPECIMEN.h5).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Run file storage: compact (compressed; transducers at their ADC's precision) or
+    /// full (plain float64 everything).
+    #[arg(long, value_enum, default_value = "compact")]
+    pub store: StoreArg,
+    /// Replace an existing file named by --out (an interrupted or tripped run never
+    /// replaces a completed one: it is written beside it instead).
+    #[arg(long)]
+    pub overwrite: bool,
     /// One JSON object on stdout instead of the human summary.
     #[arg(long)]
     pub json: bool,
@@ -187,6 +203,10 @@ pub struct RecordArgs {
     pub scale: String,
     #[arg(long, value_enum, default_value = "nonlinear")]
     pub plant: PlantArg,
+    /// Run file storage: compact (compressed; transducers at their ADC's precision) or
+    /// full (plain float64 everything).
+    #[arg(long, value_enum, default_value = "compact")]
+    pub store: StoreArg,
     /// Window of the record to run, s (default: whole record).
     #[arg(long)]
     pub duration: Option<f64>,

@@ -26,6 +26,20 @@ pub enum H5Error {
     Other { file: String, message: String },
 }
 
+/// zlib level of compact datasets: 1 writes a whole Kobe 3story run (160 s, 42 MB) about
+/// as small as 4 does, in a fraction of the time (README, "Run files").
+const DEFLATE_LEVEL: u8 = 1;
+
+#[cfg(not(no_hdf5_hl))]
+mod ds {
+    //! HDF5 dimension scales (high-level library, linked by `build.rs`).
+    use std::ffi::{c_char, c_int, c_uint};
+    unsafe extern "C" {
+        pub fn H5DSset_scale(dsid: i64, dimname: *const c_char) -> c_int;
+        pub fn H5DSattach_scale(did: i64, dsid: i64, idx: c_uint) -> c_int;
+    }
+}
+
 /// Writes one HDF5 file under a temporary name; [`H5Writer::commit`] renames it into
 /// place. Dropped without commit, the temporary file is removed.
 pub struct H5Writer {
@@ -115,6 +129,130 @@ impl H5Writer {
             .create(name)
             .map_err(|e| self.err(e))?;
         self.units(&ds, units)
+    }
+
+    /// 1-D float dataset, chunked (64 Ki samples), shuffled and deflated (level 1); with
+    /// `decimals`, first rounded to that many decimal places by HDF5's scale-offset filter
+    /// (D-scale): values read back as float64 by any HDF5 reader (h5py, MATLAB `h5read`),
+    /// within half a unit of the last kept decimal.
+    pub fn vector_compact(
+        &self,
+        path: &str,
+        data: &[f64],
+        units: &str,
+        decimals: Option<u8>,
+    ) -> Result<(), H5Error> {
+        if data.is_empty() {
+            return self.vector(path, data, units);
+        }
+        let (g, name) = Self::split(path);
+        let grp = self.group(g)?;
+        let mut b = grp
+            .new_dataset_builder()
+            .with_data(data)
+            .chunk(data.len().min(1 << 16));
+        if let Some(d) = decimals {
+            b = b.scale_offset(hdf5::filters::ScaleOffset::FloatDScale(d));
+        }
+        let ds = b
+            .shuffle()
+            .deflate(DEFLATE_LEVEL)
+            .create(name)
+            .map_err(|e| self.err(e))?;
+        self.attr_on(&ds, "storage", &match decimals {
+            Some(d) => format!("scale-offset {d} decimals + shuffle + deflate 1"),
+            None => "shuffle + deflate 1 (lossless)".to_string(),
+        })?;
+        self.units(&ds, units)
+    }
+
+    /// 2-D float dataset (rows × samples), compressed as [`H5Writer::vector_compact`].
+    pub fn matrix_compact(
+        &self,
+        path: &str,
+        rows: &[Vec<f64>],
+        n: usize,
+        units: &str,
+        decimals: u8,
+    ) -> Result<(), H5Error> {
+        if rows.is_empty() || n == 0 {
+            return self.matrix(path, rows, n, units);
+        }
+        let (g, name) = Self::split(path);
+        let grp = self.group(g)?;
+        let mut a = Array2::<f64>::zeros((rows.len(), n));
+        for (i, r) in rows.iter().enumerate() {
+            for (j, v) in r.iter().take(n).enumerate() {
+                a[(i, j)] = *v;
+            }
+        }
+        let ds = grp
+            .new_dataset_builder()
+            .with_data(&a)
+            .chunk((1, n.min(1 << 16)))
+            .scale_offset(hdf5::filters::ScaleOffset::FloatDScale(decimals))
+            .shuffle()
+            .deflate(DEFLATE_LEVEL)
+            .create(name)
+            .map_err(|e| self.err(e))?;
+        self.attr_on(
+            &ds,
+            "storage",
+            &format!("scale-offset {decimals} decimals + shuffle + deflate 1"),
+        )?;
+        self.units(&ds, units)
+    }
+
+    /// Make the 1-D dataset `scale` (e.g. `/time_s`) a dimension scale and attach it to
+    /// dimension `dim` of each dataset in `targets`, so netCDF-aware readers (xarray)
+    /// get the axis. Without HDF5's high-level library this writes nothing.
+    pub fn attach_scale(
+        &self,
+        scale: &str,
+        name: &str,
+        targets: &[(&str, u32)],
+    ) -> Result<(), H5Error> {
+        #[cfg(not(no_hdf5_hl))]
+        {
+            let f = self.file()?;
+            let sc = f.dataset(scale).map_err(|e| self.err(e))?;
+            let cname = std::ffi::CString::new(name).map_err(|e| H5Error::Other {
+                file: self.dest.display().to_string(),
+                message: format!("dimension name {name}: {e}"),
+            })?;
+            let fail = |what: &str| H5Error::Other {
+                file: self.dest.display().to_string(),
+                message: format!("cannot {what}"),
+            };
+            // SAFETY: both ids are live datasets of the open file (held by `sc` and `d`
+            // for the duration of the call); calls are serialised with the rest of the
+            // HDF5 library through hdf5-metno's global lock.
+            let rc = hdf5::sync::sync(|| unsafe { ds::H5DSset_scale(sc.id(), cname.as_ptr()) });
+            if rc < 0 {
+                return Err(fail(&format!("make {scale} a dimension scale")));
+            }
+            for (t, dim) in targets {
+                let d = f.dataset(t).map_err(|e| self.err(e))?;
+                let rc = hdf5::sync::sync(|| unsafe { ds::H5DSattach_scale(d.id(), sc.id(), *dim) });
+                if rc < 0 {
+                    return Err(fail(&format!("attach {scale} to {t}")));
+                }
+            }
+        }
+        #[cfg(no_hdf5_hl)]
+        let _ = (scale, name, targets);
+        Ok(())
+    }
+
+    fn attr_on(&self, ds: &hdf5::Dataset, key: &str, value: &str) -> Result<(), H5Error> {
+        let v = VarLenUnicode::from_str(value).map_err(|e| H5Error::Other {
+            file: self.dest.display().to_string(),
+            message: format!("attribute {key}: {e}"),
+        })?;
+        ds.new_attr::<VarLenUnicode>()
+            .create(key)
+            .and_then(|a| a.write_scalar(&v))
+            .map_err(|e| self.err(e))
     }
 
     /// 2-D float dataset (rows × samples) with units; an empty list gives shape (0, n).
@@ -263,6 +401,16 @@ pub fn read_vector(path: &Path, dataset: &str) -> Result<Vec<f64>, H5Error> {
 /// Read a complex vector dataset (h5py compound {r, i}).
 pub fn read_complex(path: &Path, dataset: &str) -> Result<Vec<Complex64>, H5Error> {
     read_dataset(path, dataset)
+}
+
+/// The `status` attribute of a run file (`completed`, `tripped`, `interrupted`), if the
+/// file is an HDF5 file that has one.
+pub fn run_status(path: &Path) -> Option<String> {
+    hdf5::File::open(path)
+        .and_then(|f| f.attr("status"))
+        .and_then(|a| a.read_scalar::<VarLenUnicode>())
+        .ok()
+        .map(|s| s.as_str().to_string())
 }
 
 /// Read a float attribute of a group.

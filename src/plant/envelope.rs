@@ -160,9 +160,9 @@ pub fn envelope_check(
         }
         let pmax = pm + f * s.signum() / (2.0 * area);
         let t = |i: usize| i as f64 / fs;
-        vec![
+        let mut out = vec![
             check("stroke", "m", s * d, p.stroke_m, t(id)),
-            check("velocity", "m/s", s * v, q_max / area, t(iv)),
+            check("velocity (valve)", "m/s", s * v, q_max / area, t(iv)),
             check(
                 "oil flow at load",
                 "fraction of available flow",
@@ -172,7 +172,11 @@ pub fn envelope_check(
             ),
             check("force", "N", f, area * dp, t(if_)),
             check("chamber pressure", "Pa", pmax, p.supply_pressure_pa, t(if_)),
-        ]
+        ];
+        if let Some(rated) = p.rated_velocity_m_per_s {
+            out.insert(2, check("velocity (rated)", "m/s", s * v, rated, t(iv)));
+        }
+        out
     };
     let limits = eval(scale);
     let pass = limits.iter().all(|l| l.pass);
@@ -244,14 +248,43 @@ mod tests {
         assert!(!r2.pass && !r2.limits[0].pass);
     }
 
+    /// Why: the table's rated velocity is a limit of its own: a record within the valve's
+    /// no-load velocity but above the rating fails on "velocity (rated)".
+    #[test]
+    fn rated_velocity_is_checked() {
+        let (p, _) = load_scene("jhu", "bare", &[]).expect("scene");
+        // 2 Hz at 5 cm amplitude: 0.63 m/s, above the 0.51 m/s rating, below the valve's 0.83.
+        let (a, v, d) = sine(2.0, 0.05, 1000.0, 3.0);
+        let r = envelope_check(&p, &a, &v, &d, 1000.0, 1.0);
+        let rated = r
+            .limits
+            .iter()
+            .find(|l| l.name == "velocity (rated)")
+            .expect("rated limit");
+        assert!(!rated.pass && (rated.limit - 0.51).abs() < 1e-12, "{rated:?}");
+        let valve = r
+            .limits
+            .iter()
+            .find(|l| l.name == "velocity (valve)")
+            .expect("valve limit");
+        assert!(valve.pass, "{valve:?}");
+    }
+
     /// The 3-story specimen at resonance adds base shear: the force demand exceeds m_t·a.
     #[test]
     fn specimen_base_shear_raises_the_force_demand() {
         let (bare, _) = load_scene("jhu", "bare", &[]).expect("scene");
         let (s3, _) = load_scene("jhu", "3story", &[]).expect("scene");
         let (a, v, d) = sine(3.0, 0.005, 1000.0, 20.0);
-        let fb = envelope_check(&bare, &a, &v, &d, 1000.0, 1.0).limits[3].needed;
-        let f3 = envelope_check(&s3, &a, &v, &d, 1000.0, 1.0).limits[3].needed;
+        let force = |r: EnvelopeReport| {
+            r.limits
+                .iter()
+                .find(|l| l.name == "force")
+                .map(|l| l.needed)
+                .expect("force limit")
+        };
+        let fb = force(envelope_check(&bare, &a, &v, &d, 1000.0, 1.0));
+        let f3 = force(envelope_check(&s3, &a, &v, &d, 1000.0, 1.0));
         assert!(f3 > 3.0 * fb, "bare {fb} N, 3story {f3} N");
     }
 }

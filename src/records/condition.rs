@@ -100,17 +100,66 @@ fn rational(x: f64, qmax: u64) -> (u64, u64) {
     (h1, k1.max(1))
 }
 
+/// Longest conditioned reference (window + padding), s: 20 minutes at the control rate
+/// (≈ 5 M ticks at 4096 Hz, ≈ 1 GB of run data with a 3-story specimen).
+pub const MAX_REFERENCE_S: f64 = 1200.0;
+/// Range of the high-pass corner, Hz (0 disables it): below 0.01 Hz its 4/f_c tails
+/// would ask for hours of padding; above 20 Hz it removes the earthquake itself.
+pub const HIGHPASS_RANGE_HZ: (f64, f64) = (0.01, 20.0);
+
+impl ConditionParams {
+    /// Check every parameter's range before anything is allocated; the message names the
+    /// option, its value and the limit.
+    pub fn validate(&self) -> Result<(), String> {
+        let (lo, hi) = HIGHPASS_RANGE_HZ;
+        if !(self.highpass_hz == 0.0
+            || (self.highpass_hz.is_finite() && self.highpass_hz >= lo && self.highpass_hz <= hi))
+        {
+            return Err(format!(
+                "--highpass-hz {}: must be 0 (off) or from {lo} to {hi} Hz",
+                self.highpass_hz
+            ));
+        }
+        if !(self.scale.is_finite() && self.scale > 0.0 && self.scale <= 1e3) {
+            return Err(format!(
+                "--scale {}: must be a finite number > 0 and ≤ 1000",
+                self.scale
+            ));
+        }
+        if !(self.pad_s.is_finite() && (0.0..=600.0).contains(&self.pad_s)) {
+            return Err(format!("--pad {} s: must be from 0 to 600 s", self.pad_s));
+        }
+        if !(self.start_s.is_finite() && self.start_s >= 0.0) {
+            return Err(format!("--start {} s: must be ≥ 0 s", self.start_s));
+        }
+        if let Some(d) = self.duration_s
+            && !(d.is_finite() && d > 0.0 && d <= MAX_REFERENCE_S)
+        {
+            return Err(format!(
+                "--duration {d} s: must be > 0 and ≤ {MAX_REFERENCE_S} s"
+            ));
+        }
+        if !(self.taper_s.is_finite() && self.taper_s >= 0.0 && self.taper_s <= 60.0) {
+            return Err(format!("taper {} s: must be from 0 to 60 s", self.taper_s));
+        }
+        if let Some(lp) = self.lowpass_hz
+            && !(lp.is_finite() && lp > 0.0)
+        {
+            return Err(format!("low-pass {lp} Hz: must be a finite number > 0"));
+        }
+        Ok(())
+    }
+}
+
 /// Condition `rec` into a reference sampled at `fs_out` Hz.
 pub fn condition(rec: &Record, fs_out: f64, p: &ConditionParams) -> Result<Reference, RecordError> {
     let err = |m: String| RecordError::Conditioning {
         file: rec.source.clone(),
         message: m,
     };
-    if !(p.scale.is_finite() && p.scale > 0.0) {
-        return Err(err(format!(
-            "scale {} must be a finite number > 0",
-            p.scale
-        )));
+    p.validate().map_err(err)?;
+    if !(fs_out.is_finite() && fs_out > 0.0) {
+        return Err(err(format!("control rate {fs_out} Hz must be > 0")));
     }
     let fs_in = 1.0 / rec.dt_s;
     let ratio = fs_out / fs_in;
@@ -134,6 +183,14 @@ pub fn condition(rec: &Record, fs_out: f64, p: &ConditionParams) -> Result<Refer
         Some(d) => return Err(err(format!("duration {d} s must be > 0"))),
         None => n_all,
     };
+    let window_s = (i1 - i0) as f64 / fs_in;
+    if window_s + 2.0 * p.pad_s > MAX_REFERENCE_S {
+        return Err(err(format!(
+            "the window ({window_s:.1} s) plus 2 × --pad {} s is {:.1} s, above the {MAX_REFERENCE_S} s a run may last (use --duration)",
+            p.pad_s,
+            window_s + 2.0 * p.pad_s
+        )));
+    }
     let mut x: Vec<f64> = rec.acceleration_m_per_s2[i0..i1].to_vec();
     if x.len() < 4 {
         return Err(err("window holds fewer than 4 samples".into()));
@@ -193,6 +250,17 @@ pub fn condition(rec: &Record, fs_out: f64, p: &ConditionParams) -> Result<Refer
     let mut vel = crop(&v);
     let mut dis = crop(&d);
     baseline_correct(&mut acc, &mut vel, &mut dis, 1.0 / fs_out);
+    if let Some(i) = acc
+        .iter()
+        .chain(&vel)
+        .chain(&dis)
+        .position(|v| !v.is_finite())
+    {
+        return Err(err(format!(
+            "the conditioned reference is not finite (sample {i}): the record × --scale {} overflows",
+            p.scale
+        )));
+    }
     Ok(Reference {
         name: rec.name.clone(),
         source: rec.source.clone(),

@@ -74,6 +74,22 @@ pub fn parse_two_column(text: &str, file: &str, name: &str) -> Result<Record, Re
             message: "time must increase".into(),
         });
     }
+    if !(1e-5..=1.0).contains(&dt) {
+        return Err(RecordError::Format {
+            file: file.into(),
+            line: t[1].1,
+            message: format!(
+                "time step {dt} s is outside 1e-5 … 1 s (a ground-motion record is sampled at 1 Hz to 100 kHz)"
+            ),
+        });
+    }
+    if let Some((i, v)) = a.iter().enumerate().find(|(_, v)| v.abs() > 20.0 * crate::records::G) {
+        return Err(RecordError::BadValue {
+            file: file.into(),
+            line: t[i].1,
+            value: format!("{v} m/s² (beyond ±20 g)"),
+        });
+    }
     for w in t.windows(2) {
         if ((w[1].0 - w[0].0) - dt).abs() > 1e-6 * dt.max(1e-3) + 1e-9 {
             return Err(RecordError::Format {

@@ -67,6 +67,8 @@ struct TableSection {
     table_mass_kg: f64,
     table_size_m: f64,
     stroke_m: f64,
+    #[serde(default)]
+    rated_velocity_m_per_s: Option<f64>,
     guide_friction_coefficient: f64,
     guide_viscous_ns_per_m: f64,
     guide_friction_transition_m_per_s: f64,
@@ -262,6 +264,7 @@ pub fn load_scene_text(
         table_mass_kg: sf.table.table_mass_kg,
         table_size_m: sf.table.table_size_m,
         stroke_m: sf.table.stroke_m,
+        rated_velocity_m_per_s: sf.table.rated_velocity_m_per_s,
         guide_friction_coefficient: sf.table.guide_friction_coefficient,
         guide_viscous_ns_per_m: sf.table.guide_viscous_ns_per_m,
         guide_friction_transition_m_per_s: sf.table.guide_friction_transition_m_per_s,

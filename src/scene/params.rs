@@ -61,6 +61,10 @@ pub struct SceneParams {
     pub table_mass_kg: f64,
     pub table_size_m: f64,
     pub stroke_m: f64,
+    /// Rated table velocity ±, m/s, from the table's data sheet (`None`: only the valve's
+    /// no-load velocity limits it). The pre-test check refuses a record above it.
+    #[serde(default)]
+    pub rated_velocity_m_per_s: Option<f64>,
     pub guide_friction_coefficient: f64,
     pub guide_viscous_ns_per_m: f64,
     pub guide_friction_transition_m_per_s: f64,
@@ -141,6 +145,7 @@ impl SceneParams {
             "table_mass_kg",
             "table_size_m",
             "stroke_m",
+            "rated_velocity_m_per_s",
             "guide_friction_coefficient",
             "guide_viscous_ns_per_m",
             "guide_friction_transition_m_per_s",

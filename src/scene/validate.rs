@@ -46,6 +46,15 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
             return fail(k, format!("{v}"), "must be a finite number > 0");
         }
     }
+    if let Some(v) = p.rated_velocity_m_per_s
+        && !(v.is_finite() && v > 0.0)
+    {
+        return fail(
+            "rated_velocity_m_per_s",
+            format!("{v}"),
+            "must be a finite number > 0",
+        );
+    }
     let non_negative: [(&str, f64); 13] = [
         ("guide_friction_coefficient", p.guide_friction_coefficient),
         ("guide_viscous_ns_per_m", p.guide_viscous_ns_per_m),
@@ -67,6 +76,75 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
     for (k, v) in non_negative {
         if !(v.is_finite() && v >= 0.0) {
             return fail(k, format!("{v}"), "must be a finite number ≥ 0");
+        }
+    }
+    // Physical ranges: far beyond any real table, but finite, so nothing downstream
+    // (delay buffers, stiffness, allocation) is asked for the absurd.
+    let ranges: [(&str, f64, f64, f64); 33] = [
+        ("table_mass_kg", p.table_mass_kg, 0.0, 2e6),
+        ("table_size_m", p.table_size_m, 0.0, 100.0),
+        ("stroke_m", p.stroke_m, 0.0, 5.0),
+        ("guide_friction_coefficient", p.guide_friction_coefficient, 0.0, 1.0),
+        ("guide_viscous_ns_per_m", p.guide_viscous_ns_per_m, 0.0, 1e8),
+        ("guide_friction_transition_m_per_s", p.guide_friction_transition_m_per_s, 0.0, 10.0),
+        ("base_mass_kg", p.base_mass_kg, 0.0, 1e9),
+        ("base_stiffness_n_per_m", p.base_stiffness_n_per_m, 0.0, 1e13),
+        ("base_damping_ns_per_m", p.base_damping_ns_per_m, 0.0, 1e12),
+        ("piston_area_m2", p.piston_area_m2, 0.0, 10.0),
+        ("chamber_volume_m3", p.chamber_volume_m3, 0.0, 100.0),
+        ("bulk_modulus_pa", p.bulk_modulus_pa, 0.0, 1e11),
+        ("leakage_m3_per_s_per_n", p.leakage_m3_per_s_per_n, 0.0, 1e-3),
+        ("supply_pressure_pa", p.supply_pressure_pa, 0.0, 1e9),
+        ("return_pressure_pa", p.return_pressure_pa, 0.0, 1e9),
+        ("valve_gain_m3_per_s_per_v", p.valve_gain_m3_per_s_per_v, 0.0, 10.0),
+        ("valve_time_constant_s", p.valve_time_constant_s, 0.0, 1.0),
+        ("valve_dead_time_s", p.valve_dead_time_s, 0.0, 1.0),
+        ("valve_natural_frequency_hz", p.valve_natural_frequency_hz, 0.0, 1e4),
+        ("valve_damping_ratio", p.valve_damping_ratio, 0.0, 10.0),
+        ("command_limit_v", p.command_limit_v, 0.0, 100.0),
+        ("dac_bits", p.dac_bits, 0.0, 32.0),
+        ("adc_bits", p.adc_bits, 0.0, 32.0),
+        ("lvdt_noise_m", p.lvdt_noise_m, 0.0, 1.0),
+        ("lvdt_range_m", p.lvdt_range_m, 0.0, 10.0),
+        ("accelerometer_noise_m_per_s2", p.accelerometer_noise_m_per_s2, 0.0, 1e3),
+        ("accelerometer_range_m_per_s2", p.accelerometer_range_m_per_s2, 0.0, 1e5),
+        ("force_noise_n", p.force_noise_n, 0.0, 1e9),
+        ("force_range_n", p.force_range_n, f64::MIN_POSITIVE, 1e10),
+        ("story_height_m", p.story_height_m, 0.0, 100.0),
+        (
+            "rated_velocity_m_per_s",
+            p.rated_velocity_m_per_s.unwrap_or(1.0),
+            f64::MIN_POSITIVE,
+            10.0,
+        ),
+        ("control_rate_hz", p.control_rate_hz, 100.0, 100_000.0),
+        ("physics_substeps", p.physics_substeps, 1.0, 64.0),
+    ];
+    for (k, v, lo, hi) in ranges {
+        if !(v.is_finite() && v >= lo && v <= hi) {
+            return fail(
+                k,
+                format!("{v}"),
+                &format!("must be a finite number from {lo} to {hi:e} (SI units)"),
+            );
+        }
+    }
+    if p.story_mass_kg.len() > MAX_STORIES {
+        return fail(
+            "story_mass_kg",
+            format!("{} stories", p.story_mass_kg.len()),
+            &format!("at most {MAX_STORIES} stories"),
+        );
+    }
+    for (k, list, hi) in [
+        ("story_mass_kg", &p.story_mass_kg, 1e7),
+        ("story_stiffness_n_per_m", &p.story_stiffness_n_per_m, 1e13),
+        ("story_damping_ns_per_m", &p.story_damping_ns_per_m, 1e12),
+    ] {
+        for (i, &v) in list.iter().enumerate() {
+            if v > hi {
+                return fail(k, format!("{v} (story {})", i + 1), &format!("must be ≤ {hi:e}"));
+            }
         }
     }
     if p.control_rate_hz < 100.0 || p.control_rate_hz > 100_000.0 {
@@ -147,6 +225,46 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
             }
         }
     }
+    stiffness_within_step(p, &fail)?;
+    Ok(())
+}
+
+/// Most stories a specimen may have (as `shear-N`).
+pub const MAX_STORIES: usize = 100;
+
+/// The stiffest element must be resolved by the physics substep: ω·h ≤ 1 for the oil
+/// column, the base support and each story (the leapfrog/RK4 coupling is stable to ω·h = 2).
+fn stiffness_within_step(
+    p: &SceneParams,
+    fail: &dyn Fn(&str, String, &str) -> Result<(), SceneError>,
+) -> Result<(), SceneError> {
+    let h = 1.0 / (p.control_rate_hz * p.physics_substeps);
+    let oil = (p.oil_stiffness_n_per_m() / p.table_mass_kg).sqrt();
+    let base = (p.base_stiffness_n_per_m / p.base_mass_kg).sqrt();
+    let mut worst = ("bulk_modulus_pa", oil, p.bulk_modulus_pa);
+    if base > worst.1 {
+        worst = ("base_stiffness_n_per_m", base, p.base_stiffness_n_per_m);
+    }
+    for (&k, &m) in p.story_stiffness_n_per_m.iter().zip(&p.story_mass_kg) {
+        // A story between two floors: its spring acts on both, ω ≤ 2·sqrt(k/m).
+        let w = 2.0 * (k / m).sqrt();
+        if w > worst.1 {
+            worst = ("story_stiffness_n_per_m", w, k);
+        }
+    }
+    if worst.1 * h > 1.0 {
+        return fail(
+            worst.0,
+            format!("{}", worst.2),
+            &format!(
+                "gives a {:.0} Hz mode, too stiff for the physics step ({:.0} Hz × {} substeps): ω·h = {:.2} > 1; raise physics_substeps or control_rate_hz",
+                worst.1 / std::f64::consts::TAU,
+                p.control_rate_hz,
+                p.physics_substeps,
+                worst.1 * h
+            ),
+        );
+    }
     Ok(())
 }
 
@@ -163,6 +281,35 @@ mod tests {
             SceneError::Invalid { key, .. } => assert_eq!(key, "table_mass_kg"),
             other => panic!("unexpected {other}"),
         }
+    }
+
+    /// Why: absurd but finite values (1e308 kg, 1e9 s of dead time, a negative load-cell
+    /// range) must be bad input naming the key, never a panic or an abort later.
+    #[test]
+    fn absurd_values_are_rejected_with_their_key() {
+        for (k, v) in [
+            ("table_mass_kg", "1e308"),
+            ("bulk_modulus_pa", "1e308"),
+            ("valve_dead_time_s", "1e9"),
+            ("force_range_n", "-5"),
+            ("adc_bits", "60"),
+        ] {
+            let sets = vec![(k.to_string(), v.to_string())];
+            match load_scene("jhu", "bare", &sets) {
+                Err(SceneError::Invalid { key, .. }) => assert_eq!(key, k),
+                other => panic!("{k}={v}: {other:?}"),
+            }
+        }
+        let many = vec!["100"; 101].join(",");
+        let sets: Vec<(String, String)> = [
+            "story_mass_kg",
+            "story_stiffness_n_per_m",
+            "story_damping_ns_per_m",
+        ]
+        .iter()
+        .map(|k| (k.to_string(), many.clone()))
+        .collect();
+        assert!(load_scene("jhu", "bare", &sets).is_err());
     }
 
     /// A zero control rate is an error, not a division by zero later.

@@ -25,17 +25,36 @@ pub fn check_reference(p: &SceneParams, r: &Reference) -> EnvelopeReport {
     rep
 }
 
-/// Human-readable report.
+/// A value in the unit an engineer reads (mm, mm/s, kN, MPa, %) from its SI `units`.
+pub fn engineering(value: f64, units: &str) -> (f64, &'static str) {
+    match units {
+        "m" => (1e3 * value, "mm"),
+        "m/s" => (1e3 * value, "mm/s"),
+        "N" => (1e-3 * value, "kN"),
+        "Pa" => (1e-6 * value, "MPa"),
+        "m/s^2" | "m/s²" => (value / crate::records::G, "g"),
+        u if u.starts_with("fraction") => (100.0 * value, "%"),
+        _ => (value, ""),
+    }
+}
+
+/// Human-readable report, in engineering units.
 pub fn format_report(name: &str, rep: &EnvelopeReport) -> String {
     let mut s = format!("pre-test check of {name} × {:.3}:\n", rep.scale);
     for l in &rep.limits {
+        let (n, u) = engineering(l.needed, &l.units);
+        let (lim, _) = engineering(l.limit, &l.units);
+        let what = if l.units.starts_with("fraction") {
+            " of the flow available at load"
+        } else {
+            ""
+        };
         s.push_str(&format!(
-            "  {:<18} {:>5}  needs {:>11.4e} of {:>11.4e} {:<28} margin {:>+8.1} %  (worst at t = {:.2} s)\n",
+            "  {:<18} {:>4}  needs {:>8.1} {u} of {:.1} {u}{what}, margin {:+.1} % (worst at t = {:.2} s)\n",
             l.name,
             if l.pass { "PASS" } else { "FAIL" },
-            l.needed,
-            l.limit,
-            l.units,
+            n,
+            lim,
             l.margin_pct,
             l.at_s
         ));
@@ -46,6 +65,14 @@ pub fn format_report(name: &str, rep: &EnvelopeReport) -> String {
         FIT_SAFETY_FACTOR * rep.max_scale
     ));
     s
+}
+
+/// The limit that binds first as the scale grows (smallest margin).
+pub fn binding_limit(rep: &EnvelopeReport) -> Option<&str> {
+    rep.limits
+        .iter()
+        .min_by(|a, b| a.margin_pct.total_cmp(&b.margin_pct))
+        .map(|l| l.name.as_str())
 }
 
 /// Parse `--scale`: a number > 0 or `fit`.

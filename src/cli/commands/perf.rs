@@ -77,6 +77,7 @@ pub fn command(a: PerfArgs) -> anyhow::Result<()> {
             force: false,
             interrupt: None,
             show_progress: false,
+        store: Default::default(),
         };
         // The stage breakdown from one profiled run (timers cost ≈ 0.1 µs per tick) …
         let o = execute_with(&cfg, design.clone())?;

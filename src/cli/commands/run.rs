@@ -83,6 +83,37 @@ pub struct RunConfig {
     pub interrupt: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
     /// Draw progress on stderr (off with `--json` or when stderr is not a terminal).
     pub show_progress: bool,
+    /// How the run file stores its series.
+    pub store: StorePolicy,
+}
+
+/// How a run file stores its series.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum StorePolicy {
+    /// Chunked, shuffled, deflated; transducer channels rounded to a decimal place below
+    /// their 16-bit ADC's step, model channels far below anything measurable (see
+    /// [`compact_decimals`]). Read back as float64 by any HDF5 reader.
+    #[default]
+    Compact,
+    /// Every series as plain float64, as computed.
+    Full,
+}
+
+/// Decimal places kept in a compact run file, by dataset: the transducers (16-bit ADCs:
+/// accelerometer step 3.0e-3 m/s², LVDT 3.1e-6 m, load cell 0.92 N) keep one decimal
+/// more than their step's; references, true states and estimates keep 1e-6 m/s², 1 nm,
+/// 1e-3 N, 1 Pa and 1 µV.
+pub fn compact_decimals(path: &str, units: &str) -> u8 {
+    match (path, units) {
+        ("/table/acceleration", _) => 4,
+        ("/actuator/displacement", _) => 7,
+        ("/actuator/force", _) => 2,
+        (_, "m/s^2") => 6,
+        (_, "m") => 9,
+        (_, "N") => 3,
+        (_, "Pa") => 0,
+        _ => 6,
+    }
 }
 
 impl RunConfig {
@@ -142,17 +173,20 @@ impl RunConfig {
                 scene.specimen
             ))
         });
+        check_out(a.out.as_deref(), &record, a.overwrite)?;
+        let condition = ConditionParams {
+            highpass_hz: a.highpass_hz,
+            pad_s: a.pad,
+            scale: scale_arg.unwrap_or(1.0),
+            start_s: a.start,
+            duration_s: a.duration,
+            ..Default::default()
+        };
+        condition.validate().map_err(BadInput)?;
         Ok(Self {
             record,
             record_name,
-            condition: ConditionParams {
-                highpass_hz: a.highpass_hz,
-                pad_s: a.pad,
-                scale: scale_arg.unwrap_or(1.0),
-                start_s: a.start,
-                duration_s: a.duration,
-                ..Default::default()
-            },
+            condition,
             scene,
             source,
             fidelity,
@@ -165,8 +199,57 @@ impl RunConfig {
             force: a.force,
             interrupt: None,
             show_progress: crate::cli::progress::visible(a.json),
+            store: match a.store {
+                crate::cli::args::StoreArg::Compact => StorePolicy::Compact,
+                crate::cli::args::StoreArg::Full => StorePolicy::Full,
+            },
         })
     }
+}
+
+/// Refuse an `--out` that is a directory, that is the input record, or (unless
+/// `overwrite`) that exists already; checked before anything runs.
+fn check_out(out: Option<&Path>, record: &RecordSpec, overwrite: bool) -> Result<(), BadInput> {
+    let Some(out) = out else { return Ok(()) };
+    if out.is_dir() {
+        return Err(BadInput(format!(
+            "--out {}: is a directory; name the run file (e.g. {}/run.h5)",
+            out.display(),
+            out.display()
+        )));
+    }
+    if let RecordSpec::File { path, .. } = record
+        && let (Ok(a), Ok(b)) = (std::fs::canonicalize(path), std::fs::canonicalize(out))
+        && a == b
+    {
+        return Err(BadInput(format!(
+            "--out {}: is the input record; name another file",
+            out.display()
+        )));
+    }
+    if out.exists() && !overwrite {
+        return Err(BadInput(format!(
+            "--out {}: exists already; pass --overwrite to replace it",
+            out.display()
+        )));
+    }
+    Ok(())
+}
+
+/// Where a finished run is written: `out`, unless the run did not complete and `out`
+/// holds a completed run — then beside it, `NAME.STATUS.h5`, so nothing completed is lost.
+fn partial_out(out: &Path, status: &crate::sim::RunStatus) -> PathBuf {
+    if matches!(status, crate::sim::RunStatus::Completed) || !out.exists() {
+        return out.to_path_buf();
+    }
+    let completed = crate::io::run_status(out).as_deref() == Some("completed");
+    if !completed {
+        return out.to_path_buf();
+    }
+    let stem = out
+        .file_stem()
+        .map_or("run".to_string(), |s| s.to_string_lossy().into_owned());
+    out.with_file_name(format!("{stem}.{}.h5", status.name()))
 }
 
 /// Peaks of a run, as a table engineer checks them.
@@ -195,6 +278,8 @@ pub struct RunMetrics {
 /// A finished run.
 pub struct RunOutcome {
     pub reference: Reference,
+    /// How the scale was chosen (`--scale fit` and the binding limit, or as given).
+    pub scale_reason: String,
     pub data: RunData,
     pub metrics: RunMetrics,
     pub peaks: RunPeaks,
@@ -267,9 +352,16 @@ pub fn execute_observed(
 ) -> anyhow::Result<RunOutcome> {
     let rec = load_record(&cfg.record)?;
     let mut reference = condition(&rec, cfg.scene.control_rate_hz, &cfg.condition)?;
+    let mut scale_reason = format!("--scale {} as given", cfg.condition.scale);
     if cfg.fit_scale {
-        let s = super::check::FIT_SAFETY_FACTOR
-            * super::check::check_reference(&cfg.scene, &reference).max_scale;
+        let first = super::check::check_reference(&cfg.scene, &reference);
+        let s = super::check::FIT_SAFETY_FACTOR * first.max_scale;
+        scale_reason = format!(
+            "--scale fit: {} × the largest scale that passes the pre-test check ({:.3}, bound by {})",
+            super::check::FIT_SAFETY_FACTOR,
+            first.max_scale,
+            super::check::binding_limit(&first).unwrap_or("no limit")
+        );
         let cond = ConditionParams {
             scale: s * cfg.condition.scale,
             ..cfg.condition.clone()
@@ -384,6 +476,7 @@ pub fn execute_observed(
     };
     Ok(RunOutcome {
         reference,
+        scale_reason,
         metrics: RunMetrics {
             tracking,
             j2_nrmse_true_pct: truth.j2_nrmse_pct,
@@ -412,6 +505,7 @@ pub fn write_run(path: &Path, cfg: &RunConfig, o: &RunOutcome) -> anyhow::Result
     w.attr_str("/", "scene", &p.scene)?;
     w.attr_str("/", "plant", cfg.fidelity.name())?;
     w.attr_f64("/", "scale", o.reference.scale)?;
+    w.attr_str("/", "scale_reason", &o.scale_reason)?;
     w.attr_u64("/", "seed", cfg.seed)?;
     w.attr_f64("/", "control_rate_hz", p.control_rate_hz)?;
     w.attr_str("/", "shakebench_version", crate::VERSION)?;
@@ -432,12 +526,40 @@ pub fn write_run(path: &Path, cfg: &RunConfig, o: &RunOutcome) -> anyhow::Result
     w.attr_f64("/", "highpass_hz", cfg.condition.highpass_hz)?;
     w.attr_f64("/", "pre_pad_s", o.reference.pre_pad_s)?;
     w.vector("/time_s", &d.time_s(), "s")?;
+    w.attr_str(
+        "/",
+        "store",
+        match cfg.store {
+            StorePolicy::Compact => "compact",
+            StorePolicy::Full => "full",
+        },
+    )?;
     for (path, units, col) in d.columns() {
-        w.vector(path, col, units)?;
+        match cfg.store {
+            StorePolicy::Full => w.vector(path, col, units)?,
+            StorePolicy::Compact => {
+                w.vector_compact(path, col, units, Some(compact_decimals(path, units)))?
+            }
+        }
     }
     for (path, units, rows) in d.matrices() {
-        w.matrix(path, rows, d.len(), units)?;
+        match cfg.store {
+            StorePolicy::Full => w.matrix(path, rows, d.len(), units)?,
+            StorePolicy::Compact => w.matrix_compact(
+                path,
+                rows,
+                d.len(),
+                units,
+                compact_decimals(path, units),
+            )?,
+        }
     }
+    // /time_s is the time axis of every series (dimension 1 of the floors × samples ones).
+    let mut axes: Vec<(&str, u32)> = d.columns().iter().map(|(p, _, _)| (*p, 0)).collect();
+    if d.len() > 0 {
+        axes.extend(d.matrices().iter().map(|(p, _, _)| (*p, 1)));
+    }
+    w.attach_scale("/time_s", "time", &axes)?;
     w.attrs_json("/metrics", &serde_json::to_value(&o.metrics)?)?;
     w.attr_f64("/metrics", "analysis_lowpass_hz", ANALYSIS_LOWPASS_HZ)?;
     w.attrs_json("/peaks", &serde_json::to_value(&o.peaks)?)?;
@@ -569,6 +691,7 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
             l.push(0, d, done == total);
         }
     })?;
+    cfg.out = partial_out(&cfg.out, &o.data.status);
     write_run(&cfg.out, &cfg, &o)?;
     if let Some(l) = live
         && let Some(rrd) = l.finish()?
@@ -585,6 +708,7 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
             "scene": cfg.scene.scene,
             "plant": cfg.fidelity.name(),
             "scale": o.reference.scale,
+            "scale_reason": o.scale_reason,
             "seed": cfg.seed,
             "out": cfg.out.display().to_string(),
             "duration_s": sim_s,
@@ -610,6 +734,7 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
         cfg.controller.name(),
         cfg.seed
     );
+    println!("  scale {:.3}: {}", o.reference.scale, o.scale_reason);
     println!(
         "  {:.1} s simulated in {:.2} s ({:.1}× real time)",
         sim_s,
@@ -638,6 +763,12 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
         m.out_of_band_pct
     );
     println!("  wrote {}", cfg.out.display());
+    println!(
+        "  look at it: bench view {} (Rerun viewer), or add --rerun to stream live; bench report {} --specimen {} for the paper's figures",
+        cfg.out.display(),
+        cfg.record_name,
+        cfg.scene.specimen
+    );
     tripped(&o, &cfg)
 }
 

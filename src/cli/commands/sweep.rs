@@ -71,8 +71,34 @@ pub fn run_args(
         kd: None,
         ident: None,
         out: Some(out),
+        store: r.store,
+        overwrite: true,
         json: true,
         rerun: Default::default(),
+    }
+}
+
+/// A record or specimen name (or path) as a safe file-name stem: the path's file stem,
+/// with anything but letters, digits, `-`, `_` and `.` replaced by `_`.
+pub fn file_label(name: &str) -> String {
+    let stem = std::path::Path::new(name)
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| name.to_string());
+    let clean: String = stem
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    if clean.is_empty() || clean.starts_with('.') {
+        format!("r{clean}")
+    } else {
+        clean
     }
 }
 
@@ -203,8 +229,35 @@ pub fn command(a: SweepArgs) -> anyhow::Result<()> {
         )
         .into());
     }
-    if a.threads == Some(0) {
-        return Err(BadInput("--threads 0: need at least one".into()).into());
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let max_threads = (4 * cores).max(4);
+    if let Some(t) = a.threads
+        && !(1..=max_threads).contains(&t)
+    {
+        return Err(BadInput(format!(
+            "--threads {t}: must be from 1 to {max_threads} (4 × the {cores} cores here)"
+        ))
+        .into());
+    }
+    for (what, list) in [
+        ("--records", &records),
+        ("--controllers", &controllers),
+        ("--specimens", &specimens),
+    ] {
+        let mut seen = std::collections::BTreeSet::new();
+        if let Some(d) = list.iter().find(|x| !seen.insert(x.as_str())) {
+            return Err(BadInput(format!("{what}: {d} is listed twice")).into());
+        }
+    }
+    let mut names = std::collections::BTreeSet::new();
+    for r in &records {
+        if !names.insert(file_label(r)) {
+            return Err(BadInput(format!(
+                "--records: two records give the run-file name {}",
+                file_label(r)
+            ))
+            .into());
+        }
     }
     let run = a.run.clone();
     // Resolve every job up front: a typo fails before any work is done.
@@ -218,7 +271,13 @@ pub fn command(a: SweepArgs) -> anyhow::Result<()> {
             for ctrl in &controllers {
                 let c = controller_arg(ctrl)?;
                 for seed in 1..=a.seeds {
-                    let file = a.out.join(format!("{rec}_{ctrl}_{spec}_s{seed}.h5"));
+                    // Names from paths are reduced to a safe file stem: every run file
+                    // stays under --out.
+                    let file = a.out.join(format!(
+                        "{}_{ctrl}_{}_s{seed}.h5",
+                        file_label(rec),
+                        file_label(spec)
+                    ));
                     let ra = run_args(rec, c, &a.scene, spec, &a.sets, &run, seed, file);
                     let mut cfg = RunConfig::from_args(&ra)?;
                     cfg.show_progress = false;
