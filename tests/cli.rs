@@ -482,6 +482,28 @@ fn signal(child: &std::process::Child, sig: &str) {
     assert!(ok.success());
 }
 
+/// Why: every long command stops on SIGINT, not only `run`: an identification stopped
+/// mid-way exits 130 and writes nothing under the requested name.
+#[test]
+fn interrupted_identification_exits_130_and_writes_nothing() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("id.h5");
+    let mut c = bench()
+        .args(["identify", "--out"])
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn");
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    signal(&c, "-INT");
+    let st = c.wait().expect("wait");
+    assert_eq!(st.code(), Some(130));
+    assert!(!out.exists());
+    let left: Vec<_> = std::fs::read_dir(dir.path()).expect("dir").collect();
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
+
 /// Killing runs at different moments never leaves a partial file under the requested
 /// name: SIGINT stops like a trip (status "interrupted", exit 130, complete file); SIGKILL
 /// leaves either no file or a complete, readable one.

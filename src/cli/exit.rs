@@ -42,6 +42,10 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
             || cause.is::<SceneError>()
             || cause.is::<RecordError>()
             || cause.is::<LabError>()
+            || matches!(
+                cause.downcast_ref::<crate::io::H5Error>(),
+                Some(crate::io::H5Error::Read { .. })
+            )
         {
             return 2;
         }

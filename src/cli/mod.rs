@@ -6,6 +6,7 @@ mod args;
 pub mod commands;
 mod exit;
 pub mod progress;
+pub mod signals;
 
 pub use args::{Cli, Command};
 pub use exit::{BadInput, EnvelopeExceeded, exit_code};

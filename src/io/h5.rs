@@ -24,6 +24,13 @@ pub enum H5Error {
     },
     #[error("{file}: {message}")]
     Other { file: String, message: String },
+    /// An input file that is not HDF5, or lacks what is asked of it (bad input).
+    #[error("cannot read {file} (not an HDF5 file written by bench, or it lacks this item)")]
+    Read {
+        file: String,
+        #[source]
+        source: hdf5::Error,
+    },
 }
 
 /// zlib level of compact datasets: 1 writes a whole Kobe 3story run (160 s, 42 MB) about
@@ -381,13 +388,13 @@ impl Drop for H5Writer {
 /// Read a 1-D dataset of any HDF5 element type.
 fn read_dataset<T: hdf5::H5Type>(path: &Path, dataset: &str) -> Result<Vec<T>, H5Error> {
     let name = path.display().to_string();
-    let f = hdf5::File::open(path).map_err(|source| H5Error::Hdf5 {
+    let f = hdf5::File::open(path).map_err(|source| H5Error::Read {
         file: name.clone(),
         source,
     })?;
     f.dataset(dataset)
         .and_then(|d| d.read_raw())
-        .map_err(|source| H5Error::Hdf5 {
+        .map_err(|source| H5Error::Read {
             file: format!("{name}:{dataset}"),
             source,
         })
@@ -416,14 +423,14 @@ pub fn run_status(path: &Path) -> Option<String> {
 /// Read a float attribute of a group.
 pub fn read_attr_f64(path: &Path, group: &str, key: &str) -> Result<f64, H5Error> {
     let name = path.display().to_string();
-    let f = hdf5::File::open(path).map_err(|source| H5Error::Hdf5 {
+    let f = hdf5::File::open(path).map_err(|source| H5Error::Read {
         file: name.clone(),
         source,
     })?;
     f.group(group)
         .and_then(|g| g.attr(key))
         .and_then(|a| a.read_scalar())
-        .map_err(|source| H5Error::Hdf5 {
+        .map_err(|source| H5Error::Read {
             file: format!("{name}:{group}@{key}"),
             source,
         })

@@ -21,7 +21,7 @@ pub struct RunFileInfo {
 }
 
 fn hdf(file: &str, source: hdf5::Error) -> H5Error {
-    H5Error::Hdf5 {
+    H5Error::Read {
         file: file.to_string(),
         source,
     }

@@ -157,11 +157,9 @@ fn read_named(
     name: &str,
     embedded: &[(&str, &str, &'static str)],
 ) -> Result<(String, String), SceneError> {
+    // A name is always the embedded scene or specimen, wherever `bench` runs: results
+    // never depend on the working directory. To use an edited copy, pass its path.
     if let Some((_, file, text)) = embedded.iter().find(|(n, _, _)| *n == name) {
-        // Prefer the file in the working tree when it exists (so edits take effect).
-        if let Ok(t) = std::fs::read_to_string(file) {
-            return Ok((file.to_string(), t));
-        }
         return Ok((format!("{file} (embedded)"), text.to_string()));
     }
     let p = Path::new(name);

@@ -184,7 +184,10 @@ pub fn command(a: CompareArgs) -> anyhow::Result<()> {
     let mut cols = Vec::new();
     // Identify each specimen once; controllers on it share the design.
     let mut designs: Vec<(String, crate::lab::DesignInputs)> = Vec::new();
-    for (i, (lane, cfg)) in cfgs.iter().enumerate() {
+    let sig = crate::cli::signals::install();
+    for (i, (lane, cfg)) in cfgs.iter_mut().enumerate() {
+        cfg.interrupt = sig.clone();
+        crate::cli::signals::check(&sig, "between the compared runs")?;
         let design = if cfg.controller.needs_identification() {
             match designs.iter().find(|(s, _)| *s == cfg.scene.specimen) {
                 Some((_, d)) => Some(d.clone()),
@@ -211,6 +214,7 @@ pub fn command(a: CompareArgs) -> anyhow::Result<()> {
                 l.push(i, d, done == total);
             }
         })?;
+        crate::cli::signals::check(&sig, "during a compared run")?;
         write_run(&cfg.out, cfg, &o)?;
         cols.push(CompareColumn::new(lane.clone(), cfg, &o));
     }

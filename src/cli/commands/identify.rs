@@ -47,6 +47,7 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
     };
     let t0 = std::time::Instant::now();
     o.validate(p.control_rate_hz)?;
+    let sig = crate::cli::signals::install();
     let spin = crate::cli::progress::spinner(
         &format!(
             "identifying the open loop ({} s periodic random, {} s periods) and fitting",
@@ -57,10 +58,12 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
     let id = identify(&p, fidelity, &o);
     spin.finish_and_clear();
     let id = id?;
+    crate::cli::signals::check(&sig, "during the identification")?;
     let lvdt = measure_lvdt_noise(&p, fidelity, a.seed)?;
     let res = id.resolution_hz(p.control_rate_hz);
     let models = fit_models(&id.frf, res)?;
     let quality = identification_quality(&id.frf, &models.0, &models.1, res);
+    crate::cli::signals::check(&sig, "before writing the identification")?;
     write_identification(&a.out, &p, &id, lvdt, &models, &quality)?;
     let png = super::figures::png_beside(&a.out, "");
     super::figures::fig4(

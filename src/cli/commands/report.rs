@@ -207,6 +207,7 @@ pub fn command(a: ReportArgs) -> anyhow::Result<()> {
     let sets = super::parse_sets(&a.sets)?;
     let (p, _) = crate::scene::load_scene(&a.scene, &a.specimen, &sets)?;
     let fid = fidelity(a.run.plant);
+    let sig = crate::cli::signals::install();
     std::fs::create_dir_all(&a.out)
         .map_err(|e| anyhow::anyhow!("creating {}: {e}", a.out.display()))?;
     // Resolve every run first, so a bad record name fails before the long work.
@@ -316,7 +317,12 @@ pub fn command(a: ReportArgs) -> anyhow::Result<()> {
         let mut runs = Vec::new();
         let mut cols = Vec::new();
         for cfg in v {
+            crate::cli::signals::check(&sig, "between the report's runs")?;
+            let mut cfg = cfg.clone();
+            cfg.interrupt = sig.clone();
+            let cfg = &cfg;
             let o = execute_with(cfg, Some(design.clone()))?;
+            crate::cli::signals::check(&sig, "during a report run")?;
             write_run(&cfg.out, cfg, &o)?;
             cols.push(CompareColumn::new(
                 cfg.controller.name().to_string(),

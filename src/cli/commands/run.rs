@@ -651,19 +651,10 @@ fn print_design(o: &RunOutcome) {
     }
 }
 
-/// SIGINT and SIGTERM set a flag that stops the run like a trip.
-fn interrupt_flag() -> Option<std::sync::Arc<std::sync::atomic::AtomicBool>> {
-    let flag = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register(sig, flag.clone()).ok()?;
-    }
-    Some(flag)
-}
-
 /// `bench run`.
 pub fn command(a: RunArgs) -> anyhow::Result<()> {
     let mut cfg = RunConfig::from_args(&a)?;
-    cfg.interrupt = interrupt_flag();
+    cfg.interrupt = crate::cli::signals::install();
     let target = super::live::target(&a.rerun)?;
     let mut live = match &target {
         Some(t) => super::live::Live::open(
@@ -693,6 +684,15 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
     })?;
     cfg.out = partial_out(&cfg.out, &o.data.status);
     write_run(&cfg.out, &cfg, &o)?;
+    if matches!(o.data.status, crate::sim::RunStatus::Completed)
+        && crate::cli::signals::raised(&cfg.interrupt)
+    {
+        return Err(crate::cli::exit::Interrupted(format!(
+            "interrupted while writing; the run had completed and {} is complete",
+            cfg.out.display()
+        ))
+        .into());
+    }
     if let Some(l) = live
         && let Some(rrd) = l.finish()?
         && !a.json
@@ -734,6 +734,11 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
         cfg.controller.name(),
         cfg.seed
     );
+    for f in [&cfg.source.scene_file, &cfg.source.specimen_file] {
+        if !f.ends_with("(embedded)") && !f.ends_with("(generated)") {
+            println!("  from file {f}");
+        }
+    }
     println!("  scale {:.3}: {}", o.reference.scale, o.scale_reason);
     println!(
         "  {:.1} s simulated in {:.2} s ({:.1}× real time)",

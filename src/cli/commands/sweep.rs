@@ -292,6 +292,10 @@ pub fn command(a: SweepArgs) -> anyhow::Result<()> {
     let threads = pool.current_num_threads();
     std::fs::create_dir_all(&a.out)
         .map_err(|e| anyhow::anyhow!("creating {}: {e}", a.out.display()))?;
+    let sig = crate::cli::signals::install();
+    for j in jobs.iter_mut() {
+        j.cfg.interrupt = sig.clone();
+    }
     let t0 = std::time::Instant::now();
     let need_design = jobs.iter().any(|j| j.cfg.controller.needs_identification());
     // Identification: one per specimen, in parallel.
@@ -341,6 +345,10 @@ pub fn command(a: SweepArgs) -> anyhow::Result<()> {
                     file: String::new(),
                     error: String::new(),
                 };
+                if crate::cli::signals::raised(&sig) {
+                    row.status = "not run (interrupted)".into();
+                    return row;
+                }
                 let res =
                     execute_with(cfg, design).and_then(|o| write_run(&cfg.out, cfg, &o).map(|_| o));
                 match res {
@@ -386,6 +394,7 @@ pub fn command(a: SweepArgs) -> anyhow::Result<()> {
             a.out.join("summary.md").display()
         );
     }
+    crate::cli::signals::check(&sig, "during the sweep (summary.md lists what ran)")?;
     let failed = rows.iter().filter(|r| !r.error.is_empty()).count();
     if failed > 0 {
         anyhow::bail!(

@@ -185,6 +185,7 @@ pub fn worst_deviation(t: &ClosedLoopTf, lo: f64, hi: f64) -> (f64, f64) {
 /// `bench tf`.
 pub fn command(a: TfArgs) -> anyhow::Result<()> {
     let (p, _) = resolve_scene(&a.scene)?;
+    let sig = crate::cli::signals::install();
     let fidelity = match a.plant {
         PlantArg::Linear => Fidelity::Linear,
         PlantArg::Nonlinear => Fidelity::Nonlinear,
@@ -194,6 +195,7 @@ pub fn command(a: TfArgs) -> anyhow::Result<()> {
     for name in super::split_list(&a.controller) {
         let name = name.as_str();
         let choice = ControllerChoice::from_name(name, p.dt())?;
+        crate::cli::signals::check(&sig, "between the controllers' measurements")?;
         results.push(closed_loop_tf(
             &p,
             fidelity,
@@ -206,6 +208,7 @@ pub fn command(a: TfArgs) -> anyhow::Result<()> {
             a.ident.as_deref(),
         )?);
     }
+    crate::cli::signals::check(&sig, "during the measurement")?;
     let first = results
         .first()
         .ok_or_else(|| BadInput("--controller: none given".into()))?;
