@@ -236,11 +236,26 @@ fn bad_input_exits_2_with_a_clear_message_and_no_file() {
         (vec!["--specimen".into(), "7story".into()], "7story"),
         (vec!["no-such-record".into()], "no-such-record"),
         // Hostile values (issue "safe, round two"): each is named, none panics or aborts.
-        (vec!["--set".into(), "force_range_n=-5".into()], "force_range_n"),
-        (vec!["--set".into(), "valve_dead_time_s=1e9".into()], "valve_dead_time_s"),
-        (vec!["--set".into(), "table_mass_kg=1e308".into()], "table_mass_kg"),
-        (vec!["--set".into(), "bulk_modulus_pa=1e308".into()], "bulk_modulus_pa"),
-        (vec!["--highpass-hz".into(), "1e-300".into()], "--highpass-hz"),
+        (
+            vec!["--set".into(), "force_range_n=-5".into()],
+            "force_range_n",
+        ),
+        (
+            vec!["--set".into(), "valve_dead_time_s=1e9".into()],
+            "valve_dead_time_s",
+        ),
+        (
+            vec!["--set".into(), "table_mass_kg=1e308".into()],
+            "table_mass_kg",
+        ),
+        (
+            vec!["--set".into(), "bulk_modulus_pa=1e308".into()],
+            "bulk_modulus_pa",
+        ),
+        (
+            vec!["--highpass-hz".into(), "1e-300".into()],
+            "--highpass-hz",
+        ),
         (vec!["--highpass-hz=-5".into()], "--highpass-hz"),
         (vec!["--highpass-hz".into(), "NaN".into()], "--highpass-hz"),
         (vec!["--highpass-hz".into(), "5000".into()], "--highpass-hz"),
@@ -346,13 +361,24 @@ fn headline_command_runs_as_typed_and_states_its_scale() {
     let dir = tempfile::tempdir().expect("tmp");
     let out = dir.path().join("k.h5");
     let o = bench()
-        .args(["run", "kobe", "--controller", "attc", "--specimen", "3story", "--out"])
+        .args([
+            "run",
+            "kobe",
+            "--controller",
+            "attc",
+            "--specimen",
+            "3story",
+            "--out",
+        ])
         .arg(&out)
         .output()
         .expect("runs");
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(text.contains("J2 NRMSE") && text.contains("--scale fit"), "{text}");
+    assert!(
+        text.contains("J2 NRMSE") && text.contains("--scale fit"),
+        "{text}"
+    );
     assert!(text.contains("bound by stroke"), "{text}");
     assert!(text.contains("bench view"), "{text}");
     let f = hdf5::File::open(&out).expect("h5");

@@ -2,9 +2,9 @@
 //! thresholds set from measured figures plus an honest margin (see README).
 
 use crate::common::scene;
-use shakebench::lab::{DesignInputs, prepare};
 use shakebench::cli::commands::run::{ControllerChoice, RunConfig, RunMetrics, execute_with};
 use shakebench::control::{AttcSettings, DfcsSettings};
+use shakebench::lab::{DesignInputs, prepare};
 use shakebench::plant::Fidelity;
 use shakebench::records::{ConditionParams, resolve_record};
 use shakebench::scene::SceneSource;

@@ -2,7 +2,7 @@
 //! or the design made inside `run`; on every shared record, whole, for every shipped
 //! specimen. Limits are measured values plus a stated margin (README, "Results").
 
-use crate::common::{bench, scene};
+use crate::common::{SHARED_RECORDS, bench, scene};
 use shakebench::cli::commands::run::{ControllerChoice, RunConfig, RunMetrics, execute_with};
 use shakebench::control::{AttcParams, AttcSettings, DfcsSettings};
 use shakebench::lab::{DesignInputs, prepare};
@@ -11,16 +11,6 @@ use shakebench::records::{ConditionParams, resolve_record};
 use shakebench::scene::SceneSource;
 use std::collections::HashMap;
 use std::sync::{Mutex, OnceLock};
-
-/// The six shared PEER records.
-const RECORDS: [&str; 6] = [
-    "RSN1106_KOBE_KJM000.AT2",
-    "RSN1106_KOBE_KJM090.AT2",
-    "KOBE_NIS090.AT2",
-    "RSN753_LOMAP_CLS000.AT2",
-    "RSN753_LOMAP_CLS090.AT2",
-    "RSN787_LOMAP_SLC360.AT2",
-];
 
 /// The internal design (protocol for seed 1), once per specimen.
 fn design(spec: &str) -> DesignInputs {
@@ -58,9 +48,7 @@ fn whole(record: &str, spec: &str, controller: &str) -> RunMetrics {
         show_progress: false,
         store: Default::default(),
     };
-    execute_with(&cfg, Some(design(spec)))
-        .expect("run")
-        .metrics
+    execute_with(&cfg, Some(design(spec))).expect("run").metrics
 }
 
 /// Why: the README teaches `bench identify` then `--ident`; a design from that file must
@@ -91,7 +79,11 @@ fn identify_file_gives_the_internal_design_bit_for_bit() {
 /// lightly damped ones; a wrong delay or a missed mode was what made ATTC lose to DFCS.
 #[test]
 fn fits_share_the_delay_and_keep_the_specimen_modes() {
-    for (spec, mode_hz) in [("bare", None), ("1story", Some(18.0)), ("3story", Some(3.0))] {
+    for (spec, mode_hz) in [
+        ("bare", None),
+        ("1story", Some(18.0)),
+        ("3story", Some(3.0)),
+    ] {
         let d = design(spec);
         assert_eq!(d.h_au.delay_s, d.h_xu.delay_s);
         // 20-tick valve dead time + 1 sample sensor delay + half a sample of ZOH = 5.25 ms.
@@ -133,7 +125,11 @@ fn attc_loop_keeps_a_wide_margin_at_the_oil_column() {
         let m = p.margins();
         println!("{spec}: {m:?}");
         assert!(m.gain_margin_db > 25.0, "{spec}: GM {}", m.gain_margin_db);
-        assert!(m.phase_margin_deg > 60.0, "{spec}: PM {}", m.phase_margin_deg);
+        assert!(
+            m.phase_margin_deg > 60.0,
+            "{spec}: PM {}",
+            m.phase_margin_deg
+        );
         assert!(m.closed_loop_spectral_radius < 1.0);
     }
 }
@@ -147,20 +143,28 @@ fn attc_never_worse_than_dfcs_on_whole_shared_records() {
         return;
     }
     // (record, specimen) → measured ATTC J2 %, seed 1 (README, "Results").
-    let measured: HashMap<(&str, &str), f64> = MEASURED_WHOLE.iter().map(|(r, s, j)| ((*r, *s), *j)).collect();
+    let measured: HashMap<(&str, &str), f64> = MEASURED_WHOLE
+        .iter()
+        .map(|(r, s, j)| ((*r, *s), *j))
+        .collect();
     let mut failures = Vec::new();
-    for r in RECORDS {
+    for r in SHARED_RECORDS {
         for spec in ["bare", "1story", "3story"] {
             let a = whole(r, spec, "attc");
             let d = whole(r, spec, "dfcs");
             let (ja, jd) = (a.tracking.j2_nrmse_pct, d.tracking.j2_nrmse_pct);
-            println!("{r} {spec}: ATTC {ja:.2} %, DFCS {jd:.2} %, bands {:?}", a.tracking.j2_band_pct);
+            println!(
+                "{r} {spec}: ATTC {ja:.2} %, DFCS {jd:.2} %, bands {:?}",
+                a.tracking.j2_band_pct
+            );
             let limit = 1.1 * measured[&(r, spec)];
-            if !(ja <= jd) {
+            if ja.is_nan() || ja > jd {
                 failures.push(format!("{r} {spec}: ATTC {ja:.2} % above DFCS {jd:.2} %"));
             }
-            if !(ja <= limit) {
-                failures.push(format!("{r} {spec}: ATTC {ja:.2} % above limit {limit:.2} %"));
+            if ja.is_nan() || ja > limit {
+                failures.push(format!(
+                    "{r} {spec}: ATTC {ja:.2} % above limit {limit:.2} %"
+                ));
             }
         }
     }
@@ -202,7 +206,10 @@ fn weak_identification_is_refused_with_the_gate_named() {
         .expect("runs");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let out = String::from_utf8_lossy(&o.stdout);
-    assert!(out.contains("FAIL") && out.contains("coherence u→x"), "{out}");
+    assert!(
+        out.contains("FAIL") && out.contains("coherence u→x"),
+        "{out}"
+    );
     let run_out = dir.path().join("run.h5");
     let o = bench()
         .args(["run", "--controller", "attc", "--duration", "5", "--ident"])
@@ -213,6 +220,9 @@ fn weak_identification_is_refused_with_the_gate_named() {
         .expect("runs");
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("coherence u→x (mean γ²)") && err.contains("--amplitude-v"), "{err}");
+    assert!(
+        err.contains("coherence u→x (mean γ²)") && err.contains("--amplitude-v"),
+        "{err}"
+    );
     assert!(!run_out.exists());
 }

@@ -182,12 +182,8 @@ impl AttcParams {
     /// filter's own model of the plant.
     pub fn margins(&self) -> super::margins::LoopMargins {
         let h = |f: f64| self.h_xu.eval(jw(f));
-        let mut m = super::margins::loop_margins(
-            |f| self.loop_gain(h, f),
-            0.01,
-            0.49 / self.dt_s,
-            4000,
-        );
+        let mut m =
+            super::margins::loop_margins(|f| self.loop_gain(h, f), 0.01, 0.49 / self.dt_s, 4000);
         m.closed_loop_spectral_radius = self.closed_loop_spectral_radius();
         m
     }

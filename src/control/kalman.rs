@@ -115,8 +115,14 @@ impl KalmanParams {
         let rhs_y = self.gain.map(|v| Complex64::new(v, 0.0)) * z;
         let lu = m.lu();
         let c = self.c.map(|v| Complex64::new(v, 0.0));
-        let ku = lu.solve(&rhs_u).map(|x| c.dot(&x)).unwrap_or(Complex64::new(f64::NAN, 0.0));
-        let ky = lu.solve(&rhs_y).map(|x| c.dot(&x)).unwrap_or(Complex64::new(f64::NAN, 0.0));
+        let ku = lu
+            .solve(&rhs_u)
+            .map(|x| c.dot(&x))
+            .unwrap_or(Complex64::new(f64::NAN, 0.0));
+        let ky = lu
+            .solve(&rhs_y)
+            .map(|x| c.dot(&x))
+            .unwrap_or(Complex64::new(f64::NAN, 0.0));
         (ku, ky)
     }
 

@@ -97,8 +97,16 @@ mod tests {
         let m = loop_margins(l, 0.01, 200.0, 20_000);
         let pm = 90.0 - (wc * t).to_degrees();
         let gm = 20.0 * (std::f64::consts::PI / (2.0 * wc * t)).log10();
-        assert!((m.phase_margin_deg - pm).abs() < 0.05, "{} vs {pm}", m.phase_margin_deg);
-        assert!((m.gain_margin_db - gm).abs() < 0.05, "{} vs {gm}", m.gain_margin_db);
+        assert!(
+            (m.phase_margin_deg - pm).abs() < 0.05,
+            "{} vs {pm}",
+            m.phase_margin_deg
+        );
+        assert!(
+            (m.gain_margin_db - gm).abs() < 0.05,
+            "{} vs {gm}",
+            m.gain_margin_db
+        );
         assert!((m.gain_crossover_hz - 2.0).abs() < 1e-3);
     }
 }

@@ -14,7 +14,7 @@ mod traits;
 pub use attc::{Attc, AttcParams, AttcSettings, DesignError};
 pub use dfcs::{Dfcs, DfcsParams, DfcsSettings};
 pub use kalman::{KalmanParams, KalmanState, KalmanSummary};
-pub use margins::{LoopMargins, loop_margins};
 pub use lti::{DiscreteSs, filter_offline, zoh_discretise};
+pub use margins::{LoopMargins, loop_margins};
 pub use pid::{Pid, PidParams};
 pub use traits::{ControlInput, ControlOutput, Controller, ReferenceSample, Sensed};

@@ -181,45 +181,53 @@ pub(super) fn asc_eval(c: &[f64], x: Complex64) -> Complex64 {
         .fold(Complex64::new(0.0, 0.0), |acc, &a| acc * x + a)
 }
 
-/// Fit a rational model to FRF lines `h` at `f_hz` with coherence `coh`.
-pub fn fit_rational(
+/// Indices of the lines in `o.band_hz` where `ok(k)`, on the log-spaced fitting grid (a
+/// line is kept when it is at least 1/100 decade above the last kept).
+pub(super) fn select_lines(
     f_hz: &[f64],
-    h: &[Complex64],
-    coh: &[f64],
-    o: &FitOptions,
-) -> Option<RationalModel> {
-    // Log-spaced grid: keep a line when it is at least 1/100 decade above the last kept.
+    band: (f64, f64),
+    ok: impl Fn(usize) -> bool,
+) -> Vec<usize> {
     let step = 10f64.powf(1.0 / LINES_PER_DECADE);
     let mut sel: Vec<usize> = Vec::new();
     for k in 0..f_hz.len() {
-        let ok = f_hz[k] >= o.band_hz.0
-            && f_hz[k] <= o.band_hz.1
-            && h[k].norm() > 0.0
-            && h[k].is_finite();
-        if ok && sel.last().is_none_or(|&j| f_hz[k] >= f_hz[j] * step) {
+        let keep = f_hz[k] >= band.0 && f_hz[k] <= band.1 && ok(k);
+        if keep && sel.last().is_none_or(|&j| f_hz[k] >= f_hz[j] * step) {
             sel.push(k);
         }
     }
-    if sel.len() < o.num_order + o.den_order + 2 {
-        return None;
-    }
-    let f: Vec<f64> = sel.iter().map(|&k| f_hz[k]).collect();
-    let c: Vec<f64> = sel.iter().map(|&k| coh[k]).collect();
-    let w = weights(&c);
-    let w0 = std::f64::consts::TAU * (f[0] * f[f.len() - 1]).sqrt();
-    let s: Vec<Complex64> = f
+    sel
+}
+
+/// The normalised fitting grid of the selected lines: (ω₀, s_k, x_k = s_k/ω₀) with ω₀ the
+/// geometric mean of the band's ends.
+pub(super) fn grid(f_hz: &[f64], sel: &[usize]) -> (f64, Vec<Complex64>, Vec<Complex64>) {
+    let (f0, f1) = (f_hz[sel[0]], f_hz[sel[sel.len() - 1]]);
+    let w0 = std::f64::consts::TAU * (f0 * f1).sqrt();
+    let s: Vec<Complex64> = sel
         .iter()
-        .map(|&fi| Complex64::new(0.0, std::f64::consts::TAU * fi))
+        .map(|&k| Complex64::new(0.0, std::f64::consts::TAU * f_hz[k]))
         .collect();
-    let x: Vec<Complex64> = s.iter().map(|&si| si / w0).collect();
-    // Starting denominator in x (ascending, monic) from the given poles.
-    let init: Option<Vec<f64>> =
-        (o.initial_poles.len() == o.den_order && o.den_order > 0).then(|| {
-            let scaled: Vec<Complex64> = o.initial_poles.iter().map(|p| p / w0).collect();
-            poly_from_roots(&scaled, 1.0).into_iter().rev().collect()
-        });
-    let mut best: Option<(f64, f64, Vec<f64>, Vec<f64>)> = None;
-    // Coarse-to-fine delay search: 8 fine steps per coarse step, refined around the best.
+    let x = s.iter().map(|&si| si / w0).collect();
+    (w0, s, x)
+}
+
+/// Starting denominator in x (ascending, monic) from `o.initial_poles`, when their count
+/// equals the denominator order.
+pub(super) fn initial_den(o: &FitOptions, w0: f64) -> Option<Vec<f64>> {
+    (o.initial_poles.len() == o.den_order && o.den_order > 0).then(|| {
+        let scaled: Vec<Complex64> = o.initial_poles.iter().map(|p| p / w0).collect();
+        poly_from_roots(&scaled, 1.0).into_iter().rev().collect()
+    })
+}
+
+/// Coarse-to-fine delay search over `o`'s range: 8 fine steps per coarse step, then ±7
+/// fine steps around the best. `fit(τ)` returns (error, result); the best is returned
+/// with its error and delay.
+pub(super) fn delay_search<T>(
+    o: &FitOptions,
+    mut fit: impl FnMut(f64) -> (f64, T),
+) -> Option<(f64, f64, T)> {
     let span = (o.delay_max_s - o.delay_min_s).max(0.0);
     let coarse = if span > 16.0 * o.delay_step_s {
         8.0 * o.delay_step_s
@@ -230,27 +238,15 @@ pub fn fit_rational(
     let mut taus: Vec<f64> = (0..=steps)
         .map(|i| o.delay_min_s + i as f64 * coarse)
         .collect();
+    let mut best: Option<(f64, f64, T)> = None;
     let mut refined = false;
     let mut i = 0;
     while i < taus.len() {
         let tau = taus[i];
         i += 1;
-        let hh: Vec<Complex64> = sel
-            .iter()
-            .zip(&s)
-            .map(|(&k, &si)| h[k] * (si * tau).exp() * si.powi(o.integrators))
-            .collect();
-        let (num, den, err) = sk(
-            &x,
-            &hh,
-            &w,
-            o.num_order,
-            o.den_order,
-            o.iterations,
-            init.as_deref(),
-        );
+        let (err, r) = fit(tau);
         if err.is_finite() && best.as_ref().is_none_or(|b| err < b.0) {
-            best = Some((err, tau, num, den));
+            best = Some((err, tau, r));
         }
         if i == taus.len() && !refined && coarse > o.delay_step_s {
             refined = true;
@@ -265,17 +261,53 @@ pub fn fit_rational(
             }
         }
     }
-    let (err, tau, num_x, den_x) = best?;
-    // Back to s: x = s/ω₀, so a_i x^i = (a_i/ω₀^i) s^i. Highest first.
-    let to_s = |c: &[f64]| -> Vec<f64> {
-        c.iter()
-            .enumerate()
-            .map(|(i, &a)| a / w0.powi(i as i32))
-            .rev()
-            .collect()
-    };
-    let mut num = to_s(&num_x);
-    let mut den = to_s(&den_x);
+    best
+}
+
+/// Coefficients in x = s/ω₀ (ascending) back to s, highest power first:
+/// a_i x^i = (a_i/ω₀^i) s^i.
+pub(super) fn to_s(c: &[f64], w0: f64) -> Vec<f64> {
+    c.iter()
+        .enumerate()
+        .map(|(i, &a)| a / w0.powi(i as i32))
+        .rev()
+        .collect()
+}
+
+/// Fit a rational model to FRF lines `h` at `f_hz` with coherence `coh`.
+pub fn fit_rational(
+    f_hz: &[f64],
+    h: &[Complex64],
+    coh: &[f64],
+    o: &FitOptions,
+) -> Option<RationalModel> {
+    let sel = select_lines(f_hz, o.band_hz, |k| h[k].norm() > 0.0 && h[k].is_finite());
+    if sel.len() < o.num_order + o.den_order + 2 {
+        return None;
+    }
+    let c: Vec<f64> = sel.iter().map(|&k| coh[k]).collect();
+    let w = weights(&c);
+    let (w0, s, x) = grid(f_hz, &sel);
+    let init = initial_den(o, w0);
+    let (err, tau, (num_x, den_x)) = delay_search(o, |tau| {
+        let hh: Vec<Complex64> = sel
+            .iter()
+            .zip(&s)
+            .map(|(&k, &si)| h[k] * (si * tau).exp() * si.powi(o.integrators))
+            .collect();
+        let (num, den, err) = sk(
+            &x,
+            &hh,
+            &w,
+            o.num_order,
+            o.den_order,
+            o.iterations,
+            init.as_deref(),
+        );
+        (err, (num, den))
+    })?;
+    let mut num = to_s(&num_x, w0);
+    let mut den = to_s(&den_x, w0);
     // Normalise so the denominator is monic in s.
     let lead = den[0];
     if lead != 0.0 {

@@ -8,7 +8,8 @@
 //! fits one set of poles for both.
 
 use super::fit::{
-    FitOptions, LINES_PER_DECADE, asc_eval, fill_powers, model_at, resolved, weights,
+    FitOptions, asc_eval, delay_search, fill_powers, grid, initial_den, model_at, resolved,
+    select_lines, to_s, weights,
 };
 use super::model::{RationalModel, poly_from_roots, roots};
 use nalgebra::{DMatrix, DVector};
@@ -136,55 +137,28 @@ fn combined(errs: &[f64]) -> f64 {
 /// Fit all `chans` with one denominator of order `o.den_order` (plus each channel's
 /// imposed integrators) and one delay, searched coarse-to-fine in `o`'s range. Each
 /// returned model carries its own channel's fit error.
-pub fn fit_joint(f_hz: &[f64], chans: &[JointChannel], o: &FitOptions) -> Option<Vec<RationalModel>> {
-    let step = 10f64.powf(1.0 / LINES_PER_DECADE);
-    let mut sel: Vec<usize> = Vec::new();
-    for k in 0..f_hz.len() {
-        let ok = f_hz[k] >= o.band_hz.0
-            && f_hz[k] <= o.band_hz.1
-            && chans.iter().all(|c| c.h[k].norm() > 0.0 && c.h[k].is_finite());
-        if ok && sel.last().is_none_or(|&j| f_hz[k] >= f_hz[j] * step) {
-            sel.push(k);
-        }
-    }
+pub fn fit_joint(
+    f_hz: &[f64],
+    chans: &[JointChannel],
+    o: &FitOptions,
+) -> Option<Vec<RationalModel>> {
+    let sel = select_lines(f_hz, o.band_hz, |k| {
+        chans
+            .iter()
+            .all(|c| c.h[k].norm() > 0.0 && c.h[k].is_finite())
+    });
     let max_nb = chans.iter().map(|c| c.num_order).max().unwrap_or(0);
     if chans.is_empty() || sel.len() < max_nb + o.den_order + 2 {
         return None;
     }
-    let f: Vec<f64> = sel.iter().map(|&k| f_hz[k]).collect();
-    let w0 = std::f64::consts::TAU * (f[0] * f[f.len() - 1]).sqrt();
-    let s: Vec<Complex64> = f
-        .iter()
-        .map(|&fi| Complex64::new(0.0, std::f64::consts::TAU * fi))
-        .collect();
-    let x: Vec<Complex64> = s.iter().map(|&si| si / w0).collect();
+    let (w0, s, x) = grid(f_hz, &sel);
     let w: Vec<Vec<f64>> = chans
         .iter()
         .map(|c| weights(&sel.iter().map(|&k| c.coh[k]).collect::<Vec<_>>()))
         .collect();
     let nbs: Vec<usize> = chans.iter().map(|c| c.num_order).collect();
-    let init: Option<Vec<f64>> =
-        (o.initial_poles.len() == o.den_order && o.den_order > 0).then(|| {
-            let scaled: Vec<Complex64> = o.initial_poles.iter().map(|p| p / w0).collect();
-            poly_from_roots(&scaled, 1.0).into_iter().rev().collect()
-        });
-    type Best = (f64, f64, Vec<Vec<f64>>, Vec<f64>, Vec<f64>);
-    let mut best: Option<Best> = None;
-    let span = (o.delay_max_s - o.delay_min_s).max(0.0);
-    let coarse = if span > 16.0 * o.delay_step_s {
-        8.0 * o.delay_step_s
-    } else {
-        o.delay_step_s
-    };
-    let steps = (span / coarse).round() as usize;
-    let mut taus: Vec<f64> = (0..=steps)
-        .map(|i| o.delay_min_s + i as f64 * coarse)
-        .collect();
-    let mut refined = false;
-    let mut i = 0;
-    while i < taus.len() {
-        let tau = taus[i];
-        i += 1;
+    let init = initial_den(o, w0);
+    let (_, tau, (nums, den_x, errs)) = delay_search(o, |tau| {
         let g: Vec<Vec<Complex64>> = chans
             .iter()
             .map(|c| {
@@ -194,33 +168,11 @@ pub fn fit_joint(f_hz: &[f64], chans: &[JointChannel], o: &FitOptions) -> Option
                     .collect()
             })
             .collect();
-        let (nums, den, errs) = sk_joint(&x, &g, &w, &nbs, o.den_order, o.iterations, init.as_deref());
-        let e = combined(&errs);
-        if e.is_finite() && best.as_ref().is_none_or(|b| e < b.0) {
-            best = Some((e, tau, nums, den, errs));
-        }
-        if i == taus.len() && !refined && coarse > o.delay_step_s {
-            refined = true;
-            if let Some(b) = &best {
-                let c = b.1;
-                taus.extend(
-                    (-7..=7)
-                        .filter(|j| *j != 0)
-                        .map(|j| c + j as f64 * o.delay_step_s)
-                        .filter(|t| *t >= 0.0),
-                );
-            }
-        }
-    }
-    let (_, tau, nums, den_x, errs) = best?;
-    let to_s = |c: &[f64]| -> Vec<f64> {
-        c.iter()
-            .enumerate()
-            .map(|(i, &a)| a / w0.powi(i as i32))
-            .rev()
-            .collect()
-    };
-    let mut den = to_s(&den_x);
+        let (nums, den, errs) =
+            sk_joint(&x, &g, &w, &nbs, o.den_order, o.iterations, init.as_deref());
+        (combined(&errs), (nums, den, errs))
+    })?;
+    let mut den = to_s(&den_x, w0);
     let lead = den[0];
     den.iter_mut().for_each(|a| *a /= lead);
     Some(
@@ -229,7 +181,7 @@ pub fn fit_joint(f_hz: &[f64], chans: &[JointChannel], o: &FitOptions) -> Option
             .zip(nums)
             .zip(errs)
             .map(|((c, nx), err)| {
-                let mut num = to_s(&nx);
+                let mut num = to_s(&nx, w0);
                 num.iter_mut().for_each(|a| *a /= lead);
                 RationalModel {
                     num,
@@ -257,7 +209,8 @@ pub fn fit_joint_auto(
     max_extra: usize,
 ) -> Option<Vec<RationalModel>> {
     let mut best = fit_joint(f_hz, chans, o)?;
-    let err_of = |ms: &[RationalModel]| combined(&ms.iter().map(|m| m.fit_error).collect::<Vec<_>>());
+    let err_of =
+        |ms: &[RationalModel]| combined(&ms.iter().map(|m| m.fit_error).collect::<Vec<_>>());
     let base_delay = best[0].delay_s;
     // Delay windows: around the base fit's, and around the hint when it differs (a base
     // structure too poor for the data can trade delay for phase).
@@ -342,20 +295,56 @@ mod tests {
             Complex64::new(-wv, 0.0),
         ];
         let den = poly_from_roots(&poles, 1.0);
-        let za = vec![Complex64::new(-0.02 * 2.9 * 6.28, 2.9 * 6.28), Complex64::new(-0.02 * 2.9 * 6.28, -2.9 * 6.28)];
-        let zx = vec![Complex64::new(-300.0, 0.0), Complex64::new(-0.05 * 3.1 * 6.28, 3.1 * 6.28), Complex64::new(-0.05 * 3.1 * 6.28, -3.1 * 6.28)];
-        let ta = RationalModel { num: poly_from_roots(&za, 4e6), den: den.clone(), integrators: -1, delay_s: 0.005, fit_error: 0.0 };
-        let tx = RationalModel { num: poly_from_roots(&zx, 3e4), den: den.clone(), integrators: 1, delay_s: 0.005, fit_error: 0.0 };
+        let (za_w, zx_w) = (std::f64::consts::TAU * 2.9, std::f64::consts::TAU * 3.1);
+        let za = vec![
+            Complex64::new(-0.02 * za_w, za_w),
+            Complex64::new(-0.02 * za_w, -za_w),
+        ];
+        let zx = vec![
+            Complex64::new(-300.0, 0.0),
+            Complex64::new(-0.05 * zx_w, zx_w),
+            Complex64::new(-0.05 * zx_w, -zx_w),
+        ];
+        let ta = RationalModel {
+            num: poly_from_roots(&za, 4e6),
+            den: den.clone(),
+            integrators: -1,
+            delay_s: 0.005,
+            fit_error: 0.0,
+        };
+        let tx = RationalModel {
+            num: poly_from_roots(&zx, 3e4),
+            den: den.clone(),
+            integrators: 1,
+            delay_s: 0.005,
+            fit_error: 0.0,
+        };
         let f: Vec<f64> = (1..1600).map(|i| i as f64 * 0.0625).collect();
         let ha: Vec<Complex64> = f.iter().map(|&v| model_at(&ta, v)).collect();
         let hx: Vec<Complex64> = f.iter().map(|&v| model_at(&tx, v)).collect();
         let coh = vec![0.99; f.len()];
-        let o = FitOptions { num_order: 2, den_order: 5, band_hz: (0.3, 90.0), delay_step_s: 0.00025, ..Default::default() };
+        let o = FitOptions {
+            num_order: 2,
+            den_order: 5,
+            band_hz: (0.3, 90.0),
+            delay_step_s: 0.00025,
+            ..Default::default()
+        };
         let ms = fit_joint(
             &f,
             &[
-                JointChannel { h: &ha, coh: &coh, num_order: 2, integrators: -1 },
-                JointChannel { h: &hx, coh: &coh, num_order: 3, integrators: 1 },
+                JointChannel {
+                    h: &ha,
+                    coh: &coh,
+                    num_order: 2,
+                    integrators: -1,
+                },
+                JointChannel {
+                    h: &hx,
+                    coh: &coh,
+                    num_order: 3,
+                    integrators: 1,
+                },
             ],
             &o,
         )

@@ -217,8 +217,20 @@ pub fn identification_gates(
     );
     let (ma, ga) = coherence_stats(&frf.frequency_hz, &frf.coherence_acceleration, lim.band_hz);
     let mut gates = vec![
-        Gate::min("coherence u→x (mean γ²)", mx, lim.min_mean_coherence, "", more),
-        Gate::min("coherence u→a (mean γ²)", ma, lim.min_mean_coherence, "", more),
+        Gate::min(
+            "coherence u→x (mean γ²)",
+            mx,
+            lim.min_mean_coherence,
+            "",
+            more,
+        ),
+        Gate::min(
+            "coherence u→a (mean γ²)",
+            ma,
+            lim.min_mean_coherence,
+            "",
+            more,
+        ),
         Gate::min(
             "coherence u→x (share γ² ≥ 0.8)",
             gx,
@@ -301,11 +313,11 @@ mod tests {
     /// is not (its half-power band, 0.09 Hz, is far below the 1 Hz fitting grid there).
     #[test]
     fn resolution_gate_separates_real_modes_from_fitted_noise() {
-        let (r, _, _) = worst_resolution(&model_with_mode(3.0, 0.02), (0.3, 100.0), 0.0625)
-            .expect("in band");
+        let (r, _, _) =
+            worst_resolution(&model_with_mode(3.0, 0.02), (0.3, 100.0), 0.0625).expect("in band");
         assert!(r > 0.5, "{r}");
-        let (r, f, z) = worst_resolution(&model_with_mode(45.2, 0.001), (0.3, 100.0), 0.0625)
-            .expect("in band");
+        let (r, f, z) =
+            worst_resolution(&model_with_mode(45.2, 0.001), (0.3, 100.0), 0.0625).expect("in band");
         assert!(r < 0.5, "{r}");
         assert!((f - 45.2).abs() < 0.01 && (z - 0.001).abs() < 1e-9);
     }

@@ -37,6 +37,17 @@ pub enum H5Error {
 /// as small as 4 does, in a fraction of the time (README, "Run files").
 const DEFLATE_LEVEL: u8 = 1;
 
+/// Rows × samples as one array (rows shorter than `n` are zero-padded).
+fn rows_array(rows: &[Vec<f64>], n: usize) -> Array2<f64> {
+    let mut a = Array2::<f64>::zeros((rows.len(), n));
+    for (i, r) in rows.iter().enumerate() {
+        for (j, v) in r.iter().take(n).enumerate() {
+            a[(i, j)] = *v;
+        }
+    }
+    a
+}
+
 #[cfg(not(no_hdf5_hl))]
 mod ds {
     //! HDF5 dimension scales (high-level library, linked by `build.rs`).
@@ -166,10 +177,14 @@ impl H5Writer {
             .deflate(DEFLATE_LEVEL)
             .create(name)
             .map_err(|e| self.err(e))?;
-        self.attr_on(&ds, "storage", &match decimals {
-            Some(d) => format!("scale-offset {d} decimals + shuffle + deflate 1"),
-            None => "shuffle + deflate 1 (lossless)".to_string(),
-        })?;
+        self.attr_on(
+            &ds,
+            "storage",
+            &match decimals {
+                Some(d) => format!("scale-offset {d} decimals + shuffle + deflate 1"),
+                None => "shuffle + deflate 1 (lossless)".to_string(),
+            },
+        )?;
         self.units(&ds, units)
     }
 
@@ -187,12 +202,7 @@ impl H5Writer {
         }
         let (g, name) = Self::split(path);
         let grp = self.group(g)?;
-        let mut a = Array2::<f64>::zeros((rows.len(), n));
-        for (i, r) in rows.iter().enumerate() {
-            for (j, v) in r.iter().take(n).enumerate() {
-                a[(i, j)] = *v;
-            }
-        }
+        let a = rows_array(rows, n);
         let ds = grp
             .new_dataset_builder()
             .with_data(&a)
@@ -240,7 +250,8 @@ impl H5Writer {
             }
             for (t, dim) in targets {
                 let d = f.dataset(t).map_err(|e| self.err(e))?;
-                let rc = hdf5::sync::sync(|| unsafe { ds::H5DSattach_scale(d.id(), sc.id(), *dim) });
+                let rc =
+                    hdf5::sync::sync(|| unsafe { ds::H5DSattach_scale(d.id(), sc.id(), *dim) });
                 if rc < 0 {
                     return Err(fail(&format!("attach {scale} to {t}")));
                 }
@@ -272,12 +283,7 @@ impl H5Writer {
     ) -> Result<(), H5Error> {
         let (g, name) = Self::split(path);
         let grp = self.group(g)?;
-        let mut a = Array2::<f64>::zeros((rows.len(), n));
-        for (i, r) in rows.iter().enumerate() {
-            for (j, v) in r.iter().take(n).enumerate() {
-                a[(i, j)] = *v;
-            }
-        }
+        let a = rows_array(rows, n);
         let ds = grp
             .new_dataset_builder()
             .with_data(&a)

@@ -6,8 +6,8 @@
 use super::LabError;
 use super::protocol::{ALIGNMENT, Identification, IdentifyOptions, identify, measure_lvdt_noise};
 use crate::ident::{
-    FitOptions, Frf, JointChannel, QualityLimits, QualityReport, RationalModel, fit_joint_auto, fit_rational,
-    identification_gates,
+    FitOptions, Frf, JointChannel, QualityLimits, QualityReport, RationalModel, fit_joint_auto,
+    fit_rational, identification_gates,
 };
 use crate::io::{H5Writer, read_attr_f64, read_complex, read_vector};
 use crate::plant::Fidelity;
@@ -83,7 +83,7 @@ pub fn fit_models(
             integrators: 1,
         },
     ];
-    let ms = fit_joint_auto(&frf.frequency_hz, &chans, &o, 3).ok_or_else(|| few())?;
+    let ms = fit_joint_auto(&frf.frequency_hz, &chans, &o, 3).ok_or_else(few)?;
     let (h_au, h_xu) = (ms[0].clone(), ms[1].clone());
     Ok((h_au, h_xu))
 }

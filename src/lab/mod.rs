@@ -8,8 +8,8 @@ mod error;
 mod protocol;
 
 pub use design_inputs::{
-    DesignInputs, FIT_BAND_HZ, check_design_margins, fit_models, identification_quality, prepare, read_design_inputs,
-    write_design_inputs, write_identification, write_model,
+    DesignInputs, FIT_BAND_HZ, check_design_margins, fit_models, identification_quality, prepare,
+    read_design_inputs, write_design_inputs, write_identification, write_model,
 };
 pub use error::LabError;
 pub use protocol::{

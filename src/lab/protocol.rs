@@ -91,7 +91,10 @@ impl IdentifyOptions {
             ));
         }
         if !(self.duration_s.is_finite() && self.duration_s <= 3600.0) {
-            return bad(format!("--duration {} s: must be ≤ 3600 s", self.duration_s));
+            return bad(format!(
+                "--duration {} s: must be ≤ 3600 s",
+                self.duration_s
+            ));
         }
         // Shorter runs are extended to the discarded start-up plus two averaged periods.
         if self.duration_s < 2.0 * self.period_s {

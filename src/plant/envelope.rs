@@ -261,7 +261,10 @@ mod tests {
             .iter()
             .find(|l| l.name == "velocity (rated)")
             .expect("rated limit");
-        assert!(!rated.pass && (rated.limit - 0.51).abs() < 1e-12, "{rated:?}");
+        assert!(
+            !rated.pass && (rated.limit - 0.51).abs() < 1e-12,
+            "{rated:?}"
+        );
         let valve = r
             .limits
             .iter()

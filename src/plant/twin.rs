@@ -336,7 +336,7 @@ impl Twin {
         })
     }
 
-    /// Valve electronics: condition command u[k] (V) and queue it through the dead time.
+    /// Valve electronics: condition command `u[k]` (V) and queue it through the dead time.
     pub fn apply_command(&mut self, u: f64) {
         let c = self.valve.condition(u);
         self.u_held = self.dead.push(c);

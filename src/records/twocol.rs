@@ -83,7 +83,11 @@ pub fn parse_two_column(text: &str, file: &str, name: &str) -> Result<Record, Re
             ),
         });
     }
-    if let Some((i, v)) = a.iter().enumerate().find(|(_, v)| v.abs() > 20.0 * crate::records::G) {
+    if let Some((i, v)) = a
+        .iter()
+        .enumerate()
+        .find(|(_, v)| v.abs() > 20.0 * crate::records::G)
+    {
         return Err(RecordError::BadValue {
             file: file.into(),
             line: t[i].1,

@@ -84,30 +84,70 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
         ("table_mass_kg", p.table_mass_kg, 0.0, 2e6),
         ("table_size_m", p.table_size_m, 0.0, 100.0),
         ("stroke_m", p.stroke_m, 0.0, 5.0),
-        ("guide_friction_coefficient", p.guide_friction_coefficient, 0.0, 1.0),
+        (
+            "guide_friction_coefficient",
+            p.guide_friction_coefficient,
+            0.0,
+            1.0,
+        ),
         ("guide_viscous_ns_per_m", p.guide_viscous_ns_per_m, 0.0, 1e8),
-        ("guide_friction_transition_m_per_s", p.guide_friction_transition_m_per_s, 0.0, 10.0),
+        (
+            "guide_friction_transition_m_per_s",
+            p.guide_friction_transition_m_per_s,
+            0.0,
+            10.0,
+        ),
         ("base_mass_kg", p.base_mass_kg, 0.0, 1e9),
-        ("base_stiffness_n_per_m", p.base_stiffness_n_per_m, 0.0, 1e13),
+        (
+            "base_stiffness_n_per_m",
+            p.base_stiffness_n_per_m,
+            0.0,
+            1e13,
+        ),
         ("base_damping_ns_per_m", p.base_damping_ns_per_m, 0.0, 1e12),
         ("piston_area_m2", p.piston_area_m2, 0.0, 10.0),
         ("chamber_volume_m3", p.chamber_volume_m3, 0.0, 100.0),
         ("bulk_modulus_pa", p.bulk_modulus_pa, 0.0, 1e11),
-        ("leakage_m3_per_s_per_n", p.leakage_m3_per_s_per_n, 0.0, 1e-3),
+        (
+            "leakage_m3_per_s_per_n",
+            p.leakage_m3_per_s_per_n,
+            0.0,
+            1e-3,
+        ),
         ("supply_pressure_pa", p.supply_pressure_pa, 0.0, 1e9),
         ("return_pressure_pa", p.return_pressure_pa, 0.0, 1e9),
-        ("valve_gain_m3_per_s_per_v", p.valve_gain_m3_per_s_per_v, 0.0, 10.0),
+        (
+            "valve_gain_m3_per_s_per_v",
+            p.valve_gain_m3_per_s_per_v,
+            0.0,
+            10.0,
+        ),
         ("valve_time_constant_s", p.valve_time_constant_s, 0.0, 1.0),
         ("valve_dead_time_s", p.valve_dead_time_s, 0.0, 1.0),
-        ("valve_natural_frequency_hz", p.valve_natural_frequency_hz, 0.0, 1e4),
+        (
+            "valve_natural_frequency_hz",
+            p.valve_natural_frequency_hz,
+            0.0,
+            1e4,
+        ),
         ("valve_damping_ratio", p.valve_damping_ratio, 0.0, 10.0),
         ("command_limit_v", p.command_limit_v, 0.0, 100.0),
         ("dac_bits", p.dac_bits, 0.0, 32.0),
         ("adc_bits", p.adc_bits, 0.0, 32.0),
         ("lvdt_noise_m", p.lvdt_noise_m, 0.0, 1.0),
         ("lvdt_range_m", p.lvdt_range_m, 0.0, 10.0),
-        ("accelerometer_noise_m_per_s2", p.accelerometer_noise_m_per_s2, 0.0, 1e3),
-        ("accelerometer_range_m_per_s2", p.accelerometer_range_m_per_s2, 0.0, 1e5),
+        (
+            "accelerometer_noise_m_per_s2",
+            p.accelerometer_noise_m_per_s2,
+            0.0,
+            1e3,
+        ),
+        (
+            "accelerometer_range_m_per_s2",
+            p.accelerometer_range_m_per_s2,
+            0.0,
+            1e5,
+        ),
         ("force_noise_n", p.force_noise_n, 0.0, 1e9),
         ("force_range_n", p.force_range_n, f64::MIN_POSITIVE, 1e10),
         ("story_height_m", p.story_height_m, 0.0, 100.0),
@@ -143,7 +183,11 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
     ] {
         for (i, &v) in list.iter().enumerate() {
             if v > hi {
-                return fail(k, format!("{v} (story {})", i + 1), &format!("must be ≤ {hi:e}"));
+                return fail(
+                    k,
+                    format!("{v} (story {})", i + 1),
+                    &format!("must be ≤ {hi:e}"),
+                );
             }
         }
     }

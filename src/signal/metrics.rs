@@ -90,7 +90,11 @@ fn out_of_band_from(s: &super::welch::CrossSpectra) -> f64 {
             out += s.syy[0][k];
         }
     }
-    if tot > 0.0 { 100.0 * (out / tot).sqrt() } else { 0.0 }
+    if tot > 0.0 {
+        100.0 * (out / tot).sqrt()
+    } else {
+        0.0
+    }
 }
 
 /// σ of `e` per band of [`J2_BANDS_HZ`] by Parseval on its FFT (mean removed), so the
@@ -240,7 +244,13 @@ pub fn tracking_metrics(reference: &[f64], achieved: &[f64], fs: f64) -> Trackin
         j2_band_pct: bands.iter().map(|b| pct(*b, sr)).collect(),
         j2_band_share_pct: bands
             .iter()
-            .map(|b| if se > 0.0 { 100.0 * b * b / (se * se) } else { 0.0 })
+            .map(|b| {
+                if se > 0.0 {
+                    100.0 * b * b / (se * se)
+                } else {
+                    0.0
+                }
+            })
             .collect(),
         rs_ratio_min: ratios.iter().cloned().fold(f64::INFINITY, f64::min),
         rs_ratio_max: ratios.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
@@ -332,7 +342,8 @@ mod tests {
         let r: Vec<f64> = (0..20_000)
             .map(|i| {
                 let t = i as f64 / fs;
-                (std::f64::consts::TAU * 3.0 * t).sin() + 0.5 * (std::f64::consts::TAU * 7.0 * t).sin()
+                (std::f64::consts::TAU * 3.0 * t).sin()
+                    + 0.5 * (std::f64::consts::TAU * 7.0 * t).sin()
             })
             .collect();
         let sr = std_dev(&r);
@@ -345,8 +356,16 @@ mod tests {
             })
             .collect();
         let m = tracking_metrics(&r, &a, fs);
-        assert!((m.out_of_band_pct - 10.0).abs() < 0.5, "{}", m.out_of_band_pct);
-        assert!(m.psd_error_db_10_50hz.abs() < 1e-9, "{}", m.psd_error_db_10_50hz);
+        assert!(
+            (m.out_of_band_pct - 10.0).abs() < 0.5,
+            "{}",
+            m.out_of_band_pct
+        );
+        assert!(
+            m.psd_error_db_10_50hz.abs() < 1e-9,
+            "{}",
+            m.psd_error_db_10_50hz
+        );
     }
 
     /// J2 of a 10 % gain error is 10 %.

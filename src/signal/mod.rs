@@ -13,7 +13,8 @@ pub use filters::{
     smooth_sign,
 };
 pub use metrics::{
-    J2_BANDS_HZ, TrackingMetrics, band_rms, log_space, psd_error_db, response_spectrum, tracking_metrics, xcorr_lag,
+    CONTENT_FLOOR, J2_BANDS_HZ, TrackingMetrics, band_rms, log_space, psd_error_db,
+    response_spectrum, tracking_metrics, xcorr_lag,
 };
 pub use rng::{NoiseRng, derive_seed};
 pub use welch::{CrossSpectra, Window, cross_spectra, hann, psd};

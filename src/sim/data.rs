@@ -51,7 +51,7 @@ pub const MATRICES: [(&str, &str); 3] = [
 ];
 
 /// Everything a run records, sampled at the control rate. Tick k holds the state at
-/// t = k/fs (before u[k] acts) and the command u[k] computed from it.
+/// t = k/fs (before `u[k]` acts) and the command `u[k]` computed from it.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct RunData {
     pub fs_hz: f64,

@@ -4,12 +4,12 @@
 //! specimen), streamed live into one recording with the reference shared, one HDF5 file
 //! per run, and a side-by-side metrics table.
 
-use crate::lab::prepare;
 use super::live::{LaneSpec, Live, target};
 use super::run::{RunConfig, RunOutcome, execute_observed, write_run};
 use super::sweep::{controller_arg, fidelity, run_args};
 use crate::cli::args::CompareArgs;
 use crate::cli::exit::BadInput;
+use crate::lab::prepare;
 use serde::Serialize;
 
 /// One column of the comparison.

@@ -1,10 +1,10 @@
 //! `bench perf`: real-time factor (simulated seconds per wall second) of the full twin per
 //! specimen, with the controller and HDF5 recording, and the wall time per schedule stage.
 
-use crate::lab::prepare;
 use super::run::{ControllerChoice, RunConfig, execute_with, write_run};
 use crate::cli::args::PerfArgs;
 use crate::cli::exit::BadInput;
+use crate::lab::prepare;
 use crate::plant::Fidelity;
 use crate::records::{ConditionParams, RecordSpec, SyntheticParams};
 use crate::scene::load_scene;
@@ -77,7 +77,7 @@ pub fn command(a: PerfArgs) -> anyhow::Result<()> {
             force: false,
             interrupt: None,
             show_progress: false,
-        store: Default::default(),
+            store: Default::default(),
         };
         // The stage breakdown from one profiled run (timers cost ≈ 0.1 µs per tick) …
         let o = execute_with(&cfg, design.clone())?;

@@ -9,7 +9,6 @@
 //! - `index.md`: what was run, the metrics side by side, and the figures.
 
 use super::compare::{CompareColumn, table_rows};
-use crate::lab::prepare;
 use super::figures::{fig4, fig5};
 use super::run::{ANALYSIS_LOWPASS_HZ, RunConfig, RunOutcome, execute_with, write_run};
 use super::sweep::{controller_arg, fidelity, run_args, write_atomic};
@@ -17,6 +16,7 @@ use super::tf::{closed_loop_tf, worst_deviation};
 use crate::cli::args::ReportArgs;
 use crate::cli::progress::spinner;
 use crate::io::plots::{Axes, Line, Panel, panels_png};
+use crate::lab::prepare;
 use crate::signal::{log_space, lowpass_zero_phase, psd, response_spectrum};
 use plotters::style::RGBColor;
 use std::path::Path;

@@ -1,6 +1,5 @@
 //! `bench run`: condition a record, build the twin and controller, run, store, report.
 
-use crate::lab::{DesignInputs, prepare, write_design_inputs};
 use super::resolve_scene;
 use crate::cli::args::{ControllerArg, PlantArg, RunArgs};
 use crate::cli::exit::BadInput;
@@ -8,6 +7,7 @@ use crate::control::{
     Attc, AttcParams, AttcSettings, Controller, Dfcs, DfcsParams, DfcsSettings, Pid, PidParams,
 };
 use crate::io::H5Writer;
+use crate::lab::{DesignInputs, prepare, write_design_inputs};
 use crate::plant::{Fidelity, Twin, TwinInit};
 use crate::records::{
     ConditionParams, RecordSpec, Reference, condition, load_record, resolve_record,
@@ -545,18 +545,14 @@ pub fn write_run(path: &Path, cfg: &RunConfig, o: &RunOutcome) -> anyhow::Result
     for (path, units, rows) in d.matrices() {
         match cfg.store {
             StorePolicy::Full => w.matrix(path, rows, d.len(), units)?,
-            StorePolicy::Compact => w.matrix_compact(
-                path,
-                rows,
-                d.len(),
-                units,
-                compact_decimals(path, units),
-            )?,
+            StorePolicy::Compact => {
+                w.matrix_compact(path, rows, d.len(), units, compact_decimals(path, units))?
+            }
         }
     }
     // /time_s is the time axis of every series (dimension 1 of the floors × samples ones).
     let mut axes: Vec<(&str, u32)> = d.columns().iter().map(|(p, _, _)| (*p, 0)).collect();
-    if d.len() > 0 {
+    if !d.is_empty() {
         axes.extend(d.matrices().iter().map(|(p, _, _)| (*p, 1)));
     }
     w.attach_scale("/time_s", "time", &axes)?;

@@ -6,10 +6,10 @@
 //! results do not depend on the thread count or on scheduling order: rows are collected in
 //! job order and every run file is bit-identical whatever `--threads` is (tested).
 
-use crate::lab::{DesignInputs, prepare};
 use super::run::{RunConfig, execute_with, write_run};
 use crate::cli::args::{ControllerArg, PlantArg, RecordArgs, RunArgs, SceneArgs, SweepArgs};
 use crate::cli::exit::BadInput;
+use crate::lab::{DesignInputs, prepare};
 use crate::plant::Fidelity;
 use clap::ValueEnum;
 use rayon::prelude::*;

@@ -3,7 +3,6 @@
 //! band): reference → measured table acceleration and reference table displacement →
 //! measured actuator displacement, H1 with the reference as input, and coherence.
 
-use crate::lab::prepare;
 use super::figures::{fig5, png_beside};
 use super::resolve_scene;
 use super::run::{ControllerChoice, build_controller};
@@ -11,6 +10,7 @@ use crate::cli::args::{PlantArg, TfArgs};
 use crate::cli::exit::BadInput;
 use crate::ident::{ExcitationParams, periodic_random};
 use crate::io::H5Writer;
+use crate::lab::prepare;
 use crate::plant::{Fidelity, Twin, TwinInit};
 use crate::records::Reference;
 use crate::scene::SceneParams;
