@@ -600,12 +600,18 @@ fn killed_runs_leave_no_partial_file() {
         match ms {
             Some(ms) => std::thread::sleep(std::time::Duration::from_millis(*ms)),
             None => {
-                let tmp = dir.path().join(format!(".kill{i}.h5.tmp-{}", c.id()));
+                let prefix = format!(".kill{i}.h5.tmp-{}-", c.id());
+                let tmp_exists = || {
+                    std::fs::read_dir(dir.path()).is_ok_and(|d| {
+                        d.flatten()
+                            .any(|e| e.file_name().to_string_lossy().starts_with(&prefix))
+                    })
+                };
                 let t0 = std::time::Instant::now();
-                while !tmp.exists() && t0.elapsed().as_secs() < 60 {
+                while !tmp_exists() && t0.elapsed().as_secs() < 60 {
                     std::thread::sleep(std::time::Duration::from_micros(200));
                 }
-                if tmp.exists() {
+                if tmp_exists() {
                     during_write += 1;
                 }
             }

@@ -375,6 +375,14 @@ impl H5Writer {
                 file: name.clone(),
                 source,
             })?;
+            // On disk before it gets its name: a crash after the rename never leaves a
+            // truncated file under it.
+            std::fs::File::open(&self.tmp)
+                .and_then(|f| f.sync_all())
+                .map_err(|source| H5Error::Io {
+                    file: name.clone(),
+                    source,
+                })?;
             std::fs::rename(&self.tmp, &self.dest)
                 .map_err(|source| H5Error::Io { file: name, source })?;
         }

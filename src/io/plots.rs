@@ -137,7 +137,7 @@ pub fn bode_png(
                         .iter()
                         .zip(y)
                         .filter(|(f, v)| **f >= f_range.0 && **f <= f_range.1 && v.is_finite())
-                        .map(|(f, v)| (*f, *v))
+                        .map(|(f, v)| (*f, v.clamp(lo - pad, hi + pad)))
                         .collect();
                     let color = c.color;
                     let series = if c.points {
@@ -221,7 +221,9 @@ fn data_range(lines: &[Line], xr: (f64, f64), positive: bool, of_x: bool) -> (f6
 }
 
 macro_rules! draw_panel {
-    ($area:expr, $p:expr, $xr:expr, $yr:expr, $x0:expr, $x1:expr) => {{
+    ($area:expr, $p:expr, $xr:expr, $yr:expr, $x0:expr, $x1:expr, $ylim:expr) => {{
+        // plotters does not clip series to the plotting area: clamp to the y axis.
+        let ylim: (f64, f64) = $ylim;
         let mut chart = ChartBuilder::on($area)
             .caption($p.title.clone(), ("sans-serif", 20))
             .margin(12)
@@ -260,7 +262,7 @@ macro_rules! draw_panel {
                     .filter(|(x, y)| {
                         **x >= $x0 && **x <= $x1 && y.is_finite() && (!positive || **y > 0.0)
                     })
-                    .map(|(x, y)| (*x, *y))
+                    .map(|(x, y)| (*x, y.clamp(ylim.0, ylim.1)))
                     .collect();
             let color = l.color;
             chart
@@ -311,32 +313,29 @@ pub fn panels_png(
                 Axes::Linear => {
                     let (lo, hi) = data_range(&p.lines, xr, false, false);
                     let pad = 0.05 * (hi - lo);
-                    draw_panel!(area, p, x0..x1, (lo - pad)..(hi + pad), x0, x1);
+                    let yl = (lo - pad, hi + pad);
+                    draw_panel!(area, p, x0..x1, yl.0..yl.1, x0, x1, yl);
                 }
                 Axes::LogX => {
                     let (lo, hi) = data_range(&p.lines, xr, false, false);
                     let pad = 0.05 * (hi - lo);
-                    draw_panel!(
-                        area,
-                        p,
-                        (x0..x1).log_scale(),
-                        (lo - pad).min(0.0)..(hi + pad),
-                        x0,
-                        x1
-                    );
+                    let yl = ((lo - pad).min(0.0), hi + pad);
+                    draw_panel!(area, p, (x0..x1).log_scale(), yl.0..yl.1, x0, x1, yl);
                 }
                 Axes::LogLog => {
                     let (lo, hi) = data_range(&p.lines, xr, true, false);
                     // Nine decades at most: a record's empty band above its Nyquist
                     // frequency must not squash the rest.
                     let lo = lo.max(hi * 1e-9);
+                    let yl = (lo * 0.8, hi * 1.25);
                     draw_panel!(
                         area,
                         p,
                         (x0..x1).log_scale(),
-                        (lo * 0.8..hi * 1.25).log_scale(),
+                        (yl.0..yl.1).log_scale(),
                         x0,
-                        x1
+                        x1,
+                        yl
                     );
                 }
             }
