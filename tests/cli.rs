@@ -508,6 +508,107 @@ fn signal(child: &std::process::Child, sig: &str) {
     assert!(ok.success());
 }
 
+/// Why: output must never destroy data: `--out` that is a directory, the input record,
+/// or an existing file (without `--overwrite`) is refused before anything runs; sweeps
+/// refuse a name listed twice and keep every run file under `--out`; a file that is not
+/// HDF5 is bad input (exit 2), not an internal error.
+#[test]
+fn outputs_never_overwrite_inputs_or_completed_runs() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let rec = dir.path().join("rec.txt");
+    let text: String = (0..200)
+        .map(|i| format!("{} {}\n", i as f64 * 0.01, 0.01 * (i as f64 * 0.3).sin()))
+        .collect();
+    std::fs::write(&rec, &text).expect("record");
+    let existing = dir.path().join("old.h5");
+    std::fs::write(&existing, b"precious").expect("write");
+    let cases: Vec<(Vec<std::ffi::OsString>, &str)> = vec![
+        (vec!["--out".into(), dir.path().into()], "is a directory"),
+        (
+            vec![rec.clone().into(), "--out".into(), rec.clone().into()],
+            "is the input record",
+        ),
+        (vec!["--out".into(), existing.clone().into()], "--overwrite"),
+    ];
+    for (args, needle) in cases {
+        let o = bench()
+            .args(["run", "--controller", "pid", "--duration", "1"])
+            .args(&args)
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+    assert_eq!(std::fs::read(&rec).expect("record"), text.as_bytes());
+    assert_eq!(std::fs::read(&existing).expect("kept"), b"precious");
+    // Sweeps: duplicates refused; a record given by path keeps its run file under --out.
+    let out = dir.path().join("sw");
+    let o = bench()
+        .args(["sweep", "--records", "synthetic,synthetic", "--out"])
+        .arg(&out)
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("listed twice"));
+    let o = bench()
+        .args(["sweep", "--records"])
+        .arg(&rec)
+        .args([
+            "--controllers",
+            "pid",
+            "--specimens",
+            "bare",
+            "--seeds",
+            "1",
+            "--scale",
+            "1",
+            "--pad",
+            "1",
+            "--threads",
+            "100000",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(2), "--threads 100000 is refused");
+    let o = bench()
+        .args(["sweep", "--records"])
+        .arg(&rec)
+        .args([
+            "--controllers",
+            "pid",
+            "--specimens",
+            "bare",
+            "--seeds",
+            "1",
+            "--scale",
+            "1",
+            "--pad",
+            "1",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.join("rec_pid_bare_s1.h5").exists());
+    // Not HDF5: exit 2 naming the file.
+    let o = bench()
+        .args(["view"])
+        .arg(&existing)
+        .arg("--save")
+        .arg(dir.path().join("v.rrd"))
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    if cfg!(feature = "rerun") {
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains("old.h5"), "{err}");
+    }
+}
+
 /// Why: every long command stops on SIGINT, not only `run`: an identification stopped
 /// mid-way exits 130 and writes nothing under the requested name.
 #[test]

@@ -226,3 +226,74 @@ fn weak_identification_is_refused_with_the_gate_named() {
     );
     assert!(!run_out.exists());
 }
+
+/// Why: a researcher's own controller must run through the same pipeline as the built-in
+/// ones — identification handed to its design, pre-test check, metrics, run file under
+/// its own name — and a design it builds from the identification is what runs.
+#[test]
+fn a_users_controller_runs_through_the_same_pipeline() {
+    use shakebench::cli::commands::run::{ControllerFactory, write_run};
+    use shakebench::control::{ControlInput, ControlOutput, Controller};
+    use shakebench::records::Reference;
+    struct Hold(f64);
+    impl Controller for Hold {
+        fn name(&self) -> &str {
+            "hold"
+        }
+        fn update(&mut self, i: &ControlInput) -> ControlOutput {
+            let u = -self.0 * i.sensed.actuator_displacement_m;
+            ControlOutput {
+                command_v: u,
+                feedback_v: u,
+                ..Default::default()
+            }
+        }
+        fn reset(&mut self) {}
+        fn design(&self) -> serde_json::Value {
+            serde_json::json!({ "type": "hold", "kp_v_per_m": self.0 })
+        }
+    }
+    struct HoldDesign;
+    impl ControllerFactory for HoldDesign {
+        fn name(&self) -> &str {
+            "hold"
+        }
+        fn build(
+            &self,
+            d: Option<&DesignInputs>,
+            _r: &Reference,
+        ) -> anyhow::Result<Box<dyn Controller>> {
+            // 2 Hz crossover from the identified integrator gain.
+            let d = d.ok_or_else(|| anyhow::anyhow!("needs identification"))?;
+            let s = num_complex::Complex64::new(0.0, 1e-4);
+            let g = (s * d.h_xu.eval(s)).norm();
+            Ok(Box::new(Hold(std::f64::consts::TAU * 2.0 / g)))
+        }
+    }
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("hold.h5");
+    let mut cfg = RunConfig::new(
+        "synthetic",
+        "bare",
+        ControllerChoice::Custom(std::sync::Arc::new(HoldDesign)),
+        &out,
+    )
+    .expect("config");
+    cfg.condition.duration_s = Some(4.0);
+    cfg.condition.pad_s = 1.0;
+    let o = execute_with(&cfg, Some(design("bare"))).expect("run");
+    write_run(&cfg.out, &cfg, &o).expect("write");
+    assert!(o.metrics.tracking.j2_nrmse_pct.is_finite());
+    assert_eq!(o.design["type"], "hold");
+    let kp = o.design["kp_v_per_m"].as_f64().expect("gain");
+    assert!(
+        (kp / 150.0 - 1.0).abs() < 0.2,
+        "designed from the fit: {kp} V/m"
+    );
+    let f = hdf5::File::open(&out).expect("h5");
+    let name: hdf5::types::VarLenUnicode = f
+        .attr("controller")
+        .and_then(|a| a.read_scalar())
+        .expect("controller");
+    assert_eq!(name.as_str(), "hold");
+}

@@ -22,20 +22,65 @@ use crate::sim::{RunData, RunInputs, run_profiled};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
+/// A controller a user writes, run with the same identification, envelope check,
+/// interlocks, metrics and run file as the built-in ones (see `examples/own_controller.rs`).
+pub trait ControllerFactory: Send + Sync {
+    /// Short name: the run file's `controller`, the viewer's lane.
+    fn name(&self) -> &str;
+    /// Whether `build` wants the identification (FRFs, fits, LVDT noise).
+    fn needs_identification(&self) -> bool {
+        true
+    }
+    /// Design the controller for this conditioned reference.
+    fn build(
+        &self,
+        design: Option<&DesignInputs>,
+        reference: &Reference,
+    ) -> anyhow::Result<Box<dyn Controller>>;
+}
+
 /// Controller choice with its settings.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone)]
 pub enum ControllerChoice {
     Attc(AttcSettings),
     Dfcs(DfcsSettings),
     Pid(PidParams),
+    /// A user's controller.
+    Custom(std::sync::Arc<dyn ControllerFactory>),
+}
+
+impl std::fmt::Debug for ControllerChoice {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ControllerChoice::Attc(s) => f.debug_tuple("Attc").field(s).finish(),
+            ControllerChoice::Dfcs(s) => f.debug_tuple("Dfcs").field(s).finish(),
+            ControllerChoice::Pid(s) => f.debug_tuple("Pid").field(s).finish(),
+            ControllerChoice::Custom(c) => f.debug_tuple("Custom").field(&c.name()).finish(),
+        }
+    }
+}
+
+impl PartialEq for ControllerChoice {
+    fn eq(&self, other: &Self) -> bool {
+        match (self, other) {
+            (ControllerChoice::Attc(a), ControllerChoice::Attc(b)) => a == b,
+            (ControllerChoice::Dfcs(a), ControllerChoice::Dfcs(b)) => a == b,
+            (ControllerChoice::Pid(a), ControllerChoice::Pid(b)) => a == b,
+            (ControllerChoice::Custom(a), ControllerChoice::Custom(b)) => {
+                std::sync::Arc::ptr_eq(a, b)
+            }
+            _ => false,
+        }
+    }
 }
 
 impl ControllerChoice {
-    pub fn name(&self) -> &'static str {
+    pub fn name(&self) -> &str {
         match self {
             ControllerChoice::Attc(_) => "attc",
             ControllerChoice::Dfcs(_) => "dfcs",
             ControllerChoice::Pid(_) => "pid",
+            ControllerChoice::Custom(c) => c.name(),
         }
     }
 
@@ -56,7 +101,11 @@ impl ControllerChoice {
 
     /// Whether the controller is designed from an identification.
     pub fn needs_identification(&self) -> bool {
-        !matches!(self, ControllerChoice::Pid(_))
+        match self {
+            ControllerChoice::Pid(_) => false,
+            ControllerChoice::Custom(c) => c.needs_identification(),
+            _ => true,
+        }
     }
 }
 
@@ -117,6 +166,42 @@ pub fn compact_decimals(path: &str, units: &str) -> u8 {
 }
 
 impl RunConfig {
+    /// A run of `record` (as `bench run` names it: an alias, a file on the search path, a
+    /// path, or `synthetic`) on the default table with `specimen` and `controller`, with
+    /// every other setting as `bench run` defaults it (`--scale fit`, nonlinear plant, seed
+    /// 1, whole record, 5 s padding, compact run file at `out`).
+    pub fn new(
+        record: &str,
+        specimen: &str,
+        controller: ControllerChoice,
+        out: impl Into<PathBuf>,
+    ) -> anyhow::Result<Self> {
+        let (scene, source) = crate::scene::load_scene("jhu", specimen, &[])?;
+        let record_spec = resolve_record(record, None)?;
+        let record_name = match &record_spec {
+            RecordSpec::Synthetic(_) => "synthetic".to_string(),
+            RecordSpec::File { name, .. } => name.clone(),
+        };
+        Ok(Self {
+            record: record_spec,
+            record_name,
+            condition: ConditionParams::default(),
+            scene,
+            source,
+            fidelity: Fidelity::Nonlinear,
+            controller,
+            seed: 1,
+            out: out.into(),
+            ident: None,
+            profile: false,
+            fit_scale: true,
+            force: false,
+            interrupt: None,
+            show_progress: false,
+            store: StorePolicy::Compact,
+        })
+    }
+
     /// Resolve and validate raw arguments.
     pub fn from_args(a: &RunArgs) -> anyhow::Result<Self> {
         let (scene, source) = resolve_scene(&a.scene)?;
@@ -304,6 +389,7 @@ pub fn build_controller(
         || d.ok_or_else(|| anyhow::anyhow!("controller {} needs an identification", c.name()));
     Ok(match c {
         ControllerChoice::Pid(p) => Box::new(Pid::new(p.clone())),
+        ControllerChoice::Custom(f) => f.build(d, reference)?,
         ControllerChoice::Attc(s) => {
             let d = need()?;
             let p = AttcParams::design(
