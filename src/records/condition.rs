@@ -197,6 +197,11 @@ pub fn condition(rec: &Record, fs_out: f64, p: &ConditionParams) -> Result<Refer
     }
     let mean = x.iter().sum::<f64>() / x.len() as f64;
     x.iter_mut().for_each(|v| *v -= mean);
+    if x.iter().all(|v| v.abs() < 1e-12) {
+        return Err(err(
+            "the window holds no motion (all samples equal): nothing to reproduce".into(),
+        ));
+    }
     cosine_taper(&mut x, (p.taper_s * fs_in).round() as usize);
     let pad = (p.pad_s * fs_in).round() as usize;
     // The zero-phase high-pass has tails of several 1/f_c: filter inside at least 4/f_c of

@@ -532,6 +532,13 @@ pub fn execute_observed(
         &data.table_acceleration_true,
         reference.fs_hz,
     );
+    if matches!(data.status, crate::sim::RunStatus::Completed)
+        && let Some((name, v)) = non_finite_metric(&tracking)
+    {
+        return Err(anyhow::anyhow!(
+            "metric {name} came out {v} (the table did not move, or the run diverged without tripping); no run file written"
+        ));
+    }
     let n = data.len().max(1) as f64;
     let disp_err = (data
         .actuator_displacement_true
@@ -576,6 +583,27 @@ pub fn execute_observed(
         design_time_s,
         stage_times,
     })
+}
+
+/// The first tracking metric that is not a finite number, if any: a metric is a number
+/// or an error, never NaN in a file.
+fn non_finite_metric(m: &TrackingMetrics) -> Option<(String, f64)> {
+    let v = serde_json::to_value(m).ok()?;
+    let obj = v.as_object()?;
+    for (k, x) in obj {
+        match x {
+            serde_json::Value::Number(n) if n.as_f64().is_some_and(|f| !f.is_finite()) => {
+                return Some((k.clone(), n.as_f64().unwrap_or(f64::NAN)));
+            }
+            // serde_json writes NaN and ±∞ as null.
+            serde_json::Value::Null => return Some((k.clone(), f64::NAN)),
+            serde_json::Value::Array(a) if a.iter().any(|y| y.is_null()) => {
+                return Some((k.clone(), f64::NAN));
+            }
+            _ => {}
+        }
+    }
+    None
 }
 
 /// Write a run file (schema in README.md).
