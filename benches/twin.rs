@@ -157,38 +157,20 @@ fn welch_frf(c: &mut Criterion) {
 }
 
 fn kobe_run(c: &mut Criterion) {
-    let spec = match shakebench::records::resolve_record("kobe", None) {
-        Ok(s) => s,
+    let dir = tempfile::tempdir().expect("tmp");
+    let mut cfg = match RunConfig::new(
+        "kobe",
+        "3story",
+        ControllerChoice::Attc(Default::default()),
+        dir.path().join("kobe.h5"),
+    ) {
+        Ok(c) => c,
         Err(e) => {
             eprintln!("kobe_40s skipped: {e}");
             return;
         }
     };
-    let p = scene("3story");
-    let (_, source) = load_scene("jhu", "3story", &[]).expect("scene");
-    let dir = tempfile::tempdir().expect("tmp");
-    let cfg = RunConfig {
-        record: spec,
-        record_name: "kobe".into(),
-        condition: ConditionParams {
-            duration_s: Some(40.0),
-            pad_s: 5.0,
-            ..Default::default()
-        },
-        scene: p.clone(),
-        source,
-        fidelity: Fidelity::Nonlinear,
-        controller: ControllerChoice::Attc(Default::default()),
-        seed: 1,
-        out: dir.path().join("kobe.h5"),
-        ident: None,
-        profile: false,
-        fit_scale: true,
-        force: false,
-        interrupt: None,
-        show_progress: false,
-        store: Default::default(),
-    };
+    cfg.condition.duration_s = Some(40.0);
     let d = design_3story();
     let mut g = c.benchmark_group("kobe_40s");
     g.sample_size(10);

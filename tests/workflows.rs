@@ -7,8 +7,6 @@ use shakebench::cli::commands::run::{ControllerChoice, RunConfig, RunMetrics, ex
 use shakebench::control::{AttcParams, AttcSettings, DfcsSettings};
 use shakebench::lab::{DesignInputs, prepare};
 use shakebench::plant::Fidelity;
-use shakebench::records::{ConditionParams, resolve_record};
-use shakebench::scene::SceneSource;
 use std::collections::HashMap;
 use std::sync::{Mutex, OnceLock};
 
@@ -30,24 +28,7 @@ fn whole(record: &str, spec: &str, controller: &str) -> RunMetrics {
         "attc" => ControllerChoice::Attc(AttcSettings::default()),
         _ => ControllerChoice::Dfcs(DfcsSettings::default()),
     };
-    let cfg = RunConfig {
-        record: resolve_record(record, None).expect("shared record"),
-        record_name: record.into(),
-        condition: ConditionParams::default(),
-        scene: scene(spec, &[]),
-        source: SceneSource::default(),
-        fidelity: Fidelity::Nonlinear,
-        controller: choice,
-        seed: 1,
-        out: std::path::PathBuf::from("unused.h5"),
-        ident: None,
-        profile: false,
-        fit_scale: true,
-        force: false,
-        interrupt: None,
-        show_progress: false,
-        store: Default::default(),
-    };
+    let cfg = RunConfig::new(record, spec, choice, "unused.h5").expect("config");
     execute_with(&cfg, Some(design(spec))).expect("run").metrics
 }
 
