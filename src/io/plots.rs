@@ -145,8 +145,10 @@ pub fn bode_png(
                             .draw_series(pts.iter().map(|p| Circle::new(*p, 2, color.filled())))
                             .map_err(err)?
                     } else {
+                        // 1 px: plotters joins thicker polylines with miters, and a noisy
+                        // FRF's sharp zigzags then throw spikes far past the axes.
                         chart
-                            .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+                            .draw_series(LineSeries::new(pts, color.stroke_width(1)))
                             .map_err(err)?
                     };
                     if row == 0 {
