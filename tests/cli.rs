@@ -294,6 +294,30 @@ fn bad_input_exits_2_with_a_clear_message_and_no_file() {
         assert!(err.contains(needle), "{args:?}: {err}");
         assert!(!out.exists());
     }
+    // Closed-loop TF and perf options likewise.
+    for (args, needle) in [
+        (vec!["tf", "--rms", "NaN"], "--rms"),
+        (vec!["tf", "--periods", "100000"], "--periods"),
+        (vec!["tf", "--band-hz", "0.3:5000"], "--band-hz"),
+    ] {
+        let o = bench()
+            .args(&args)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!out.exists());
+    }
+    let o = bench()
+        .args(["perf", "--seconds", "1e9"])
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("--seconds"), "{err}");
     // A scene file with an unknown key: the error names file and line.
     let bad = dir.path().join("bad.toml");
     let text = std::fs::read_to_string("scenes/jhu.toml")

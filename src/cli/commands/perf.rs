@@ -33,11 +33,11 @@ pub struct PerfRow {
 
 /// `bench perf`.
 pub fn command(a: PerfArgs) -> anyhow::Result<()> {
-    if !(a.seconds.is_finite() && a.seconds > 0.0) {
-        return Err(BadInput(format!("--seconds {}: must be > 0", a.seconds)).into());
+    if !(a.seconds.is_finite() && a.seconds > 0.0 && a.seconds <= 1000.0) {
+        return Err(BadInput(format!("--seconds {}: must be > 0 and ≤ 1000 s", a.seconds)).into());
     }
-    if a.repeat == 0 {
-        return Err(BadInput("--repeat 0: need at least one".into()).into());
+    if !(1..=1000).contains(&a.repeat) {
+        return Err(BadInput(format!("--repeat {}: must be from 1 to 1000", a.repeat)).into());
     }
     let sets = super::parse_sets(&a.sets)?;
     let dir = std::env::temp_dir().join(format!("shakebench-perf-{}", std::process::id()));

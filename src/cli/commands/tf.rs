@@ -191,6 +191,31 @@ pub fn command(a: TfArgs) -> anyhow::Result<()> {
         PlantArg::Nonlinear => Fidelity::Nonlinear,
     };
     let band = super::identify::parse_band(&a.band_hz)?;
+    if band.1 > 0.45 * p.control_rate_hz {
+        return Err(BadInput(format!(
+            "--band-hz {}: the upper edge must be below 0.45 × the control rate ({} Hz)",
+            a.band_hz,
+            0.45 * p.control_rate_hz
+        ))
+        .into());
+    }
+    if !(a.rms.is_finite() && a.rms > 0.0 && a.rms <= 100.0) {
+        return Err(BadInput(format!("--rms {}: must be > 0 and ≤ 100 m/s²", a.rms)).into());
+    }
+    if !(a.period.is_finite() && (0.25..=120.0).contains(&a.period)) {
+        return Err(BadInput(format!(
+            "--period {} s: must be from 0.25 to 120 s",
+            a.period
+        ))
+        .into());
+    }
+    if !(3..=200).contains(&a.periods) || a.period * a.periods as f64 > 1200.0 {
+        return Err(BadInput(format!(
+            "--periods {}: must be from 3 to 200 and --period × --periods ≤ 1200 s",
+            a.periods
+        ))
+        .into());
+    }
     let mut results = Vec::new();
     for name in super::split_list(&a.controller) {
         let name = name.as_str();
