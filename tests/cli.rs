@@ -575,47 +575,28 @@ fn outputs_never_overwrite_inputs_or_completed_runs() {
         .expect("runs");
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("listed twice"));
-    let o = bench()
-        .args(["sweep", "--records"])
-        .arg(&rec)
-        .args([
-            "--controllers",
-            "pid",
-            "--specimens",
-            "bare",
-            "--seeds",
-            "1",
-            "--scale",
-            "1",
-            "--pad",
-            "1",
-            "--threads",
-            "100000",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .expect("runs");
+    let sweep_rec = |extra: &[&str]| {
+        bench()
+            .args(["sweep", "--records"])
+            .arg(&rec)
+            .args([
+                "--controllers",
+                "pid",
+                "--specimens",
+                "bare",
+                "--seeds",
+                "1",
+            ])
+            .args(["--scale", "1", "--pad", "1"])
+            .args(extra)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .expect("runs")
+    };
+    let o = sweep_rec(&["--threads", "100000"]);
     assert_eq!(o.status.code(), Some(2), "--threads 100000 is refused");
-    let o = bench()
-        .args(["sweep", "--records"])
-        .arg(&rec)
-        .args([
-            "--controllers",
-            "pid",
-            "--specimens",
-            "bare",
-            "--seeds",
-            "1",
-            "--scale",
-            "1",
-            "--pad",
-            "1",
-            "--out",
-        ])
-        .arg(&out)
-        .output()
-        .expect("runs");
+    let o = sweep_rec(&[]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(out.join("rec_pid_bare_s1.h5").exists());
     // Not HDF5: exit 2 naming the file.
