@@ -262,62 +262,40 @@ fn bad_input_exits_2_with_a_clear_message_and_no_file() {
         (vec!["--scale".into(), "1e308".into()], "--scale"),
         (vec!["--pad".into(), "1e9".into()], "--pad"),
     ];
+    // Exit 2 naming `needle`, nothing written under `out`.
+    let refused = |args: Vec<std::ffi::OsString>, needle: &str| {
+        let o = bench().args(&args).output().expect("runs");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!out.exists());
+    };
+    let with_out = |cmd: &[&str], args: Vec<String>| -> Vec<std::ffi::OsString> {
+        let mut v: Vec<std::ffi::OsString> = cmd.iter().map(|c| c.into()).collect();
+        v.extend(args.into_iter().map(Into::into));
+        v.push("--out".into());
+        v.push(out.clone().into());
+        v
+    };
     for (args, needle) in cases {
-        let o = bench()
-            .arg("run")
-            .args(&args)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .expect("runs");
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(err.contains(needle), "{args:?}: {err}");
-        assert!(!out.exists());
+        refused(with_out(&["run"], args), needle);
     }
-    // Identification arguments out of range are named, before anything runs.
-    for (args, needle) in [
-        (vec!["--loop-kp", "NaN"], "--loop-kp"),
-        (vec!["--amplitude-v", "1e308"], "--amplitude-v"),
-        (vec!["--period", "1e-6"], "--period"),
-        (vec!["--duration", "1e9"], "--duration"),
+    // Identification, closed-loop TF and perf arguments out of range are named too.
+    for (cmd, args, needle) in [
+        ("identify", ["--loop-kp", "NaN"], "--loop-kp"),
+        ("identify", ["--amplitude-v", "1e308"], "--amplitude-v"),
+        ("identify", ["--period", "1e-6"], "--period"),
+        ("identify", ["--duration", "1e9"], "--duration"),
+        ("tf", ["--rms", "NaN"], "--rms"),
+        ("tf", ["--periods", "100000"], "--periods"),
+        ("tf", ["--band-hz", "0.3:5000"], "--band-hz"),
     ] {
-        let o = bench()
-            .arg("identify")
-            .args(&args)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .expect("runs");
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(err.contains(needle), "{args:?}: {err}");
-        assert!(!out.exists());
+        refused(with_out(&[cmd], args.map(String::from).to_vec()), needle);
     }
-    // Closed-loop TF and perf options likewise.
-    for (args, needle) in [
-        (vec!["tf", "--rms", "NaN"], "--rms"),
-        (vec!["tf", "--periods", "100000"], "--periods"),
-        (vec!["tf", "--band-hz", "0.3:5000"], "--band-hz"),
-    ] {
-        let o = bench()
-            .args(&args)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .expect("runs");
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(err.contains(needle), "{args:?}: {err}");
-        assert!(!out.exists());
-    }
-    let o = bench()
-        .args(["perf", "--seconds", "1e9"])
-        .output()
-        .expect("runs");
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert!(err.contains("--seconds"), "{err}");
+    refused(
+        vec!["perf".into(), "--seconds".into(), "1e9".into()],
+        "--seconds",
+    );
     // A scene file with an unknown key: the error names file and line.
     let bad = dir.path().join("bad.toml");
     let text = std::fs::read_to_string("scenes/jhu.toml")

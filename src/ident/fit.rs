@@ -8,7 +8,7 @@
 //! best one kept. Poles at the origin (integrators) are imposed: H·s^m is fitted.
 
 use super::model::{RationalModel, poly_from_roots, roots};
-use nalgebra::{DMatrix, DVector};
+use nalgebra::DMatrix;
 use num_complex::Complex64;
 
 /// Fit settings.
@@ -74,7 +74,8 @@ pub fn fit_grid_spacing_hz(f_hz: f64) -> f64 {
 }
 
 /// SK fit of N/D (monic D) to `h` at normalised points `x`; returns (num, den) in x,
-/// ascending powers, and the weighted relative error.
+/// ascending powers, and the weighted relative error: the one-channel case of the joint
+/// fit.
 fn sk(
     x: &[Complex64],
     h: &[Complex64],
@@ -84,77 +85,9 @@ fn sk(
     iters: usize,
     init_den: Option<&[f64]>,
 ) -> (Vec<f64>, Vec<f64>, f64) {
-    let n = x.len();
-    let cols = nb + 1 + na;
-    let mut dprev: Vec<Complex64> = match init_den {
-        Some(d) => x.iter().map(|&xk| asc_eval(d, xk)).collect(),
-        None => vec![Complex64::new(1.0, 0.0); n],
-    };
-    let mut num = vec![0.0; nb + 1];
-    let mut den = vec![0.0; na + 1];
-    den[na] = 1.0;
-    for _ in 0..iters {
-        let mut a = DMatrix::<f64>::zeros(2 * n, cols);
-        let mut b = DVector::<f64>::zeros(2 * n);
-        for k in 0..n {
-            let sc = w[k].sqrt() / (h[k] * dprev[k]).norm().max(1e-300);
-            fill_powers(&mut a, k, 0, nb + 1, x[k], sc);
-            let mut xp = Complex64::new(1.0, 0.0);
-            for j in 0..na {
-                let v = -h[k] * xp * sc;
-                a[(2 * k, nb + 1 + j)] = v.re;
-                a[(2 * k + 1, nb + 1 + j)] = v.im;
-                xp *= x[k];
-            }
-            let rhs = h[k] * xp * sc; // xp = x^na
-            b[2 * k] = rhs.re;
-            b[2 * k + 1] = rhs.im;
-        }
-        let svd = a.svd(true, true);
-        let Ok(sol) = svd.solve(&b, 1e-14) else { break };
-        num.copy_from_slice(&sol.as_slice()[..=nb]);
-        den[..na].copy_from_slice(&sol.as_slice()[nb + 1..]);
-        for k in 0..n {
-            dprev[k] = asc_eval(&den, x[k]);
-        }
-    }
-    // Reflect unstable poles, refit the numerator with the denominator fixed.
-    let den_hi: Vec<f64> = den.iter().rev().copied().collect();
-    let mut r = roots(&den_hi);
-    if r.iter().any(|p| p.re > 0.0) {
-        for p in r.iter_mut() {
-            if p.re > 0.0 {
-                p.re = -p.re;
-            }
-        }
-        let d2: Vec<f64> = poly_from_roots(&r, 1.0).into_iter().rev().collect();
-        den = d2;
-        let mut a = DMatrix::<f64>::zeros(2 * n, nb + 1);
-        let mut b = DVector::<f64>::zeros(2 * n);
-        for k in 0..n {
-            let dk = asc_eval(&den, x[k]);
-            let sc = w[k].sqrt() / (h[k] * dk).norm().max(1e-300);
-            fill_powers(&mut a, k, 0, nb + 1, x[k], sc);
-            let rhs = h[k] * dk * sc;
-            b[2 * k] = rhs.re;
-            b[2 * k + 1] = rhs.im;
-        }
-        if let Ok(sol) = a.svd(true, true).solve(&b, 1e-14) {
-            num.copy_from_slice(sol.as_slice());
-        }
-    }
-    let wsum: f64 = w.iter().sum::<f64>().max(1e-300);
-    let err = (x
-        .iter()
-        .zip(h)
-        .zip(w)
-        .map(|((&xk, &hk), &wk)| {
-            wk * ((asc_eval(&num, xk) / asc_eval(&den, xk) - hk) / hk).norm_sqr()
-        })
-        .sum::<f64>()
-        / wsum)
-        .sqrt();
-    (num, den, err)
+    let (mut nums, den, errs) =
+        super::joint::sk_joint(x, &[h.to_vec()], &[w.to_vec()], &[nb], na, iters, init_den);
+    (nums.remove(0), den, errs[0])
 }
 
 /// Row pair 2k, 2k+1 (real, imaginary), columns col0..col0+count: scale·x^i, i = 0, 1, ….

@@ -29,7 +29,7 @@ pub struct JointChannel<'a> {
 /// SK iterations over several channels sharing a monic denominator (ascending powers in
 /// x). Returns the numerators, the denominator and each channel's weighted relative RMS
 /// error.
-fn sk_joint(
+pub(super) fn sk_joint(
     x: &[Complex64],
     g: &[Vec<Complex64>],
     w: &[Vec<f64>],
