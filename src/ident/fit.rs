@@ -8,7 +8,7 @@
 //! best one kept. Poles at the origin (integrators) are imposed: H·s^m is fitted.
 
 use super::model::{RationalModel, poly_from_roots, roots};
-use nalgebra::DMatrix;
+use super::sk::{grid, select_lines, sk, to_s, weights};
 use num_complex::Complex64;
 
 /// Fit settings.
@@ -52,97 +52,6 @@ impl Default for FitOptions {
             delay_hint_s: None,
         }
     }
-}
-
-/// Coherence weight γ²/(1 − γ²), capped.
-pub(super) fn weights(coh: &[f64]) -> Vec<f64> {
-    coh.iter()
-        .map(|&c| {
-            let c = c.clamp(0.0, 0.999);
-            (c / (1.0 - c)).min(100.0)
-        })
-        .collect()
-}
-
-/// Lines per decade of the log-spaced fitting grid.
-pub(super) const LINES_PER_DECADE: f64 = 100.0;
-
-/// Spacing of the log-spaced fitting grid at `f_hz` (the fit sees no finer detail there
-/// than this or the FRF's own line spacing, whichever is coarser).
-pub fn fit_grid_spacing_hz(f_hz: f64) -> f64 {
-    f_hz * (10f64.powf(1.0 / LINES_PER_DECADE) - 1.0)
-}
-
-/// SK fit of N/D (monic D) to `h` at normalised points `x`; returns (num, den) in x,
-/// ascending powers, and the weighted relative error: the one-channel case of the joint
-/// fit.
-fn sk(
-    x: &[Complex64],
-    h: &[Complex64],
-    w: &[f64],
-    nb: usize,
-    na: usize,
-    iters: usize,
-    init_den: Option<&[f64]>,
-) -> (Vec<f64>, Vec<f64>, f64) {
-    let (mut nums, den, errs) =
-        super::joint::sk_joint(x, &[h.to_vec()], &[w.to_vec()], &[nb], na, iters, init_den);
-    (nums.remove(0), den, errs[0])
-}
-
-/// Row pair 2k, 2k+1 (real, imaginary), columns col0..col0+count: scale·x^i, i = 0, 1, ….
-pub(super) fn fill_powers(
-    a: &mut DMatrix<f64>,
-    k: usize,
-    col0: usize,
-    count: usize,
-    x: Complex64,
-    scale: f64,
-) {
-    let mut xp = Complex64::new(1.0, 0.0);
-    for i in 0..count {
-        let v = xp * scale;
-        a[(2 * k, col0 + i)] = v.re;
-        a[(2 * k + 1, col0 + i)] = v.im;
-        xp *= x;
-    }
-}
-
-pub(super) fn asc_eval(c: &[f64], x: Complex64) -> Complex64 {
-    c.iter()
-        .rev()
-        .fold(Complex64::new(0.0, 0.0), |acc, &a| acc * x + a)
-}
-
-/// Indices of the lines in `o.band_hz` where `ok(k)`, on the log-spaced fitting grid (a
-/// line is kept when it is at least 1/100 decade above the last kept).
-pub(super) fn select_lines(
-    f_hz: &[f64],
-    band: (f64, f64),
-    ok: impl Fn(usize) -> bool,
-) -> Vec<usize> {
-    let step = 10f64.powf(1.0 / LINES_PER_DECADE);
-    let mut sel: Vec<usize> = Vec::new();
-    for k in 0..f_hz.len() {
-        let keep = f_hz[k] >= band.0 && f_hz[k] <= band.1 && ok(k);
-        if keep && sel.last().is_none_or(|&j| f_hz[k] >= f_hz[j] * step) {
-            sel.push(k);
-        }
-    }
-    sel
-}
-
-/// The normalised fitting grid of the selected lines: (ω₀, s_k, x_k = s_k/ω₀) with ω₀ the
-/// geometric mean of the band's ends.
-pub(super) fn grid(f_hz: &[f64], sel: &[usize]) -> (f64, Vec<Complex64>, Vec<Complex64>) {
-    let (f0, f1) = (f_hz[sel[0]], f_hz[sel[sel.len() - 1]]);
-    let w0 = std::f64::consts::TAU * (f0 * f1).sqrt();
-    let s: Vec<Complex64> = sel
-        .iter()
-        .map(|&k| Complex64::new(0.0, std::f64::consts::TAU * f_hz[k]))
-        .collect();
-    let x = s.iter().map(|&si| si / w0).collect();
-    (w0, s, x)
 }
 
 /// Starting denominator in x (ascending, monic) from `o.initial_poles`, when their count
@@ -195,16 +104,6 @@ pub(super) fn delay_search<T>(
         }
     }
     best
-}
-
-/// Coefficients in x = s/ω₀ (ascending) back to s, highest power first:
-/// a_i x^i = (a_i/ω₀^i) s^i.
-pub(super) fn to_s(c: &[f64], w0: f64) -> Vec<f64> {
-    c.iter()
-        .enumerate()
-        .map(|(i, &a)| a / w0.powi(i as i32))
-        .rev()
-        .collect()
 }
 
 /// Fit a rational model to FRF lines `h` at `f_hz` with coherence `coh`.

@@ -7,12 +7,9 @@
 //! problem over both channels, with each channel's relative error and coherence weights,
 //! fits one set of poles for both.
 
-use super::fit::{
-    FitOptions, asc_eval, delay_search, fill_powers, grid, initial_den, model_at, resolved,
-    select_lines, to_s, weights,
-};
-use super::model::{RationalModel, poly_from_roots, roots};
-use nalgebra::{DMatrix, DVector};
+use super::fit::{FitOptions, delay_search, initial_den, model_at, resolved};
+use super::model::{RationalModel, roots};
+use super::sk::{grid, select_lines, sk_joint, to_s, weights};
 use num_complex::Complex64;
 
 /// One channel of a joint fit.
@@ -24,108 +21,6 @@ pub struct JointChannel<'a> {
     pub num_order: usize,
     /// Poles (positive) or zeros (negative) imposed at the origin.
     pub integrators: i32,
-}
-
-/// SK iterations over several channels sharing a monic denominator (ascending powers in
-/// x). Returns the numerators, the denominator and each channel's weighted relative RMS
-/// error.
-pub(super) fn sk_joint(
-    x: &[Complex64],
-    g: &[Vec<Complex64>],
-    w: &[Vec<f64>],
-    nbs: &[usize],
-    na: usize,
-    iters: usize,
-    init_den: Option<&[f64]>,
-) -> (Vec<Vec<f64>>, Vec<f64>, Vec<f64>) {
-    let n = x.len();
-    let nch = g.len();
-    let ncols_num: usize = nbs.iter().map(|b| b + 1).sum();
-    let cols = ncols_num + na;
-    let mut dprev: Vec<Complex64> = match init_den {
-        Some(d) => x.iter().map(|&xk| asc_eval(d, xk)).collect(),
-        None => vec![Complex64::new(1.0, 0.0); n],
-    };
-    let mut nums: Vec<Vec<f64>> = nbs.iter().map(|b| vec![0.0; b + 1]).collect();
-    let mut den = vec![0.0; na + 1];
-    den[na] = 1.0;
-    for _ in 0..iters {
-        let mut a = DMatrix::<f64>::zeros(2 * n * nch, cols);
-        let mut b = DVector::<f64>::zeros(2 * n * nch);
-        let mut col0 = 0;
-        for c in 0..nch {
-            for k in 0..n {
-                let row = c * n + k;
-                let hk = g[c][k];
-                let sc = w[c][k].sqrt() / (hk * dprev[k]).norm().max(1e-300);
-                fill_powers(&mut a, row, col0, nbs[c] + 1, x[k], sc);
-                let mut xp = Complex64::new(1.0, 0.0);
-                for j in 0..na {
-                    let v = -hk * xp * sc;
-                    a[(2 * row, ncols_num + j)] = v.re;
-                    a[(2 * row + 1, ncols_num + j)] = v.im;
-                    xp *= x[k];
-                }
-                let rhs = hk * xp * sc;
-                b[2 * row] = rhs.re;
-                b[2 * row + 1] = rhs.im;
-            }
-            col0 += nbs[c] + 1;
-        }
-        let Ok(sol) = a.svd(true, true).solve(&b, 1e-14) else {
-            break;
-        };
-        let mut col0 = 0;
-        for c in 0..nch {
-            nums[c].copy_from_slice(&sol.as_slice()[col0..col0 + nbs[c] + 1]);
-            col0 += nbs[c] + 1;
-        }
-        den[..na].copy_from_slice(&sol.as_slice()[ncols_num..]);
-        for k in 0..n {
-            dprev[k] = asc_eval(&den, x[k]);
-        }
-    }
-    // Reflect unstable poles, then refit each numerator with the denominator fixed.
-    let den_hi: Vec<f64> = den.iter().rev().copied().collect();
-    let mut r = roots(&den_hi);
-    if r.iter().any(|p| p.re > 0.0) {
-        for p in r.iter_mut() {
-            if p.re > 0.0 {
-                p.re = -p.re;
-            }
-        }
-        den = poly_from_roots(&r, 1.0).into_iter().rev().collect();
-        for c in 0..nch {
-            let mut a = DMatrix::<f64>::zeros(2 * n, nbs[c] + 1);
-            let mut b = DVector::<f64>::zeros(2 * n);
-            for k in 0..n {
-                let dk = asc_eval(&den, x[k]);
-                let sc = w[c][k].sqrt() / (g[c][k] * dk).norm().max(1e-300);
-                fill_powers(&mut a, k, 0, nbs[c] + 1, x[k], sc);
-                let rhs = g[c][k] * dk * sc;
-                b[2 * k] = rhs.re;
-                b[2 * k + 1] = rhs.im;
-            }
-            if let Ok(sol) = a.svd(true, true).solve(&b, 1e-14) {
-                nums[c].copy_from_slice(sol.as_slice());
-            }
-        }
-    }
-    let errs = (0..nch)
-        .map(|c| {
-            let wsum: f64 = w[c].iter().sum::<f64>().max(1e-300);
-            (x.iter()
-                .zip(&g[c])
-                .zip(&w[c])
-                .map(|((&xk, &hk), &wk)| {
-                    wk * ((asc_eval(&nums[c], xk) / asc_eval(&den, xk) - hk) / hk).norm_sqr()
-                })
-                .sum::<f64>()
-                / wsum)
-                .sqrt()
-        })
-        .collect();
-    (nums, den, errs)
 }
 
 /// RMS over channels of their fit errors: what the delay search and the extensions
@@ -279,6 +174,7 @@ pub fn fit_joint_auto(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::ident::model::poly_from_roots;
 
     /// Two channels that share poles and delay (a valve→displacement-like and a
     /// valve→acceleration-like response) are recovered with one denominator.

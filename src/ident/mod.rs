@@ -10,9 +10,10 @@ mod joint;
 mod loop_ctrl;
 mod model;
 mod quality;
+mod sk;
 
 pub use excitation::{ExcitationParams, periodic_random};
-pub use fit::{FitOptions, fit_grid_spacing_hz, fit_rational, fit_rational_auto, model_at};
+pub use fit::{FitOptions, fit_rational, fit_rational_auto, model_at};
 pub use frf::{Frf, estimate_frf};
 pub use joint::{JointChannel, fit_joint, fit_joint_auto};
 pub use loop_ctrl::{ExcitationLoop, ExcitationLoopParams};
@@ -20,3 +21,4 @@ pub use model::{RationalModel, poly_from_roots, polyval, roots};
 pub use quality::{
     Gate, QualityLimits, QualityReport, coherence_stats, identification_gates, worst_resolution,
 };
+pub use sk::fit_grid_spacing_hz;

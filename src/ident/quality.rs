@@ -16,9 +16,9 @@
 //!
 //! Each gate has a value, a limit and advice on what to change. Pure: no IO.
 
-use super::fit::fit_grid_spacing_hz;
 use super::frf::Frf;
 use super::model::RationalModel;
+use super::sk::fit_grid_spacing_hz;
 use num_complex::Complex64;
 use serde::Serialize;
 

@@ -2,6 +2,7 @@
 
 use super::error::SceneError;
 use super::params::{MechanicsStepper, SceneParams, SpecimenParams, ValveModel};
+use super::source::SceneSource;
 use super::validate::validate;
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -117,24 +118,6 @@ struct SensorSection {
     force_range_n: f64,
     adc_bits: f64,
     sensor_delay_samples: f64,
-}
-
-/// Where each resolved key came from, for error messages: key → (file, line).
-#[derive(Clone, Debug, Default)]
-pub struct SceneSource {
-    pub scene_file: String,
-    pub specimen_file: String,
-    pub origin: BTreeMap<String, (String, usize)>,
-}
-
-impl SceneSource {
-    /// File and line where `key` was set (line 0 when unknown).
-    pub fn locate(&self, key: &str) -> (String, usize) {
-        self.origin
-            .get(key)
-            .cloned()
-            .unwrap_or_else(|| (self.scene_file.clone(), 0))
-    }
 }
 
 fn key_lines(text: &str, file: &str, origin: &mut BTreeMap<String, (String, usize)>) {

@@ -5,12 +5,13 @@
 mod error;
 mod load;
 mod params;
+mod source;
 mod validate;
 
 pub use error::SceneError;
 pub use load::{
-    EMBEDDED_SCENES, EMBEDDED_SPECIMENS, SceneSource, generated_specimen, load_scene,
-    load_scene_text,
+    EMBEDDED_SCENES, EMBEDDED_SPECIMENS, generated_specimen, load_scene, load_scene_text,
 };
 pub use params::{MechanicsStepper, SceneParams, SpecimenParams, ValveModel};
+pub use source::SceneSource;
 pub use validate::validate;

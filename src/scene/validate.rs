@@ -1,8 +1,8 @@
 //! Physical sanity checks on a resolved scene; errors name the file, line and key.
 
 use super::error::SceneError;
-use super::load::SceneSource;
 use super::params::SceneParams;
+use super::source::SceneSource;
 
 /// Check that every value is physical. The first violation is reported.
 pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
