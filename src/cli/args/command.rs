@@ -1,0 +1,129 @@
+//! The command line: the commands and `bench run`'s arguments.
+
+use super::common::{ControllerArg, PlantArg, RerunArgs, SceneArgs, StoreArg};
+use super::measure::{CheckArgs, IdentifyArgs, PerfArgs, TfArgs};
+use super::series::{CompareArgs, ReportArgs, SweepArgs, ViewArgs};
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "bench",
+    version,
+    about = "shakebench: a digital twin of a servo-hydraulic shake table with its specimen"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Run a ground-motion record through a controller on the twin.
+    Run(RunArgs),
+    /// Identify the open-loop FRFs (valve → displacement, valve → acceleration).
+    Identify(IdentifyArgs),
+    /// Closed-loop transfer functions of controllers (the paper's Fig 5).
+    Tf(TfArgs),
+    /// Real-time factor per specimen with a breakdown by schedule stage.
+    Perf(PerfArgs),
+    /// Pre-test envelope check: stroke, velocity, flow, force, pressure vs the table.
+    Check(CheckArgs),
+    /// Records × controllers × specimens × seeds in parallel, with a summary table.
+    Sweep(SweepArgs),
+    /// Several controllers (or specimens) on one record, side by side, in one recording.
+    Compare(CompareArgs),
+    /// Open a stored run file in the Rerun viewer (or save it as .rrd).
+    View(ViewArgs),
+    /// The paper's figures (Figs 4, 5, 6 and response spectra) with an index page.
+    Report(ReportArgs),
+    /// Scene inspection.
+    Scene {
+        #[command(subcommand)]
+        action: SceneCommand,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+pub enum SceneCommand {
+    /// Print the resolved parameters and derived figures.
+    Show {
+        /// Scene name or path (default jhu).
+        scene: Option<String>,
+        #[arg(long, default_value = "bare")]
+        specimen: String,
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        sets: Vec<String>,
+        /// One JSON object on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    /// Record: synthetic[:SEED] (embedded, default), kobe, loma-prieta, a file name on the
+    /// record search path, or a path to an AT2 / two-column file.
+    #[arg(default_value = "synthetic")]
+    pub record: String,
+    /// Controller: the paper's ATTC (designed from identification), DFCS, or a plain PID.
+    #[arg(long, value_enum, default_value = "attc")]
+    pub controller: ControllerArg,
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Amplitude scale of the record, or `fit` (largest scale passing the pre-test check ×
+    /// 0.9). An explicit scale beyond the envelope is refused (exit 3) unless --force.
+    #[arg(long, default_value = "fit")]
+    pub scale: String,
+    /// Run even if the pre-test envelope check fails.
+    #[arg(long)]
+    pub force: bool,
+    #[arg(long, value_enum, default_value = "nonlinear")]
+    pub plant: PlantArg,
+    /// Sensor-noise seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Window of the record to run, s (default: whole record).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Window start in the record, s.
+    #[arg(long, default_value_t = 0.0)]
+    pub start: f64,
+    /// High-pass corner of the conditioning, Hz.
+    #[arg(long, default_value_t = 0.1)]
+    pub highpass_hz: f64,
+    /// Zero padding before and after the record, s.
+    #[arg(long, default_value_t = 5.0)]
+    pub pad: f64,
+    /// Record search folder (before $SHAKEBENCH_RECORDS, records/, ../shared/records).
+    #[arg(long)]
+    pub records: Option<PathBuf>,
+    /// PID proportional gain, V/m.
+    #[arg(long)]
+    pub kp: Option<f64>,
+    /// PID integral gain, V/(m·s).
+    #[arg(long)]
+    pub ki: Option<f64>,
+    /// PID derivative gain, V·s/m.
+    #[arg(long)]
+    pub kd: Option<f64>,
+    /// Reuse an identification file (`bench identify --out FILE`) instead of identifying first.
+    #[arg(long)]
+    pub ident: Option<PathBuf>,
+    /// Output HDF5 run file (default runs/RECORD_CONTROLLER_SPECIMEN.h5).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Run file storage: compact (compressed; transducers at their ADC's precision) or
+    /// full (plain float64 everything).
+    #[arg(long, value_enum, default_value = "compact")]
+    pub store: StoreArg,
+    /// Replace an existing file named by --out (an interrupted or tripped run never
+    /// replaces a completed one: it is written beside it instead).
+    #[arg(long)]
+    pub overwrite: bool,
+    /// One JSON object on stdout instead of the human summary.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub rerun: RerunArgs,
+}

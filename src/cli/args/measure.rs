@@ -1,0 +1,122 @@
+//! Arguments of the measuring commands: identify, tf, perf, check.
+
+use super::common::{PlantArg, SceneArgs};
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub struct IdentifyArgs {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    #[arg(long, value_enum, default_value = "nonlinear")]
+    pub plant: PlantArg,
+    /// Excitation band LO:HI in Hz [default: the protocol's 0.1:200].
+    #[arg(long)]
+    pub band_hz: Option<String>,
+    /// Excitation length, s, whole periods; the first ≥ 10 s are discarded [default: the
+    /// protocol's 64 s, as every design inside run/tf/compare/report/sweep uses].
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Period of the excitation, s; sets the FRF resolution 1/period [default: the
+    /// protocol's 16 s].
+    #[arg(long)]
+    pub period: Option<f64>,
+    /// RMS of the valve excitation, V [default: the protocol's 0.5 V].
+    #[arg(long)]
+    pub amplitude_v: Option<f64>,
+    /// Gain of the centring displacement loop, V/m [default: the protocol's 20 V/m].
+    #[arg(long)]
+    pub loop_kp: Option<f64>,
+    /// The run seed this identification is for: `bench run --seed N` identifies exactly
+    /// as `bench identify --seed N` does.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Output HDF5 file.
+    #[arg(long, default_value = "runs/identify.h5")]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct TfArgs {
+    /// Controller(s), comma separated: attc, dfcs, pid.
+    #[arg(long, default_value = "attc")]
+    pub controller: String,
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    #[arg(long, value_enum, default_value = "nonlinear")]
+    pub plant: PlantArg,
+    /// Band of the white-noise reference acceleration, LO:HI Hz.
+    #[arg(long, default_value = "0.3:80")]
+    pub band_hz: String,
+    /// RMS of the reference acceleration, m/s².
+    #[arg(long, default_value_t = 1.0)]
+    pub rms: f64,
+    /// Period of the reference, s.
+    #[arg(long, default_value_t = 4.0)]
+    pub period: f64,
+    /// Number of periods (first and last discarded).
+    #[arg(long, default_value_t = 6)]
+    pub periods: usize,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Reuse an identification file.
+    #[arg(long)]
+    pub ident: Option<PathBuf>,
+    #[arg(long, default_value = "runs/tf.h5")]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct PerfArgs {
+    /// Specimens, comma separated.
+    #[arg(long, default_value = "bare,1story,3story")]
+    pub specimens: String,
+    /// Controller: attc, dfcs or pid.
+    #[arg(long, default_value = "attc")]
+    pub controller: String,
+    #[arg(long, default_value = "jhu")]
+    pub scene: String,
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    /// Simulated seconds per specimen (synthetic motion).
+    #[arg(long, default_value_t = 10.0)]
+    pub seconds: f64,
+    /// Timed repetitions per specimen; the median is reported.
+    #[arg(long, default_value_t = 3)]
+    pub repeat: usize,
+    /// Also time each run while streaming it to a .rrd (Rerun's extra cost).
+    #[arg(long)]
+    pub rerun: bool,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct CheckArgs {
+    /// Record (as for `bench run`).
+    #[arg(default_value = "synthetic")]
+    pub record: String,
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Amplitude scale, or `fit`.
+    #[arg(long, default_value = "1")]
+    pub scale: String,
+    #[arg(long)]
+    pub duration: Option<f64>,
+    #[arg(long, default_value_t = 0.0)]
+    pub start: f64,
+    /// High-pass corner of the conditioning, Hz (as for `bench run`).
+    #[arg(long, default_value_t = 0.1)]
+    pub highpass_hz: f64,
+    /// Zero padding before and after, s (as for `bench run`).
+    #[arg(long, default_value_t = 5.0)]
+    pub pad: f64,
+    #[arg(long)]
+    pub records: Option<PathBuf>,
+    #[arg(long)]
+    pub json: bool,
+}

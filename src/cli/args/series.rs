@@ -1,0 +1,105 @@
+//! Arguments of the commands over several runs: sweep, compare, view, report.
+
+use super::common::{RecordArgs, RerunArgs, SceneArgs};
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub struct SweepArgs {
+    /// Records, comma separated.
+    #[arg(long, default_value = "kobe,loma-prieta")]
+    pub records: String,
+    /// Controllers, comma separated.
+    #[arg(long, default_value = "attc,dfcs")]
+    pub controllers: String,
+    /// Specimens, comma separated.
+    #[arg(long, default_value = "bare,1story,3story")]
+    pub specimens: String,
+    /// Noise seeds per combination (1..=N).
+    #[arg(long, default_value_t = 5)]
+    pub seeds: u64,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    #[arg(long, default_value = "jhu")]
+    pub scene: String,
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    #[command(flatten)]
+    pub run: RecordArgs,
+    /// Output folder: one HDF5 file per run, summary.csv and summary.md.
+    #[arg(long, default_value = "runs/sweep")]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct CompareArgs {
+    /// Record (as for `bench run`).
+    #[arg(default_value = "kobe")]
+    pub record: String,
+    /// Controllers, comma separated (one specimen).
+    #[arg(long, default_value = "attc,dfcs")]
+    pub controllers: String,
+    /// One controller across several specimens (with --specimens).
+    #[arg(long)]
+    pub controller: Option<String>,
+    /// Specimens, comma separated (with --controller).
+    #[arg(long)]
+    pub specimens: Option<String>,
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    #[command(flatten)]
+    pub run: RecordArgs,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Output folder for the per-run HDF5 files.
+    #[arg(long, default_value = "runs/compare")]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub rerun: RerunArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct ViewArgs {
+    /// Run file(s) written by `bench run`, `compare` or `sweep`.
+    #[arg(required = true)]
+    pub files: Vec<PathBuf>,
+    /// Save as .rrd instead of spawning a viewer.
+    #[arg(long, value_name = "FILE.rrd")]
+    pub save: Option<PathBuf>,
+    /// Stream to a running viewer at ADDR.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "rerun+http://127.0.0.1:9876/proxy")]
+    pub connect: Option<String>,
+    #[arg(long, default_value_t = 10.0)]
+    pub exaggeration: f64,
+    /// Sample rate of the viewer's time series, Hz (a divisor of the control rate).
+    #[arg(long, default_value_t = 1024.0)]
+    pub rerun_rate_hz: f64,
+}
+
+#[derive(Args, Debug)]
+pub struct ReportArgs {
+    /// Records (default: kobe and loma-prieta).
+    #[arg(default_values_t = ["kobe".to_string(), "loma-prieta".to_string()])]
+    pub records: Vec<String>,
+    /// Specimen.
+    #[arg(long, default_value = "bare")]
+    pub specimen: String,
+    #[arg(long, default_value = "jhu")]
+    pub scene: String,
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub sets: Vec<String>,
+    #[command(flatten)]
+    pub run: RecordArgs,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Output folder.
+    #[arg(long, default_value = "runs/report")]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}
