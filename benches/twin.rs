@@ -11,9 +11,7 @@
 //! Kobe benchmark is skipped with a message.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use shakebench::cli::commands::run::{
-    ControllerChoice, RunConfig, build_controller, execute_with, write_run,
-};
+use shakebench::lab::{ControllerChoice, RunConfig, build_controller, execute_with, write_run};
 use shakebench::lab::{DesignInputs, prepare};
 use shakebench::plant::hydraulics::NonlinearActuator;
 use shakebench::plant::mechanics::{Chain, ChainParams, MechanicsStepper};

@@ -9,10 +9,8 @@
 //! `cargo run --release --example own_controller [RECORD]` (default: the embedded motion).
 
 use num_complex::Complex64;
-use shakebench::cli::commands::run::{
-    ControllerChoice, ControllerFactory, RunConfig, execute_with, write_run,
-};
 use shakebench::control::{AttcSettings, ControlInput, ControlOutput, Controller, filter_offline};
+use shakebench::lab::{ControllerChoice, ControllerFactory, RunConfig, execute_with, write_run};
 use shakebench::lab::{DesignInputs, prepare};
 use shakebench::records::Reference;
 use std::sync::Arc;

@@ -2,8 +2,8 @@
 //! thresholds set from measured figures plus an honest margin (see README).
 
 use crate::common::scene;
-use shakebench::cli::commands::run::{ControllerChoice, RunConfig, RunMetrics, execute_with};
 use shakebench::control::{AttcSettings, DfcsSettings};
+use shakebench::lab::{ControllerChoice, RunConfig, RunMetrics, execute_with};
 use shakebench::lab::{DesignInputs, prepare};
 use shakebench::plant::Fidelity;
 use shakebench::records::{ConditionParams, resolve_record};
@@ -71,7 +71,6 @@ fn run(c: &Case, spec: &str, controller: &str, seed: u64, fidelity: Fidelity) ->
         fit_scale: false,
         force: false,
         interrupt: None,
-        show_progress: false,
         store: Default::default(),
     };
     let o = execute_with(&cfg, Some(design(spec, fidelity))).expect("run");
@@ -168,7 +167,7 @@ fn attc_is_near_exact_on_the_linear_plant() {
 /// of the lines from 0.5 to 50 Hz, and DFCS deviates more above 10 Hz.
 #[test]
 fn closed_loop_tf_attc_flat_dfcs_worse_above_10hz() {
-    use shakebench::cli::commands::tf::closed_loop_tf;
+    use shakebench::lab::closed_loop_tf;
     let p = scene("bare", &[]);
     let d = design("bare", Fidelity::Nonlinear);
     let dir = tempfile::tempdir().expect("tmp");
@@ -177,22 +176,15 @@ fn closed_loop_tf_attc_flat_dfcs_worse_above_10hz() {
     shakebench::lab::write_design_inputs(&w, &d).expect("write");
     w.commit().expect("commit");
     let tf = |c: ControllerChoice| {
-        closed_loop_tf(
-            &p,
-            Fidelity::Nonlinear,
-            &c,
-            1,
-            (0.3, 80.0),
-            1.0,
-            4.0,
-            5,
-            Some(&ident),
-        )
-        .expect("tf")
+        let o = shakebench::lab::TfOptions {
+            periods: 5,
+            ..Default::default()
+        };
+        closed_loop_tf(&p, Fidelity::Nonlinear, &c, &o, Some(&ident)).expect("tf")
     };
     let a = tf(ControllerChoice::Attc(AttcSettings::default()));
     let b = tf(ControllerChoice::Dfcs(DfcsSettings::default()));
-    let frac_within = |t: &shakebench::cli::commands::tf::ClosedLoopTf| {
+    let frac_within = |t: &shakebench::lab::ClosedLoopTf| {
         let lines: Vec<_> = t
             .frequency_hz
             .iter()
@@ -207,7 +199,7 @@ fn closed_loop_tf_attc_flat_dfcs_worse_above_10hz() {
             .count();
         ok as f64 / lines.len() as f64
     };
-    let worst_above_10 = |t: &shakebench::cli::commands::tf::ClosedLoopTf| {
+    let worst_above_10 = |t: &shakebench::lab::ClosedLoopTf| {
         t.frequency_hz
             .iter()
             .zip(&t.acceleration)

@@ -3,8 +3,8 @@
 //! specimen. Limits are measured values plus a stated margin (README, "Results").
 
 use crate::common::{SHARED_RECORDS, bench, scene};
-use shakebench::cli::commands::run::{ControllerChoice, RunConfig, RunMetrics, execute_with};
 use shakebench::control::{AttcParams, AttcSettings, DfcsSettings};
+use shakebench::lab::{ControllerChoice, RunConfig, RunMetrics, execute_with};
 use shakebench::lab::{DesignInputs, prepare};
 use shakebench::plant::Fidelity;
 use std::collections::HashMap;
@@ -213,8 +213,8 @@ fn weak_identification_is_refused_with_the_gate_named() {
 /// its own name — and a design it builds from the identification is what runs.
 #[test]
 fn a_users_controller_runs_through_the_same_pipeline() {
-    use shakebench::cli::commands::run::{ControllerFactory, write_run};
     use shakebench::control::{ControlInput, ControlOutput, Controller};
+    use shakebench::lab::{ControllerFactory, write_run};
     use shakebench::records::Reference;
     struct Hold(f64);
     impl Controller for Hold {

@@ -38,10 +38,12 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
         if cause.is::<EnvelopeExceeded>() {
             return 3;
         }
+        if let Some(l) = cause.downcast_ref::<LabError>() {
+            return l.exit_code();
+        }
         if cause.is::<BadInput>()
             || cause.is::<SceneError>()
             || cause.is::<RecordError>()
-            || cause.is::<LabError>()
             || matches!(
                 cause.downcast_ref::<crate::io::H5Error>(),
                 Some(crate::io::H5Error::Read { .. })

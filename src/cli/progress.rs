@@ -65,3 +65,60 @@ pub fn spinner(label: &str, json: bool) -> ProgressBar {
     pb.enable_steady_tick(std::time::Duration::from_millis(120));
     pb
 }
+
+/// Progress of runs as the experiment reports it: a spinner while identifying, a bar over
+/// simulated seconds while the twin runs; nothing when not [`visible`].
+pub struct RunProgress {
+    json: bool,
+    label: String,
+    spin: Option<ProgressBar>,
+    bar: Option<SimProgress>,
+}
+
+impl RunProgress {
+    /// `label` names the run (e.g. its controller); `json` hides everything.
+    pub fn new(label: &str, json: bool) -> Self {
+        Self {
+            json,
+            label: label.to_string(),
+            spin: None,
+            bar: None,
+        }
+    }
+}
+
+impl crate::lab::Observer for RunProgress {
+    fn phase(&mut self, p: &crate::lab::Phase) {
+        use crate::lab::Phase;
+        if let Some(s) = self.spin.take() {
+            s.finish_and_clear();
+        }
+        match p {
+            Phase::Lane { name, .. } => self.label = name.clone(),
+            Phase::Identifying { from_file } => {
+                self.spin = Some(spinner(
+                    if *from_file {
+                        "fitting the identified FRFs"
+                    } else {
+                        "identifying the open loop (64 s multisine) and fitting"
+                    },
+                    self.json,
+                ))
+            }
+            Phase::Running { ticks, fs_hz } => {
+                self.bar = Some(SimProgress::new(&self.label, *ticks, *fs_hz, self.json))
+            }
+            Phase::RunDone => {
+                if let Some(b) = self.bar.take() {
+                    b.finish();
+                }
+            }
+        }
+    }
+
+    fn progress(&mut self, _: &crate::lab::RunData, done: u64, _: u64) {
+        if let Some(b) = &self.bar {
+            b.update(done);
+        }
+    }
+}

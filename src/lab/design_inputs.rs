@@ -107,7 +107,7 @@ fn spacing(f: &[f64]) -> f64 {
 }
 
 /// Read the FRFs and LVDT noise of an identification (or run) file.
-pub fn read_design_inputs(path: &Path) -> anyhow::Result<(Frf, f64)> {
+pub fn read_design_inputs(path: &Path) -> super::LabResult<(Frf, f64)> {
     let frf = Frf {
         frequency_hz: read_vector(path, "/identification/frequency_hz")?,
         valve_to_displacement: read_complex(path, "/identification/valve_to_displacement")?,
@@ -126,7 +126,7 @@ pub fn prepare(
     fidelity: Fidelity,
     seed: u64,
     ident: Option<&Path>,
-) -> anyhow::Result<DesignInputs> {
+) -> super::LabResult<DesignInputs> {
     let (frf, lvdt, resolution_hz, source) = match ident {
         Some(path) => {
             let (frf, lvdt) = read_design_inputs(path)?;
@@ -146,8 +146,7 @@ pub fn prepare(
         return Err(LabError::QualityGate(format!(
             "the identification ({source}) does not support a design; failing gates:\n{}",
             quality.failure_message()
-        ))
-        .into());
+        )));
     }
     Ok(DesignInputs {
         frf,
@@ -161,7 +160,7 @@ pub fn prepare(
 }
 
 /// Store a fitted model under `group`.
-pub fn write_model(w: &H5Writer, group: &str, m: &RationalModel) -> anyhow::Result<()> {
+pub fn write_model(w: &H5Writer, group: &str, m: &RationalModel) -> super::LabResult<()> {
     w.vector(
         &format!("{group}/numerator"),
         &m.full_num(),
@@ -189,7 +188,7 @@ pub fn write_model(w: &H5Writer, group: &str, m: &RationalModel) -> anyhow::Resu
 }
 
 /// Store the quality gates under `/identification/quality`.
-fn write_quality(w: &H5Writer, q: &QualityReport) -> anyhow::Result<()> {
+fn write_quality(w: &H5Writer, q: &QualityReport) -> super::LabResult<()> {
     let g = "/identification/quality";
     w.attr_str(g, "pass", if q.pass() { "true" } else { "false" })?;
     w.attr_str(g, "gates", &serde_json::to_string(&q.gates)?)?;
@@ -197,7 +196,7 @@ fn write_quality(w: &H5Writer, q: &QualityReport) -> anyhow::Result<()> {
 }
 
 /// Store design inputs (FRFs, noise, fits, gates) in a run file.
-pub fn write_design_inputs(w: &H5Writer, d: &DesignInputs) -> anyhow::Result<()> {
+pub fn write_design_inputs(w: &H5Writer, d: &DesignInputs) -> super::LabResult<()> {
     w.attr_str("/identification", "source", &d.source)?;
     w.attr_f64("/identification", "lvdt_noise_m", d.lvdt_noise_m)?;
     w.attr_f64("/identification", "resolution_hz", d.resolution_hz)?;
@@ -208,7 +207,7 @@ pub fn write_design_inputs(w: &H5Writer, d: &DesignInputs) -> anyhow::Result<()>
     Ok(())
 }
 
-fn write_frf(w: &H5Writer, f: &Frf) -> anyhow::Result<()> {
+fn write_frf(w: &H5Writer, f: &Frf) -> super::LabResult<()> {
     w.vector("/identification/frequency_hz", &f.frequency_hz, "Hz")?;
     w.complex(
         "/identification/valve_to_displacement",
@@ -241,7 +240,7 @@ pub fn write_identification(
     lvdt_noise_m: f64,
     models: &(RationalModel, RationalModel),
     quality: &QualityReport,
-) -> anyhow::Result<()> {
+) -> super::LabResult<()> {
     let w = H5Writer::create(path)?;
     write_model(&w, "/identification/model/acceleration", &models.0)?;
     write_model(&w, "/identification/model/displacement", &models.1)?;

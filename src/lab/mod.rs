@@ -1,18 +1,72 @@
-//! The experiment as a library: the identification protocol, the fits and their quality
-//! gates, and the design inputs every model-based controller is made from. Pure of
-//! argument parsing and printing; the CLI turns arguments into these configs, calls them
-//! and prints.
+//! The experiment as a library: identification protocol → fits and their quality gates →
+//! design → run → metrics → closed-loop TF → compare → sweep, as functions over typed
+//! configs and results. Pure of argument parsing and printing: the CLI turns arguments
+//! into these configs, calls them and prints; progress bars and live viewers follow
+//! through an [`Observer`].
+//!
+//! ```no_run
+//! use shakebench::lab::{ControllerChoice, RunConfig, execute, write_run};
+//! use shakebench::control::{AttcSettings, DfcsSettings};
+//! for c in [ControllerChoice::Attc(AttcSettings::default()),
+//!           ControllerChoice::Dfcs(DfcsSettings::default())] {
+//!     let cfg = RunConfig::new("kobe", "3story", c, "run.h5")?;
+//!     let o = execute(&cfg)?;
+//!     println!("{}: J2 {:.2} %", cfg.controller.name(), o.metrics.tracking.j2_nrmse_pct);
+//! }
+//! # Ok::<(), shakebench::lab::LabError>(())
+//! ```
 
+mod compare;
+mod config;
+mod controller;
 mod design_inputs;
+mod envelope;
 mod error;
+mod execute;
+mod observer;
 mod protocol;
+mod run_file;
+mod sweep;
+mod tf;
 
+pub use compare::{CompareColumn, Designs, common_scale, compare, interrupted, table_rows};
+pub use config::{
+    RunConfig, StorePolicy, check_output, compact_decimals, partial_out, record_name,
+};
+pub use controller::{ControllerChoice, ControllerFactory, build_controller};
 pub use design_inputs::{
     DesignInputs, FIT_BAND_HZ, check_design_margins, fit_models, identification_quality, prepare,
     read_design_inputs, write_design_inputs, write_identification, write_model,
 };
-pub use error::LabError;
+pub use envelope::{
+    EnvelopeReport, FIT_SAFETY_FACTOR, LimitCheck, binding_limit, check_reference, engineering,
+    fit_reference, format_report, require_envelope,
+};
+pub use error::{LabError, LabResult};
+pub use execute::{
+    ANALYSIS_LOWPASS_HZ, RunMetrics, RunOutcome, RunPeaks, execute, execute_observed, execute_with,
+    measure,
+};
+pub use observer::{Both, NoObserver, Observer, Phase};
 pub use protocol::{
     ALIGNMENT, IDENT_SEED_OFFSET, Identification, IdentifyOptions, LVDT_SEED_OFFSET, SETTLE_S,
     identify, measure_lvdt_noise,
 };
+pub use run_file::write_run;
+pub use sweep::{
+    Quiet, SweepJob, SweepObserver, SweepRow, csv, file_label, markdown, max_threads, sweep,
+    write_summaries,
+};
+pub use tf::{ClosedLoopTf, TfOptions, closed_loop_tf, white_reference, worst_deviation, write_tf};
+
+/// What a command's results are made of, re-exported so the CLI and users need only this
+/// layer: the controllers' settings and the `Controller` trait, measured FRFs and fitted
+/// models, the plant's fidelity, the run's data and
+/// status, the schedule's stages.
+pub use crate::control::{
+    AttcSettings, ControlInput, ControlOutput, Controller, DfcsSettings, PidParams,
+    ReferenceSample, Sensed,
+};
+pub use crate::ident::{Frf, RationalModel, model_at};
+pub use crate::plant::{Fidelity, derived_figures};
+pub use crate::sim::{RunData, RunStatus, STAGES, StageTimes};

@@ -152,7 +152,7 @@ pub fn identify(
     p: &SceneParams,
     fidelity: Fidelity,
     o: &IdentifyOptions,
-) -> anyhow::Result<Identification> {
+) -> super::LabResult<Identification> {
     let fs = p.control_rate_hz;
     o.validate(fs)?;
     let seed = o.seed.wrapping_add(IDENT_SEED_OFFSET);
@@ -227,7 +227,7 @@ pub fn identify(
 /// LVDT noise σ measured on the twin at rest (centring loop only, no excitation), from
 /// first differences so slow drift does not count: σ = std(Δy)/√2. `seed` is the run's
 /// (see [`LVDT_SEED_OFFSET`]).
-pub fn measure_lvdt_noise(p: &SceneParams, fidelity: Fidelity, seed: u64) -> anyhow::Result<f64> {
+pub fn measure_lvdt_noise(p: &SceneParams, fidelity: Fidelity, seed: u64) -> super::LabResult<f64> {
     let n = (p.control_rate_hz as usize).max(1024);
     let twin = Twin::new(
         p,

@@ -1,7 +1,7 @@
 //! The paper's figures from the bench's own data.
 
-use crate::ident::{Frf, RationalModel, model_at};
 use crate::io::plots::{BodeColumn, Curve, bode_png};
+use crate::lab::{Frf, RationalModel, model_at};
 use num_complex::Complex64;
 use plotters::style::{BLACK, RGBColor};
 use std::path::{Path, PathBuf};

@@ -4,11 +4,11 @@
 use super::resolve_scene;
 use crate::cli::args::{IdentifyArgs, PlantArg};
 use crate::cli::exit::BadInput;
+use crate::lab::Fidelity;
 use crate::lab::{
     IdentifyOptions, fit_models, identification_quality, identify, measure_lvdt_noise,
     write_identification,
 };
-use crate::plant::Fidelity;
 
 /// Parse `LO:HI`.
 pub fn parse_band(s: &str) -> Result<(f64, f64), BadInput> {

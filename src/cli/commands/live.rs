@@ -4,8 +4,8 @@
 
 use crate::cli::args::RerunArgs;
 use crate::cli::exit::BadInput;
+use crate::lab::{Observer, Phase, RunData};
 use crate::scene::SceneParams;
-use crate::sim::RunData;
 use std::path::PathBuf;
 
 /// One run in a recording, without any Rerun type.
@@ -231,3 +231,38 @@ mod imp {
 }
 
 pub use imp::Live;
+
+/// A live recording (or none) following the experiment: each run's samples go to the
+/// lane the last [`Phase::Lane`] named (the first lane before any).
+pub struct Viewer {
+    pub live: Option<Live>,
+    lane: usize,
+}
+
+impl Viewer {
+    pub fn new(live: Option<Live>) -> Self {
+        Self { live, lane: 0 }
+    }
+
+    /// Close the recording; the `.rrd` written, if any.
+    pub fn finish(self) -> anyhow::Result<Option<PathBuf>> {
+        match self.live {
+            Some(l) => l.finish(),
+            None => Ok(None),
+        }
+    }
+}
+
+impl Observer for Viewer {
+    fn phase(&mut self, p: &Phase) {
+        if let Phase::Lane { index, .. } = p {
+            self.lane = *index;
+        }
+    }
+
+    fn progress(&mut self, d: &RunData, done: u64, total: u64) {
+        if let Some(l) = self.live.as_mut() {
+            l.push(self.lane, d, done == total);
+        }
+    }
+}

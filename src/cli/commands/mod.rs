@@ -5,6 +5,7 @@ pub mod compare;
 pub mod figures;
 pub mod identify;
 pub mod live;
+pub mod paper_figures;
 pub mod perf;
 pub mod report;
 pub mod run;

@@ -1,14 +1,11 @@
 //! `bench perf`: real-time factor (simulated seconds per wall second) of the full twin per
 //! specimen, with the controller and HDF5 recording, and the wall time per schedule stage.
 
-use super::run::{ControllerChoice, RunConfig, execute_with, write_run};
 use crate::cli::args::PerfArgs;
 use crate::cli::exit::BadInput;
-use crate::lab::prepare;
-use crate::plant::Fidelity;
+use crate::lab::{ControllerChoice, Fidelity, RunConfig, STAGES, execute_with, prepare, write_run};
 use crate::records::{ConditionParams, RecordSpec, SyntheticParams};
 use crate::scene::load_scene;
-use crate::sim::STAGES;
 use serde::Serialize;
 
 /// One specimen's figures.
@@ -76,7 +73,6 @@ pub fn command(a: PerfArgs) -> anyhow::Result<()> {
             fit_scale: false,
             force: false,
             interrupt: None,
-            show_progress: false,
             store: Default::default(),
         };
         // The stage breakdown from one profiled run (timers cost ≈ 0.1 µs per tick) …
@@ -193,22 +189,17 @@ fn rerun_extra(
 ) -> anyhow::Result<f64> {
     use super::live::{LaneSpec, Live, Target};
     let rrd = dir.join("perf.rrd");
-    let mut live = Live::open(
+    let live = Live::open(
         &Target::Save(rrd.clone()),
         "perf",
         &[LaneSpec::from_scene(cfg.controller.name(), &cfg.scene)],
         &super::live::ViewOpts::new(10.0, 1024.0, cfg.scene.control_rate_hz)?,
     )?;
-    let o = super::run::execute_observed(cfg, design, &mut |d, done, total| {
-        if let Some(l) = live.as_mut() {
-            l.push(0, d, done == total);
-        }
-    })?;
+    let mut viewer = super::live::Viewer::new(live);
+    let o = crate::lab::execute_observed(cfg, design, &mut viewer)?;
     let t0 = std::time::Instant::now();
-    let busy = live.as_ref().map_or(0.0, |l| l.busy_s());
-    if let Some(l) = live {
-        l.finish()?;
-    }
+    let busy = viewer.live.as_ref().map_or(0.0, |l| l.busy_s());
+    viewer.finish()?;
     let flush = t0.elapsed().as_secs_f64();
     let _ = std::fs::remove_file(&rrd);
     // What streaming adds to the run's thread: the sends during the run and the final

@@ -8,199 +8,17 @@
 //! - `spectra_<record>.png`: 5 %-damped pseudo-acceleration response spectra.
 //! - `index.md`: what was run, the metrics side by side, and the figures.
 
-use super::compare::{CompareColumn, table_rows};
 use super::figures::{fig4, fig5};
-use super::run::{ANALYSIS_LOWPASS_HZ, RunConfig, RunOutcome, execute_with, write_run};
-use super::sweep::{controller_arg, fidelity, run_args, write_atomic};
-use super::tf::{closed_loop_tf, worst_deviation};
+use super::paper_figures::{fig6, spectra};
+use super::run::fidelity;
+use super::sweep::{controller_arg, run_args};
 use crate::cli::args::ReportArgs;
 use crate::cli::progress::spinner;
-use crate::io::plots::{Axes, Line, Panel, panels_png};
-use crate::lab::prepare;
-use crate::signal::{log_space, lowpass_zero_phase, psd, response_spectrum};
-use plotters::style::RGBColor;
+use crate::lab::{
+    ANALYSIS_LOWPASS_HZ, CompareColumn, ControllerChoice, RunConfig, TfOptions, closed_loop_tf,
+    execute_with, interrupted, prepare, table_rows, worst_deviation, write_run,
+};
 use std::path::Path;
-
-const REF: RGBColor = RGBColor(0, 0, 0);
-const ATTC: RGBColor = RGBColor(214, 39, 40);
-const DFCS: RGBColor = RGBColor(31, 119, 180);
-
-fn color(name: &str) -> RGBColor {
-    match name {
-        "attc" => ATTC,
-        "dfcs" => DFCS,
-        _ => RGBColor(44, 160, 44),
-    }
-}
-
-/// Measured table acceleration in the analysis band (as the metrics see it).
-fn achieved(o: &RunOutcome) -> Vec<f64> {
-    lowpass_zero_phase(
-        &o.data.table_acceleration,
-        o.reference.fs_hz,
-        ANALYSIS_LOWPASS_HZ,
-        4,
-    )
-}
-
-/// Each run's achieved acceleration, then the reference on top, against time.
-fn lines<'a>(t: &'a [f64], r: &'a [f64], ys: &'a [(String, Vec<f64>)]) -> Vec<Line<'a>> {
-    let mut v: Vec<Line> = ys
-        .iter()
-        .rev()
-        .map(|(n, y)| Line {
-            label: n.to_uppercase(),
-            x: t,
-            y,
-            color: color(n),
-            width: 1,
-        })
-        .collect();
-    v.push(Line {
-        label: "reference".into(),
-        x: t,
-        y: r,
-        color: REF,
-        width: 1,
-    });
-    v
-}
-
-/// The 5–95 % Arias-intensity (significant duration) window of `a`, sample indices.
-pub fn arias_window(a: &[f64]) -> (usize, usize) {
-    let total: f64 = a.iter().map(|x| x * x).sum();
-    if total <= 0.0 {
-        return (0, a.len());
-    }
-    let mut acc = 0.0;
-    let (mut i5, mut i95) = (0, a.len());
-    let mut seen5 = false;
-    for (i, x) in a.iter().enumerate() {
-        acc += x * x;
-        if !seen5 && acc >= 0.05 * total {
-            i5 = i;
-            seen5 = true;
-        }
-        if acc >= 0.95 * total {
-            i95 = i;
-            break;
-        }
-    }
-    (i5, i95)
-}
-
-/// Fig 6 for one record: wide window, narrow window around the peak, PSD.
-pub fn fig6(path: &Path, record: &str, runs: &[(String, RunOutcome)]) -> anyhow::Result<()> {
-    let Some((_, first)) = runs.first() else {
-        return Ok(());
-    };
-    let fs = first.reference.fs_hz;
-    let pre = first.reference.pre_pad_s;
-    let r = &first.data.reference_acceleration;
-    let t: Vec<f64> = (0..r.len()).map(|k| k as f64 / fs - pre).collect();
-    let ach: Vec<(String, Vec<f64>)> = runs.iter().map(|(n, o)| (n.clone(), achieved(o))).collect();
-    let kpk = r
-        .iter()
-        .enumerate()
-        .fold(
-            (0, 0.0f64),
-            |m, (k, v)| if v.abs() > m.1 { (k, v.abs()) } else { m },
-        )
-        .0;
-    let tpk = t.get(kpk).copied().unwrap_or(0.0);
-    let (i5, i95) = arias_window(r);
-    let (w0, w1) = (
-        t.get(i5).copied().unwrap_or(0.0) - 2.0,
-        t.get(i95).copied().unwrap_or(1.0) + 2.0,
-    );
-    let seg = (4.0 * fs) as usize;
-    let (f, pr) = psd(r, fs, seg);
-    let psds: Vec<(String, Vec<f64>)> = ach
-        .iter()
-        .map(|(n, y)| (n.clone(), psd(y, fs, seg).1))
-        .collect();
-    let psd_lines = lines(&f, &pr, &psds);
-    let panels = [
-        Panel {
-            title: format!(
-                "{record}: strong motion (5–95 % Arias intensity ± 2 s: {:.1}–{:.1} s)",
-                w0 + 2.0,
-                w1 - 2.0
-            ),
-            x_label: "time (s)".into(),
-            y_label: "table acceleration (m/s²)".into(),
-            axes: Axes::Linear,
-            x_range: Some((w0, w1)),
-            lines: lines(&t, r, &ach),
-        },
-        Panel {
-            title: format!("narrow window around the peak (t = {tpk:.2} s)"),
-            x_label: "time (s)".into(),
-            y_label: "table acceleration (m/s²)".into(),
-            axes: Axes::Linear,
-            x_range: Some((tpk - 0.5, tpk + 0.5)),
-            lines: lines(&t, r, &ach),
-        },
-        Panel {
-            title: format!(
-                "acceleration PSD (Welch, 4 s Hann); measured through a {ANALYSIS_LOWPASS_HZ:.0} Hz zero-phase low-pass"
-            ),
-            x_label: "frequency (Hz)".into(),
-            y_label: "PSD ((m/s²)²/Hz)".into(),
-            axes: Axes::LogLog,
-            x_range: Some((0.3, 100.0)),
-            lines: psd_lines,
-        },
-    ];
-    panels_png(
-        path,
-        &format!("Fig 6 — {record}: table acceleration, ATTC vs DFCS"),
-        (3, 1),
-        &panels,
-    )
-    .map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))
-}
-
-/// 5 %-damped pseudo-acceleration spectra, reference vs achieved.
-pub fn spectra(path: &Path, record: &str, runs: &[(String, RunOutcome)]) -> anyhow::Result<()> {
-    let Some((_, first)) = runs.first() else {
-        return Ok(());
-    };
-    let fs = first.reference.fs_hz;
-    let f = log_space(0.5, 50.0, 120);
-    let g = crate::records::G;
-    let to_g = |v: Vec<f64>| v.into_iter().map(|x| x / g).collect::<Vec<_>>();
-    let rs_ref = to_g(response_spectrum(
-        &first.data.reference_acceleration,
-        fs,
-        &f,
-        0.05,
-    ));
-    let rs: Vec<(String, Vec<f64>)> = runs
-        .iter()
-        .map(|(n, o)| {
-            (
-                n.clone(),
-                to_g(response_spectrum(&achieved(o), fs, &f, 0.05)),
-            )
-        })
-        .collect();
-    let lines = lines(&f, &rs_ref, &rs);
-    panels_png(
-        path,
-        &format!("{record}: 5 %-damped response spectra of the table acceleration"),
-        (1, 1),
-        &[Panel {
-            title: String::new(),
-            x_label: "frequency (Hz)".into(),
-            y_label: "pseudo-acceleration (g)".into(),
-            axes: Axes::LogX,
-            x_range: Some((0.5, 50.0)),
-            lines,
-        }],
-    )
-    .map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))
-}
 
 /// `bench report`.
 pub fn command(a: ReportArgs) -> anyhow::Result<()> {
@@ -212,6 +30,10 @@ pub fn command(a: ReportArgs) -> anyhow::Result<()> {
         .map_err(|e| anyhow::anyhow!("creating {}: {e}", a.out.display()))?;
     // Resolve every run first, so a bad record name fails before the long work.
     let mut cfgs: Vec<(String, Vec<RunConfig>)> = Vec::new();
+    let tf_opts = TfOptions {
+        seed: a.seed,
+        ..Default::default()
+    };
     for rec in &a.records {
         let mut v = Vec::new();
         for c in ["attc", "dfcs"] {
@@ -226,9 +48,7 @@ pub fn command(a: ReportArgs) -> anyhow::Result<()> {
                 a.seed,
                 file,
             );
-            let mut cfg = RunConfig::from_args(&ra)?;
-            cfg.show_progress = crate::cli::progress::visible(a.json);
-            v.push(cfg);
+            v.push(super::run::config(&ra)?);
         }
         cfgs.push((rec.clone(), v));
     }
@@ -256,18 +76,8 @@ pub fn command(a: ReportArgs) -> anyhow::Result<()> {
     let sp = spinner("measuring closed-loop TFs (ATTC, DFCS)", a.json);
     let mut tfs = Vec::new();
     for c in ["attc", "dfcs"] {
-        let choice = super::run::ControllerChoice::from_name(c, p.dt())?;
-        tfs.push(closed_loop_tf(
-            &p,
-            fid,
-            &choice,
-            a.seed,
-            (0.3, 80.0),
-            1.0,
-            4.0,
-            6,
-            None,
-        )?);
+        let choice = ControllerChoice::from_name(c, p.dt())?;
+        tfs.push(closed_loop_tf(&p, fid, &choice, &tf_opts, None)?);
     }
     sp.finish_and_clear();
     let f5 = a.out.join("fig5_closed_loop_tf.png");
@@ -317,12 +127,12 @@ pub fn command(a: ReportArgs) -> anyhow::Result<()> {
         let mut runs = Vec::new();
         let mut cols = Vec::new();
         for cfg in v {
-            crate::cli::signals::check(&sig, "between the report's runs")?;
             let mut cfg = cfg.clone();
             cfg.interrupt = sig.clone();
             let cfg = &cfg;
+            interrupted(cfg, "between the report's runs")?;
             let o = execute_with(cfg, Some(design.clone()))?;
-            crate::cli::signals::check(&sig, "during a report run")?;
+            interrupted(cfg, "during a report run")?;
             write_run(&cfg.out, cfg, &o)?;
             cols.push(CompareColumn::new(
                 cfg.controller.name().to_string(),
@@ -357,7 +167,8 @@ pub fn command(a: ReportArgs) -> anyhow::Result<()> {
         json_runs.extend(cols);
     }
     let index = a.out.join("index.md");
-    write_atomic(&index, &md)?;
+    crate::io::write_atomic(&index, &md)
+        .map_err(|e| anyhow::anyhow!("writing {}: {e}", index.display()))?;
     if a.json {
         println!(
             "{}",
@@ -374,22 +185,4 @@ pub fn command(a: ReportArgs) -> anyhow::Result<()> {
         println!("wrote {}", index.display());
     }
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// Why: Fig 6's wide window is the 5–95 % Arias window; for a uniform burst inside
-    /// silence it must be the burst's 5 %–95 % points.
-    #[test]
-    fn arias_window_of_a_uniform_burst() {
-        let mut a = vec![0.0; 1000];
-        for (i, v) in a.iter_mut().enumerate().take(600).skip(200) {
-            *v = if i % 2 == 0 { 1.0 } else { -1.0 };
-        }
-        let (i5, i95) = arias_window(&a);
-        assert!((i5 as i64 - 220).abs() <= 1, "{i5}");
-        assert!((i95 as i64 - 580).abs() <= 1, "{i95}");
-    }
 }

@@ -1,7 +1,7 @@
 //! `bench scene show`.
 
 use super::parse_sets;
-use crate::plant::derived_figures;
+use crate::lab::derived_figures;
 use crate::scene::load_scene;
 
 /// Print the resolved scene and its derived figures.

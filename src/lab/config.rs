@@ -1,0 +1,182 @@
+//! One validated run: what to run, on which table, with which controller, and where the
+//! run file goes (with the output-safety rules every command shares).
+
+use super::controller::ControllerChoice;
+use super::{LabError, LabResult};
+use crate::plant::Fidelity;
+use crate::records::{ConditionParams, RecordSpec, resolve_record};
+use crate::scene::{SceneParams, SceneSource, load_scene};
+use crate::sim::RunStatus;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+/// One validated run configuration.
+#[derive(Clone, Debug)]
+pub struct RunConfig {
+    pub record: RecordSpec,
+    pub record_name: String,
+    pub condition: ConditionParams,
+    pub scene: SceneParams,
+    pub source: SceneSource,
+    pub fidelity: Fidelity,
+    pub controller: ControllerChoice,
+    pub seed: u64,
+    pub out: PathBuf,
+    pub ident: Option<PathBuf>,
+    /// Measure wall time per schedule stage.
+    pub profile: bool,
+    /// `--scale fit`: use the largest scale passing the pre-test check × the safety factor.
+    pub fit_scale: bool,
+    /// Run even if the pre-test check fails.
+    pub force: bool,
+    /// Set to stop the run with the controlled stop (the CLI sets it on SIGINT/SIGTERM).
+    pub interrupt: Option<Arc<AtomicBool>>,
+    /// How the run file stores its series.
+    pub store: StorePolicy,
+}
+
+/// How a run file stores its series.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum StorePolicy {
+    /// Chunked, shuffled, deflated; transducer channels rounded to a decimal place below
+    /// their 16-bit ADC's step, model channels far below anything measurable (see
+    /// [`compact_decimals`]). Read back as float64 by any HDF5 reader.
+    #[default]
+    Compact,
+    /// Every series as plain float64, as computed.
+    Full,
+}
+
+impl StorePolicy {
+    pub fn name(self) -> &'static str {
+        match self {
+            StorePolicy::Compact => "compact",
+            StorePolicy::Full => "full",
+        }
+    }
+}
+
+/// Decimal places kept in a compact run file, by dataset: the transducers (16-bit ADCs:
+/// accelerometer step 3.0e-3 m/s², LVDT 3.1e-6 m, load cell 0.92 N) keep one decimal
+/// more than their step's; references, true states and estimates keep 1e-6 m/s², 1 nm,
+/// 1e-3 N, 1 Pa and 1 µV.
+pub fn compact_decimals(path: &str, units: &str) -> u8 {
+    match (path, units) {
+        ("/table/acceleration", _) => 4,
+        ("/actuator/displacement", _) => 7,
+        ("/actuator/force", _) => 2,
+        (_, "m/s^2") => 6,
+        (_, "m") => 9,
+        (_, "N") => 3,
+        (_, "Pa") => 0,
+        _ => 6,
+    }
+}
+
+/// The name a record spec runs under (`synthetic`, `synthetic-SEED`, or the file's name).
+pub fn record_name(spec: &RecordSpec) -> String {
+    match spec {
+        RecordSpec::Synthetic(s) if *s == crate::records::SyntheticParams::default().seed => {
+            "synthetic".to_string()
+        }
+        RecordSpec::Synthetic(s) => format!("synthetic-{s}"),
+        RecordSpec::File { name, .. } => name.clone(),
+    }
+}
+
+impl RunConfig {
+    /// A run of `record` (as `bench run` names it: an alias, a file on the search path, a
+    /// path, or `synthetic`) on the default table with `specimen` and `controller`, with
+    /// every other setting as `bench run` defaults it (`--scale fit`, nonlinear plant, seed
+    /// 1, whole record, 5 s padding, compact run file at `out`).
+    ///
+    /// ```
+    /// use shakebench::lab::{ControllerChoice, RunConfig};
+    /// use shakebench::control::AttcSettings;
+    /// let cfg = RunConfig::new("synthetic", "1story",
+    ///     ControllerChoice::Attc(AttcSettings::default()), "run.h5").unwrap();
+    /// assert_eq!(cfg.scene.specimen, "1story");
+    /// assert!(cfg.fit_scale);
+    /// ```
+    pub fn new(
+        record: &str,
+        specimen: &str,
+        controller: ControllerChoice,
+        out: impl Into<PathBuf>,
+    ) -> LabResult<Self> {
+        let (scene, source) = load_scene("jhu", specimen, &[])?;
+        let record_spec = resolve_record(record, None)?;
+        Ok(Self {
+            record_name: record_name(&record_spec),
+            record: record_spec,
+            condition: ConditionParams::default(),
+            scene,
+            source,
+            fidelity: Fidelity::Nonlinear,
+            controller,
+            seed: 1,
+            out: out.into(),
+            ident: None,
+            profile: false,
+            fit_scale: true,
+            force: false,
+            interrupt: None,
+            store: StorePolicy::Compact,
+        })
+    }
+
+    /// The run file's default name: `runs/RECORD_CONTROLLER_SPECIMEN.h5`.
+    pub fn default_out(&self) -> PathBuf {
+        PathBuf::from(format!(
+            "runs/{}_{}_{}.h5",
+            self.record_name,
+            self.controller.name(),
+            self.scene.specimen
+        ))
+    }
+}
+
+/// Refuse an output that is a directory, that is the input record, or (unless
+/// `overwrite`) that exists already; checked before anything runs.
+pub fn check_output(out: &Path, record: &RecordSpec, overwrite: bool) -> LabResult<()> {
+    if out.is_dir() {
+        return Err(LabError::InvalidInput(format!(
+            "--out {}: is a directory; name the run file (e.g. {}/run.h5)",
+            out.display(),
+            out.display()
+        )));
+    }
+    if let RecordSpec::File { path, .. } = record
+        && let (Ok(a), Ok(b)) = (std::fs::canonicalize(path), std::fs::canonicalize(out))
+        && a == b
+    {
+        return Err(LabError::InvalidInput(format!(
+            "--out {}: is the input record; name another file",
+            out.display()
+        )));
+    }
+    if out.exists() && !overwrite {
+        return Err(LabError::InvalidInput(format!(
+            "--out {}: exists already; pass --overwrite to replace it",
+            out.display()
+        )));
+    }
+    Ok(())
+}
+
+/// Where a finished run is written: `out`, unless the run did not complete and `out`
+/// holds a completed run — then beside it, `NAME.STATUS.h5`, so nothing completed is lost.
+pub fn partial_out(out: &Path, status: &RunStatus) -> PathBuf {
+    if matches!(status, RunStatus::Completed) || !out.exists() {
+        return out.to_path_buf();
+    }
+    let completed = crate::io::run_status(out).as_deref() == Some("completed");
+    if !completed {
+        return out.to_path_buf();
+    }
+    let stem = out
+        .file_stem()
+        .map_or("run".to_string(), |s| s.to_string_lossy().into_owned());
+    out.with_file_name(format!("{stem}.{}.h5", status.name()))
+}

@@ -1,0 +1,167 @@
+//! Which controller a run uses, and how it is made from the identification: the built-in
+//! ATTC and DFCS (designed from the fits, their margins gated), a plain PID, or a user's
+//! own through [`ControllerFactory`].
+
+use super::design_inputs::{DesignInputs, check_design_margins};
+use super::{LabError, LabResult};
+use crate::control::{
+    Attc, AttcParams, AttcSettings, Controller, Dfcs, DfcsParams, DfcsSettings, Pid, PidParams,
+};
+use crate::records::Reference;
+use std::sync::Arc;
+
+/// A controller a user writes, run with the same identification, envelope check,
+/// interlocks, metrics and run file as the built-in ones (see `examples/own_controller.rs`).
+///
+/// ```
+/// use shakebench::control::{Controller, Pid, PidParams};
+/// use shakebench::lab::{ControllerFactory, DesignInputs};
+/// use shakebench::records::Reference;
+///
+/// /// A displacement PID that needs no identification.
+/// struct MyPid;
+/// impl ControllerFactory for MyPid {
+///     fn name(&self) -> &str { "my-pid" }
+///     fn needs_identification(&self) -> bool { false }
+///     fn build(&self, _: Option<&DesignInputs>, r: &Reference)
+///         -> anyhow::Result<Box<dyn Controller>> {
+///         Ok(Box::new(Pid::new(PidParams { dt_s: 1.0 / r.fs_hz, ..Default::default() })))
+///     }
+/// }
+/// assert_eq!(MyPid.name(), "my-pid");
+/// ```
+pub trait ControllerFactory: Send + Sync {
+    /// Short name: the run file's `controller`, the viewer's lane.
+    fn name(&self) -> &str;
+    /// Whether `build` wants the identification (FRFs, fits, LVDT noise).
+    fn needs_identification(&self) -> bool {
+        true
+    }
+    /// Design the controller for this conditioned reference.
+    fn build(
+        &self,
+        design: Option<&DesignInputs>,
+        reference: &Reference,
+    ) -> anyhow::Result<Box<dyn Controller>>;
+}
+
+/// Controller choice with its settings.
+#[derive(Clone)]
+pub enum ControllerChoice {
+    Attc(AttcSettings),
+    Dfcs(DfcsSettings),
+    Pid(PidParams),
+    /// A user's controller.
+    Custom(Arc<dyn ControllerFactory>),
+}
+
+impl std::fmt::Debug for ControllerChoice {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ControllerChoice::Attc(s) => f.debug_tuple("Attc").field(s).finish(),
+            ControllerChoice::Dfcs(s) => f.debug_tuple("Dfcs").field(s).finish(),
+            ControllerChoice::Pid(s) => f.debug_tuple("Pid").field(s).finish(),
+            ControllerChoice::Custom(c) => f.debug_tuple("Custom").field(&c.name()).finish(),
+        }
+    }
+}
+
+impl PartialEq for ControllerChoice {
+    fn eq(&self, other: &Self) -> bool {
+        match (self, other) {
+            (ControllerChoice::Attc(a), ControllerChoice::Attc(b)) => a == b,
+            (ControllerChoice::Dfcs(a), ControllerChoice::Dfcs(b)) => a == b,
+            (ControllerChoice::Pid(a), ControllerChoice::Pid(b)) => a == b,
+            (ControllerChoice::Custom(a), ControllerChoice::Custom(b)) => Arc::ptr_eq(a, b),
+            _ => false,
+        }
+    }
+}
+
+impl ControllerChoice {
+    pub fn name(&self) -> &str {
+        match self {
+            ControllerChoice::Attc(_) => "attc",
+            ControllerChoice::Dfcs(_) => "dfcs",
+            ControllerChoice::Pid(_) => "pid",
+            ControllerChoice::Custom(c) => c.name(),
+        }
+    }
+
+    /// A controller by name (`attc`, `dfcs`, `pid`) with its default settings.
+    ///
+    /// ```
+    /// use shakebench::lab::ControllerChoice;
+    /// let c = ControllerChoice::from_name("attc", 1.0 / 4096.0).unwrap();
+    /// assert!(c.needs_identification());
+    /// assert!(ControllerChoice::from_name("lqr", 1.0 / 4096.0).is_err());
+    /// ```
+    pub fn from_name(name: &str, dt_s: f64) -> LabResult<Self> {
+        match name {
+            "attc" => Ok(ControllerChoice::Attc(AttcSettings::default())),
+            "dfcs" => Ok(ControllerChoice::Dfcs(DfcsSettings::default())),
+            "pid" => Ok(ControllerChoice::Pid(PidParams {
+                dt_s,
+                ..Default::default()
+            })),
+            other => Err(LabError::InvalidInput(format!(
+                "--controller {other}: expected attc, dfcs or pid"
+            ))),
+        }
+    }
+
+    /// Whether the controller is designed from an identification.
+    pub fn needs_identification(&self) -> bool {
+        match self {
+            ControllerChoice::Pid(_) => false,
+            ControllerChoice::Custom(c) => c.needs_identification(),
+            _ => true,
+        }
+    }
+}
+
+/// Build the controller for a reference (designed from `d` where it needs a design; the
+/// built-in designs pass their stability gates on the fitted model or are refused).
+pub fn build_controller(
+    c: &ControllerChoice,
+    d: Option<&DesignInputs>,
+    reference: &Reference,
+) -> LabResult<Box<dyn Controller>> {
+    let need = || {
+        d.ok_or_else(|| {
+            LabError::InvalidInput(format!("controller {} needs an identification", c.name()))
+        })
+    };
+    Ok(match c {
+        ControllerChoice::Pid(p) => Box::new(Pid::new(p.clone())),
+        ControllerChoice::Custom(f) => f.build(d, reference).map_err(|e| LabError::Controller {
+            name: f.name().to_string(),
+            message: format!("{e:#}"),
+        })?,
+        ControllerChoice::Attc(s) => {
+            let d = need()?;
+            let p = AttcParams::design(
+                &d.h_au,
+                &d.h_xu,
+                d.lvdt_noise_m,
+                &reference.velocity,
+                &reference.displacement,
+                reference.fs_hz,
+                s,
+            )?;
+            check_design_margins("ATTC", &p.margins())?;
+            Box::new(Attc::new(p))
+        }
+        ControllerChoice::Dfcs(s) => {
+            let d = need()?;
+            let p = DfcsParams::design(&d.h_xu, &reference.displacement, reference.fs_hz, s)
+                .ok_or_else(|| {
+                    LabError::Design(
+                        "DFCS design failed: the fitted open loop has no phase crossover".into(),
+                    )
+                })?;
+            check_design_margins("DFCS", &p.margins())?;
+            Box::new(Dfcs::new(p))
+        }
+    })
+}

@@ -1,0 +1,142 @@
+//! The pre-test check as the experiment uses it: a conditioned reference against the
+//! table's envelope (see `plant::envelope`), `--scale fit`, and the report in engineering
+//! units.
+
+use super::{LabError, LabResult};
+use crate::plant::envelope::envelope_check;
+pub use crate::plant::envelope::{EnvelopeReport, LimitCheck};
+use crate::records::{ConditionParams, Record, Reference, condition};
+use crate::scene::SceneParams;
+
+/// Safety factor applied to the largest passing scale by `--scale fit`.
+pub const FIT_SAFETY_FACTOR: f64 = 0.9;
+
+/// Check a conditioned (already scaled) reference.
+pub fn check_reference(p: &SceneParams, r: &Reference) -> EnvelopeReport {
+    let mut rep = envelope_check(
+        p,
+        &r.acceleration,
+        &r.velocity,
+        &r.displacement,
+        r.fs_hz,
+        1.0,
+    );
+    rep.scale = r.scale;
+    rep.max_scale *= r.scale;
+    rep
+}
+
+/// Condition `rec` for the table `p`: at `c.scale` as given, or with `fit`, at
+/// [`FIT_SAFETY_FACTOR`] × the largest scale that passes (times `c.scale`). Returns the
+/// reference and a sentence saying how its scale was chosen.
+///
+/// ```
+/// use shakebench::lab::{FIT_SAFETY_FACTOR, check_reference, fit_reference};
+/// use shakebench::records::{ConditionParams, RecordSpec, load_record};
+/// use shakebench::scene::load_scene;
+/// let (p, _) = load_scene("jhu", "bare", &[]).unwrap();
+/// let rec = load_record(&RecordSpec::Synthetic(1)).unwrap();
+/// let cond = ConditionParams { duration_s: Some(4.0), ..Default::default() };
+/// let (r, why) = fit_reference(&rec, &p, &cond, true).unwrap();
+/// assert!(why.starts_with("--scale fit"));
+/// assert!(check_reference(&p, &r).pass);
+/// ```
+pub fn fit_reference(
+    rec: &Record,
+    p: &SceneParams,
+    c: &ConditionParams,
+    fit: bool,
+) -> LabResult<(Reference, String)> {
+    let reference = condition(rec, p.control_rate_hz, c)?;
+    if !fit {
+        return Ok((reference, format!("--scale {} as given", c.scale)));
+    }
+    let first = check_reference(p, &reference);
+    let s = FIT_SAFETY_FACTOR * first.max_scale;
+    let why = format!(
+        "--scale fit: {FIT_SAFETY_FACTOR} × the largest scale that passes the pre-test check ({:.3}, bound by {})",
+        first.max_scale,
+        binding_limit(&first).unwrap_or("no limit")
+    );
+    let cond = ConditionParams {
+        scale: s * c.scale,
+        ..c.clone()
+    };
+    Ok((condition(rec, p.control_rate_hz, &cond)?, why))
+}
+
+/// Refuse a reference beyond the envelope (unless `force`), with the whole report.
+pub fn require_envelope(
+    p: &SceneParams,
+    name: &str,
+    r: &Reference,
+    force: bool,
+) -> LabResult<EnvelopeReport> {
+    let rep = check_reference(p, r);
+    if !rep.pass && !force {
+        return Err(LabError::EnvelopeExceeded(format!(
+            "{}\nrefusing to run {name} (use --scale fit, a smaller --scale, or --force)",
+            format_report(name, &rep),
+        )));
+    }
+    Ok(rep)
+}
+
+/// A value in the unit an engineer reads (mm, mm/s, kN, MPa, %) from its SI `units`.
+pub fn engineering(value: f64, units: &str) -> (f64, &'static str) {
+    match units {
+        "m" => (1e3 * value, "mm"),
+        "m/s" => (1e3 * value, "mm/s"),
+        "N" => (1e-3 * value, "kN"),
+        "Pa" => (1e-6 * value, "MPa"),
+        "m/s^2" | "m/s²" => (value / crate::records::G, "g"),
+        u if u.starts_with("fraction") => (100.0 * value, "%"),
+        _ => (value, ""),
+    }
+}
+
+/// Human-readable report, in engineering units.
+pub fn format_report(name: &str, rep: &EnvelopeReport) -> String {
+    let mut s = format!("pre-test check of {name} × {:.3}:\n", rep.scale);
+    for l in &rep.limits {
+        let (n, u) = engineering(l.needed, &l.units);
+        let (lim, _) = engineering(l.limit, &l.units);
+        let what = if l.units.starts_with("fraction") {
+            " of the flow available at load"
+        } else {
+            ""
+        };
+        if !l.needed.is_finite() {
+            s.push_str(&format!(
+                "  {:<18} {:>4}  needs flow where the load leaves none (force beyond the actuator's) (worst at t = {:.2} s)\n",
+                l.name,
+                if l.pass { "PASS" } else { "FAIL" },
+                l.at_s
+            ));
+            continue;
+        }
+        s.push_str(&format!(
+            "  {:<18} {:>4}  needs {:>8.1} {u} of {:.1} {u}{what}, margin {:+.1} % (worst at t = {:.2} s)\n",
+            l.name,
+            if l.pass { "PASS" } else { "FAIL" },
+            n,
+            lim,
+            l.margin_pct,
+            l.at_s
+        ));
+    }
+    s.push_str(&format!(
+        "  largest scale that passes: {:.3} (--scale fit uses {:.3} = × {FIT_SAFETY_FACTOR})",
+        rep.max_scale,
+        FIT_SAFETY_FACTOR * rep.max_scale
+    ));
+    s
+}
+
+/// The limit that binds first as the scale grows (smallest margin).
+pub fn binding_limit(rep: &EnvelopeReport) -> Option<&str> {
+    rep.limits
+        .iter()
+        .min_by(|a, b| a.margin_pct.total_cmp(&b.margin_pct))
+        .map(|l| l.name.as_str())
+}

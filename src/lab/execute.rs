@@ -1,0 +1,225 @@
+//! The run itself: condition the record, check it against the envelope, identify and
+//! design (or take a design at hand), step the twin under the controller, and measure.
+
+use super::config::RunConfig;
+use super::controller::build_controller;
+use super::design_inputs::{DesignInputs, prepare};
+use super::envelope::{fit_reference, require_envelope};
+use super::observer::{NoObserver, Observer, Phase};
+use super::{LabError, LabResult};
+use crate::plant::{Twin, TwinInit};
+use crate::records::{Reference, load_record};
+use crate::signal::{TrackingMetrics, lowpass_zero_phase, tracking_metrics};
+use crate::sim::{InterlockParams, RunData, RunInputs, RunStatus, StageTimes, run_profiled};
+use serde::Serialize;
+
+/// Analysis bandwidth of the tracking metrics, Hz (zero-phase 4th-order Butterworth,
+/// applied forward and backward to the measured table acceleration).
+pub const ANALYSIS_LOWPASS_HZ: f64 = 100.0;
+
+/// Peaks of a run, as a table engineer checks them.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct RunPeaks {
+    pub actuator_displacement_m: f64,
+    pub actuator_force_n: f64,
+    pub valve_command_v: f64,
+    pub table_acceleration_m_per_s2: f64,
+    pub reference_acceleration_m_per_s2: f64,
+    pub chamber_pressure_max_pa: f64,
+    pub chamber_pressure_min_pa: f64,
+}
+
+/// Metrics stored in `/metrics` and printed by `--json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct RunMetrics {
+    #[serde(flatten)]
+    pub tracking: TrackingMetrics,
+    /// J2 on the noise-free table acceleration, %.
+    pub j2_nrmse_true_pct: f64,
+    /// RMS error of actuator displacement vs the controller's displacement reference, m.
+    pub displacement_rms_error_m: f64,
+}
+
+/// A finished run.
+pub struct RunOutcome {
+    pub reference: Reference,
+    /// How the scale was chosen (`--scale fit` and the binding limit, or as given).
+    pub scale_reason: String,
+    pub data: RunData,
+    pub metrics: RunMetrics,
+    pub peaks: RunPeaks,
+    pub design: serde_json::Value,
+    pub design_inputs: Option<DesignInputs>,
+    pub wall_time_s: f64,
+    pub design_time_s: f64,
+    pub stage_times: StageTimes,
+}
+
+fn peak(v: &[f64]) -> f64 {
+    v.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
+/// Condition, run and measure (no file written).
+///
+/// ```no_run
+/// use shakebench::control::AttcSettings;
+/// use shakebench::lab::{ControllerChoice, RunConfig, execute, write_run};
+/// let cfg = RunConfig::new("kobe", "3story",
+///     ControllerChoice::Attc(AttcSettings::default()), "kobe.h5")?;
+/// let o = execute(&cfg)?;
+/// println!("J2 {:.2} %", o.metrics.tracking.j2_nrmse_pct);
+/// write_run(&cfg.out, &cfg, &o)?;
+/// # Ok::<(), shakebench::lab::LabError>(())
+/// ```
+pub fn execute(cfg: &RunConfig) -> LabResult<RunOutcome> {
+    execute_observed(cfg, None, &mut NoObserver)
+}
+
+/// As [`execute`], with design inputs already at hand (e.g. one identification shared by
+/// several runs); `None` identifies (or reads `cfg.ident`) when the controller needs it.
+pub fn execute_with(cfg: &RunConfig, design: Option<DesignInputs>) -> LabResult<RunOutcome> {
+    execute_observed(cfg, design, &mut NoObserver)
+}
+
+/// As [`execute_with`], telling `observer` each phase and the samples as they are recorded
+/// (progress bars, live viewers).
+pub fn execute_observed(
+    cfg: &RunConfig,
+    design: Option<DesignInputs>,
+    observer: &mut dyn Observer,
+) -> LabResult<RunOutcome> {
+    let rec = load_record(&cfg.record)?;
+    let (reference, scale_reason) = fit_reference(&rec, &cfg.scene, &cfg.condition, cfg.fit_scale)?;
+    require_envelope(&cfg.scene, &cfg.record_name, &reference, cfg.force)?;
+    let td = std::time::Instant::now();
+    let design_inputs = match design {
+        Some(d) => Some(d),
+        None if cfg.controller.needs_identification() => {
+            observer.phase(&Phase::Identifying {
+                from_file: cfg.ident.is_some(),
+            });
+            Some(prepare(
+                &cfg.scene,
+                cfg.fidelity,
+                cfg.seed,
+                cfg.ident.as_deref(),
+            )?)
+        }
+        None => None,
+    };
+    let controller = build_controller(&cfg.controller, design_inputs.as_ref(), &reference)?;
+    let design_time_s = td.elapsed().as_secs_f64();
+    let twin = Twin::new(
+        &cfg.scene,
+        &TwinInit {
+            fidelity: cfg.fidelity,
+            seed: cfg.seed,
+            fixed_leading: 0,
+        },
+    )?;
+    let t0 = std::time::Instant::now();
+    observer.phase(&Phase::Running {
+        ticks: reference.len() as u64,
+        fs_hz: reference.fs_hz,
+    });
+    let (data, ctrl, stage_times) = run_profiled(
+        RunInputs {
+            twin,
+            controller,
+            fs_hz: reference.fs_hz,
+            reference_acceleration: reference.acceleration.clone(),
+            reference_velocity: reference.velocity.clone(),
+            reference_displacement: reference.displacement.clone(),
+            ticks: reference.len() as u64,
+            profile: cfg.profile,
+            interlocks: Some(InterlockParams::from_scene(&cfg.scene)),
+            interrupt: cfg.interrupt.clone(),
+        },
+        |d, done, total| observer.progress(d, done, total),
+    )?;
+    observer.phase(&Phase::RunDone);
+    let wall_time_s = t0.elapsed().as_secs_f64();
+    let (metrics, peaks) = measure(&data, reference.fs_hz)?;
+    Ok(RunOutcome {
+        reference,
+        scale_reason,
+        metrics,
+        peaks,
+        design: ctrl.design(),
+        design_inputs,
+        data,
+        wall_time_s,
+        design_time_s,
+        stage_times,
+    })
+}
+
+/// The metrics and peaks of a run's data. Metrics are taken in the analysis bandwidth:
+/// the measured acceleration through a zero-phase low-pass, as labs filter accelerometer
+/// data before comparing. A completed run whose metrics are not finite is an error.
+pub fn measure(data: &RunData, fs_hz: f64) -> LabResult<(RunMetrics, RunPeaks)> {
+    let measured = lowpass_zero_phase(&data.table_acceleration, fs_hz, ANALYSIS_LOWPASS_HZ, 4);
+    let tracking = tracking_metrics(&data.reference_acceleration, &measured, fs_hz);
+    let truth = tracking_metrics(
+        &data.reference_acceleration,
+        &data.table_acceleration_true,
+        fs_hz,
+    );
+    if matches!(data.status, RunStatus::Completed)
+        && let Some((name, v)) = non_finite_metric(&tracking)
+    {
+        return Err(LabError::NonFinite(format!(
+            "metric {name} came out {v} (the table did not move, or the run diverged without tripping); no run file written"
+        )));
+    }
+    let n = data.len().max(1) as f64;
+    let disp_err = (data
+        .actuator_displacement_true
+        .iter()
+        .zip(&data.actuator_displacement_reference)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum::<f64>()
+        / n)
+        .sqrt();
+    let pressures = || {
+        data.chamber_pressure_1
+            .iter()
+            .chain(&data.chamber_pressure_2)
+    };
+    let peaks = RunPeaks {
+        actuator_displacement_m: peak(&data.actuator_displacement_true),
+        actuator_force_n: peak(&data.actuator_force_true),
+        valve_command_v: peak(&data.valve_command),
+        table_acceleration_m_per_s2: peak(&data.table_acceleration_true),
+        reference_acceleration_m_per_s2: peak(&data.reference_acceleration),
+        chamber_pressure_max_pa: pressures().fold(f64::MIN, |m, v| m.max(*v)),
+        chamber_pressure_min_pa: pressures().fold(f64::MAX, |m, v| m.min(*v)),
+    };
+    let metrics = RunMetrics {
+        tracking,
+        j2_nrmse_true_pct: truth.j2_nrmse_pct,
+        displacement_rms_error_m: disp_err,
+    };
+    Ok((metrics, peaks))
+}
+
+/// The first tracking metric that is not a finite number, if any: a metric is a number
+/// or an error, never NaN in a file.
+fn non_finite_metric(m: &TrackingMetrics) -> Option<(String, f64)> {
+    let v = serde_json::to_value(m).ok()?;
+    let obj = v.as_object()?;
+    for (k, x) in obj {
+        match x {
+            serde_json::Value::Number(n) if n.as_f64().is_some_and(|f| !f.is_finite()) => {
+                return Some((k.clone(), n.as_f64().unwrap_or(f64::NAN)));
+            }
+            // serde_json writes NaN and ±∞ as null.
+            serde_json::Value::Null => return Some((k.clone(), f64::NAN)),
+            serde_json::Value::Array(a) if a.iter().any(|y| y.is_null()) => {
+                return Some((k.clone(), f64::NAN));
+            }
+            _ => {}
+        }
+    }
+    None
+}

@@ -1,0 +1,102 @@
+//! The run file (schema in README.md "Run files"), written through `io`'s HDF5 writer:
+//! a temporary file, fsync'd, renamed into place.
+
+use super::LabResult;
+use super::config::{RunConfig, StorePolicy, compact_decimals};
+use super::design_inputs::write_design_inputs;
+use super::execute::{ANALYSIS_LOWPASS_HZ, RunOutcome};
+use crate::io::H5Writer;
+use crate::sim::RunStatus;
+use std::path::Path;
+
+/// Write a run file.
+pub fn write_run(path: &Path, cfg: &RunConfig, o: &RunOutcome) -> LabResult<()> {
+    let w = H5Writer::create(path)?;
+    let d = &o.data;
+    let p = &cfg.scene;
+    w.attr_str("/", "record", &cfg.record_name)?;
+    w.attr_str("/", "record_source", &o.reference.source)?;
+    w.attr_str("/", "record_description", &o.reference.description)?;
+    w.attr_str("/", "controller", cfg.controller.name())?;
+    w.attr_str("/", "specimen", &p.specimen)?;
+    w.attr_str("/", "scene", &p.scene)?;
+    w.attr_str("/", "plant", cfg.fidelity.name())?;
+    w.attr_f64("/", "scale", o.reference.scale)?;
+    w.attr_str("/", "scale_reason", &o.scale_reason)?;
+    w.attr_u64("/", "seed", cfg.seed)?;
+    w.attr_f64("/", "control_rate_hz", p.control_rate_hz)?;
+    w.attr_str("/", "shakebench_version", crate::VERSION)?;
+    w.attr_str("/", "status", d.status.name())?;
+    match &d.status {
+        RunStatus::Tripped { reason, tick } => {
+            w.attr_str("/", "trip_reason", reason)?;
+            w.attr_u64("/", "trip_tick", *tick)?;
+            w.attr_f64("/", "trip_time_s", *tick as f64 / p.control_rate_hz)?;
+        }
+        RunStatus::Interrupted { tick } => {
+            w.attr_u64("/", "trip_tick", *tick)?;
+            w.attr_f64("/", "trip_time_s", *tick as f64 / p.control_rate_hz)?;
+        }
+        RunStatus::Completed => {}
+    }
+    w.attr_str("/", "scene_json", &serde_json::to_string(p)?)?;
+    w.attr_f64("/", "highpass_hz", cfg.condition.highpass_hz)?;
+    w.attr_f64("/", "pre_pad_s", o.reference.pre_pad_s)?;
+    w.vector("/time_s", &d.time_s(), "s")?;
+    w.attr_str("/", "store", cfg.store.name())?;
+    for (path, units, col) in d.columns() {
+        match cfg.store {
+            StorePolicy::Full => w.vector(path, col, units)?,
+            StorePolicy::Compact => {
+                w.vector_compact(path, col, units, Some(compact_decimals(path, units)))?
+            }
+        }
+    }
+    for (path, units, rows) in d.matrices() {
+        match cfg.store {
+            StorePolicy::Full => w.matrix(path, rows, d.len(), units)?,
+            StorePolicy::Compact => {
+                w.matrix_compact(path, rows, d.len(), units, compact_decimals(path, units))?
+            }
+        }
+    }
+    // /time_s is the time axis of every series (dimension 1 of the floors × samples ones).
+    let mut axes: Vec<(&str, u32)> = d.columns().iter().map(|(p, _, _)| (*p, 0)).collect();
+    if !d.is_empty() {
+        axes.extend(d.matrices().iter().map(|(p, _, _)| (*p, 1)));
+    }
+    w.attach_scale("/time_s", "time", &axes)?;
+    w.attrs_json("/metrics", &serde_json::to_value(&o.metrics)?)?;
+    w.attr_f64("/metrics", "analysis_lowpass_hz", ANALYSIS_LOWPASS_HZ)?;
+    w.attrs_json("/peaks", &serde_json::to_value(&o.peaks)?)?;
+    w.attr_str("/controller", "design", &o.design.to_string())?;
+    w.attrs_json("/controller", &scalar_fields(&o.design))?;
+    if let Some(d) = &o.design_inputs {
+        write_design_inputs(&w, d)?;
+    }
+    w.attr_str("/controller", "name", cfg.controller.name())?;
+    w.commit()?;
+    Ok(())
+}
+
+/// The numeric top-level fields of a design (for `/controller` attributes).
+fn scalar_fields(v: &serde_json::Value) -> serde_json::Value {
+    let mut out = serde_json::Map::new();
+    if let Some(m) = v.as_object() {
+        for (k, x) in m {
+            if x.is_number() || x.is_string() {
+                out.insert(k.clone(), x.clone());
+            }
+        }
+        for sub in ["pid", "settings", "kalman"] {
+            if let Some(sm) = m.get(sub).and_then(|x| x.as_object()) {
+                for (k, x) in sm {
+                    if x.is_number() {
+                        out.insert(format!("{sub}_{k}"), x.clone());
+                    }
+                }
+            }
+        }
+    }
+    serde_json::Value::Object(out)
+}

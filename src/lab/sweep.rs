@@ -1,0 +1,311 @@
+//! Records × controllers × specimens × seeds on all cores (rayon).
+//!
+//! Each specimen is identified once (seed 1, as a lab identifies a specimen once before a
+//! test series) and every model-based controller of that specimen is designed from that
+//! identification. Runs are independent (own twin, own noise streams from their seed), so
+//! results do not depend on the thread count or on scheduling order: rows are collected in
+//! job order and every run file is bit-identical whatever the thread count is (tested).
+
+use super::config::RunConfig;
+use super::design_inputs::{DesignInputs, prepare};
+use super::execute::execute_with;
+use super::run_file::write_run;
+use super::{LabError, LabResult};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::path::Path;
+use std::sync::atomic::Ordering;
+
+/// One line of the summary.
+#[derive(Clone, Debug, Serialize)]
+pub struct SweepRow {
+    pub record: String,
+    pub controller: String,
+    pub specimen: String,
+    pub seed: u64,
+    pub status: String,
+    pub scale: f64,
+    pub j1_delay_ms: f64,
+    pub j2_nrmse_pct: f64,
+    pub j3_peak_error_pct: f64,
+    pub psd_error_db_10_50hz: f64,
+    pub peak_stroke_m: f64,
+    pub simulated_s: f64,
+    pub wall_s: f64,
+    pub file: String,
+    /// Error message of a run that did not run (e.g. refused by the envelope check).
+    pub error: String,
+}
+
+/// One run of a sweep: its configuration and which specimen's identification it uses.
+#[derive(Clone, Debug)]
+pub struct SweepJob {
+    pub cfg: RunConfig,
+    /// Index of the specimen (jobs with the same index share one identification).
+    pub specimen: usize,
+}
+
+/// Follows a sweep from its worker threads.
+pub trait SweepObserver: Sync {
+    /// One specimen was identified.
+    fn identified(&self) {}
+    /// One run finished (or did not run).
+    fn run_done(&self, _row: &SweepRow) {}
+}
+
+/// Observes nothing.
+pub struct Quiet;
+impl SweepObserver for Quiet {}
+
+/// The largest thread count a sweep accepts on this machine: 4 × its cores (at least 4).
+pub fn max_threads() -> usize {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    (4 * cores).max(4)
+}
+
+/// Run `jobs` on `threads` threads (0: one per core), each run file written where its
+/// config says; returns the rows in job order and the thread count used. A run that fails
+/// is a row with its error, not a failed sweep.
+pub fn sweep(
+    jobs: &[SweepJob],
+    threads: usize,
+    observer: &dyn SweepObserver,
+) -> LabResult<(Vec<SweepRow>, usize)> {
+    if threads > max_threads() {
+        return Err(LabError::InvalidInput(format!(
+            "--threads {threads}: must be from 1 to {}",
+            max_threads()
+        )));
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| LabError::InvalidInput(format!("--threads {threads}: {e}")))?;
+    let used = pool.current_num_threads();
+    let specimens = jobs.iter().map(|j| j.specimen + 1).max().unwrap_or(0);
+    // Identification: one per specimen, in parallel.
+    let designs: Vec<Option<DesignInputs>> = pool.install(|| {
+        (0..specimens)
+            .into_par_iter()
+            .map(|si| -> LabResult<Option<DesignInputs>> {
+                let Some(j) = jobs
+                    .iter()
+                    .find(|j| j.specimen == si && j.cfg.controller.needs_identification())
+                else {
+                    return Ok(None);
+                };
+                let d = prepare(&j.cfg.scene, j.cfg.fidelity, 1, None)?;
+                observer.identified();
+                Ok(Some(d))
+            })
+            .collect::<LabResult<Vec<_>>>()
+    })?;
+    let rows = pool.install(|| {
+        jobs.par_iter()
+            .map(|j| {
+                let row = run_job(j, designs[j.specimen].clone());
+                observer.run_done(&row);
+                row
+            })
+            .collect()
+    });
+    Ok((rows, used))
+}
+
+fn run_job(j: &SweepJob, design: Option<DesignInputs>) -> SweepRow {
+    let cfg = &j.cfg;
+    let mut row = SweepRow {
+        record: cfg.record_name.clone(),
+        controller: cfg.controller.name().into(),
+        specimen: cfg.scene.specimen.clone(),
+        seed: cfg.seed,
+        status: "error".into(),
+        scale: f64::NAN,
+        j1_delay_ms: f64::NAN,
+        j2_nrmse_pct: f64::NAN,
+        j3_peak_error_pct: f64::NAN,
+        psd_error_db_10_50hz: f64::NAN,
+        peak_stroke_m: f64::NAN,
+        simulated_s: 0.0,
+        wall_s: 0.0,
+        file: String::new(),
+        error: String::new(),
+    };
+    if cfg
+        .interrupt
+        .as_ref()
+        .is_some_and(|f| f.load(Ordering::SeqCst))
+    {
+        row.status = "not run (interrupted)".into();
+        return row;
+    }
+    let design = if cfg.controller.needs_identification() {
+        design
+    } else {
+        None
+    };
+    let res = execute_with(cfg, design).and_then(|o| write_run(&cfg.out, cfg, &o).map(|_| o));
+    match res {
+        Ok(o) => {
+            let m = &o.metrics.tracking;
+            row.status = o.data.status.name().into();
+            row.scale = o.reference.scale;
+            row.j1_delay_ms = m.j1_delay_ms;
+            row.j2_nrmse_pct = m.j2_nrmse_pct;
+            row.j3_peak_error_pct = m.j3_peak_error_pct;
+            row.psd_error_db_10_50hz = m.psd_error_db_10_50hz;
+            row.peak_stroke_m = o.peaks.actuator_displacement_m;
+            row.simulated_s = o.data.len() as f64 / o.reference.fs_hz;
+            row.wall_s = o.wall_time_s;
+            row.file = cfg.out.display().to_string();
+        }
+        Err(e) => row.error = e.full_message(),
+    }
+    row
+}
+
+/// Write `summary.csv` and `summary.md` into `dir` (each through a temporary file and a
+/// rename); returns the Markdown.
+pub fn write_summaries(
+    dir: &Path,
+    rows: &[SweepRow],
+    wall_s: f64,
+    threads: usize,
+) -> LabResult<String> {
+    let put = |name: &str, text: &str| {
+        let path = dir.join(name);
+        crate::io::write_atomic(&path, text).map_err(|source| LabError::File {
+            context: format!("writing {}", path.display()),
+            source,
+        })
+    };
+    put("summary.csv", &csv(rows))?;
+    let md = markdown(rows, wall_s, threads);
+    put("summary.md", &md)?;
+    Ok(md)
+}
+
+/// A record or specimen name (or path) as a safe file-name stem: the path's file stem,
+/// with anything but letters, digits, `-`, `_` and `.` replaced by `_`.
+pub fn file_label(name: &str) -> String {
+    let stem = std::path::Path::new(name)
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| name.to_string());
+    let clean: String = stem
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    if clean.is_empty() || clean.starts_with('.') {
+        format!("r{clean}")
+    } else {
+        clean
+    }
+}
+
+/// `summary.csv`: one line per run.
+pub fn csv(rows: &[SweepRow]) -> String {
+    let mut s = String::from(
+        "record,controller,specimen,seed,status,scale,j1_delay_ms,j2_nrmse_pct,j3_peak_error_pct,psd_error_db_10_50hz,peak_stroke_m,simulated_s,wall_s,file,error\n",
+    );
+    for r in rows {
+        s.push_str(&format!(
+            "{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6e},{:.3},{:.3},{},\"{}\"\n",
+            r.record,
+            r.controller,
+            r.specimen,
+            r.seed,
+            r.status,
+            r.scale,
+            r.j1_delay_ms,
+            r.j2_nrmse_pct,
+            r.j3_peak_error_pct,
+            r.psd_error_db_10_50hz,
+            r.peak_stroke_m,
+            r.simulated_s,
+            r.wall_s,
+            r.file,
+            r.error.replace('"', "'")
+        ));
+    }
+    s
+}
+
+/// Mean and sample standard deviation.
+fn mean_sd(v: &[f64]) -> (f64, f64) {
+    let n = v.len().max(1) as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let var = if v.len() > 1 {
+        v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)
+    } else {
+        0.0
+    };
+    (m, var.sqrt())
+}
+
+/// `summary.md`: mean ± sample standard deviation over seeds per record, specimen and
+/// controller, the runs that did not run, and the wall time.
+pub fn markdown(rows: &[SweepRow], wall_s: f64, threads: usize) -> String {
+    let mut s = String::from(
+        "| record | specimen | controller | runs | scale | J1 delay, ms | J2 NRMSE, % | J3 peak error, % | PSD error 10–50 Hz, dB |\n|---|---|---|---|---|---|---|---|---|\n",
+    );
+    let mut keys: Vec<(String, String, String)> = Vec::new();
+    for r in rows {
+        let k = (r.record.clone(), r.specimen.clone(), r.controller.clone());
+        if !keys.contains(&k) {
+            keys.push(k);
+        }
+    }
+    for (rec, spec, ctrl) in keys {
+        let g: Vec<&SweepRow> = rows
+            .iter()
+            .filter(|r| {
+                r.record == rec && r.specimen == spec && r.controller == ctrl && r.error.is_empty()
+            })
+            .collect();
+        let col = |f: fn(&SweepRow) -> f64| {
+            let (m, sd) = mean_sd(&g.iter().map(|r| f(r)).collect::<Vec<_>>());
+            format!("{m:.2} ± {sd:.2}")
+        };
+        let scale = g.first().map(|r| r.scale).unwrap_or(f64::NAN);
+        s.push_str(&format!(
+            "| {rec} | {spec} | {ctrl} | {} | {scale:.3} | {} | {} | {} | {} |\n",
+            g.len(),
+            col(|r| r.j1_delay_ms),
+            col(|r| r.j2_nrmse_pct),
+            col(|r| r.j3_peak_error_pct),
+            col(|r| r.psd_error_db_10_50hz),
+        ));
+    }
+    let failed: Vec<&SweepRow> = rows.iter().filter(|r| !r.error.is_empty()).collect();
+    if !failed.is_empty() {
+        s.push_str("\nRuns that did not run:\n\n");
+        for r in failed {
+            s.push_str(&format!(
+                "- {} {} {} seed {}: {}\n",
+                r.record,
+                r.controller,
+                r.specimen,
+                r.seed,
+                r.error.lines().last().unwrap_or("")
+            ));
+        }
+    }
+    let sim: f64 = rows.iter().map(|r| r.simulated_s).sum();
+    let run_wall: f64 = rows.iter().map(|r| r.wall_s).sum();
+    s.push_str(&format!(
+        "\n{} runs, {:.0} s simulated, in {:.1} s wall on {threads} thread(s) (sum of run times {:.1} s; {:.0}× real time overall). Mean ± sample standard deviation over seeds.\n",
+        rows.len(),
+        sim,
+        wall_s,
+        run_wall,
+        sim / wall_s.max(1e-9)
+    ));
+    s
+}
