@@ -46,7 +46,32 @@ pub struct ControlOutput {
     pub displacement_estimate_m: f64,
 }
 
-/// A table controller.
+/// A table controller: immutable parameters plus mutable state, updated once per control
+/// tick with the reference sample and the transducer readings (never the twin's state).
+///
+/// ```
+/// use shakebench::control::{ControlInput, ControlOutput, Controller, ReferenceSample, Sensed};
+/// /// Proportional displacement feedback, K_p in V/m.
+/// struct P { kp: f64 }
+/// impl Controller for P {
+///     fn name(&self) -> &str { "p" }
+///     fn update(&mut self, i: &ControlInput) -> ControlOutput {
+///         let e = i.reference.displacement - i.sensed.actuator_displacement_m;
+///         ControlOutput { command_v: self.kp * e, feedback_v: self.kp * e,
+///             displacement_reference_m: i.reference.displacement,
+///             displacement_estimate_m: i.sensed.actuator_displacement_m, ..Default::default() }
+///     }
+///     fn reset(&mut self) {}
+///     fn design(&self) -> serde_json::Value { serde_json::json!({ "type": "p", "kp_v_per_m": self.kp }) }
+/// }
+/// let mut c = P { kp: 20.0 };
+/// let out = c.update(&ControlInput {
+///     tick: 0,
+///     reference: ReferenceSample { displacement: 0.01, ..Default::default() },
+///     sensed: Sensed::default(),
+/// });
+/// assert!((out.command_v - 0.2).abs() < 1e-12);
+/// ```
 pub trait Controller: Send + Sync {
     /// Short name (`pid`, `attc`, `dfcs`, …).
     fn name(&self) -> &str;

@@ -141,6 +141,19 @@ impl Designs {
     }
 }
 
+/// ```no_run
+/// use shakebench::lab::{ControllerChoice, NoObserver, RunConfig, compare, table_rows};
+/// let mut runs = Vec::new();
+/// for c in ["attc", "dfcs"] {
+///     let choice = ControllerChoice::from_name(c, 1.0 / 4096.0)?;
+///     runs.push((c.to_string(), RunConfig::new("kobe", "3story", choice, format!("{c}.h5"))?));
+/// }
+/// for (label, values) in table_rows(&compare(&mut runs, &mut NoObserver)?) {
+///     println!("{label}: {}", values.join(" | "));
+/// }
+/// # Ok::<(), shakebench::lab::LabError>(())
+/// ```
+///
 /// Run every `(lane, config)` in turn, writing each run file, and return the columns of
 /// the comparison. `observer` hears [`Phase::Lane`] before each run's phases.
 pub fn compare(

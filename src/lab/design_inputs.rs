@@ -121,6 +121,15 @@ pub fn read_design_inputs(path: &Path) -> super::LabResult<(Frf, f64)> {
 
 /// Identify the twin with the protocol for `seed` (the same identification `bench
 /// identify --seed` makes) or read `ident`, fit, and pass the quality gates.
+///
+/// ```no_run
+/// use shakebench::lab::{Fidelity, prepare};
+/// let (p, _) = shakebench::scene::load_scene("jhu", "3story", &[])?;
+/// let d = prepare(&p, Fidelity::Nonlinear, 1, None)?;
+/// println!("u→a fit error {:.3}, delay {:.2} ms", d.h_au.fit_error, 1e3 * d.h_au.delay_s);
+/// assert!(d.quality.pass());
+/// # Ok::<(), shakebench::lab::LabError>(())
+/// ```
 pub fn prepare(
     p: &SceneParams,
     fidelity: Fidelity,

@@ -148,6 +148,14 @@ before u[k] acts (linear plant: no sensor delay; nonlinear plant: sensor_delay_s
 The FRFs are therefore the ZOH-discretised open loop from command to reading.";
 
 /// Excite the twin under the centring loop and estimate the open-loop FRFs.
+///
+/// ```no_run
+/// use shakebench::lab::{Fidelity, IdentifyOptions, identify};
+/// let (p, _) = shakebench::scene::load_scene("jhu", "1story", &[])?;
+/// let id = identify(&p, Fidelity::Nonlinear, &IdentifyOptions::for_seed(1))?;
+/// println!("{} lines from {} periods", id.frf.frequency_hz.len(), id.periods);
+/// # Ok::<(), shakebench::lab::LabError>(())
+/// ```
 pub fn identify(
     p: &SceneParams,
     fidelity: Fidelity,

@@ -63,6 +63,21 @@ pub fn max_threads() -> usize {
     (4 * cores).max(4)
 }
 
+/// ```no_run
+/// use shakebench::lab::{ControllerChoice, Quiet, RunConfig, SweepJob, sweep, write_summaries};
+/// let mut jobs = Vec::new();
+/// for (i, spec) in ["bare", "3story"].iter().enumerate() {
+///     for c in ["attc", "dfcs"] {
+///         let choice = ControllerChoice::from_name(c, 1.0 / 4096.0)?;
+///         let cfg = RunConfig::new("kobe", spec, choice, format!("out/{spec}_{c}.h5"))?;
+///         jobs.push(SweepJob { cfg, specimen: i });
+///     }
+/// }
+/// let (rows, threads) = sweep(&jobs, 0, &Quiet)?;
+/// print!("{}", write_summaries("out".as_ref(), &rows, 0.0, threads)?);
+/// # Ok::<(), shakebench::lab::LabError>(())
+/// ```
+///
 /// Run `jobs` on `threads` threads (0: one per core), each run file written where its
 /// config says; returns the rows in job order and the thread count used. A run that fails
 /// is a row with its error, not a failed sweep.

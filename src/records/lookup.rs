@@ -114,6 +114,14 @@ pub fn resolve_record(arg: &str, records_dir: Option<&Path>) -> Result<RecordSpe
 }
 
 /// Read a resolved record.
+///
+/// ```
+/// use shakebench::records::{ConditionParams, condition, load_record, resolve_record};
+/// let rec = load_record(&resolve_record("synthetic", None).unwrap()).unwrap();
+/// let r = condition(&rec, 4096.0, &ConditionParams::default()).unwrap();
+/// assert_eq!(r.fs_hz, 4096.0);
+/// assert_eq!(r.acceleration.len(), r.displacement.len());
+/// ```
 pub fn load_record(spec: &RecordSpec) -> Result<Record, RecordError> {
     match spec {
         RecordSpec::Synthetic(seed) => Ok(synthetic_motion(&SyntheticParams {
