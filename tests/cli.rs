@@ -131,6 +131,87 @@ fn same_seed_gives_bit_identical_datasets() {
     );
 }
 
+/// A run without --ident identifies once and then reuses the cached identification of
+/// the same table: the second run says so and its run file is bit-identical to the first
+/// and to a --no-cache run; another seed or a changed scene misses the cache; `bench
+/// cache clear` empties it. Guards the cache against ever changing a result.
+#[test]
+fn cached_identification_gives_the_fresh_design_bit_for_bit() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let cache = dir.path().join("cache");
+    let run = |name: &str, extra: &[&str]| {
+        let out = dir.path().join(name);
+        let s = bench()
+            .env_remove("SHAKEBENCH_NO_CACHE")
+            .env("SHAKEBENCH_CACHE_DIR", &cache)
+            .args([
+                "run",
+                "--specimen",
+                "1story",
+                "--duration",
+                "3",
+                "--pad",
+                "1",
+                "--json",
+                "--out",
+            ])
+            .arg(&out)
+            .args(extra)
+            .output()
+            .expect("runs");
+        assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&s.stdout).expect("json");
+        (v["design_source"].as_str().unwrap_or("").to_string(), out)
+    };
+    let entries = || std::fs::read_dir(&cache).map_or(0, |r| r.count());
+    let (src1, f1) = run("a.h5", &[]);
+    assert!(src1.contains("identified"), "{src1}");
+    assert_eq!(entries(), 1);
+    let (src2, f2) = run("b.h5", &[]);
+    assert!(src2.contains("identification cache"), "{src2}");
+    let (src3, f3) = run("c.h5", &["--no-cache"]);
+    assert!(src3.contains("identified"), "{src3}");
+    let (a, b, c) = (
+        hdf5::File::open(&f1).expect("h5"),
+        hdf5::File::open(&f2).expect("h5"),
+        hdf5::File::open(&f3).expect("h5"),
+    );
+    for p in [
+        "/table/acceleration",
+        "/valve/command",
+        "/command/feedforward",
+    ] {
+        let (x, y, z) = (read_vec(&a, p), read_vec(&b, p), read_vec(&c, p));
+        assert!(
+            x.iter().zip(&y).all(|(u, v)| u.to_bits() == v.to_bits()),
+            "{p}: cache"
+        );
+        assert!(
+            x.iter().zip(&z).all(|(u, v)| u.to_bits() == v.to_bits()),
+            "{p}: no-cache"
+        );
+    }
+    let (src4, _) = run("d.h5", &["--seed", "2"]);
+    assert!(
+        src4.contains("identified"),
+        "another seed hit the cache: {src4}"
+    );
+    let (src5, _) = run("e.h5", &["--set", "bulk_modulus_pa=6.0e8"]);
+    assert!(
+        src5.contains("identified"),
+        "another table hit the cache: {src5}"
+    );
+    assert_eq!(entries(), 3);
+    let s = bench()
+        .env("SHAKEBENCH_CACHE_DIR", &cache)
+        .args(["cache", "clear"])
+        .output()
+        .expect("runs");
+    assert!(s.status.success());
+    assert!(String::from_utf8_lossy(&s.stdout).contains("removed 3"));
+    assert_eq!(entries(), 0);
+}
+
 /// `bench identify` writes complex FRFs (h5py's {r, i} compound) and coherences.
 #[test]
 fn identify_writes_complex_frfs() {

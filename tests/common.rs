@@ -48,7 +48,11 @@ pub fn log_decrement_damping(x: &[f64]) -> f64 {
 
 /// The `bench` binary under test.
 pub fn bench() -> std::process::Command {
-    std::process::Command::new(env!("CARGO_BIN_EXE_bench"))
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_bench"));
+    // Every test identifies for itself (timing- and signal-tests need the identification
+    // to happen); the cache has its own test.
+    c.env("SHAKEBENCH_NO_CACHE", "1");
+    c
 }
 
 /// The six shared PEER records the record-based tests read (never copied into the repo).

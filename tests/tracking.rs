@@ -72,6 +72,7 @@ fn run(c: &Case, spec: &str, controller: &str, seed: u64, fidelity: Fidelity) ->
         force: false,
         interrupt: None,
         store: Default::default(),
+        ident_cache: None,
     };
     let o = execute_with(&cfg, Some(design(spec, fidelity))).expect("run");
     let m = o.metrics;

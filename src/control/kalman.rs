@@ -33,6 +33,42 @@ pub struct KalmanSummary {
     pub gain_norm: f64,
 }
 
+/// Steady-state prior covariance P of the filter DARE
+/// P = ΦPΦ' − ΦPc(c'Pc + r)⁻¹c'PΦ' + Q, by the structured doubling algorithm on its dual
+/// (control) form with A = Φ', B = c: quadratic convergence, so ≈ 20 doublings where the
+/// plain Riccati recursion needs tens of thousands of steps on a lightly damped plant with
+/// an integrator sampled at 4 kHz. `None` if it does not converge.
+fn prior_covariance(
+    phi: &DMatrix<f64>,
+    c: &DVector<f64>,
+    q: &DMatrix<f64>,
+    r: f64,
+) -> Option<DMatrix<f64>> {
+    let n = phi.nrows();
+    let id = DMatrix::<f64>::identity(n, n);
+    let mut a = phi.transpose();
+    let mut g = c * c.transpose() / r;
+    let mut h = q.clone();
+    for _ in 0..100 {
+        let w = (&id + &g * &h).lu();
+        let wa = w.solve(&a)?;
+        let wg = w.solve(&g)?;
+        let h_next = &h + a.transpose() * &h * &wa;
+        let g_next = &g + &a * &wg * a.transpose();
+        a = &a * &wa;
+        let change = (&h_next - &h).amax();
+        h = (&h_next + h_next.transpose()) * 0.5;
+        g = (&g_next + g_next.transpose()) * 0.5;
+        if !h.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        if change <= 1e-15 * h.amax().max(1e-300) {
+            return Some(h);
+        }
+    }
+    None
+}
+
 impl KalmanParams {
     /// Design from the fitted u → x model; `None` if it cannot be realised.
     pub fn design(
@@ -73,21 +109,9 @@ impl KalmanParams {
         }
         let q = &g_noise * g_noise.transpose() * process_sigma_v.powi(2);
         let r = measurement_sigma_m.powi(2).max(1e-18);
-        let mut p = DMatrix::<f64>::identity(n, n) * 1e-6;
-        let mut gain = DVector::<f64>::zeros(n);
-        for _ in 0..50_000 {
-            let pm = &phi * &p * phi.transpose() + &q;
-            let pc = &pm * &c;
-            let s = c.dot(&pc) + r;
-            let l = &pc / s;
-            let pn = &pm - &l * pc.transpose();
-            let delta = (&l - &gain).amax();
-            gain = l;
-            p = (&pn + pn.transpose()) * 0.5;
-            if delta < 1e-13 * gain.amax().max(1e-30) {
-                break;
-            }
-        }
+        let pm = prior_covariance(&phi, &c, &q, r)?;
+        let pc = &pm * &c;
+        let gain = &pc / (c.dot(&pc) + r);
         if !gain.iter().all(|v| v.is_finite()) {
             return None;
         }
@@ -203,5 +227,40 @@ mod tests {
         }
         let ratio = (e_est / e_raw).sqrt();
         assert!(ratio < 0.5, "noise ratio {ratio}");
+    }
+
+    /// Why: the doubling solution must be the fixed point of the Riccati recursion it
+    /// replaces: 20 000 plain recursion steps from a small covariance arrive at the same
+    /// gain (to 1e-6 relative; the recursion itself converges only that slowly).
+    #[test]
+    fn doubling_gain_is_the_riccati_fixed_point() {
+        let dt = 1.0 / 4096.0;
+        let m = RationalModel {
+            num: vec![0.083 * 200.0],
+            den: vec![1.0, 200.0],
+            integrators: 1,
+            delay_s: 0.002,
+            fit_error: 0.0,
+        };
+        let kp = KalmanParams::design(&m, dt, 16e-6, 0.05).expect("design");
+        let (phi, c, n) = (&kp.phi, &kp.c, kp.phi.nrows());
+        let mut g_noise = DVector::<f64>::zeros(n);
+        let ss = zoh_discretise(&m, dt).expect("ss");
+        for i in 0..ss.gamma.len() {
+            g_noise[i] = ss.gamma[i];
+        }
+        let q = &g_noise * g_noise.transpose() * 0.05f64.powi(2);
+        let r = 16e-6f64.powi(2);
+        let mut p = DMatrix::<f64>::identity(n, n) * 1e-6;
+        let mut gain = DVector::<f64>::zeros(n);
+        for _ in 0..20_000 {
+            let pm = phi * &p * phi.transpose() + &q;
+            let pc = &pm * c;
+            gain = &pc / (c.dot(&pc) + r);
+            let pn = &pm - &gain * pc.transpose();
+            p = (&pn + pn.transpose()) * 0.5;
+        }
+        let rel = (&gain - &kp.gain).amax() / kp.gain.amax();
+        assert!(rel < 1e-6, "recursion vs doubling: {rel:e}");
     }
 }

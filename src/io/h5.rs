@@ -436,6 +436,15 @@ pub fn run_status(path: &Path) -> Option<String> {
 
 /// Read a float attribute of a group.
 pub fn read_attr_f64(path: &Path, group: &str, key: &str) -> Result<f64, H5Error> {
+    read_attr(path, group, key)
+}
+
+/// Read an integer attribute of a group.
+pub fn read_attr_u64(path: &Path, group: &str, key: &str) -> Result<u64, H5Error> {
+    read_attr(path, group, key)
+}
+
+fn read_attr<T: hdf5::H5Type>(path: &Path, group: &str, key: &str) -> Result<T, H5Error> {
     let name = path.display().to_string();
     let f = hdf5::File::open(path).map_err(|source| H5Error::Read {
         file: name.clone(),

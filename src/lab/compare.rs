@@ -3,7 +3,7 @@
 //! scale), each specimen identified once, one run file per run.
 
 use super::config::RunConfig;
-use super::design_inputs::{DesignInputs, prepare};
+use super::design_inputs::{DesignInputs, prepare_with_cache};
 use super::envelope::{FIT_SAFETY_FACTOR, check_reference};
 use super::execute::{RunMetrics, RunOutcome, execute_observed};
 use super::observer::{Observer, Phase};
@@ -134,7 +134,13 @@ impl Designs {
             return Ok(Some(d.clone()));
         }
         observer.phase(&Phase::Identifying { from_file: false });
-        let d = prepare(&cfg.scene, cfg.fidelity, 1, None)?;
+        let d = prepare_with_cache(
+            &cfg.scene,
+            cfg.fidelity,
+            1,
+            None,
+            cfg.ident_cache.as_deref(),
+        )?;
         self.by_specimen
             .push((cfg.scene.specimen.clone(), d.clone()));
         Ok(Some(d))

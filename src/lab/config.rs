@@ -34,6 +34,9 @@ pub struct RunConfig {
     pub interrupt: Option<Arc<AtomicBool>>,
     /// How the run file stores its series.
     pub store: StorePolicy,
+    /// The identification cache folder (`None`: identify every time); see
+    /// [`prepare_cached`](super::prepare_cached).
+    pub ident_cache: Option<PathBuf>,
 }
 
 /// How a run file stores its series.
@@ -123,6 +126,7 @@ impl RunConfig {
             force: false,
             interrupt: None,
             store: StorePolicy::Compact,
+            ident_cache: None,
         })
     }
 

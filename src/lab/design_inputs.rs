@@ -9,7 +9,7 @@ use crate::ident::{
     FitOptions, Frf, JointChannel, QualityLimits, QualityReport, RationalModel, fit_joint_auto,
     fit_rational, identification_gates,
 };
-use crate::io::{H5Writer, read_attr_f64, read_complex, read_vector};
+use crate::io::{H5Writer, read_attr_f64, read_attr_u64, read_complex, read_vector};
 use crate::plant::Fidelity;
 use crate::scene::SceneParams;
 use std::path::Path;
@@ -26,6 +26,10 @@ pub struct DesignInputs {
     /// The quality gates of identification and fits (all passed, or `prepare` refused).
     pub quality: QualityReport,
     pub source: String,
+    /// Wall time of getting the FRFs (identifying, or reading the file), s.
+    pub acquire_s: f64,
+    /// Wall time of the fits and gates, s.
+    pub fit_s: f64,
 }
 
 /// Fit band, Hz.
@@ -136,10 +140,40 @@ pub fn prepare(
     seed: u64,
     ident: Option<&Path>,
 ) -> super::LabResult<DesignInputs> {
+    prepare_from(p, fidelity, seed, ident)
+}
+
+/// As [`prepare`], with the identification cache in `cache` (when given and no file is
+/// named): see [`prepare_cached`](super::prepare_cached).
+pub fn prepare_with_cache(
+    p: &SceneParams,
+    fidelity: Fidelity,
+    seed: u64,
+    ident: Option<&Path>,
+    cache: Option<&Path>,
+) -> super::LabResult<DesignInputs> {
+    match (ident, cache) {
+        (None, Some(dir)) => super::cache::prepare_cached(p, fidelity, seed, dir),
+        _ => prepare_from(p, fidelity, seed, ident),
+    }
+}
+
+pub(super) fn prepare_from(
+    p: &SceneParams,
+    fidelity: Fidelity,
+    seed: u64,
+    ident: Option<&Path>,
+) -> super::LabResult<DesignInputs> {
+    let t0 = std::time::Instant::now();
     let (frf, lvdt, resolution_hz, source) = match ident {
         Some(path) => {
             let (frf, lvdt) = read_design_inputs(path)?;
-            let res = spacing(&frf.frequency_hz);
+            // The resolution the identification stated (the line spacing it was made
+            // with), else the smallest step between the lines.
+            let res = read_attr_f64(path, "/identification", "resolution_hz")
+                .ok()
+                .filter(|r| r.is_finite() && *r > 0.0)
+                .unwrap_or_else(|| spacing(&frf.frequency_hz));
             (frf, lvdt, res, path.display().to_string())
         }
         None => {
@@ -149,7 +183,12 @@ pub fn prepare(
             (id.frf, lvdt, res, "identified before the run".to_string())
         }
     };
-    let (h_au, h_xu) = fit_models(&frf, resolution_hz)?;
+    let acquire_s = t0.elapsed().as_secs_f64();
+    let stored = ident.and_then(|path| read_stored_fits(path, &frf, resolution_hz));
+    let (h_au, h_xu) = match stored {
+        Some(m) => m,
+        None => fit_models(&frf, resolution_hz)?,
+    };
     let quality = identification_quality(&frf, &h_au, &h_xu, resolution_hz);
     if !quality.pass() {
         return Err(LabError::QualityGate(format!(
@@ -165,7 +204,87 @@ pub fn prepare(
         resolution_hz,
         quality,
         source,
+        acquire_s,
+        fit_s: t0.elapsed().as_secs_f64() - acquire_s,
     })
+}
+
+/// Version of the fitting procedure: stored fits are reused only when they were made by
+/// this version from the same FRFs (bump it whenever `fit_models` changes).
+pub const FIT_VERSION: u64 = 1;
+
+/// FNV-1a over the bits of the FRFs, their coherences and the resolution the fits were
+/// made with, and [`FIT_VERSION`]: the key under which stored fits are reused.
+pub fn fit_fingerprint(frf: &Frf, resolution_hz: f64) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut eat = |x: u64| {
+        for b in x.to_le_bytes() {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    };
+    eat(FIT_VERSION);
+    eat(resolution_hz.to_bits());
+    for v in [
+        &frf.frequency_hz,
+        &frf.coherence_acceleration,
+        &frf.coherence_displacement,
+    ] {
+        eat(v.len() as u64);
+        v.iter().for_each(|x| eat(x.to_bits()));
+    }
+    for c in [&frf.valve_to_acceleration, &frf.valve_to_displacement] {
+        eat(c.len() as u64);
+        c.iter().for_each(|z| {
+            eat(z.re.to_bits());
+            eat(z.im.to_bits());
+        });
+    }
+    h
+}
+
+/// Store both fits with the fingerprint of the FRFs they were made from.
+fn write_fits(
+    w: &H5Writer,
+    frf: &Frf,
+    resolution_hz: f64,
+    h_au: &RationalModel,
+    h_xu: &RationalModel,
+) -> super::LabResult<()> {
+    write_model(w, "/identification/model/acceleration", h_au)?;
+    write_model(w, "/identification/model/displacement", h_xu)?;
+    w.attr_u64(
+        "/identification/model",
+        "frf_fingerprint",
+        fit_fingerprint(frf, resolution_hz),
+    )?;
+    w.attr_u64("/identification/model", "fit_version", FIT_VERSION)?;
+    Ok(())
+}
+
+/// The fits stored in `path`, if they were made by this [`FIT_VERSION`] from exactly
+/// these FRFs at this resolution (anything else, or a file without them: `None`, refit).
+fn read_stored_fits(
+    path: &Path,
+    frf: &Frf,
+    resolution_hz: f64,
+) -> Option<(RationalModel, RationalModel)> {
+    let key = read_attr_u64(path, "/identification/model", "frf_fingerprint").ok()?;
+    if key != fit_fingerprint(frf, resolution_hz) {
+        return None;
+    }
+    let read = |g: &str| -> Option<RationalModel> {
+        let group = format!("/identification/model/{g}");
+        let integrators = read_attr_f64(path, &group, "integrators").ok()?;
+        Some(RationalModel {
+            num: read_vector(path, &format!("{group}/fit_numerator")).ok()?,
+            den: read_vector(path, &format!("{group}/fit_denominator")).ok()?,
+            integrators: integrators as i32,
+            delay_s: read_attr_f64(path, &group, "delay_s").ok()?,
+            fit_error: read_attr_f64(path, &group, "fit_error").ok()?,
+        })
+    };
+    Some((read("acceleration")?, read("displacement")?))
 }
 
 /// Store a fitted model under `group`.
@@ -182,6 +301,18 @@ pub fn write_model(w: &H5Writer, group: &str, m: &RationalModel) -> super::LabRe
     )?;
     w.complex(&format!("{group}/poles"), &m.poles(), "rad/s")?;
     w.complex(&format!("{group}/zeros"), &m.zeros(), "rad/s")?;
+    // The fit as it is held (so a design from the file uses it bit for bit).
+    w.vector(
+        &format!("{group}/fit_numerator"),
+        &m.num,
+        "SI, highest power of s first, without the integrators or zeros at s = 0",
+    )?;
+    w.vector(
+        &format!("{group}/fit_denominator"),
+        &m.den,
+        "SI, highest power of s first, without the integrators",
+    )?;
+    w.attr_f64(group, "integrators", f64::from(m.integrators))?;
     w.attr_f64(group, "gain", m.gain())?;
     w.attr_f64(group, "fit_error", m.fit_error)?;
     w.attr_f64(group, "delay_s", m.delay_s)?;
@@ -210,8 +341,7 @@ pub fn write_design_inputs(w: &H5Writer, d: &DesignInputs) -> super::LabResult<(
     w.attr_f64("/identification", "lvdt_noise_m", d.lvdt_noise_m)?;
     w.attr_f64("/identification", "resolution_hz", d.resolution_hz)?;
     write_frf(w, &d.frf)?;
-    write_model(w, "/identification/model/acceleration", &d.h_au)?;
-    write_model(w, "/identification/model/displacement", &d.h_xu)?;
+    write_fits(w, &d.frf, d.resolution_hz, &d.h_au, &d.h_xu)?;
     write_quality(w, &d.quality)?;
     Ok(())
 }
@@ -251,8 +381,13 @@ pub fn write_identification(
     quality: &QualityReport,
 ) -> super::LabResult<()> {
     let w = H5Writer::create(path)?;
-    write_model(&w, "/identification/model/acceleration", &models.0)?;
-    write_model(&w, "/identification/model/displacement", &models.1)?;
+    write_fits(
+        &w,
+        &id.frf,
+        id.resolution_hz(p.control_rate_hz),
+        &models.0,
+        &models.1,
+    )?;
     write_quality(&w, quality)?;
     w.attr_f64("/identification", "lvdt_noise_m", lvdt_noise_m)?;
     w.attr_str("/", "command", "identify")?;

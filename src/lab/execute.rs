@@ -3,13 +3,13 @@
 
 use super::config::RunConfig;
 use super::controller::build_controller;
-use super::design_inputs::{DesignInputs, prepare};
+use super::design_inputs::{DesignInputs, prepare_with_cache};
 use super::envelope::{fit_reference, require_envelope};
 use super::observer::{NoObserver, Observer, Phase};
 use super::{LabError, LabResult};
 use crate::plant::{Twin, TwinInit};
 use crate::records::{Reference, load_record};
-use crate::signal::{TrackingMetrics, lowpass_zero_phase, tracking_metrics};
+use crate::signal::{TrackingMetrics, j2_nrmse_pct, lowpass_zero_phase, tracking_metrics};
 use crate::sim::{InterlockParams, RunData, RunInputs, RunStatus, StageTimes, run_profiled};
 use serde::Serialize;
 
@@ -40,6 +40,49 @@ pub struct RunMetrics {
     pub displacement_rms_error_m: f64,
 }
 
+/// Wall time of each phase of a run, s (what `bench perf --all-in` prints).
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct PhaseTimes {
+    /// Reading and parsing the record.
+    pub load_s: f64,
+    /// Conditioning (with `--scale fit`: twice, around the first check) and the envelope
+    /// check.
+    pub condition_s: f64,
+    /// Identifying the twin, or reading the identification file (0 with a design at hand).
+    pub identify_s: f64,
+    /// The rational fits and their gates.
+    pub fit_s: f64,
+    /// Designing the controller from the fits (inverse filters, Kalman, margins).
+    pub design_s: f64,
+    /// Building the twin and the tick loop.
+    pub twin_s: f64,
+    /// Tracking metrics and peaks.
+    pub metrics_s: f64,
+    /// Writing the run file (set by whoever writes it).
+    pub write_s: f64,
+}
+
+impl PhaseTimes {
+    /// The phases as (name, seconds), in order.
+    pub fn named(&self) -> [(&'static str, f64); 8] {
+        [
+            ("load", self.load_s),
+            ("condition + check", self.condition_s),
+            ("identify", self.identify_s),
+            ("fit", self.fit_s),
+            ("design", self.design_s),
+            ("twin", self.twin_s),
+            ("metrics", self.metrics_s),
+            ("write", self.write_s),
+        ]
+    }
+
+    /// Their sum, s.
+    pub fn total_s(&self) -> f64 {
+        self.named().iter().map(|(_, t)| t).sum()
+    }
+}
+
 /// A finished run.
 pub struct RunOutcome {
     pub reference: Reference,
@@ -53,6 +96,7 @@ pub struct RunOutcome {
     pub wall_time_s: f64,
     pub design_time_s: f64,
     pub stage_times: StageTimes,
+    pub phases: PhaseTimes,
 }
 
 fn peak(v: &[f64]) -> f64 {
@@ -88,9 +132,20 @@ pub fn execute_observed(
     design: Option<DesignInputs>,
     observer: &mut dyn Observer,
 ) -> LabResult<RunOutcome> {
+    let clock = std::time::Instant::now();
+    let mut last = clock.elapsed();
+    let mut lap = || {
+        let now = clock.elapsed();
+        let d = (now - last).as_secs_f64();
+        last = now;
+        d
+    };
+    let mut phases = PhaseTimes::default();
     let rec = load_record(&cfg.record)?;
+    phases.load_s = lap();
     let (reference, scale_reason) = fit_reference(&rec, &cfg.scene, &cfg.condition, cfg.fit_scale)?;
     require_envelope(&cfg.scene, &cfg.record_name, &reference, cfg.force)?;
+    phases.condition_s = lap();
     let td = std::time::Instant::now();
     let design_inputs = match design {
         Some(d) => Some(d),
@@ -98,16 +153,23 @@ pub fn execute_observed(
             observer.phase(&Phase::Identifying {
                 from_file: cfg.ident.is_some(),
             });
-            Some(prepare(
+            Some(prepare_with_cache(
                 &cfg.scene,
                 cfg.fidelity,
                 cfg.seed,
                 cfg.ident.as_deref(),
+                cfg.ident_cache.as_deref(),
             )?)
         }
         None => None,
     };
+    let prepared = lap();
+    if let Some(d) = design_inputs.as_ref().filter(|_| prepared > 1e-4) {
+        phases.identify_s = d.acquire_s.min(prepared);
+        phases.fit_s = (prepared - phases.identify_s).max(0.0);
+    }
     let controller = build_controller(&cfg.controller, design_inputs.as_ref(), &reference)?;
+    phases.design_s = lap();
     let design_time_s = td.elapsed().as_secs_f64();
     let twin = Twin::new(
         &cfg.scene,
@@ -139,7 +201,9 @@ pub fn execute_observed(
     )?;
     observer.phase(&Phase::RunDone);
     let wall_time_s = t0.elapsed().as_secs_f64();
+    phases.twin_s = lap();
     let (metrics, peaks) = measure(&data, reference.fs_hz)?;
+    phases.metrics_s = lap();
     Ok(RunOutcome {
         reference,
         scale_reason,
@@ -151,6 +215,7 @@ pub fn execute_observed(
         wall_time_s,
         design_time_s,
         stage_times,
+        phases,
     })
 }
 
@@ -160,11 +225,7 @@ pub fn execute_observed(
 pub fn measure(data: &RunData, fs_hz: f64) -> LabResult<(RunMetrics, RunPeaks)> {
     let measured = lowpass_zero_phase(&data.table_acceleration, fs_hz, ANALYSIS_LOWPASS_HZ, 4);
     let tracking = tracking_metrics(&data.reference_acceleration, &measured, fs_hz);
-    let truth = tracking_metrics(
-        &data.reference_acceleration,
-        &data.table_acceleration_true,
-        fs_hz,
-    );
+    let truth_j2 = j2_nrmse_pct(&data.reference_acceleration, &data.table_acceleration_true);
     if matches!(data.status, RunStatus::Completed)
         && let Some((name, v)) = non_finite_metric(&tracking)
     {
@@ -197,7 +258,7 @@ pub fn measure(data: &RunData, fs_hz: f64) -> LabResult<(RunMetrics, RunPeaks)> 
     };
     let metrics = RunMetrics {
         tracking,
-        j2_nrmse_true_pct: truth.j2_nrmse_pct,
+        j2_nrmse_true_pct: truth_j2,
         displacement_rms_error_m: disp_err,
     };
     Ok((metrics, peaks))

@@ -7,7 +7,7 @@
 //! job order and every run file is bit-identical whatever the thread count is (tested).
 
 use super::config::RunConfig;
-use super::design_inputs::{DesignInputs, prepare};
+use super::design_inputs::{DesignInputs, prepare_with_cache};
 use super::execute::execute_with;
 use super::run_file::write_run;
 use super::{LabError, LabResult};
@@ -109,7 +109,13 @@ pub fn sweep(
                 else {
                     return Ok(None);
                 };
-                let d = prepare(&j.cfg.scene, j.cfg.fidelity, 1, None)?;
+                let d = prepare_with_cache(
+                    &j.cfg.scene,
+                    j.cfg.fidelity,
+                    1,
+                    None,
+                    j.cfg.ident_cache.as_deref(),
+                )?;
                 observer.identified();
                 Ok(Some(d))
             })

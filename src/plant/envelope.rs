@@ -182,8 +182,46 @@ pub fn envelope_check(
     let pass = limits.iter().all(|l| l.pass);
     // Largest passing scale by bisection (demands grow monotonically with scale), in a
     // bracket around the linear estimate (demands are nearly proportional to the scale),
-    // to 1e-6 relative: each evaluation is a pass over the whole record.
-    let ok = |s: f64| eval(s).iter().all(|l| l.pass);
+    // to 1e-6 relative. `ok(s)` is exactly `eval(s)`'s verdict, computed without the
+    // report: the limits linear in the scale (stroke, velocities) in closed form from
+    // their peaks, the load-dependent ones (force, pressure, flow at load) in one pass
+    // that stops at the first sample beyond a limit.
+    let inertial: Vec<f64> = acc
+        .iter()
+        .zip(&fs_shear)
+        .map(|(a, fsh)| p.table_mass_kg * a + fsh)
+        .collect();
+    let d_peak = argmax_abs(disp).1;
+    let v_peak = argmax_abs(vel).1;
+    let ok = |s: f64| {
+        if !(s * d_peak <= p.stroke_m && s * v_peak <= q_max / area) {
+            return false;
+        }
+        if p.rated_velocity_m_per_s.is_some_and(|r| !(s * v_peak <= r)) {
+            return false;
+        }
+        for (g, vi) in inertial.iter().zip(vel) {
+            let fi = s * g + friction * crate::signal::smooth_sign(vi * s / 1e-3);
+            let f = fi.abs();
+            if f > area * dp || pm + f * s.signum() / (2.0 * area) > p.supply_pressure_pa {
+                return false;
+            }
+            let load = (f / (area * dp)).min(1.0);
+            let avail = q_max * (1.0 - load).sqrt();
+            let need = area * (vi * s).abs();
+            let r = if avail > 0.0 {
+                need / avail
+            } else if need > 0.0 {
+                f64::INFINITY
+            } else {
+                0.0
+            };
+            if r > 1.0 {
+                return false;
+            }
+        }
+        true
+    };
     let linear = limits
         .iter()
         .filter(|l| l.needed > 0.0)

@@ -205,6 +205,20 @@ pub fn xcorr_lag(x: &[f64], y: &[f64], max_lag: usize) -> f64 {
 }
 
 /// Compute the tracking metrics at sample rate `fs`.
+/// J2 alone: the RMS of the error over the standard deviation of the reference, % (the
+/// same figure, to the bit, as [`tracking_metrics`]' `j2_nrmse_pct`).
+pub fn j2_nrmse_pct(reference: &[f64], achieved: &[f64]) -> f64 {
+    let n = reference.len().min(achieved.len());
+    let (r, a) = (&reference[..n], &achieved[..n]);
+    let e: Vec<f64> = a.iter().zip(r).map(|(x, y)| x - y).collect();
+    let sr = std_dev(r);
+    if sr > 0.0 {
+        100.0 * std_dev(&e) / sr
+    } else {
+        f64::NAN
+    }
+}
+
 pub fn tracking_metrics(reference: &[f64], achieved: &[f64], fs: f64) -> TrackingMetrics {
     let n = reference.len().min(achieved.len());
     let r = &reference[..n];

@@ -13,7 +13,7 @@ pub use filters::{
     smooth_sign,
 };
 pub use metrics::{
-    CONTENT_FLOOR, J2_BANDS_HZ, TrackingMetrics, band_rms, log_space, psd_error_db,
+    CONTENT_FLOOR, J2_BANDS_HZ, TrackingMetrics, band_rms, j2_nrmse_pct, log_space, psd_error_db,
     response_spectrum, tracking_metrics, xcorr_lag,
 };
 pub use rng::{NoiseRng, derive_seed};

@@ -42,6 +42,20 @@ pub enum Command {
         #[command(subcommand)]
         action: SceneCommand,
     },
+    /// The identification cache (runs without --ident reuse an identification of the same
+    /// table, plant, seed and protocol).
+    Cache {
+        #[command(subcommand)]
+        action: CacheCommand,
+    },
+}
+
+#[derive(Subcommand, Debug)]
+pub enum CacheCommand {
+    /// Print the cache folder and its entries.
+    Show,
+    /// Remove every cached identification.
+    Clear,
 }
 
 #[derive(Subcommand, Debug)]
@@ -117,6 +131,10 @@ pub struct RunArgs {
     /// full (plain float64 everything).
     #[arg(long, value_enum, default_value = "compact")]
     pub store: StoreArg,
+    /// Identify afresh instead of reusing a cached identification of the same table
+    /// (also: SHAKEBENCH_NO_CACHE=1).
+    #[arg(long)]
+    pub no_cache: bool,
     /// Replace an existing file named by --out (an interrupted or tripped run never
     /// replaces a completed one: it is written beside it instead).
     #[arg(long)]

@@ -98,4 +98,8 @@ pub struct RecordArgs {
     /// Record search folder (before $SHAKEBENCH_RECORDS, records/, ../shared/records).
     #[arg(long = "record-dir")]
     pub record_dir: Option<PathBuf>,
+    /// Identify afresh instead of reusing cached identifications (also:
+    /// SHAKEBENCH_NO_CACHE=1).
+    #[arg(long)]
+    pub no_cache: bool,
 }

@@ -30,6 +30,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Compare(a) => compare::command(a),
         Command::View(a) => view::command(a),
         Command::Report(a) => report::command(a),
+        Command::Cache { action } => cache(action),
         Command::Scene { action } => match action {
             SceneCommand::Show {
                 scene,
@@ -39,6 +40,46 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
             } => scene::show(scene.as_deref().unwrap_or("jhu"), &specimen, &sets, json),
         },
     }
+}
+
+/// `bench cache show|clear`.
+fn cache(action: super::args::CacheCommand) -> anyhow::Result<()> {
+    let Some(dir) = crate::lab::default_cache_dir() else {
+        return Err(BadInput(
+            "no cache folder: set SHAKEBENCH_CACHE_DIR, XDG_CACHE_HOME or HOME".into(),
+        )
+        .into());
+    };
+    match action {
+        super::args::CacheCommand::Clear => {
+            let n = crate::lab::clear_cache(&dir)?;
+            println!(
+                "removed {n} cached identification(s) from {}",
+                dir.display()
+            );
+        }
+        super::args::CacheCommand::Show => {
+            println!("identification cache: {}", dir.display());
+            let mut entries: Vec<_> = std::fs::read_dir(&dir)
+                .map(|r| r.flatten().map(|e| e.path()).collect())
+                .unwrap_or_default();
+            entries.retain(|p: &std::path::PathBuf| {
+                p.file_name()
+                    .is_some_and(|n| n.to_string_lossy().starts_with("ident-"))
+            });
+            entries.sort();
+            for e in &entries {
+                let size = std::fs::metadata(e).map_or(0, |m| m.len());
+                println!("  {} ({:.1} MB)", e.display(), size as f64 / 1e6);
+            }
+            println!(
+                "{} entr{}",
+                entries.len(),
+                if entries.len() == 1 { "y" } else { "ies" }
+            );
+        }
+    }
+    Ok(())
 }
 
 /// Split `KEY=VALUE` overrides.

@@ -74,6 +74,7 @@ pub fn command(a: PerfArgs) -> anyhow::Result<()> {
             force: false,
             interrupt: None,
             store: Default::default(),
+            ident_cache: None,
         };
         // The stage breakdown from one profiled run (timers cost ≈ 0.1 µs per tick) …
         let o = execute_with(&cfg, design.clone())?;

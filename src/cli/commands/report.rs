@@ -16,7 +16,7 @@ use crate::cli::args::ReportArgs;
 use crate::cli::progress::spinner;
 use crate::lab::{
     ANALYSIS_LOWPASS_HZ, CompareColumn, ControllerChoice, RunConfig, TfOptions, closed_loop_tf,
-    execute_with, interrupted, prepare, table_rows, worst_deviation, write_run,
+    execute_with, interrupted, table_rows, worst_deviation, write_run,
 };
 use std::path::Path;
 
@@ -56,7 +56,13 @@ pub fn command(a: ReportArgs) -> anyhow::Result<()> {
         &format!("identifying {} (64 s multisine) and fitting", p.specimen),
         a.json,
     );
-    let design = prepare(&p, fid, 1, None);
+    let design = crate::lab::prepare_with_cache(
+        &p,
+        fid,
+        1,
+        None,
+        super::run::cache_dir(a.run.no_cache).as_deref(),
+    );
     sp.finish_and_clear();
     let design = design?;
     let mut files = Vec::new();

@@ -19,6 +19,16 @@ pub fn fidelity(p: PlantArg) -> Fidelity {
     }
 }
 
+/// The identification cache folder, unless `--no-cache` or SHAKEBENCH_NO_CACHE=1.
+pub fn cache_dir(no_cache: bool) -> Option<std::path::PathBuf> {
+    let off = std::env::var("SHAKEBENCH_NO_CACHE").is_ok_and(|v| !v.is_empty() && v != "0");
+    if no_cache || off {
+        None
+    } else {
+        crate::lab::default_cache_dir()
+    }
+}
+
 /// Resolve and validate `bench run`'s arguments into one run configuration.
 pub fn config(a: &RunArgs) -> anyhow::Result<RunConfig> {
     let (scene, source) = resolve_scene(&a.scene)?;
@@ -87,6 +97,7 @@ pub fn config(a: &RunArgs) -> anyhow::Result<RunConfig> {
             StoreArg::Compact => StorePolicy::Compact,
             StoreArg::Full => StorePolicy::Full,
         },
+        ident_cache: cache_dir(a.no_cache),
     };
     cfg.out = a.out.clone().unwrap_or_else(|| cfg.default_out());
     Ok(cfg)
@@ -176,9 +187,11 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
     };
     let mut viewer = super::live::Viewer::new(live);
     let mut progress = RunProgress::new(cfg.controller.name(), a.json);
-    let o = execute_observed(&cfg, None, &mut Both(&mut progress, &mut viewer))?;
+    let mut o = execute_observed(&cfg, None, &mut Both(&mut progress, &mut viewer))?;
     cfg.out = partial_out(&cfg.out, &o.data.status);
+    let tw = std::time::Instant::now();
     write_run(&cfg.out, &cfg, &o)?;
+    o.phases.write_s = tw.elapsed().as_secs_f64();
     if matches!(o.data.status, RunStatus::Completed) && crate::cli::signals::raised(&cfg.interrupt)
     {
         return Err(crate::cli::exit::Interrupted(format!(
@@ -210,6 +223,8 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
             "metrics": o.metrics,
             "peaks": o.peaks,
             "status": o.data.status.name(),
+            "phases_s": o.phases,
+            "design_source": o.design_inputs.as_ref().map(|d| d.source.clone()),
         });
         println!("{v}");
         return tripped(&o, &cfg);

@@ -43,6 +43,7 @@ pub fn run_args(
         ident: None,
         out: Some(out),
         store: r.store,
+        no_cache: r.no_cache,
         overwrite: true,
         json: true,
         rerun: Default::default(),

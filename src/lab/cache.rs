@@ -1,0 +1,112 @@
+//! The identification cache: a table identified once is not identified again while
+//! nothing that shapes the identification has changed. Entries are identification files
+//! (FRFs, LVDT noise, fits with their fingerprint) named by a hash of the resolved scene,
+//! the plant fidelity, the seed, the protocol, the fitting version and the bench's
+//! version; a design from an entry equals the design from a fresh identification to the
+//! bit (the fits are stored as held, see `design_inputs`).
+
+use super::design_inputs::{DesignInputs, FIT_VERSION, prepare_from, write_design_inputs};
+use super::protocol::IdentifyOptions;
+use super::{LabError, LabResult};
+use crate::io::H5Writer;
+use crate::plant::Fidelity;
+use crate::scene::SceneParams;
+use std::path::{Path, PathBuf};
+
+/// The default cache folder: `$SHAKEBENCH_CACHE_DIR`, else `$XDG_CACHE_HOME/shakebench`,
+/// else `$HOME/.cache/shakebench`; `None` when none is set.
+pub fn default_cache_dir() -> Option<PathBuf> {
+    let var = |k: &str| {
+        std::env::var_os(k)
+            .filter(|v| !v.is_empty())
+            .map(PathBuf::from)
+    };
+    var("SHAKEBENCH_CACHE_DIR")
+        .or_else(|| var("XDG_CACHE_HOME").map(|d| d.join("shakebench")))
+        .or_else(|| var("HOME").map(|d| d.join(".cache").join("shakebench")))
+}
+
+fn fnv(bytes: &[u8], mut h: u64) -> u64 {
+    for b in bytes {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// The cache key of an identification: FNV-1a of everything that shapes it.
+pub fn cache_key(p: &SceneParams, fidelity: Fidelity, seed: u64) -> LabResult<u64> {
+    let mut h = 0xcbf2_9ce4_8422_2325;
+    h = fnv(serde_json::to_string(p)?.as_bytes(), h);
+    h = fnv(fidelity.name().as_bytes(), h);
+    h = fnv(
+        format!("{:?}", IdentifyOptions::for_seed(seed)).as_bytes(),
+        h,
+    );
+    h = fnv(&FIT_VERSION.to_le_bytes(), h);
+    h = fnv(crate::VERSION.as_bytes(), h);
+    Ok(h)
+}
+
+/// Where the entry for this identification lives in `dir`.
+pub fn cache_entry(
+    dir: &Path,
+    p: &SceneParams,
+    fidelity: Fidelity,
+    seed: u64,
+) -> LabResult<PathBuf> {
+    Ok(dir.join(format!("ident-{:016x}.h5", cache_key(p, fidelity, seed)?)))
+}
+
+/// [`prepare`](super::prepare) through the cache in `dir`: an entry is read when there is
+/// one (its `source` says so), else the twin is identified and the entry written (through
+/// a temporary file and a rename, so concurrent runs never see half an entry). A cache
+/// that cannot be written is not an error: the run goes on with its identification.
+pub fn prepare_cached(
+    p: &SceneParams,
+    fidelity: Fidelity,
+    seed: u64,
+    dir: &Path,
+) -> LabResult<DesignInputs> {
+    let entry = cache_entry(dir, p, fidelity, seed)?;
+    if entry.is_file()
+        && let Ok(mut d) = prepare_from(p, fidelity, seed, Some(&entry))
+    {
+        d.source = format!("the identification cache ({})", entry.display());
+        return Ok(d);
+    }
+    let d = prepare_from(p, fidelity, seed, None)?;
+    if std::fs::create_dir_all(dir).is_ok()
+        && let Ok(w) = H5Writer::create(&entry)
+        && write_design_inputs(&w, &d).is_ok()
+    {
+        let _ = w.commit();
+    }
+    Ok(d)
+}
+
+/// Remove every entry from `dir`; returns how many were removed.
+pub fn clear_cache(dir: &Path) -> LabResult<usize> {
+    let read = match std::fs::read_dir(dir) {
+        Ok(r) => r,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(0),
+        Err(source) => {
+            return Err(LabError::File {
+                context: format!("reading {}", dir.display()),
+                source,
+            });
+        }
+    };
+    let mut n = 0;
+    for e in read.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if name.starts_with("ident-") && name.ends_with(".h5") {
+            std::fs::remove_file(e.path()).map_err(|source| LabError::File {
+                context: format!("removing {}", e.path().display()),
+                source,
+            })?;
+            n += 1;
+        }
+    }
+    Ok(n)
+}
