@@ -6,6 +6,10 @@
 //! - `hydraulics_step/nonlinear`: one RK4 step of the nonlinear actuator.
 //! - `welch_frf/64s`: H1 FRF estimation of two channels over 64 s at 4096 Hz.
 //! - `kobe_40s/3story_attc`: a full 40 s Kobe run (50 s with padding) with the HDF5 file.
+//! - `conditioning/{condition_40s,envelope_check_40s}`: a 40 s window conditioned to
+//!   4096 Hz, and the pre-test check with its scale bisection.
+//! - `fitting/{joint_fits_3story,attc_design_40s}`: the 3story joint rational fits (skipped
+//!   by a design from an identification file) and the ATTC design for a 40 s window.
 //!
 //! Real records are read from ../shared/records (or $SHAKEBENCH_RECORDS); without them the
 //! Kobe benchmark is skipped with a message.
@@ -181,8 +185,58 @@ fn kobe_run(c: &mut Criterion) {
     g.finish();
 }
 
+/// Conditioning a 40 s window of the embedded motion to 4096 Hz (resampling, zero-phase
+/// high-pass, spectral integration), and the pre-test check with its scale bisection.
+fn conditioning(c: &mut Criterion) {
+    let p = scene("3story");
+    let rec = load_record(&RecordSpec::Synthetic(SyntheticParams::default().seed)).expect("rec");
+    let cond = ConditionParams {
+        duration_s: Some(40.0),
+        ..Default::default()
+    };
+    let mut g = c.benchmark_group("conditioning");
+    g.sample_size(10);
+    g.bench_function("condition_40s", |b| {
+        b.iter(|| black_box(condition(&rec, p.control_rate_hz, &cond).expect("cond")))
+    });
+    let r = condition(&rec, p.control_rate_hz, &cond).expect("cond");
+    g.bench_function("envelope_check_40s", |b| {
+        b.iter(|| black_box(shakebench::lab::check_reference(&p, &r)))
+    });
+    g.finish();
+}
+
+/// The joint rational fits of the 3story identification (what an identification file now
+/// stores, so a design from it skips this), and the ATTC design from them.
+fn fitting(c: &mut Criterion) {
+    let d = design_3story();
+    let mut g = c.benchmark_group("fitting");
+    g.sample_size(10);
+    g.bench_function("joint_fits_3story", |b| {
+        b.iter(|| black_box(shakebench::lab::fit_models(&d.frf, d.resolution_hz).expect("fit")))
+    });
+    let p = scene("3story");
+    let rec = load_record(&RecordSpec::Synthetic(SyntheticParams::default().seed)).expect("rec");
+    let r = condition(
+        &rec,
+        p.control_rate_hz,
+        &ConditionParams {
+            duration_s: Some(40.0),
+            ..Default::default()
+        },
+    )
+    .expect("cond");
+    let attc = ControllerChoice::Attc(shakebench::control::AttcSettings::default());
+    g.bench_function("attc_design_40s", |b| {
+        b.iter(|| black_box(build_controller(&attc, Some(d), &r).expect("design")))
+    });
+    g.finish();
+}
+
 criterion_group!(
     benches,
+    conditioning,
+    fitting,
     chain_step,
     hydraulics_step,
     welch_frf,

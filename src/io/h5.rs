@@ -33,6 +33,9 @@ pub enum H5Error {
     },
 }
 
+/// The `storage` attribute of compact datasets.
+const COMPACT_STORAGE: &str = "float32 + shuffle + deflate 1";
+
 /// zlib level of compact datasets: 1 writes a whole Kobe 3story run (160 s, 42 MB) about
 /// as small as 4 does, in a fraction of the time (README, "Run files").
 const DEFLATE_LEVEL: u8 = 1;
@@ -149,74 +152,55 @@ impl H5Writer {
         self.units(&ds, units)
     }
 
-    /// 1-D float dataset, chunked (64 Ki samples), shuffled and deflated (level 1); with
-    /// `decimals`, first rounded to that many decimal places by HDF5's scale-offset filter
-    /// (D-scale): values read back as float64 by any HDF5 reader (h5py, MATLAB `h5read`),
-    /// within half a unit of the last kept decimal.
-    pub fn vector_compact(
-        &self,
-        path: &str,
-        data: &[f64],
-        units: &str,
-        decimals: Option<u8>,
-    ) -> Result<(), H5Error> {
+    /// 1-D float dataset stored compactly: as float32 (24-bit mantissa, 6e-8 relative:
+    /// below every transducer's ADC step and far below anything measurable on the model
+    /// channels), chunked (64 Ki samples), byte-shuffled and deflated (zlib level 1).
+    /// HDF5 readers convert it back to float64 on request (h5py `astype`, MATLAB
+    /// `h5read` returns single). Measured on a 40 s Kobe 3story run: smaller than HDF5's
+    /// scale-offset filter at the same decimals, in about half the time (that filter calls
+    /// `pow` per value).
+    pub fn vector_compact(&self, path: &str, data: &[f64], units: &str) -> Result<(), H5Error> {
         if data.is_empty() {
             return self.vector(path, data, units);
         }
         let (g, name) = Self::split(path);
         let grp = self.group(g)?;
-        let mut b = grp
+        let single: Vec<f32> = data.iter().map(|&x| x as f32).collect();
+        let ds = grp
             .new_dataset_builder()
-            .with_data(data)
-            .chunk(data.len().min(1 << 16));
-        if let Some(d) = decimals {
-            b = b.scale_offset(hdf5::filters::ScaleOffset::FloatDScale(d));
-        }
-        let ds = b
+            .with_data(&single)
+            .chunk(data.len().min(1 << 16))
             .shuffle()
             .deflate(DEFLATE_LEVEL)
             .create(name)
             .map_err(|e| self.err(e))?;
-        self.attr_on(
-            &ds,
-            "storage",
-            &match decimals {
-                Some(d) => format!("scale-offset {d} decimals + shuffle + deflate 1"),
-                None => "shuffle + deflate 1 (lossless)".to_string(),
-            },
-        )?;
+        self.attr_on(&ds, "storage", COMPACT_STORAGE)?;
         self.units(&ds, units)
     }
 
-    /// 2-D float dataset (rows × samples), compressed as [`H5Writer::vector_compact`].
+    /// 2-D float dataset (rows × samples), stored as [`H5Writer::vector_compact`].
     pub fn matrix_compact(
         &self,
         path: &str,
         rows: &[Vec<f64>],
         n: usize,
         units: &str,
-        decimals: u8,
     ) -> Result<(), H5Error> {
         if rows.is_empty() || n == 0 {
             return self.matrix(path, rows, n, units);
         }
         let (g, name) = Self::split(path);
         let grp = self.group(g)?;
-        let a = rows_array(rows, n);
+        let a = rows_array(rows, n).mapv(|x| x as f32);
         let ds = grp
             .new_dataset_builder()
             .with_data(&a)
             .chunk((1, n.min(1 << 16)))
-            .scale_offset(hdf5::filters::ScaleOffset::FloatDScale(decimals))
             .shuffle()
             .deflate(DEFLATE_LEVEL)
             .create(name)
             .map_err(|e| self.err(e))?;
-        self.attr_on(
-            &ds,
-            "storage",
-            &format!("scale-offset {decimals} decimals + shuffle + deflate 1"),
-        )?;
+        self.attr_on(&ds, "storage", COMPACT_STORAGE)?;
         self.units(&ds, units)
     }
 

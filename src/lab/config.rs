@@ -42,9 +42,8 @@ pub struct RunConfig {
 /// How a run file stores its series.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum StorePolicy {
-    /// Chunked, shuffled, deflated; transducer channels rounded to a decimal place below
-    /// their 16-bit ADC's step, model channels far below anything measurable (see
-    /// [`compact_decimals`]). Read back as float64 by any HDF5 reader.
+    /// Every series as float32 (6e-8 relative: below every transducer's 16-bit ADC step),
+    /// chunked, shuffled and deflated; `/time_s` stays float64.
     #[default]
     Compact,
     /// Every series as plain float64, as computed.
@@ -57,23 +56,6 @@ impl StorePolicy {
             StorePolicy::Compact => "compact",
             StorePolicy::Full => "full",
         }
-    }
-}
-
-/// Decimal places kept in a compact run file, by dataset: the transducers (16-bit ADCs:
-/// accelerometer step 3.0e-3 m/s², LVDT 3.1e-6 m, load cell 0.92 N) keep one decimal
-/// more than their step's; references, true states and estimates keep 1e-6 m/s², 1 nm,
-/// 1e-3 N, 1 Pa and 1 µV.
-pub fn compact_decimals(path: &str, units: &str) -> u8 {
-    match (path, units) {
-        ("/table/acceleration", _) => 4,
-        ("/actuator/displacement", _) => 7,
-        ("/actuator/force", _) => 2,
-        (_, "m/s^2") => 6,
-        (_, "m") => 9,
-        (_, "N") => 3,
-        (_, "Pa") => 0,
-        _ => 6,
     }
 }
 

@@ -25,6 +25,7 @@ mod envelope;
 mod error;
 mod execute;
 mod observer;
+mod perf;
 mod protocol;
 mod run_file;
 mod sweep;
@@ -32,9 +33,7 @@ mod tf;
 
 pub use cache::{cache_entry, cache_key, clear_cache, default_cache_dir, prepare_cached};
 pub use compare::{CompareColumn, Designs, common_scale, compare, interrupted, table_rows};
-pub use config::{
-    RunConfig, StorePolicy, check_output, compact_decimals, partial_out, record_name,
-};
+pub use config::{RunConfig, StorePolicy, check_output, partial_out, record_name};
 pub use controller::{ControllerChoice, ControllerFactory, build_controller};
 pub use design_inputs::{
     DesignInputs, FIT_BAND_HZ, FIT_VERSION, check_design_margins, fit_fingerprint, fit_models,
@@ -51,6 +50,7 @@ pub use execute::{
     measure,
 };
 pub use observer::{Both, NoObserver, Observer, Phase};
+pub use perf::{AllInTiming, time_all_in};
 pub use protocol::{
     ALIGNMENT, IDENT_SEED_OFFSET, Identification, IdentifyOptions, LVDT_SEED_OFFSET, SETTLE_S,
     identify, measure_lvdt_noise,

@@ -2,7 +2,7 @@
 //! a temporary file, fsync'd, renamed into place.
 
 use super::LabResult;
-use super::config::{RunConfig, StorePolicy, compact_decimals};
+use super::config::{RunConfig, StorePolicy};
 use super::design_inputs::write_design_inputs;
 use super::execute::{ANALYSIS_LOWPASS_HZ, RunOutcome};
 use crate::io::H5Writer;
@@ -47,17 +47,13 @@ pub fn write_run(path: &Path, cfg: &RunConfig, o: &RunOutcome) -> LabResult<()> 
     for (path, units, col) in d.columns() {
         match cfg.store {
             StorePolicy::Full => w.vector(path, col, units)?,
-            StorePolicy::Compact => {
-                w.vector_compact(path, col, units, Some(compact_decimals(path, units)))?
-            }
+            StorePolicy::Compact => w.vector_compact(path, col, units)?,
         }
     }
     for (path, units, rows) in d.matrices() {
         match cfg.store {
             StorePolicy::Full => w.matrix(path, rows, d.len(), units)?,
-            StorePolicy::Compact => {
-                w.matrix_compact(path, rows, d.len(), units, compact_decimals(path, units))?
-            }
+            StorePolicy::Compact => w.matrix_compact(path, rows, d.len(), units)?,
         }
     }
     // /time_s is the time axis of every series (dimension 1 of the floors × samples ones).

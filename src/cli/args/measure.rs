@@ -91,6 +91,17 @@ pub struct PerfArgs {
     /// Also time each run while streaming it to a .rrd (Rerun's extra cost).
     #[arg(long)]
     pub rerun: bool,
+    /// Time the whole `bench run` instead of the tick: a record through load, condition
+    /// and check, identification (from a file, as with --ident or a cache hit), design,
+    /// twin, metrics and the run file, split by phase.
+    #[arg(long)]
+    pub all_in: bool,
+    /// Record of `--all-in` (as `bench run` names it).
+    #[arg(long, default_value = "kobe")]
+    pub record: String,
+    /// Window of `--all-in`'s record, s (0: the whole record).
+    #[arg(long, default_value_t = 40.0)]
+    pub duration: f64,
     #[arg(long)]
     pub json: bool,
 }

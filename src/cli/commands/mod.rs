@@ -7,6 +7,7 @@ pub mod identify;
 pub mod live;
 pub mod paper_figures;
 pub mod perf;
+pub mod perf_all_in;
 pub mod report;
 pub mod run;
 pub mod scene;

@@ -30,6 +30,12 @@ pub struct PerfRow {
 
 /// `bench perf`.
 pub fn command(a: PerfArgs) -> anyhow::Result<()> {
+    if a.all_in {
+        if !(1..=1000).contains(&a.repeat) {
+            return Err(BadInput(format!("--repeat {}: must be from 1 to 1000", a.repeat)).into());
+        }
+        return super::perf_all_in::command(&a);
+    }
     if !(a.seconds.is_finite() && a.seconds > 0.0 && a.seconds <= 1000.0) {
         return Err(BadInput(format!("--seconds {}: must be > 0 and ≤ 1000 s", a.seconds)).into());
     }
