@@ -212,6 +212,66 @@ fn cached_identification_gives_the_fresh_design_bit_for_bit() {
     assert_eq!(entries(), 0);
 }
 
+/// A compact run file holds every series of the full one to float32 precision (6e-8
+/// relative) with the same metrics; `/time_s` stays exact. Guards the README's claim.
+#[test]
+fn compact_run_file_matches_the_full_one_to_float32() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let run = |store: &str| {
+        let out = dir.path().join(format!("{store}.h5"));
+        let s = bench()
+            .args([
+                "run",
+                "--specimen",
+                "3story",
+                "--duration",
+                "3",
+                "--pad",
+                "1",
+                "--store",
+                store,
+                "--out",
+            ])
+            .arg(&out)
+            .output()
+            .expect("runs");
+        assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
+        hdf5::File::open(&out).expect("h5")
+    };
+    let (c, f) = (run("compact"), run("full"));
+    let mut compared = 0;
+    for name in c.member_names().expect("names") {
+        let Ok(g) = c.group(&name) else { continue };
+        for ds in g.member_names().expect("names") {
+            let path = format!("/{name}/{ds}");
+            let Ok(d) = c.dataset(&path) else { continue };
+            if d.ndim() != 1 || d.size() < 100 || name == "identification" {
+                continue;
+            }
+            let (x, y) = (read_vec(&c, &path), read_vec(&f, &path));
+            assert_eq!(x.len(), y.len(), "{path}");
+            let scale = y.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            for (a, b) in x.iter().zip(&y) {
+                assert!(
+                    (a - b).abs() <= 6.0e-8 * b.abs().max(1e-30) || (a - b).abs() <= 1e-12 * scale,
+                    "{path}: {a} vs {b}"
+                );
+            }
+            compared += 1;
+        }
+    }
+    assert!(compared >= 15, "compared {compared} datasets");
+    let (tc, tf) = (read_vec(&c, "/time_s"), read_vec(&f, "/time_s"));
+    assert!(tc.iter().zip(&tf).all(|(a, b)| a.to_bits() == b.to_bits()));
+    let j2 = |h: &hdf5::File| -> f64 {
+        h.group("metrics")
+            .and_then(|g| g.attr("j2_nrmse_pct"))
+            .and_then(|a| a.read_scalar())
+            .expect("j2")
+    };
+    assert_eq!(j2(&c).to_bits(), j2(&f).to_bits());
+}
+
 /// `bench identify` writes complex FRFs (h5py's {r, i} compound) and coherences.
 #[test]
 fn identify_writes_complex_frfs() {
