@@ -402,6 +402,33 @@ fn bad_input_exits_2_with_a_clear_message_and_no_file() {
         (vec!["--highpass-hz".into(), "5000".into()], "--highpass-hz"),
         (vec!["--scale".into(), "1e308".into()], "--scale"),
         (vec!["--pad".into(), "1e9".into()], "--pad"),
+        (
+            vec!["--set".into(), "valve_dead_time_s=1e308".into()],
+            "valve_dead_time_s",
+        ),
+        (vec!["--highpass-hz".into(), "1e-9".into()], "--highpass-hz"),
+        (vec!["--highpass-hz".into(), "inf".into()], "--highpass-hz"),
+        (
+            vec![
+                "--set".into(),
+                "guide_friction_transition_m_per_s=nan".into(),
+            ],
+            "guide_friction_transition_m_per_s",
+        ),
+        (
+            vec![
+                "--set".into(),
+                format!("story_mass_kg={}", vec!["100.0"; 1000].join(",")),
+                "--set".into(),
+                format!(
+                    "story_stiffness_n_per_m={}",
+                    vec!["1.0e6"; 1000].join(",")
+                ),
+                "--set".into(),
+                format!("story_damping_ns_per_m={}", vec!["100.0"; 1000].join(",")),
+            ],
+            "at most 100 stories",
+        ),
     ];
     // Exit 2 naming `needle`, nothing written under `out`.
     let refused = |args: Vec<std::ffi::OsString>, needle: &str| {
@@ -437,6 +464,38 @@ fn bad_input_exits_2_with_a_clear_message_and_no_file() {
         vec!["perf".into(), "--seconds".into(), "1e9".into()],
         "--seconds",
     );
+    // Hostile record files: a two-column record holding 1e308 g, one sampled at 1000 s.
+    let huge = dir.path().join("huge.txt");
+    std::fs::write(
+        &huge,
+        "0.0 0.0\n0.01 1e308\n0.02 0.0\n0.03 0.1\n0.04 0.0\n0.05 0.0\n",
+    )
+    .expect("write");
+    refused(
+        with_out(&["run"], vec![huge.display().to_string()]),
+        "huge.txt",
+    );
+    let slow = dir.path().join("slow.txt");
+    std::fs::write(
+        &slow,
+        "0 0.0\n1000 0.1\n2000 -0.1\n3000 0.05\n4000 0.0\n5000 0.0\n",
+    )
+    .expect("write");
+    refused(
+        with_out(&["run"], vec![slow.display().to_string()]),
+        "slow.txt",
+    );
+    // A file that is not HDF5 where an identification or a run file is expected.
+    let junk = dir.path().join("junk.h5");
+    std::fs::write(&junk, "not an HDF5 file").expect("write");
+    refused(
+        with_out(&["run"], vec!["--ident".into(), junk.display().to_string()]),
+        "junk.h5",
+    );
+    let o = bench().arg("view").arg(&junk).output().expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("junk.h5"), "{err}");
     // A scene file with an unknown key: the error names file and line.
     let bad = dir.path().join("bad.toml");
     let text = std::fs::read_to_string("scenes/jhu.toml")
