@@ -420,10 +420,7 @@ fn bad_input_exits_2_with_a_clear_message_and_no_file() {
                 "--set".into(),
                 format!("story_mass_kg={}", vec!["100.0"; 1000].join(",")),
                 "--set".into(),
-                format!(
-                    "story_stiffness_n_per_m={}",
-                    vec!["1.0e6"; 1000].join(",")
-                ),
+                format!("story_stiffness_n_per_m={}", vec!["1.0e6"; 1000].join(",")),
                 "--set".into(),
                 format!("story_damping_ns_per_m={}", vec!["100.0"; 1000].join(",")),
             ],

@@ -108,7 +108,7 @@ pub fn format_report(name: &str, rep: &EnvelopeReport) -> String {
         };
         if !l.needed.is_finite() {
             s.push_str(&format!(
-                "  {:<18} {:>4}  needs flow where the load leaves none (force beyond the actuator's) (worst at t = {:.2} s)\n",
+                "  {:<19} {:>4}  needs flow where the load leaves none (force beyond the actuator's) (worst at t = {:.2} s)\n",
                 l.name,
                 if l.pass { "PASS" } else { "FAIL" },
                 l.at_s
@@ -116,7 +116,7 @@ pub fn format_report(name: &str, rep: &EnvelopeReport) -> String {
             continue;
         }
         s.push_str(&format!(
-            "  {:<18} {:>4}  needs {:>8.1} {u} of {:.1} {u}{what}, margin {:+.1} % (worst at t = {:.2} s)\n",
+            "  {:<19} {:>4}  needs {:>8.1} {u} of {:.1} {u}{what}, margin {:+.1} % (worst at t = {:.2} s)\n",
             l.name,
             if l.pass { "PASS" } else { "FAIL" },
             n,

@@ -161,7 +161,7 @@ pub fn envelope_check(
         let pmax = pm + f * s.signum() / (2.0 * area);
         let t = |i: usize| i as f64 / fs;
         let mut out = vec![
-            check("stroke", "m", s * d, p.stroke_m, t(id)),
+            check("stroke (soft limit)", "m", s * d, p.soft_stroke_m(), t(id)),
             check("velocity (valve)", "m/s", s * v, q_max / area, t(iv)),
             check(
                 "oil flow at load",
@@ -171,7 +171,7 @@ pub fn envelope_check(
                 t(iq),
             ),
             check("force", "N", f, area * dp, t(if_)),
-            check("chamber pressure", "Pa", pmax, p.supply_pressure_pa, t(if_)),
+            check("chamber pressure", "Pa", pmax, p.pressure_max_pa(), t(if_)),
         ];
         if let Some(rated) = p.rated_velocity_m_per_s {
             out.insert(2, check("velocity (rated)", "m/s", s * v, rated, t(iv)));
@@ -194,7 +194,7 @@ pub fn envelope_check(
     let d_peak = argmax_abs(disp).1;
     let v_peak = argmax_abs(vel).1;
     let ok = |s: f64| {
-        if !(s * d_peak <= p.stroke_m && s * v_peak <= q_max / area) {
+        if !(s * d_peak <= p.soft_stroke_m() && s * v_peak <= q_max / area) {
             return false;
         }
         if p.rated_velocity_m_per_s.is_some_and(|r| !(s * v_peak <= r)) {
@@ -203,7 +203,7 @@ pub fn envelope_check(
         for (g, vi) in inertial.iter().zip(vel) {
             let fi = s * g + friction * crate::signal::smooth_sign(vi * s / 1e-3);
             let f = fi.abs();
-            if f > area * dp || pm + f * s.signum() / (2.0 * area) > p.supply_pressure_pa {
+            if f > area * dp || pm + f * s.signum() / (2.0 * area) > p.pressure_max_pa() {
                 return false;
             }
             let load = (f / (area * dp)).min(1.0);
@@ -274,14 +274,27 @@ mod tests {
     }
 
     /// A 1 Hz, 5 cm sine passes on the bare table; 10 cm exceeds the ±7.6 cm stroke, and
-    /// the largest passing scale is stroke/amplitude.
+    /// the largest passing scale is the soft stroke limit / amplitude.
     #[test]
     fn stroke_limit_and_max_scale() {
         let (p, _) = load_scene("jhu", "bare", &[]).expect("scene");
         let (a, v, d) = sine(1.0, 0.05, 1000.0, 3.0);
         let r = envelope_check(&p, &a, &v, &d, 1000.0, 1.0);
         assert!(r.pass, "{r:?}");
-        assert!((r.max_scale - 0.076 / 0.05).abs() < 1e-3, "{}", r.max_scale);
+        // Held to the interlock's soft limit (97 % of the 76 mm stroke), not the full stroke:
+        // a record that passes cannot trip the stroke interlock by its own displacement.
+        assert!((p.soft_stroke_m() - 0.97 * 0.076).abs() < 1e-15);
+        assert!(
+            (r.max_scale - 0.97 * 0.076 / 0.05).abs() < 1e-3,
+            "{}",
+            r.max_scale
+        );
+        let r3 = envelope_check(&p, &a, &v, &d, 1000.0, 0.98 * 0.076 / 0.05);
+        assert!(
+            !r3.limits[0].pass,
+            "98 % of the stroke passed: {:?}",
+            r3.limits[0]
+        );
         let r2 = envelope_check(&p, &a, &v, &d, 1000.0, 2.0);
         assert!(!r2.pass && !r2.limits[0].pass);
     }

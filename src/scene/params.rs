@@ -105,7 +105,32 @@ pub struct SceneParams {
     pub story_height_m: f64,
 }
 
+/// The interlock's soft stroke limit as a fraction of the stroke: the pre-test check
+/// holds a record to it, so a record that passes never trips the stroke interlock by
+/// design.
+pub const SOFT_STROKE_FRACTION: f64 = 0.97;
+
+/// The interlock's pressure margin from supply and return, as a fraction of P_s − P_r.
+pub const PRESSURE_MARGIN_FRACTION: f64 = 0.005;
+
 impl SceneParams {
+    /// Soft stroke limit ±, m (interlock and pre-test check).
+    pub fn soft_stroke_m(&self) -> f64 {
+        SOFT_STROKE_FRACTION * self.stroke_m
+    }
+
+    /// Highest chamber pressure the interlock allows, Pa (interlock and pre-test check).
+    pub fn pressure_max_pa(&self) -> f64 {
+        self.supply_pressure_pa
+            - PRESSURE_MARGIN_FRACTION * (self.supply_pressure_pa - self.return_pressure_pa)
+    }
+
+    /// Lowest chamber pressure the interlock allows (cavitation), Pa.
+    pub fn pressure_min_pa(&self) -> f64 {
+        self.return_pressure_pa
+            + PRESSURE_MARGIN_FRACTION * (self.supply_pressure_pa - self.return_pressure_pa)
+    }
+
     /// Number of specimen floors.
     pub fn stories(&self) -> usize {
         self.story_mass_kg.len()

@@ -91,12 +91,11 @@ pub struct InterlockParams {
 impl InterlockParams {
     /// Limits a lab sets from the table's ratings.
     pub fn from_scene(p: &SceneParams) -> Self {
-        let span = p.supply_pressure_pa - p.return_pressure_pa;
         Self {
-            stroke_m: 0.97 * p.stroke_m,
+            stroke_m: p.soft_stroke_m(),
             velocity_m_per_s: p.command_limit_v * p.valve_gain_m3_per_s_per_v / p.piston_area_m2,
-            pressure_max_pa: p.supply_pressure_pa - 0.005 * span,
-            pressure_min_pa: p.return_pressure_pa + 0.005 * span,
+            pressure_max_pa: p.pressure_max_pa(),
+            pressure_min_pa: p.pressure_min_pa(),
             tracking_error_m: 0.5 * p.stroke_m,
             ramp_s: 0.1,
             settle_s: 0.25,
@@ -533,6 +532,17 @@ pub fn run_profiled(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Why: the interlocks and the pre-test check read the same limits from the scene, so
+    /// what the check passes the interlocks do not trip on by design.
+    #[test]
+    fn interlock_limits_are_the_pre_test_checks() {
+        let (p, _) = crate::scene::load_scene("jhu", "3story", &[]).expect("scene");
+        let l = InterlockParams::from_scene(&p);
+        assert_eq!(l.stroke_m.to_bits(), p.soft_stroke_m().to_bits());
+        assert_eq!(l.pressure_max_pa.to_bits(), p.pressure_max_pa().to_bits());
+        assert_eq!(l.pressure_min_pa.to_bits(), p.pressure_min_pa().to_bits());
+    }
 
     /// Ambiguity detection really fails on two unordered systems writing one resource, so
     /// the check above can fail.
