@@ -126,6 +126,18 @@ pub fn envelope_check(
     let dp = p.supply_pressure_pa - p.return_pressure_pa;
     let pm = 0.5 * (p.supply_pressure_pa + p.return_pressure_pa);
     let q_max = p.command_limit_v * p.valve_gain_m3_per_s_per_v;
+    // Flow `need`ed (m³/s) over what the valve passes at load |F| (square-root law).
+    let flow_ratio = |f_abs: f64, need: f64| {
+        let load = (f_abs / (area * dp)).min(1.0);
+        let avail = q_max * (1.0 - load).sqrt();
+        if avail > 0.0 {
+            need / avail
+        } else if need > 0.0 {
+            f64::INFINITY
+        } else {
+            0.0
+        }
+    };
     let eval = |s: f64| {
         let force: Vec<f64> = acc
             .iter()
@@ -143,16 +155,7 @@ pub fn envelope_check(
         let mut worst_ratio = 0.0;
         let mut iq = 0;
         for (i, (vi, fi)) in vel.iter().zip(&force).enumerate() {
-            let load = (fi.abs() / (area * dp)).min(1.0);
-            let avail = q_max * (1.0 - load).sqrt();
-            let need = area * (vi * s).abs();
-            let r = if avail > 0.0 {
-                need / avail
-            } else if need > 0.0 {
-                f64::INFINITY
-            } else {
-                0.0
-            };
+            let r = flow_ratio(fi.abs(), area * (vi * s).abs());
             if r > worst_ratio {
                 worst_ratio = r;
                 iq = i;
@@ -206,17 +209,7 @@ pub fn envelope_check(
             if f > area * dp || pm + f * s.signum() / (2.0 * area) > p.pressure_max_pa() {
                 return false;
             }
-            let load = (f / (area * dp)).min(1.0);
-            let avail = q_max * (1.0 - load).sqrt();
-            let need = area * (vi * s).abs();
-            let r = if avail > 0.0 {
-                need / avail
-            } else if need > 0.0 {
-                f64::INFINITY
-            } else {
-                0.0
-            };
-            if r > 1.0 {
+            if flow_ratio(f, area * (vi * s).abs()) > 1.0 {
                 return false;
             }
         }
