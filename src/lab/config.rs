@@ -80,9 +80,10 @@ impl RunConfig {
     /// use shakebench::lab::{ControllerChoice, RunConfig};
     /// use shakebench::control::AttcSettings;
     /// let cfg = RunConfig::new("synthetic", "1story",
-    ///     ControllerChoice::Attc(AttcSettings::default()), "run.h5").unwrap();
+    ///     ControllerChoice::Attc(AttcSettings::default()), "run.h5")?;
     /// assert_eq!(cfg.scene.specimen, "1story");
     /// assert!(cfg.fit_scale);
+    /// # Ok::<(), shakebench::lab::LabError>(())
     /// ```
     pub fn new(
         record: &str,

@@ -92,9 +92,10 @@ impl ControllerChoice {
     ///
     /// ```
     /// use shakebench::lab::ControllerChoice;
-    /// let c = ControllerChoice::from_name("attc", 1.0 / 4096.0).unwrap();
+    /// let c = ControllerChoice::from_name("attc", 1.0 / 4096.0)?;
     /// assert!(c.needs_identification());
     /// assert!(ControllerChoice::from_name("lqr", 1.0 / 4096.0).is_err());
+    /// # Ok::<(), shakebench::lab::LabError>(())
     /// ```
     pub fn from_name(name: &str, dt_s: f64) -> LabResult<Self> {
         match name {

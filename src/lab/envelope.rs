@@ -34,12 +34,13 @@ pub fn check_reference(p: &SceneParams, r: &Reference) -> EnvelopeReport {
 /// use shakebench::lab::{FIT_SAFETY_FACTOR, check_reference, fit_reference};
 /// use shakebench::records::{ConditionParams, RecordSpec, load_record};
 /// use shakebench::scene::load_scene;
-/// let (p, _) = load_scene("jhu", "bare", &[]).unwrap();
-/// let rec = load_record(&RecordSpec::Synthetic(1)).unwrap();
+/// let (p, _) = load_scene("jhu", "bare", &[])?;
+/// let rec = load_record(&RecordSpec::Synthetic(1))?;
 /// let cond = ConditionParams { duration_s: Some(4.0), ..Default::default() };
-/// let (r, why) = fit_reference(&rec, &p, &cond, true).unwrap();
+/// let (r, why) = fit_reference(&rec, &p, &cond, true)?;
 /// assert!(why.starts_with("--scale fit"));
 /// assert!(check_reference(&p, &r).pass);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub fn fit_reference(
     rec: &Record,

@@ -117,10 +117,11 @@ pub fn resolve_record(arg: &str, records_dir: Option<&Path>) -> Result<RecordSpe
 ///
 /// ```
 /// use shakebench::records::{ConditionParams, condition, load_record, resolve_record};
-/// let rec = load_record(&resolve_record("synthetic", None).unwrap()).unwrap();
-/// let r = condition(&rec, 4096.0, &ConditionParams::default()).unwrap();
+/// let rec = load_record(&resolve_record("synthetic", None)?)?;
+/// let r = condition(&rec, 4096.0, &ConditionParams::default())?;
 /// assert_eq!(r.fs_hz, 4096.0);
 /// assert_eq!(r.acceleration.len(), r.displacement.len());
+/// # Ok::<(), shakebench::records::RecordError>(())
 /// ```
 pub fn load_record(spec: &RecordSpec) -> Result<Record, RecordError> {
     match spec {

@@ -211,11 +211,12 @@ fn parse_err(file: &str, e: toml::de::Error) -> SceneError {
 /// ```
 /// use shakebench::scene::load_scene;
 /// let sets = [("table_mass_kg".to_string(), "700".to_string())];
-/// let (p, src) = load_scene("jhu", "3story", &sets).unwrap();
+/// let (p, src) = load_scene("jhu", "3story", &sets)?;
 /// assert_eq!(p.table_mass_kg, 700.0);
 /// assert_eq!(p.stories(), 3);
 /// assert!(src.scene_file.ends_with("(embedded)"));
 /// assert!(load_scene("jhu", "3story", &[("table_mass_kg".into(), "-1".into())]).is_err());
+/// # Ok::<(), shakebench::scene::SceneError>(())
 /// ```
 pub fn load_scene(
     scene: &str,
