@@ -529,7 +529,7 @@ fn kobe_runs_from_shared_records() {
             "--specimen",
             "3story",
             "--scale",
-            "0.3",
+            "0.25",
             "--start",
             "5",
             "--duration",
