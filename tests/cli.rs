@@ -811,6 +811,65 @@ fn interrupted_identification_exits_130_and_writes_nothing() {
     assert!(left.is_empty(), "left behind: {left:?}");
 }
 
+/// Why: sweeps and comparisons stop on SIGINT too: the runs in flight stop like a trip,
+/// the rest are not started, and the command exits 130 (a sweep still writes its summary
+/// saying what ran). rapier's full pipeline makes each run last seconds, so the signal
+/// lands mid-run.
+#[test]
+fn interrupted_sweep_and_compare_exit_130() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let slow = [
+        "--set",
+        "physics_stepper=rapier",
+        "--duration",
+        "20",
+        "--pad",
+        "1",
+    ];
+    let mut c = bench()
+        .args(["sweep", "--records", "synthetic", "--controllers", "pid"])
+        .args([
+            "--specimens",
+            "bare,1story,3story",
+            "--seeds",
+            "2",
+            "--threads",
+            "2",
+        ])
+        .args(slow)
+        .arg("--out")
+        .arg(dir.path().join("sweep"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn");
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    signal(&c, "-INT");
+    assert_eq!(c.wait().expect("wait").code(), Some(130));
+    let md =
+        std::fs::read_to_string(dir.path().join("sweep").join("summary.csv")).expect("summary");
+    assert!(md.contains("interrupted"), "{md}");
+    let mut c = bench()
+        .args([
+            "compare",
+            "synthetic",
+            "--controllers",
+            "pid,attc",
+            "--specimen",
+            "3story",
+        ])
+        .args(slow)
+        .arg("--out")
+        .arg(dir.path().join("cmp"))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .expect("spawn");
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    signal(&c, "-INT");
+    assert_eq!(c.wait().expect("wait").code(), Some(130));
+}
+
 /// Killing runs at different moments never leaves a partial file under the requested
 /// name: SIGINT stops like a trip (status "interrupted", exit 130, complete file); SIGKILL
 /// leaves either no file or a complete, readable one.
