@@ -197,10 +197,14 @@ pub fn envelope_check(
     let d_peak = argmax_abs(disp).1;
     let v_peak = argmax_abs(vel).1;
     let ok = |s: f64| {
-        if !(s * d_peak <= p.soft_stroke_m() && s * v_peak <= q_max / area) {
+        // As `check`'s verdict: pass iff needed ≤ limit (a NaN fails).
+        let within = |needed: f64, limit: f64| needed <= limit;
+        if !(within(s * d_peak, p.soft_stroke_m()) && within(s * v_peak, q_max / area)) {
             return false;
         }
-        if p.rated_velocity_m_per_s.is_some_and(|r| !(s * v_peak <= r)) {
+        if p.rated_velocity_m_per_s
+            .is_some_and(|r| !within(s * v_peak, r))
+        {
             return false;
         }
         for (g, vi) in inertial.iter().zip(vel) {
