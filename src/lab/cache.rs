@@ -85,6 +85,21 @@ pub fn prepare_cached(
     Ok(d)
 }
 
+/// As [`prepare`](super::prepare), with the identification cache in `cache` (when given
+/// and no file is named): see [`prepare_cached`].
+pub fn prepare_with_cache(
+    p: &SceneParams,
+    fidelity: Fidelity,
+    seed: u64,
+    ident: Option<&Path>,
+    cache: Option<&Path>,
+) -> LabResult<DesignInputs> {
+    match (ident, cache) {
+        (None, Some(dir)) => prepare_cached(p, fidelity, seed, dir),
+        _ => prepare_from(p, fidelity, seed, ident),
+    }
+}
+
 /// Remove every entry from `dir`; returns how many were removed.
 pub fn clear_cache(dir: &Path) -> LabResult<usize> {
     let read = match std::fs::read_dir(dir) {

@@ -2,8 +2,9 @@
 //! or one controller across specimens, with one reference for all (the smallest fitting
 //! scale), each specimen identified once, one run file per run.
 
+use super::cache::prepare_with_cache;
 use super::config::RunConfig;
-use super::design_inputs::{DesignInputs, prepare_with_cache};
+use super::design_inputs::DesignInputs;
 use super::envelope::{FIT_SAFETY_FACTOR, check_reference};
 use super::execute::{RunMetrics, RunOutcome, execute_observed};
 use super::observer::{Observer, Phase};

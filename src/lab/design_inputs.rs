@@ -143,21 +143,6 @@ pub fn prepare(
     prepare_from(p, fidelity, seed, ident)
 }
 
-/// As [`prepare`], with the identification cache in `cache` (when given and no file is
-/// named): see [`prepare_cached`](super::prepare_cached).
-pub fn prepare_with_cache(
-    p: &SceneParams,
-    fidelity: Fidelity,
-    seed: u64,
-    ident: Option<&Path>,
-    cache: Option<&Path>,
-) -> super::LabResult<DesignInputs> {
-    match (ident, cache) {
-        (None, Some(dir)) => super::cache::prepare_cached(p, fidelity, seed, dir),
-        _ => prepare_from(p, fidelity, seed, ident),
-    }
-}
-
 pub(super) fn prepare_from(
     p: &SceneParams,
     fidelity: Fidelity,

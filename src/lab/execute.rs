@@ -1,9 +1,10 @@
 //! The run itself: condition the record, check it against the envelope, identify and
 //! design (or take a design at hand), step the twin under the controller, and measure.
 
+use super::cache::prepare_with_cache;
 use super::config::RunConfig;
 use super::controller::build_controller;
-use super::design_inputs::{DesignInputs, prepare_with_cache};
+use super::design_inputs::DesignInputs;
 use super::envelope::{fit_reference, require_envelope};
 use super::observer::{NoObserver, Observer, Phase};
 use super::{LabError, LabResult};

@@ -31,14 +31,16 @@ mod run_file;
 mod sweep;
 mod tf;
 
-pub use cache::{cache_entry, cache_key, clear_cache, default_cache_dir, prepare_cached};
+pub use cache::{
+    cache_entry, cache_key, clear_cache, default_cache_dir, prepare_cached, prepare_with_cache,
+};
 pub use compare::{CompareColumn, Designs, common_scale, compare, interrupted, table_rows};
 pub use config::{RunConfig, StorePolicy, check_output, partial_out, record_name};
 pub use controller::{ControllerChoice, ControllerFactory, build_controller};
 pub use design_inputs::{
     DesignInputs, FIT_BAND_HZ, FIT_VERSION, check_design_margins, fit_fingerprint, fit_models,
-    identification_quality, prepare, prepare_with_cache, read_design_inputs, write_design_inputs,
-    write_identification, write_model,
+    identification_quality, prepare, read_design_inputs, write_design_inputs, write_identification,
+    write_model,
 };
 pub use envelope::{
     EnvelopeReport, FIT_SAFETY_FACTOR, LimitCheck, binding_limit, check_reference, engineering,

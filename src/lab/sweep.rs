@@ -6,8 +6,9 @@
 //! results do not depend on the thread count or on scheduling order: rows are collected in
 //! job order and every run file is bit-identical whatever the thread count is (tested).
 
+use super::cache::prepare_with_cache;
 use super::config::RunConfig;
-use super::design_inputs::{DesignInputs, prepare_with_cache};
+use super::design_inputs::DesignInputs;
 use super::execute::execute_with;
 use super::run_file::write_run;
 use super::{LabError, LabResult};
