@@ -826,48 +826,52 @@ fn interrupted_sweep_and_compare_exit_130() {
         "--pad",
         "1",
     ];
-    let mut c = bench()
-        .args(["sweep", "--records", "synthetic", "--controllers", "pid"])
-        .args([
-            "--specimens",
-            "bare,1story,3story",
-            "--seeds",
-            "2",
-            "--threads",
-            "2",
-        ])
-        .args(slow)
-        .arg("--out")
-        .arg(dir.path().join("sweep"))
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .expect("spawn");
-    std::thread::sleep(std::time::Duration::from_millis(1500));
-    signal(&c, "-INT");
-    assert_eq!(c.wait().expect("wait").code(), Some(130));
+    // Start `cmd`, SIGINT it after 1.5 s, and return its exit code.
+    let interrupt = |cmd: &mut std::process::Command| {
+        let c = cmd
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .expect("spawn");
+        std::thread::sleep(std::time::Duration::from_millis(1500));
+        signal(&c, "-INT");
+        let mut c = c;
+        c.wait().expect("wait").code()
+    };
+    let code = interrupt(
+        bench()
+            .args(["sweep", "--records", "synthetic", "--controllers", "pid"])
+            .args([
+                "--specimens",
+                "bare,1story,3story",
+                "--seeds",
+                "2",
+                "--threads",
+                "2",
+            ])
+            .args(slow)
+            .arg("--out")
+            .arg(dir.path().join("sweep")),
+    );
+    assert_eq!(code, Some(130));
     let md =
         std::fs::read_to_string(dir.path().join("sweep").join("summary.csv")).expect("summary");
     assert!(md.contains("interrupted"), "{md}");
-    let mut c = bench()
-        .args([
-            "compare",
-            "synthetic",
-            "--controllers",
-            "pid,attc",
-            "--specimen",
-            "3story",
-        ])
-        .args(slow)
-        .arg("--out")
-        .arg(dir.path().join("cmp"))
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
-        .spawn()
-        .expect("spawn");
-    std::thread::sleep(std::time::Duration::from_millis(1500));
-    signal(&c, "-INT");
-    assert_eq!(c.wait().expect("wait").code(), Some(130));
+    let code = interrupt(
+        bench()
+            .args([
+                "compare",
+                "synthetic",
+                "--controllers",
+                "pid,attc",
+                "--specimen",
+                "3story",
+            ])
+            .args(slow)
+            .arg("--out")
+            .arg(dir.path().join("cmp")),
+    );
+    assert_eq!(code, Some(130));
 }
 
 /// Killing runs at different moments never leaves a partial file under the requested

@@ -52,7 +52,7 @@ pub use execute::{
     measure,
 };
 pub use observer::{Both, NoObserver, Observer, Phase};
-pub use perf::{AllInTiming, time_all_in};
+pub use perf::{AllInTiming, median, time_all_in};
 pub use protocol::{
     ALIGNMENT, IDENT_SEED_OFFSET, Identification, IdentifyOptions, LVDT_SEED_OFFSET, SETTLE_S,
     identify, measure_lvdt_noise,

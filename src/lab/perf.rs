@@ -28,12 +28,14 @@ pub struct AllInTiming {
     pub totals_s: Vec<f64>,
 }
 
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    match v.len() {
+/// Median of a list (NaN when empty).
+pub fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    match s.len() {
         0 => f64::NAN,
-        n if n % 2 == 1 => v[n / 2],
-        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+        n if n % 2 == 1 => s[n / 2],
+        n => 0.5 * (s[n / 2 - 1] + s[n / 2]),
     }
 }
 
@@ -79,7 +81,7 @@ pub fn time_all_in(
         runs.push(o.phases);
     }
     let _ = std::fs::remove_file(&cfg.out);
-    let pick = |f: fn(&PhaseTimes) -> f64| median(&mut runs.iter().map(f).collect::<Vec<_>>());
+    let pick = |f: fn(&PhaseTimes) -> f64| median(&runs.iter().map(f).collect::<Vec<_>>());
     let phases_s = PhaseTimes {
         load_s: pick(|p| p.load_s),
         condition_s: pick(|p| p.condition_s),
@@ -91,7 +93,7 @@ pub fn time_all_in(
         write_s: pick(|p| p.write_s),
     };
     let totals_s: Vec<f64> = runs.iter().map(PhaseTimes::total_s).collect();
-    let total_s = median(&mut totals_s.clone());
+    let total_s = median(&totals_s);
     Ok(AllInTiming {
         specimen: cfg.scene.specimen.clone(),
         controller: cfg.controller.name().to_string(),

@@ -3,7 +3,9 @@
 
 use crate::cli::args::PerfArgs;
 use crate::cli::exit::BadInput;
-use crate::lab::{ControllerChoice, Fidelity, RunConfig, STAGES, execute_with, prepare, write_run};
+use crate::lab::{
+    ControllerChoice, Fidelity, RunConfig, STAGES, execute_with, median, prepare, write_run,
+};
 use crate::records::{ConditionParams, RecordSpec, SyntheticParams};
 use crate::scene::load_scene;
 use serde::Serialize;
@@ -170,20 +172,6 @@ pub fn command(a: PerfArgs) -> anyhow::Result<()> {
         );
     }
     Ok(())
-}
-
-/// Median of a non-empty list.
-fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    let n = s.len();
-    if n == 0 {
-        f64::NAN
-    } else if n % 2 == 1 {
-        s[n / 2]
-    } else {
-        0.5 * (s[n / 2 - 1] + s[n / 2])
-    }
 }
 
 /// Extra wall time, % of `base_run_s`, of a run streamed live into a .rrd.
