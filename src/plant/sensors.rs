@@ -1,5 +1,6 @@
-//! Transducers: LVDT (actuator displacement), table accelerometer, actuator load cell.
-//! Each adds seeded Gaussian noise, quantises to its ADC and is read with a delay of
+//! Transducers: LVDT (actuator displacement), table accelerometer, actuator load cell,
+//! and the pressure transducers a lab's actuator manifold and power unit carry (both
+//! chambers, supply and return). Each adds seeded Gaussian noise, quantises to its ADC and is read with a delay of
 //! whole control samples.
 
 use crate::signal::{NoiseRng, derive_seed};
@@ -14,6 +15,9 @@ pub struct SensorParams {
     pub accel_range_m_per_s2: f64,
     pub force_noise_n: f64,
     pub force_range_n: f64,
+    /// Pressure transducers (chambers, supply, return): noise σ and ± range, Pa.
+    pub pressure_noise_pa: f64,
+    pub pressure_range_pa: f64,
     /// ADC resolution (0 = ideal, no quantisation or clipping).
     pub adc_bits: u32,
     pub delay_samples: usize,
@@ -28,6 +32,8 @@ impl Default for SensorParams {
             accel_range_m_per_s2: 98.1,
             force_noise_n: 0.0,
             force_range_n: 3e4,
+            pressure_noise_pa: 0.0,
+            pressure_range_pa: 3.5e7,
             adc_bits: 0,
             delay_samples: 0,
         }
@@ -43,6 +49,12 @@ pub struct Measurement {
     pub table_acceleration_m_per_s2: f64,
     /// Actuator force, N.
     pub actuator_force_n: f64,
+    /// Chamber pressures, Pa.
+    pub pressure_1_pa: f64,
+    pub pressure_2_pa: f64,
+    /// Supply and return pressures at the valve, Pa.
+    pub supply_pressure_pa: f64,
+    pub return_pressure_pa: f64,
 }
 
 /// Sensor state: noise streams and delay line.
@@ -52,6 +64,8 @@ pub struct Sensors {
     lvdt: NoiseRng,
     accel: NoiseRng,
     force: NoiseRng,
+    /// Chamber 1, chamber 2, supply, return.
+    pressure: [NoiseRng; 4],
     line: VecDeque<Measurement>,
 }
 
@@ -70,6 +84,13 @@ impl Sensors {
             lvdt: NoiseRng::new(derive_seed(seed, "lvdt")),
             accel: NoiseRng::new(derive_seed(seed, "accelerometer")),
             force: NoiseRng::new(derive_seed(seed, "load-cell")),
+            pressure: [
+                "pressure-1",
+                "pressure-2",
+                "supply-pressure",
+                "return-pressure",
+            ]
+            .map(|n| NoiseRng::new(derive_seed(seed, n))),
             params,
             line,
         }
@@ -98,6 +119,31 @@ impl Sensors {
                 p.force_range_n,
                 p.adc_bits,
             ),
+            pressure_1_pa: 0.0,
+            pressure_2_pa: 0.0,
+            supply_pressure_pa: 0.0,
+            return_pressure_pa: 0.0,
+        };
+        let truth_p = [
+            truth.pressure_1_pa,
+            truth.pressure_2_pa,
+            truth.supply_pressure_pa,
+            truth.return_pressure_pa,
+        ];
+        let mut read = [0.0; 4];
+        for ((r, t), rng) in read.iter_mut().zip(truth_p).zip(self.pressure.iter_mut()) {
+            *r = quantise(
+                t + p.pressure_noise_pa * rng.normal(),
+                p.pressure_range_pa,
+                p.adc_bits,
+            );
+        }
+        let noisy = Measurement {
+            pressure_1_pa: read[0],
+            pressure_2_pa: read[1],
+            supply_pressure_pa: read[2],
+            return_pressure_pa: read[3],
+            ..noisy
         };
         if p.delay_samples == 0 {
             return noisy;

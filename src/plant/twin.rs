@@ -121,6 +121,8 @@ pub struct Twin {
     dead: DeadTime,
     sensors: Sensors,
     u_held: f64,
+    supply_pa: f64,
+    return_pa: f64,
     x: Vec<f64>,
     v: Vec<f64>,
     v_prev: Vec<f64>,
@@ -181,6 +183,8 @@ impl Twin {
                     accel_range_m_per_s2: p.accelerometer_range_m_per_s2,
                     force_noise_n: p.force_noise_n,
                     force_range_n: p.force_range_n,
+                    pressure_noise_pa: p.pressure_noise_pa,
+                    pressure_range_pa: p.pressure_range_pa,
                     adc_bits: p.adc_bits as u32,
                     delay_samples: p.sensor_delay_samples as usize,
                 }
@@ -212,6 +216,8 @@ impl Twin {
             dead: DeadTime::new(dead_ticks),
             sensors,
             u_held: 0.0,
+            supply_pa: p.supply_pressure_pa,
+            return_pa: p.return_pressure_pa,
             x: vec![0.0; n],
             v: vec![0.0; n],
             v_prev: vec![0.0; n],
@@ -333,6 +339,10 @@ impl Twin {
             actuator_displacement_m: truth.actuator_displacement_m,
             table_acceleration_m_per_s2: truth.table_acceleration_m_per_s2,
             actuator_force_n: truth.hydraulics.force_n,
+            pressure_1_pa: truth.hydraulics.p1_pa,
+            pressure_2_pa: truth.hydraulics.p2_pa,
+            supply_pressure_pa: self.supply_pa,
+            return_pressure_pa: self.return_pa,
         })
     }
 

@@ -116,6 +116,10 @@ struct SensorSection {
     accelerometer_range_m_per_s2: f64,
     force_noise_n: f64,
     force_range_n: f64,
+    #[serde(default = "super::params::default_pressure_noise_pa")]
+    pressure_noise_pa: f64,
+    #[serde(default = "super::params::default_pressure_range_pa")]
+    pressure_range_pa: f64,
     adc_bits: f64,
     sensor_delay_samples: f64,
 }
@@ -283,6 +287,8 @@ pub fn load_scene_text(
         accelerometer_range_m_per_s2: sf.sensors.accelerometer_range_m_per_s2,
         force_noise_n: sf.sensors.force_noise_n,
         force_range_n: sf.sensors.force_range_n,
+        pressure_noise_pa: sf.sensors.pressure_noise_pa,
+        pressure_range_pa: sf.sensors.pressure_range_pa,
         adc_bits: sf.sensors.adc_bits,
         sensor_delay_samples: sf.sensors.sensor_delay_samples,
         specimen: sp.name,

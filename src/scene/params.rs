@@ -95,6 +95,11 @@ pub struct SceneParams {
     pub accelerometer_range_m_per_s2: f64,
     pub force_noise_n: f64,
     pub force_range_n: f64,
+    /// Pressure transducers (both chambers, supply, return): noise σ and ± range, Pa.
+    #[serde(default = "default_pressure_noise_pa")]
+    pub pressure_noise_pa: f64,
+    #[serde(default = "default_pressure_range_pa")]
+    pub pressure_range_pa: f64,
     pub adc_bits: f64,
     pub sensor_delay_samples: f64,
     // specimen
@@ -197,6 +202,8 @@ impl SceneParams {
             "accelerometer_range_m_per_s2",
             "force_noise_n",
             "force_range_n",
+            "pressure_noise_pa",
+            "pressure_range_pa",
             "adc_bits",
             "sensor_delay_samples",
             "story_mass_kg",
@@ -205,4 +212,15 @@ impl SceneParams {
             "story_height_m",
         ]
     }
+}
+
+/// A scene file without pressure transducers gets the default ones: 0.05 % of a 35 MPa
+/// transducer's span as noise σ.
+pub fn default_pressure_noise_pa() -> f64 {
+    1.75e4
+}
+
+/// ± range of the default pressure transducers, Pa.
+pub fn default_pressure_range_pa() -> f64 {
+    3.5e7
 }

@@ -55,7 +55,7 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
             "must be a finite number > 0",
         );
     }
-    let non_negative: [(&str, f64); 13] = [
+    let non_negative: [(&str, f64); 14] = [
         ("guide_friction_coefficient", p.guide_friction_coefficient),
         ("guide_viscous_ns_per_m", p.guide_viscous_ns_per_m),
         ("base_damping_ns_per_m", p.base_damping_ns_per_m),
@@ -69,6 +69,7 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
             p.accelerometer_noise_m_per_s2,
         ),
         ("force_noise_n", p.force_noise_n),
+        ("pressure_noise_pa", p.pressure_noise_pa),
         ("dac_bits", p.dac_bits),
         ("adc_bits", p.adc_bits),
         ("sensor_delay_samples", p.sensor_delay_samples),
@@ -80,7 +81,7 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
     }
     // Physical ranges: far beyond any real table, but finite, so nothing downstream
     // (delay buffers, stiffness, allocation) is asked for the absurd.
-    let ranges: [(&str, f64, f64, f64); 33] = [
+    let ranges: [(&str, f64, f64, f64); 35] = [
         ("table_mass_kg", p.table_mass_kg, 0.0, 2e6),
         ("table_size_m", p.table_size_m, 0.0, 100.0),
         ("stroke_m", p.stroke_m, 0.0, 5.0),
@@ -150,6 +151,13 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
         ),
         ("force_noise_n", p.force_noise_n, 0.0, 1e9),
         ("force_range_n", p.force_range_n, f64::MIN_POSITIVE, 1e10),
+        ("pressure_noise_pa", p.pressure_noise_pa, 0.0, 1e8),
+        (
+            "pressure_range_pa",
+            p.pressure_range_pa,
+            f64::MIN_POSITIVE,
+            1e10,
+        ),
         ("story_height_m", p.story_height_m, 0.0, 100.0),
         (
             "rated_velocity_m_per_s",

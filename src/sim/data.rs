@@ -22,7 +22,7 @@ impl RunStatus {
 }
 
 /// Run-file dataset path and units of each column of [`RunData`], in field order.
-pub const COLUMNS: [(&str, &str); 18] = [
+pub const COLUMNS: [(&str, &str); 20] = [
     ("/reference/acceleration", "m/s^2"),
     ("/reference/displacement", "m"),
     ("/table/acceleration", "m/s^2"),
@@ -41,6 +41,8 @@ pub const COLUMNS: [(&str, &str); 18] = [
     ("/command/feedforward", "V"),
     ("/command/feedback", "V"),
     ("/base/displacement", "m"),
+    ("/actuator/pressure_1_measured", "Pa"),
+    ("/actuator/pressure_2_measured", "Pa"),
 ];
 
 /// Run-file dataset path and units of the floors × samples matrices.
@@ -74,6 +76,9 @@ pub struct RunData {
     pub command_feedforward: Vec<f64>,
     pub command_feedback: Vec<f64>,
     pub base_displacement: Vec<f64>,
+    /// Chamber pressures as the transducers read them, Pa.
+    pub pressure_1_measured: Vec<f64>,
+    pub pressure_2_measured: Vec<f64>,
     /// floors × samples.
     pub floor_acceleration: Vec<Vec<f64>>,
     /// floors × samples.
@@ -106,6 +111,8 @@ impl RunData {
             command_feedforward: v(),
             command_feedback: v(),
             base_displacement: v(),
+            pressure_1_measured: v(),
+            pressure_2_measured: v(),
             floor_acceleration: (0..floors).map(|_| v()).collect(),
             story_drift: (0..floors).map(|_| v()).collect(),
             floor_displacement: (0..floors).map(|_| v()).collect(),
@@ -135,8 +142,8 @@ impl RunData {
 
     /// The per-tick columns with their run-file dataset path and units (one table shared
     /// by the writer, the reader and the viewers).
-    pub fn columns(&self) -> [(&'static str, &'static str, &Vec<f64>); 18] {
-        let [a, b, c, d, e, f, g, h, i, j, k, l, m, n, o, p, q, r] = COLUMNS;
+    pub fn columns(&self) -> [(&'static str, &'static str, &Vec<f64>); 20] {
+        let [a, b, c, d, e, f, g, h, i, j, k, l, m, n, o, p, q, r, s, t] = COLUMNS;
         [
             (a.0, a.1, &self.reference_acceleration),
             (b.0, b.1, &self.reference_displacement),
@@ -156,12 +163,14 @@ impl RunData {
             (p.0, p.1, &self.command_feedforward),
             (q.0, q.1, &self.command_feedback),
             (r.0, r.1, &self.base_displacement),
+            (s.0, s.1, &self.pressure_1_measured),
+            (t.0, t.1, &self.pressure_2_measured),
         ]
     }
 
     /// As [`RunData::columns`], mutable (same order).
-    pub fn columns_mut(&mut self) -> [(&'static str, &'static str, &mut Vec<f64>); 18] {
-        let [a, b, c, d, e, f, g, h, i, j, k, l, m, n, o, p, q, r] = COLUMNS;
+    pub fn columns_mut(&mut self) -> [(&'static str, &'static str, &mut Vec<f64>); 20] {
+        let [a, b, c, d, e, f, g, h, i, j, k, l, m, n, o, p, q, r, s, t] = COLUMNS;
         [
             (a.0, a.1, &mut self.reference_acceleration),
             (b.0, b.1, &mut self.reference_displacement),
@@ -181,6 +190,8 @@ impl RunData {
             (p.0, p.1, &mut self.command_feedforward),
             (q.0, q.1, &mut self.command_feedback),
             (r.0, r.1, &mut self.base_displacement),
+            (s.0, s.1, &mut self.pressure_1_measured),
+            (t.0, t.1, &mut self.pressure_2_measured),
         ]
     }
 

@@ -205,6 +205,10 @@ fn control_system(
             actuator_displacement_m: m.actuator_displacement_m,
             table_acceleration_m_per_s2: m.table_acceleration_m_per_s2,
             actuator_force_n: m.actuator_force_n,
+            pressure_1_pa: m.pressure_1_pa,
+            pressure_2_pa: m.pressure_2_pa,
+            supply_pressure_pa: m.supply_pressure_pa,
+            return_pressure_pa: m.return_pressure_pa,
         },
     };
     cmd.0 = ctrl.0.update(&input);
@@ -341,6 +345,8 @@ fn record_system(
     r.actuator_force_true.push(t.hydraulics.force_n);
     r.chamber_pressure_1.push(t.hydraulics.p1_pa);
     r.chamber_pressure_2.push(t.hydraulics.p2_pa);
+    r.pressure_1_measured.push(m.pressure_1_pa);
+    r.pressure_2_measured.push(m.pressure_2_pa);
     r.valve_command.push(c.command_v);
     r.valve_held.push(plant.0.held_command());
     r.command_feedforward.push(c.feedforward_v);
