@@ -73,6 +73,8 @@ fn run(c: &Case, spec: &str, controller: &str, seed: u64, fidelity: Fidelity) ->
         interrupt: None,
         store: Default::default(),
         ident_cache: None,
+        compensation: Default::default(),
+        drive: None,
     };
     let o = execute_with(&cfg, Some(design(spec, fidelity))).expect("run");
     let m = o.metrics;
@@ -181,7 +183,15 @@ fn closed_loop_tf_attc_flat_dfcs_worse_above_10hz() {
             periods: 5,
             ..Default::default()
         };
-        closed_loop_tf(&p, Fidelity::Nonlinear, &c, &o, Some(&ident)).expect("tf")
+        closed_loop_tf(
+            &p,
+            Fidelity::Nonlinear,
+            &c,
+            &o,
+            Some(&ident),
+            Default::default(),
+        )
+        .expect("tf")
     };
     let a = tf(ControllerChoice::Attc(AttcSettings::default()));
     let b = tf(ControllerChoice::Dfcs(DfcsSettings::default()));

@@ -4,6 +4,7 @@
 //! and are designed from identification results, never from the scene's true parameters.
 
 mod attc;
+mod compensation;
 mod dfcs;
 mod kalman;
 mod lti;
@@ -12,6 +13,7 @@ mod pid;
 mod traits;
 
 pub use attc::{Attc, AttcParams, AttcSettings, DesignError};
+pub use compensation::{Compensated, Compensation, DpParams, FlowParams};
 pub use dfcs::{Dfcs, DfcsParams, DfcsSettings};
 pub use kalman::{KalmanParams, KalmanState, KalmanSummary};
 pub use lti::{DiscreteSs, filter_offline, zoh_discretise};

@@ -22,6 +22,19 @@ pub struct Sensed {
     pub table_acceleration_m_per_s2: f64,
     /// Actuator force (load cell / ΔP), N.
     pub actuator_force_n: f64,
+    /// Chamber pressures (transducers on the actuator's ports), Pa.
+    pub pressure_1_pa: f64,
+    pub pressure_2_pa: f64,
+    /// Supply and return pressures at the valve manifold, Pa.
+    pub supply_pressure_pa: f64,
+    pub return_pressure_pa: f64,
+}
+
+impl Sensed {
+    /// Load pressure P_L = P₁ − P₂, Pa.
+    pub fn load_pressure_pa(&self) -> f64 {
+        self.pressure_1_pa - self.pressure_2_pa
+    }
 }
 
 /// Inputs of one control update.

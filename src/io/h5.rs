@@ -423,6 +423,11 @@ pub fn read_attr_f64(path: &Path, group: &str, key: &str) -> Result<f64, H5Error
     read_attr(path, group, key)
 }
 
+/// Read a string attribute of a group.
+pub fn read_attr_string(path: &Path, group: &str, key: &str) -> Result<String, H5Error> {
+    read_attr::<VarLenUnicode>(path, group, key).map(|s| s.as_str().to_string())
+}
+
 /// Read an integer attribute of a group.
 pub fn read_attr_u64(path: &Path, group: &str, key: &str) -> Result<u64, H5Error> {
     read_attr(path, group, key)

@@ -8,6 +8,7 @@
 use super::design_inputs::{DesignInputs, FIT_VERSION, prepare_from, write_design_inputs};
 use super::protocol::IdentifyOptions;
 use super::{LabError, LabResult};
+use crate::control::Compensation;
 use crate::io::H5Writer;
 use crate::plant::Fidelity;
 use crate::scene::SceneParams;
@@ -35,7 +36,12 @@ fn fnv(bytes: &[u8], mut h: u64) -> u64 {
 }
 
 /// The cache key of an identification: FNV-1a of everything that shapes it.
-pub fn cache_key(p: &SceneParams, fidelity: Fidelity, seed: u64) -> LabResult<u64> {
+pub fn cache_key(
+    p: &SceneParams,
+    fidelity: Fidelity,
+    seed: u64,
+    compensation: Compensation,
+) -> LabResult<u64> {
     let mut h = 0xcbf2_9ce4_8422_2325;
     h = fnv(serde_json::to_string(p)?.as_bytes(), h);
     h = fnv(fidelity.name().as_bytes(), h);
@@ -43,6 +49,9 @@ pub fn cache_key(p: &SceneParams, fidelity: Fidelity, seed: u64) -> LabResult<u6
         format!("{:?}", IdentifyOptions::for_seed(seed)).as_bytes(),
         h,
     );
+    if !compensation.is_none() {
+        h = fnv(compensation.name().as_bytes(), h);
+    }
     h = fnv(&FIT_VERSION.to_le_bytes(), h);
     h = fnv(crate::VERSION.as_bytes(), h);
     Ok(h)
@@ -54,8 +63,12 @@ pub fn cache_entry(
     p: &SceneParams,
     fidelity: Fidelity,
     seed: u64,
+    compensation: Compensation,
 ) -> LabResult<PathBuf> {
-    Ok(dir.join(format!("ident-{:016x}.h5", cache_key(p, fidelity, seed)?)))
+    Ok(dir.join(format!(
+        "ident-{:016x}.h5",
+        cache_key(p, fidelity, seed, compensation)?
+    )))
 }
 
 /// [`prepare`](super::prepare) through the cache in `dir`: an entry is read when there is
@@ -67,15 +80,16 @@ pub fn prepare_cached(
     fidelity: Fidelity,
     seed: u64,
     dir: &Path,
+    compensation: Compensation,
 ) -> LabResult<DesignInputs> {
-    let entry = cache_entry(dir, p, fidelity, seed)?;
+    let entry = cache_entry(dir, p, fidelity, seed, compensation)?;
     if entry.is_file()
-        && let Ok(mut d) = prepare_from(p, fidelity, seed, Some(&entry))
+        && let Ok(mut d) = prepare_from(p, fidelity, seed, Some(&entry), compensation)
     {
         d.source = format!("the identification cache ({})", entry.display());
         return Ok(d);
     }
-    let d = prepare_from(p, fidelity, seed, None)?;
+    let d = prepare_from(p, fidelity, seed, None, compensation)?;
     if std::fs::create_dir_all(dir).is_ok()
         && let Ok(w) = H5Writer::create(&entry)
         && write_design_inputs(&w, &d).is_ok()
@@ -93,10 +107,11 @@ pub fn prepare_with_cache(
     seed: u64,
     ident: Option<&Path>,
     cache: Option<&Path>,
+    compensation: Compensation,
 ) -> LabResult<DesignInputs> {
     match (ident, cache) {
-        (None, Some(dir)) => prepare_cached(p, fidelity, seed, dir),
-        _ => prepare_from(p, fidelity, seed, ident),
+        (None, Some(dir)) => prepare_cached(p, fidelity, seed, dir, compensation),
+        _ => prepare_from(p, fidelity, seed, ident, compensation),
     }
 }
 

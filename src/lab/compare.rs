@@ -141,6 +141,7 @@ impl Designs {
             1,
             None,
             cfg.ident_cache.as_deref(),
+            cfg.compensation,
         )?;
         self.by_specimen
             .push((cfg.scene.specimen.clone(), d.clone()));

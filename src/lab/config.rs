@@ -2,7 +2,9 @@
 //! run file goes (with the output-safety rules every command shares).
 
 use super::controller::ControllerChoice;
+use super::drive::Drive;
 use super::{LabError, LabResult};
+use crate::control::Compensation;
 use crate::plant::Fidelity;
 use crate::records::{ConditionParams, RecordSpec, resolve_record};
 use crate::scene::{SceneParams, SceneSource, load_scene};
@@ -37,6 +39,11 @@ pub struct RunConfig {
     /// The identification cache folder (`None`: identify every time); see
     /// [`prepare_cached`](super::prepare_cached).
     pub ident_cache: Option<PathBuf>,
+    /// Pressure-based compensations on the controller's command (`--compensation`).
+    pub compensation: Compensation,
+    /// A drive to give the controller instead of the record (`--drive FILE`), checked
+    /// against the conditioned record before the run.
+    pub drive: Option<(PathBuf, Arc<Drive>)>,
 }
 
 /// How a run file stores its series.
@@ -110,6 +117,8 @@ impl RunConfig {
             interrupt: None,
             store: StorePolicy::Compact,
             ident_cache: None,
+            compensation: Compensation::NONE,
+            drive: None,
         })
     }
 

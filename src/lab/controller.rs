@@ -3,6 +3,7 @@
 //! own through [`ControllerFactory`].
 
 use super::design_inputs::{DesignInputs, check_design_margins};
+use super::protocol::compensated;
 use super::{LabError, LabResult};
 use crate::control::{
     Attc, AttcParams, AttcSettings, Controller, Dfcs, DfcsParams, DfcsSettings, Pid, PidParams,
@@ -122,7 +123,8 @@ impl ControllerChoice {
 }
 
 /// Build the controller for a reference (designed from `d` where it needs a design; the
-/// built-in designs pass their stability gates on the fitted model or are refused).
+/// built-in designs pass their stability gates on the fitted model or are refused). The
+/// compensations `d` was identified with wrap the designed controller.
 pub fn build_controller(
     c: &ControllerChoice,
     d: Option<&DesignInputs>,
@@ -133,8 +135,8 @@ pub fn build_controller(
             LabError::InvalidInput(format!("controller {} needs an identification", c.name()))
         })
     };
-    Ok(match c {
-        ControllerChoice::Pid(p) => Box::new(Pid::new(p.clone())),
+    let built: Box<dyn Controller> = match c {
+        ControllerChoice::Pid(p) => return Ok(Box::new(Pid::new(p.clone()))),
         ControllerChoice::Custom(f) => f.build(d, reference).map_err(|e| LabError::Controller {
             name: f.name().to_string(),
             message: format!("{e:#}"),
@@ -164,5 +166,10 @@ pub fn build_controller(
             check_design_margins("DFCS", &p.margins())?;
             Box::new(Dfcs::new(p))
         }
+    };
+    // The compensations the identification was made with close around the design.
+    Ok(match d {
+        Some(d) => compensated(built, d.compensation, d.dp.clone()),
+        None => built,
     })
 }

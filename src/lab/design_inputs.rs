@@ -4,7 +4,9 @@
 //! behalf: the scene only builds the twin that is excited, exactly as a lab's table is.
 
 use super::LabError;
+use super::dp_design::{DpDesign, DpDesignLimits, design_dp};
 use super::protocol::{ALIGNMENT, Identification, IdentifyOptions, identify, measure_lvdt_noise};
+use crate::control::{Compensation, DpParams};
 use crate::ident::{
     FitOptions, Frf, JointChannel, QualityLimits, QualityReport, RationalModel, fit_joint_auto,
     fit_rational, identification_gates,
@@ -30,6 +32,10 @@ pub struct DesignInputs {
     pub acquire_s: f64,
     /// Wall time of the fits and gates, s.
     pub fit_s: f64,
+    /// Compensations the identification was made with (and the design must run with).
+    pub compensation: Compensation,
+    /// The pressure-feedback design (with `compensation.dp`).
+    pub dp: Option<DpParams>,
 }
 
 /// Fit band, Hz.
@@ -140,7 +146,64 @@ pub fn prepare(
     seed: u64,
     ident: Option<&Path>,
 ) -> super::LabResult<DesignInputs> {
-    prepare_from(p, fidelity, seed, ident)
+    prepare_from(p, fidelity, seed, ident, Compensation::NONE)
+}
+
+/// As [`prepare`], with compensations closed while identifying (and designed, for `dp`):
+/// the design then inverts the plant as the compensations shape it.
+pub fn prepare_compensated(
+    p: &SceneParams,
+    fidelity: Fidelity,
+    seed: u64,
+    ident: Option<&Path>,
+    compensation: Compensation,
+) -> super::LabResult<DesignInputs> {
+    prepare_from(p, fidelity, seed, ident, compensation)
+}
+
+/// Identify with the compensations of `o`: with `dp` and no pressure feedback given, a
+/// first identification (flow linearisation only, if asked) designs it, and the second is
+/// made with it closed.
+pub fn identify_compensated(
+    p: &SceneParams,
+    fidelity: Fidelity,
+    o: &IdentifyOptions,
+) -> super::LabResult<(Identification, Option<DpDesign>)> {
+    if !o.compensation.dp || o.dp.is_some() {
+        return Ok((identify(p, fidelity, o)?, None));
+    }
+    let first = IdentifyOptions {
+        compensation: Compensation {
+            flow: o.compensation.flow,
+            dp: false,
+        },
+        ..o.clone()
+    };
+    let id0 = identify(p, fidelity, &first)?;
+    let dp = design_dp(&id0, p.control_rate_hz, &DpDesignLimits::default())?;
+    let o = IdentifyOptions {
+        dp: Some(dp.params.clone()),
+        ..o.clone()
+    };
+    Ok((identify(p, fidelity, &o)?, Some(dp)))
+}
+
+/// The compensation an identification file was made with, and its pressure feedback.
+fn read_compensation(path: &Path) -> super::LabResult<(Compensation, Option<DpParams>)> {
+    let name = crate::io::read_attr_string(path, "/identification", "compensation")
+        .unwrap_or_else(|_| "none".to_string());
+    let c = Compensation::parse(&name).map_err(LabError::InvalidInput)?;
+    let dp = if c.dp {
+        let g = "/identification/dp";
+        Some(DpParams {
+            gain_v_per_pa: read_attr_f64(path, g, "gain_v_per_pa")?,
+            highpass_hz: read_attr_f64(path, g, "highpass_hz")?,
+            dt_s: read_attr_f64(path, g, "dt_s")?,
+        })
+    } else {
+        None
+    };
+    Ok((c, dp))
 }
 
 pub(super) fn prepare_from(
@@ -148,10 +211,21 @@ pub(super) fn prepare_from(
     fidelity: Fidelity,
     seed: u64,
     ident: Option<&Path>,
+    compensation: Compensation,
 ) -> super::LabResult<DesignInputs> {
     let t0 = std::time::Instant::now();
-    let (frf, lvdt, resolution_hz, source) = match ident {
+    let (frf, lvdt, resolution_hz, source, dp) = match ident {
         Some(path) => {
+            let (made_with, file_dp) = read_compensation(path)?;
+            if made_with != compensation {
+                return Err(LabError::InvalidInput(format!(
+                    "--ident {}: identified with --compensation {}, but this design asks for --compensation {}; identify again with `bench identify --compensation {}`",
+                    path.display(),
+                    made_with.name(),
+                    compensation.name(),
+                    compensation.name()
+                )));
+            }
             let (frf, lvdt) = read_design_inputs(path)?;
             // The resolution the identification stated (the line spacing it was made
             // with), else the smallest step between the lines.
@@ -159,13 +233,23 @@ pub(super) fn prepare_from(
                 .ok()
                 .filter(|r| r.is_finite() && *r > 0.0)
                 .unwrap_or_else(|| spacing(&frf.frequency_hz));
-            (frf, lvdt, res, path.display().to_string())
+            (frf, lvdt, res, path.display().to_string(), file_dp)
         }
         None => {
-            let id = identify(p, fidelity, &IdentifyOptions::for_seed(seed))?;
+            let o = IdentifyOptions {
+                compensation,
+                ..IdentifyOptions::for_seed(seed)
+            };
+            let (id, dp_design) = identify_compensated(p, fidelity, &o)?;
             let lvdt = measure_lvdt_noise(p, fidelity, seed)?;
             let res = id.resolution_hz(p.control_rate_hz);
-            (id.frf, lvdt, res, "identified before the run".to_string())
+            (
+                id.frf,
+                lvdt,
+                res,
+                "identified before the run".to_string(),
+                dp_design.map(|d| d.params),
+            )
         }
     };
     let acquire_s = t0.elapsed().as_secs_f64();
@@ -191,6 +275,8 @@ pub(super) fn prepare_from(
         source,
         acquire_s,
         fit_s: t0.elapsed().as_secs_f64() - acquire_s,
+        compensation,
+        dp,
     })
 }
 
@@ -328,6 +414,28 @@ pub fn write_design_inputs(w: &H5Writer, d: &DesignInputs) -> super::LabResult<(
     write_frf(w, &d.frf)?;
     write_fits(w, &d.frf, d.resolution_hz, &d.h_au, &d.h_xu)?;
     write_quality(w, &d.quality)?;
+    write_compensation(w, d.compensation, d.dp.as_ref())?;
+    Ok(())
+}
+
+/// Store the compensation an identification was made with (and its pressure feedback).
+pub fn write_compensation(
+    w: &H5Writer,
+    c: Compensation,
+    dp: Option<&DpParams>,
+) -> super::LabResult<()> {
+    w.attr_str("/identification", "compensation", c.name())?;
+    if let Some(dp) = dp.filter(|_| c.dp) {
+        let g = "/identification/dp";
+        w.attr_f64(g, "gain_v_per_pa", dp.gain_v_per_pa)?;
+        w.attr_f64(g, "highpass_hz", dp.highpass_hz)?;
+        w.attr_f64(g, "dt_s", dp.dt_s)?;
+        w.attr_str(
+            g,
+            "law",
+            "u ← u − gain_v_per_pa · HP(P₁ − P₂), HP a bilinear first-order high-pass at highpass_hz",
+        )?;
+    }
     Ok(())
 }
 
@@ -374,6 +482,7 @@ pub fn write_identification(
         &models.1,
     )?;
     write_quality(&w, quality)?;
+    write_compensation(&w, id.options.compensation, id.options.dp.as_ref())?;
     w.attr_f64("/identification", "lvdt_noise_m", lvdt_noise_m)?;
     w.attr_str("/", "command", "identify")?;
     w.attr_str("/", "scene", &p.scene)?;

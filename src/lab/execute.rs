@@ -10,6 +10,7 @@ use super::observer::{NoObserver, Observer, Phase};
 use super::{LabError, LabResult};
 use crate::plant::{Twin, TwinInit};
 use crate::records::{Reference, load_record};
+
 use crate::signal::{TrackingMetrics, j2_nrmse_pct, lowpass_zero_phase, tracking_metrics};
 use crate::sim::{InterlockParams, RunData, RunInputs, RunStatus, StageTimes, run_profiled};
 use serde::Serialize;
@@ -86,7 +87,10 @@ impl PhaseTimes {
 
 /// A finished run.
 pub struct RunOutcome {
+    /// The conditioned record: what tracking is measured against.
     pub reference: Reference,
+    /// The drive the controller was given instead (`--drive`, `bench iterate`).
+    pub drive: Option<Reference>,
     /// How the scale was chosen (`--scale fit` and the binding limit, or as given).
     pub scale_reason: String,
     pub data: RunData,
@@ -134,6 +138,50 @@ pub fn execute_observed(
     observer: &mut dyn Observer,
 ) -> LabResult<RunOutcome> {
     let clock = std::time::Instant::now();
+    let mut phases = PhaseTimes::default();
+    let rec = load_record(&cfg.record)?;
+    phases.load_s = clock.elapsed().as_secs_f64();
+    let (reference, scale_reason) = fit_reference(&rec, &cfg.scene, &cfg.condition, cfg.fit_scale)?;
+    require_envelope(&cfg.scene, &cfg.record_name, &reference, cfg.force)?;
+    let drive = match &cfg.drive {
+        Some((path, d)) => {
+            d.check_matches(&reference, &cfg.record_name, &path.display().to_string())?;
+            let r = d.as_reference(&reference);
+            require_envelope(
+                &cfg.scene,
+                &format!("the drive {}", path.display()),
+                &r,
+                cfg.force,
+            )?;
+            Some(r)
+        }
+        None => None,
+    };
+    phases.condition_s = clock.elapsed().as_secs_f64() - phases.load_s;
+    execute_reference(
+        cfg,
+        reference,
+        scale_reason,
+        drive,
+        design,
+        observer,
+        phases,
+    )
+}
+
+/// The run of a conditioned, checked `target` (with `drive`, the controller is given the
+/// drive instead, and tracking is still measured against `target`): design, twin, metrics.
+/// `phases` carries the times of what came before.
+pub fn execute_reference(
+    cfg: &RunConfig,
+    reference: Reference,
+    scale_reason: String,
+    drive: Option<Reference>,
+    design: Option<DesignInputs>,
+    observer: &mut dyn Observer,
+    mut phases: PhaseTimes,
+) -> LabResult<RunOutcome> {
+    let clock = std::time::Instant::now();
     let mut last = clock.elapsed();
     let mut lap = || {
         let now = clock.elapsed();
@@ -141,12 +189,6 @@ pub fn execute_observed(
         last = now;
         d
     };
-    let mut phases = PhaseTimes::default();
-    let rec = load_record(&cfg.record)?;
-    phases.load_s = lap();
-    let (reference, scale_reason) = fit_reference(&rec, &cfg.scene, &cfg.condition, cfg.fit_scale)?;
-    require_envelope(&cfg.scene, &cfg.record_name, &reference, cfg.force)?;
-    phases.condition_s = lap();
     let td = std::time::Instant::now();
     let design_inputs = match design {
         Some(d) => Some(d),
@@ -160,6 +202,7 @@ pub fn execute_observed(
                 cfg.seed,
                 cfg.ident.as_deref(),
                 cfg.ident_cache.as_deref(),
+                cfg.compensation,
             )?)
         }
         None => None,
@@ -169,7 +212,8 @@ pub fn execute_observed(
         phases.identify_s = d.acquire_s.min(prepared);
         phases.fit_s = (prepared - phases.identify_s).max(0.0);
     }
-    let controller = build_controller(&cfg.controller, design_inputs.as_ref(), &reference)?;
+    let given = drive.as_ref().unwrap_or(&reference);
+    let controller = build_controller(&cfg.controller, design_inputs.as_ref(), given)?;
     phases.design_s = lap();
     let design_time_s = td.elapsed().as_secs_f64();
     let twin = Twin::new(
@@ -185,14 +229,14 @@ pub fn execute_observed(
         ticks: reference.len() as u64,
         fs_hz: reference.fs_hz,
     });
-    let (data, ctrl, stage_times) = run_profiled(
+    let (mut data, ctrl, stage_times) = run_profiled(
         RunInputs {
             twin,
             controller,
             fs_hz: reference.fs_hz,
-            reference_acceleration: reference.acceleration.clone(),
-            reference_velocity: reference.velocity.clone(),
-            reference_displacement: reference.displacement.clone(),
+            reference_acceleration: given.acceleration.clone(),
+            reference_velocity: given.velocity.clone(),
+            reference_displacement: given.displacement.clone(),
             ticks: reference.len() as u64,
             profile: cfg.profile,
             interlocks: Some(InterlockParams::from_scene(&cfg.scene)),
@@ -201,12 +245,19 @@ pub fn execute_observed(
         |d, done, total| observer.progress(d, done, total),
     )?;
     observer.phase(&Phase::RunDone);
+    if drive.is_some() {
+        // The run file's reference is the record's: what tracking is measured against.
+        let n = data.len();
+        data.reference_acceleration = reference.acceleration[..n].to_vec();
+        data.reference_displacement = reference.displacement[..n].to_vec();
+    }
     let wall_time_s = t0.elapsed().as_secs_f64();
     phases.twin_s = lap();
     let (metrics, peaks) = measure(&data, reference.fs_hz)?;
     phases.metrics_s = lap();
     Ok(RunOutcome {
         reference,
+        drive,
         scale_reason,
         metrics,
         peaks,

@@ -21,9 +21,12 @@ mod compare;
 mod config;
 mod controller;
 mod design_inputs;
+mod dp_design;
+mod drive;
 mod envelope;
 mod error;
 mod execute;
+mod iterate;
 mod observer;
 mod perf;
 mod protocol;
@@ -39,38 +42,44 @@ pub use config::{RunConfig, StorePolicy, check_output, partial_out, record_name}
 pub use controller::{ControllerChoice, ControllerFactory, build_controller};
 pub use design_inputs::{
     DesignInputs, FIT_BAND_HZ, FIT_VERSION, check_design_margins, fit_fingerprint, fit_models,
-    identification_quality, prepare, read_design_inputs, write_design_inputs, write_identification,
-    write_model,
+    identification_quality, identify_compensated, prepare, prepare_compensated, read_design_inputs,
+    write_compensation, write_design_inputs, write_identification, write_model,
 };
+pub use dp_design::{DpDesign, DpDesignLimits, design_dp};
+pub use drive::Drive;
 pub use envelope::{
     EnvelopeReport, FIT_SAFETY_FACTOR, LimitCheck, binding_limit, check_reference, engineering,
     fit_reference, format_report, require_envelope,
 };
 pub use error::{LabError, LabResult};
 pub use execute::{
-    ANALYSIS_LOWPASS_HZ, RunMetrics, RunOutcome, RunPeaks, execute, execute_observed, execute_with,
-    measure,
+    ANALYSIS_LOWPASS_HZ, PhaseTimes, RunMetrics, RunOutcome, RunPeaks, execute, execute_observed,
+    execute_reference, execute_with, measure,
 };
+pub use iterate::{DEFAULT_GAIN, IterateOptions, IterateOutcome, IterationRow, iterate};
 pub use observer::{Both, NoObserver, Observer, Phase};
 pub use perf::{AllInTiming, median, time_all_in};
 pub use protocol::{
     ALIGNMENT, IDENT_SEED_OFFSET, Identification, IdentifyOptions, LVDT_SEED_OFFSET, SETTLE_S,
-    identify, measure_lvdt_noise,
+    compensated, identify, measure_lvdt_noise,
 };
 pub use run_file::write_run;
 pub use sweep::{
     Quiet, SweepJob, SweepObserver, SweepRow, csv, file_label, markdown, max_threads, sweep,
     write_summaries,
 };
-pub use tf::{ClosedLoopTf, TfOptions, closed_loop_tf, white_reference, worst_deviation, write_tf};
+pub use tf::{
+    ClosedLoopTf, TfOptions, closed_loop_tf, closed_loop_tf_designed, white_reference,
+    worst_deviation, write_tf,
+};
 
 /// What a command's results are made of, re-exported so the CLI and users need only this
 /// layer: the controllers' settings and the `Controller` trait, measured FRFs and fitted
 /// models, the plant's fidelity, the run's data and
 /// status, the schedule's stages.
 pub use crate::control::{
-    AttcSettings, ControlInput, ControlOutput, Controller, DfcsSettings, PidParams,
-    ReferenceSample, Sensed,
+    AttcSettings, Compensation, ControlInput, ControlOutput, Controller, DfcsSettings, DpParams,
+    PidParams, ReferenceSample, Sensed,
 };
 pub use crate::ident::{Frf, RationalModel, model_at};
 pub use crate::plant::{Fidelity, derived_figures};

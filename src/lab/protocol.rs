@@ -15,6 +15,7 @@
 //! * centring loop K_p = 20 V/m: crossover ≈ 0.26 Hz, below the fit band (0.3–100 Hz),
 //!   holds the open loop's integrator without shaping the measured lines.
 
+use crate::control::{Compensated, Compensation, Controller, DpParams, FlowParams};
 use crate::ident::{
     ExcitationLoop, ExcitationLoopParams, ExcitationParams, Frf, estimate_frf, periodic_random,
 };
@@ -47,6 +48,11 @@ pub struct IdentifyOptions {
     pub loop_kp_v_per_m: f64,
     /// The run seed this identification belongs to (see [`IDENT_SEED_OFFSET`]).
     pub seed: u64,
+    /// Compensations closed around the centring loop while identifying: a design with
+    /// `--compensation` inverts the plant as the compensation shapes it.
+    pub compensation: Compensation,
+    /// The pressure-feedback design in effect (with `compensation.dp`).
+    pub dp: Option<DpParams>,
 }
 
 impl Default for IdentifyOptions {
@@ -58,6 +64,8 @@ impl Default for IdentifyOptions {
             amplitude_v: 0.5,
             loop_kp_v_per_m: 20.0,
             seed: 1,
+            compensation: Compensation::NONE,
+            dp: None,
         }
     }
 }
@@ -122,6 +130,9 @@ impl IdentifyOptions {
 /// Result of an identification run.
 pub struct Identification {
     pub frf: Frf,
+    /// Valve command (V) → measured load pressure P_L (Pa), on the FRF's lines.
+    pub valve_to_load_pressure: Vec<num_complex::Complex64>,
+    pub coherence_load_pressure: Vec<f64>,
     pub data: RunData,
     pub excitation: Vec<f64>,
     pub period: usize,
@@ -188,17 +199,21 @@ pub fn identify(
             fixed_leading: 0,
         },
     )?;
-    let ctrl = ExcitationLoop::new(
-        ExcitationLoopParams {
-            kp_v_per_m: o.loop_kp_v_per_m,
-        },
-        r.clone(),
+    let ctrl = compensated(
+        Box::new(ExcitationLoop::new(
+            ExcitationLoopParams {
+                kp_v_per_m: o.loop_kp_v_per_m,
+            },
+            r.clone(),
+        )),
+        o.compensation,
+        o.dp.clone(),
     );
     let zeros = vec![0.0; r.len()];
     let (data, _) = run(
         RunInputs {
             twin,
-            controller: Box::new(ctrl),
+            controller: ctrl,
             fs_hz: fs,
             reference_acceleration: zeros.clone(),
             reference_velocity: zeros.clone(),
@@ -210,10 +225,38 @@ pub fn identify(
         },
         |_, _, _| {},
     )?;
+    // The FRFs are from the command the outer loop computes (what a design inverts); with
+    // a compensation on, the valve gets that command compensated.
+    let outer: Vec<f64> = if o.compensation.is_none() {
+        data.valve_command.clone()
+    } else {
+        data.command_feedforward
+            .iter()
+            .zip(&data.command_feedback)
+            .map(|(a, b)| a + b)
+            .collect()
+    };
     let frf = estimate_frf(
         &r,
-        &data.valve_command,
+        &outer,
         &data.actuator_displacement,
+        &data.table_acceleration,
+        fs,
+        period,
+        skip_periods * period,
+        o.band_hz,
+    );
+    // The same estimator on the load-pressure reading (the displacement slot carries it).
+    let p_l: Vec<f64> = data
+        .pressure_1_measured
+        .iter()
+        .zip(&data.pressure_2_measured)
+        .map(|(a, b)| a - b)
+        .collect();
+    let pf = estimate_frf(
+        &r,
+        &outer,
+        &p_l,
         &data.table_acceleration,
         fs,
         period,
@@ -222,6 +265,8 @@ pub fn identify(
     );
     Ok(Identification {
         frf,
+        valve_to_load_pressure: pf.valve_to_displacement,
+        coherence_load_pressure: pf.coherence_displacement,
         data,
         excitation: r,
         period,
@@ -268,4 +313,19 @@ pub fn measure_lvdt_noise(p: &SceneParams, fidelity: Fidelity, seed: u64) -> sup
     let var = dy.iter().map(|v| (v - m).powi(2)).sum::<f64>() / dy.len().max(1) as f64;
     // A noise-free (linear) plant still gets a floor so the Kalman filter is well posed.
     Ok((var / 2.0).sqrt().max(1e-7))
+}
+
+/// `inner` with the compensations of `c` on its command (`dp` is the designed pressure
+/// feedback, used when `c.dp`); `inner` itself when none is on.
+pub fn compensated(
+    inner: Box<dyn Controller>,
+    c: Compensation,
+    dp: Option<DpParams>,
+) -> Box<dyn Controller> {
+    if c.is_none() {
+        return inner;
+    }
+    let flow = c.flow.then(FlowParams::default);
+    let dp = if c.dp { dp } else { None };
+    Box::new(Compensated::new(inner, flow, dp))
 }

@@ -71,6 +71,19 @@ pub fn write_run(path: &Path, cfg: &RunConfig, o: &RunOutcome) -> LabResult<()> 
         write_design_inputs(&w, d)?;
     }
     w.attr_str("/controller", "name", cfg.controller.name())?;
+    w.attr_str("/", "compensation", cfg.compensation.name())?;
+    if let Some(r) = &o.drive {
+        let put = |p: &str, v: &[f64], u: &str| match cfg.store {
+            StorePolicy::Full => w.vector(p, v, u),
+            StorePolicy::Compact => w.vector_compact(p, v, u),
+        };
+        let n = d.len().min(r.len());
+        put("/drive/acceleration", &r.acceleration[..n], "m/s^2")?;
+        put("/drive/displacement", &r.displacement[..n], "m")?;
+        if let Some((path, _)) = &cfg.drive {
+            w.attr_str("/drive", "file", &path.display().to_string())?;
+        }
+    }
     w.commit()?;
     Ok(())
 }

@@ -116,6 +116,7 @@ pub fn sweep(
                     1,
                     None,
                     j.cfg.ident_cache.as_deref(),
+                    j.cfg.compensation,
                 )?;
                 observer.identified();
                 Ok(Some(d))

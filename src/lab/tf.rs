@@ -4,8 +4,9 @@
 //! actuator displacement, H1 with the reference as input, and coherence.
 
 use super::controller::{ControllerChoice, build_controller};
-use super::design_inputs::prepare;
+use super::design_inputs::{DesignInputs, prepare_compensated};
 use super::{LabError, LabResult};
+use crate::control::Compensation;
 use crate::ident::{ExcitationParams, periodic_random};
 use crate::io::H5Writer;
 use crate::plant::{Fidelity, Twin, TwinInit};
@@ -152,7 +153,8 @@ impl TfOptions {
 /// use shakebench::plant::Fidelity;
 /// let (p, _) = shakebench::scene::load_scene("jhu", "bare", &[])?;
 /// let attc = ControllerChoice::from_name("attc", p.dt())?;
-/// let tf = closed_loop_tf(&p, Fidelity::Nonlinear, &attc, &TfOptions::default(), None)?;
+/// let tf = closed_loop_tf(&p, Fidelity::Nonlinear, &attc, &TfOptions::default(), None,
+///     shakebench::lab::Compensation::NONE)?;
 /// let (db, deg) = worst_deviation(&tf, 0.5, 50.0);
 /// println!("within ±{db:.2} dB, ±{deg:.1}°");
 /// # Ok::<(), shakebench::lab::LabError>(())
@@ -163,6 +165,31 @@ pub fn closed_loop_tf(
     choice: &ControllerChoice,
     o: &TfOptions,
     ident: Option<&std::path::Path>,
+    compensation: Compensation,
+) -> LabResult<ClosedLoopTf> {
+    o.validate(p.control_rate_hz)?;
+    let d = if choice.needs_identification() {
+        Some(prepare_compensated(
+            p,
+            fidelity,
+            o.seed,
+            ident,
+            compensation,
+        )?)
+    } else {
+        None
+    };
+    closed_loop_tf_designed(p, fidelity, choice, o, d.as_ref())
+}
+
+/// As [`closed_loop_tf`], with the design inputs at hand (`None` for a controller that
+/// needs none): what drive-file iteration measures its system FRF with.
+pub fn closed_loop_tf_designed(
+    p: &SceneParams,
+    fidelity: Fidelity,
+    choice: &ControllerChoice,
+    o: &TfOptions,
+    d: Option<&DesignInputs>,
 ) -> LabResult<ClosedLoopTf> {
     o.validate(p.control_rate_hz)?;
     let (seed, band, rms, period_s, periods) =
@@ -171,12 +198,7 @@ pub fn closed_loop_tf(
     let period = next_fast_len((period_s * fs).round() as usize);
     let periods = periods.max(3);
     let reference = white_reference(fs, period, periods, band, rms, seed.wrapping_add(77));
-    let d = if choice.needs_identification() {
-        Some(prepare(p, fidelity, seed, ident)?)
-    } else {
-        None
-    };
-    let ctrl = build_controller(choice, d.as_ref(), &reference)?;
+    let ctrl = build_controller(choice, d, &reference)?;
     let twin = Twin::new(
         p,
         &TwinInit {

@@ -283,7 +283,7 @@ pub fn condition(rec: &Record, fs_out: f64, p: &ConditionParams) -> Result<Refer
 /// with a small velocity and displacement offset. Subtract the cubic p(t) that matches
 /// d and v at both ends (and p'' from a, p' from v), so the table starts and ends at rest
 /// at mid stroke while a = v̇ = d̈ still holds exactly.
-fn baseline_correct(a: &mut [f64], v: &mut [f64], d: &mut [f64], dt: f64) {
+pub fn baseline_correct(a: &mut [f64], v: &mut [f64], d: &mut [f64], dt: f64) {
     let n = d.len();
     if n < 2 {
         return;

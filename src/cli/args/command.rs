@@ -2,7 +2,7 @@
 
 use super::common::{ControllerArg, PlantArg, RerunArgs, SceneArgs, StoreArg};
 use super::measure::{CheckArgs, IdentifyArgs, PerfArgs, TfArgs};
-use super::series::{CompareArgs, ReportArgs, SweepArgs, ViewArgs};
+use super::series::{CompareArgs, IterateArgs, ReportArgs, SweepArgs, ViewArgs};
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 
@@ -37,6 +37,9 @@ pub enum Command {
     View(ViewArgs),
     /// The paper's figures (Figs 4, 5, 6 and response spectra) with an index page.
     Report(ReportArgs),
+    /// Offline drive-file iteration: correct the drive through the inverse closed-loop FRF
+    /// until the table tracks the record (replay with `bench run --drive`).
+    Iterate(IterateArgs),
     /// Scene inspection.
     Scene {
         #[command(subcommand)]
@@ -124,6 +127,16 @@ pub struct RunArgs {
     /// Reuse an identification file (`bench identify --out FILE`) instead of identifying first.
     #[arg(long)]
     pub ident: Option<PathBuf>,
+    /// Pressure-based compensations on the command, comma list: flow (valve flow
+    /// linearisation from the measured load pressure), dp (high-passed ΔP feedback
+    /// damping the oil column, designed from identification); `none` is the paper's
+    /// method as it is. ATTC and DFCS.
+    #[arg(long, default_value = "none", value_name = "LIST")]
+    pub compensation: String,
+    /// Give the controller an iterated drive (`bench iterate … --out DIR` → DIR/drive.h5)
+    /// instead of the record; refused if it was made for another record, scale or rate.
+    #[arg(long, value_name = "FILE")]
+    pub drive: Option<PathBuf>,
     /// Output HDF5 run file (default runs/RECORD_CONTROLLER_SPECIMEN.h5).
     #[arg(long)]
     pub out: Option<PathBuf>,

@@ -1,6 +1,6 @@
-//! Arguments of the commands over several runs: sweep, compare, view, report.
+//! Arguments of the commands over several runs: sweep, compare, view, report, iterate.
 
-use super::common::{RecordArgs, RerunArgs, SceneArgs};
+use super::common::{ControllerArg, RecordArgs, RerunArgs, SceneArgs};
 use clap::Args;
 use std::path::PathBuf;
 
@@ -99,6 +99,38 @@ pub struct ReportArgs {
     pub seed: u64,
     /// Output folder.
     #[arg(long, default_value = "runs/report")]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct IterateArgs {
+    /// Record (as for `bench run`).
+    pub record: String,
+    /// Controller whose drive is iterated.
+    #[arg(long, value_enum, default_value = "attc")]
+    pub controller: ControllerArg,
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    #[command(flatten)]
+    pub run: RecordArgs,
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Corrections of the drive.
+    #[arg(long, default_value_t = 3)]
+    pub iterations: usize,
+    /// Level the corrections are made at (e.g. 0.2), then the drive runs at full level.
+    #[arg(long, default_value_t = 1.0)]
+    pub level: f64,
+    /// Correction gain 0 < G ≤ 1 [default: measured, see README].
+    #[arg(long)]
+    pub gain: Option<f64>,
+    /// Reuse an identification file (made with the same --compensation).
+    #[arg(long)]
+    pub ident: Option<std::path::PathBuf>,
+    /// Output folder: one run file per iteration and drive.h5.
+    #[arg(long, default_value = "runs/iterate")]
     pub out: PathBuf,
     #[arg(long)]
     pub json: bool,

@@ -6,7 +6,7 @@ use crate::cli::args::{IdentifyArgs, PlantArg};
 use crate::cli::exit::BadInput;
 use crate::lab::Fidelity;
 use crate::lab::{
-    IdentifyOptions, fit_models, identification_quality, identify, measure_lvdt_noise,
+    IdentifyOptions, fit_models, identification_quality, identify_compensated, measure_lvdt_noise,
     write_identification,
 };
 
@@ -44,6 +44,8 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
         amplitude_v: a.amplitude_v.unwrap_or(d.amplitude_v),
         loop_kp_v_per_m: a.loop_kp.unwrap_or(d.loop_kp_v_per_m),
         seed: a.seed,
+        compensation: crate::lab::Compensation::parse(&a.compensation).map_err(BadInput)?,
+        dp: None,
     };
     let t0 = std::time::Instant::now();
     o.validate(p.control_rate_hz)?;
@@ -55,9 +57,9 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
         ),
         !crate::cli::progress::visible(a.json),
     );
-    let id = identify(&p, fidelity, &o);
+    let id = identify_compensated(&p, fidelity, &o);
     spin.finish_and_clear();
-    let id = id?;
+    let (id, dp) = id?;
     crate::cli::signals::check(&sig, "during the identification")?;
     let lvdt = measure_lvdt_noise(&p, fidelity, a.seed)?;
     let res = id.resolution_hz(p.control_rate_hz);
@@ -95,6 +97,12 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
             "model": { "acceleration": models.0, "displacement": models.1 },
             "protocol": o,
             "quality": { "pass": quality.pass(), "gates": quality.gates },
+            "compensation": id.options.compensation.name(),
+            "dp": dp.as_ref().map(|d| serde_json::json!({
+                "gain_v_per_pa": d.params.gain_v_per_pa, "highpass_hz": d.params.highpass_hz,
+                "oil_column_hz": d.oil_column_hz, "peak_ratio_before": d.peak_ratio_before,
+                "peak_ratio_after": d.peak_ratio_after, "modulus_margin": d.modulus_margin,
+            })),
         });
         println!("{v}");
     } else {
@@ -126,6 +134,23 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
             );
         }
         println!("LVDT noise at rest: {:.1} µm", 1e6 * lvdt);
+        if !id.options.compensation.is_none() {
+            println!(
+                "identified with --compensation {}",
+                id.options.compensation.name()
+            );
+        }
+        if let Some(d) = &dp {
+            println!(
+                "dp design: K_dp {:.3e} V/Pa, high-pass {:.1} Hz; oil column at {:.1} Hz, velocity-response peak {:.2}× → {:.2}× its 1 Hz level, modulus margin {:.2}",
+                d.params.gain_v_per_pa,
+                d.params.highpass_hz,
+                d.oil_column_hz,
+                d.peak_ratio_before,
+                d.peak_ratio_after,
+                d.modulus_margin
+            );
+        }
         println!("quality gates:");
         for g in &quality.gates {
             println!("  {}", g.line());

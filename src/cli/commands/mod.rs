@@ -4,6 +4,7 @@ pub mod check;
 pub mod compare;
 pub mod figures;
 pub mod identify;
+pub mod iterate;
 pub mod live;
 pub mod paper_figures;
 pub mod perf;
@@ -31,6 +32,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Compare(a) => compare::command(a),
         Command::View(a) => view::command(a),
         Command::Report(a) => report::command(a),
+        Command::Iterate(a) => iterate::command(a),
         Command::Cache { action } => cache(action),
         Command::Scene { action } => match action {
             SceneCommand::Show {

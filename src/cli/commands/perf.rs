@@ -83,6 +83,8 @@ pub fn command(a: PerfArgs) -> anyhow::Result<()> {
             interrupt: None,
             store: Default::default(),
             ident_cache: None,
+            compensation: crate::lab::Compensation::NONE,
+            drive: None,
         };
         // The stage breakdown from one profiled run (timers cost ≈ 0.1 µs per tick) …
         let o = execute_with(&cfg, design.clone())?;

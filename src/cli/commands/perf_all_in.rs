@@ -26,6 +26,7 @@ pub fn command(a: &PerfArgs) -> anyhow::Result<()> {
         pad: 5.0,
         record_dir: None,
         no_cache: true,
+        compensation: "none".into(),
     };
     let mut rows = Vec::new();
     for spec in super::split_list(&a.specimens) {

@@ -56,12 +56,15 @@ pub fn command(a: ReportArgs) -> anyhow::Result<()> {
         &format!("identifying {} (64 s multisine) and fitting", p.specimen),
         a.json,
     );
+    let compensation =
+        crate::lab::Compensation::parse(&a.run.compensation).map_err(crate::cli::exit::BadInput)?;
     let design = crate::lab::prepare_with_cache(
         &p,
         fid,
         1,
         None,
         super::run::cache_dir(a.run.no_cache).as_deref(),
+        compensation,
     );
     sp.finish_and_clear();
     let design = design?;
@@ -83,7 +86,14 @@ pub fn command(a: ReportArgs) -> anyhow::Result<()> {
     let mut tfs = Vec::new();
     for c in ["attc", "dfcs"] {
         let choice = ControllerChoice::from_name(c, p.dt())?;
-        tfs.push(closed_loop_tf(&p, fid, &choice, &tf_opts, None)?);
+        tfs.push(closed_loop_tf(
+            &p,
+            fid,
+            &choice,
+            &tf_opts,
+            None,
+            compensation,
+        )?);
     }
     sp.finish_and_clear();
     let f5 = a.out.join("fig5_closed_loop_tf.png");

@@ -6,8 +6,9 @@ use crate::cli::args::{ControllerArg, PlantArg, RunArgs, StoreArg};
 use crate::cli::exit::BadInput;
 use crate::cli::progress::RunProgress;
 use crate::lab::{
-    AttcSettings, Both, ControllerChoice, DfcsSettings, Fidelity, PidParams, RunConfig, RunOutcome,
-    RunStatus, StorePolicy, check_output, execute_observed, partial_out, record_name, write_run,
+    AttcSettings, Both, Compensation, ControllerChoice, DfcsSettings, Drive, Fidelity, PidParams,
+    RunConfig, RunOutcome, RunStatus, StorePolicy, check_output, execute_observed, partial_out,
+    record_name, write_run,
 };
 use crate::records::{ConditionParams, resolve_record};
 
@@ -66,6 +67,15 @@ pub fn config(a: &RunArgs) -> anyhow::Result<RunConfig> {
             ControllerChoice::Pid(pid)
         }
     };
+    let compensation = Compensation::parse(&a.compensation).map_err(BadInput)?;
+    if !compensation.is_none() && !controller.needs_identification() {
+        return Err(BadInput(format!(
+            "--compensation {}: applies to ATTC and DFCS (designed from an identification made with it), not to --controller {}",
+            a.compensation,
+            controller.name()
+        ))
+        .into());
+    }
     if let Some(out) = &a.out {
         check_output(out, &record, a.overwrite)?;
     }
@@ -98,6 +108,11 @@ pub fn config(a: &RunArgs) -> anyhow::Result<RunConfig> {
             StoreArg::Full => StorePolicy::Full,
         },
         ident_cache: cache_dir(a.no_cache),
+        compensation,
+        drive: match &a.drive {
+            Some(path) => Some((path.clone(), std::sync::Arc::new(Drive::read(path)?))),
+            None => None,
+        },
     };
     cfg.out = a.out.clone().unwrap_or_else(|| cfg.default_out());
     Ok(cfg)

@@ -41,6 +41,8 @@ pub fn run_args(
         ki: None,
         kd: None,
         ident: None,
+        compensation: r.compensation.clone(),
+        drive: None,
         out: Some(out),
         store: r.store,
         no_cache: r.no_cache,

@@ -20,6 +20,8 @@ pub fn command(a: TfArgs) -> anyhow::Result<()> {
         seed: a.seed,
     };
     opts.validate(p.control_rate_hz)?;
+    let compensation =
+        crate::lab::Compensation::parse(&a.compensation).map_err(crate::cli::exit::BadInput)?;
     let mut results = Vec::new();
     for name in super::split_list(&a.controller) {
         let choice = ControllerChoice::from_name(&name, p.dt())?;
@@ -30,6 +32,7 @@ pub fn command(a: TfArgs) -> anyhow::Result<()> {
             &choice,
             &opts,
             a.ident.as_deref(),
+            compensation,
         )?);
     }
     crate::cli::signals::check(&sig, "during the measurement")?;

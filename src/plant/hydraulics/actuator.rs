@@ -198,6 +198,12 @@ impl NonlinearActuator {
         self.y[3] = p2;
     }
 
+    /// Set the spool opening, −1..1 (initial conditions for tests).
+    pub fn set_spool(&mut self, spool: f64) {
+        self.y[0] = spool.clamp(-1.0, 1.0);
+        self.y[1] = 0.0;
+    }
+
     fn flows(&self, spool: f64, p1: f64, p2: f64) -> (f64, f64) {
         orifice_flows(
             self.cv,

@@ -1,0 +1,102 @@
+//! `bench iterate`: offline drive-file iteration through the experiment layer
+//! (`lab::iterate`), a progress bar over the iterations, a table of how the error shrinks.
+
+use super::sweep::run_args;
+use crate::cli::args::IterateArgs;
+use crate::cli::exit::BadInput;
+use crate::lab::{DEFAULT_GAIN, IterateOptions, iterate};
+
+/// `bench iterate`.
+pub fn command(a: IterateArgs) -> anyhow::Result<()> {
+    if a.out.is_file() {
+        return Err(BadInput(format!(
+            "--out {}: is a file; name a folder for the iteration's run files and drive.h5",
+            a.out.display()
+        ))
+        .into());
+    }
+    let mut ra = run_args(
+        &a.record,
+        a.controller,
+        &a.scene.scene,
+        &a.scene.specimen,
+        &a.scene.sets,
+        &a.run,
+        a.seed,
+        a.out.join("unused.h5"),
+    );
+    ra.ident = a.ident.clone();
+    let mut cfg = super::run::config(&ra)?;
+    let sig = crate::cli::signals::install();
+    cfg.interrupt = sig.clone();
+    let opts = IterateOptions {
+        iterations: a.iterations,
+        level: a.level,
+        gain: a.gain.unwrap_or(DEFAULT_GAIN),
+        ..Default::default()
+    };
+    opts.validate(cfg.scene.control_rate_hz)?;
+    let total = (opts.iterations + 1 + usize::from(opts.level < 1.0)) as u64;
+    let pb = crate::cli::progress::bar(total, "iterating", "runs", a.json);
+    pb.set_position(0);
+    let out = iterate(&cfg, &opts, &a.out, &mut |r, _| {
+        pb.inc(1);
+        pb.set_message(format!("J2 {:.2} %", r.j2_nrmse_pct));
+    });
+    pb.finish_and_clear();
+    let out = out?;
+    if a.json {
+        let v = serde_json::json!({
+            "command": "iterate",
+            "record": cfg.record_name,
+            "controller": cfg.controller.name(),
+            "compensation": cfg.compensation.name(),
+            "specimen": cfg.scene.specimen,
+            "level": opts.level,
+            "gain": opts.gain,
+            "corrected_lines": out.corrected_lines,
+            "corrected_band_hz": [opts.tf.band_hz.0, opts.tf.band_hz.1],
+            "drive": out.drive_path.display().to_string(),
+            "iterations": out.rows,
+        });
+        println!("{v}");
+        return Ok(());
+    }
+    println!(
+        "drive-file iteration of {} with {} (compensation {}), {} specimen: gain {}, level {}; T measured on {} coherent lines in {:?} Hz",
+        cfg.record_name,
+        cfg.controller.name().to_uppercase(),
+        cfg.compensation.name(),
+        cfg.scene.specimen,
+        opts.gain,
+        opts.level,
+        out.corrected_lines,
+        opts.tf.band_hz
+    );
+    println!("| iteration | level | gain | J2 % | J3 % | J1 ms | accepted | run file |");
+    println!("|---|---|---|---|---|---|---|---|");
+    for r in &out.rows {
+        println!(
+            "| {} | {} | {} | {:.2} | {:.2} | {:.2} | {} | {} |",
+            r.iteration,
+            r.level,
+            r.gain,
+            r.j2_nrmse_pct,
+            r.j3_peak_error_pct,
+            r.j1_delay_ms,
+            if r.accepted {
+                "yes"
+            } else {
+                "no (retried at half gain)"
+            },
+            r.out.display()
+        );
+    }
+    println!(
+        "wrote {} (replay: bench run {} --drive {})",
+        out.drive_path.display(),
+        a.record,
+        out.drive_path.display()
+    );
+    Ok(())
+}

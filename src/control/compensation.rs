@@ -1,0 +1,293 @@
+//! Pressure-based compensations of the valve command, the inner loops commercial table
+//! controllers (the MTS 469D / FlexTest class) close around any outer controller:
+//!
+//! * **flow**: valve flow linearisation. A critically lapped 4-way valve passes
+//!   q = k_v·u·√(1 − sgn(u)·P_L/(P_s − P_r)) with P_L = P₁ − P₂, so dividing the command
+//!   by that root (measured P_L, P_s, P_r) makes the flow k_v·u again whatever the load:
+//!   the identified linear model holds under load. The root is held at or above
+//!   [`FlowParams::min_root`] near saturation (P_L → ±(P_s − P_r)), where the division
+//!   would ask for more opening than the valve has.
+//! * **dp**: differential-pressure (force) stabilisation, u ← u − K_dp·HP(P_L), a
+//!   high-passed load-pressure feedback. In the paper's linear model it adds K_dp·k_v to
+//!   the leakage coefficient k_e, so the oil-column mode's damping ratio grows by
+//!   K_dp·k_v/(2k₁ω_h), while the high-pass keeps the static stiffness. Its gain is
+//!   designed from the identified u → P_L and u → a FRFs (`lab::design_dp`).
+//!
+//! Both read only transducers (`Sensed`). The outer controller's command is the input;
+//! the wrapped controller keeps its name, with the compensation in its design.
+
+use super::traits::{ControlInput, ControlOutput, Controller};
+use serde::Serialize;
+
+/// Which compensations are on (`--compensation flow,dp`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize)]
+pub struct Compensation {
+    pub flow: bool,
+    pub dp: bool,
+}
+
+impl Compensation {
+    /// None on: the paper's controllers as they are.
+    pub const NONE: Compensation = Compensation {
+        flow: false,
+        dp: false,
+    };
+
+    /// Parse a comma list of `flow`, `dp` (or `none`, or an empty list).
+    ///
+    /// ```
+    /// use shakebench::control::Compensation;
+    /// let c = Compensation::parse("dp,flow").unwrap();
+    /// assert!(c.flow && c.dp);
+    /// assert_eq!(c.name(), "flow,dp");
+    /// assert!(Compensation::parse("lqr").is_err());
+    /// ```
+    pub fn parse(list: &str) -> Result<Self, String> {
+        let mut c = Compensation::NONE;
+        for item in list.split(',').map(str::trim).filter(|s| !s.is_empty()) {
+            match item {
+                "flow" => c.flow = true,
+                "dp" => c.dp = true,
+                "none" => {}
+                other => {
+                    return Err(format!(
+                        "--compensation {list}: unknown compensation '{other}' (expected a comma list of flow, dp, or none)"
+                    ));
+                }
+            }
+        }
+        Ok(c)
+    }
+
+    pub fn is_none(self) -> bool {
+        !self.flow && !self.dp
+    }
+
+    /// `none`, `flow`, `dp` or `flow,dp`.
+    pub fn name(self) -> &'static str {
+        match (self.flow, self.dp) {
+            (false, false) => "none",
+            (true, false) => "flow",
+            (false, true) => "dp",
+            (true, true) => "flow,dp",
+        }
+    }
+}
+
+/// Flow linearisation settings.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FlowParams {
+    /// Lower bound of √(1 − sgn(u)·P_L/ΔP): the command is amplified at most 1/min_root.
+    pub min_root: f64,
+}
+
+impl Default for FlowParams {
+    fn default() -> Self {
+        Self { min_root: 0.3 }
+    }
+}
+
+impl FlowParams {
+    /// The linearised command for command `u` (V), load pressure `p_l` and valve pressure
+    /// drop `dp_valve` = P_s − P_r (Pa). A non-positive pressure drop (a dead supply
+    /// transducer) leaves the command as it is.
+    pub fn linearise(&self, u: f64, p_l: f64, dp_valve: f64) -> f64 {
+        if !(dp_valve > 0.0 && p_l.is_finite()) {
+            return u;
+        }
+        let x = (1.0 - u.signum() * p_l / dp_valve).max(0.0);
+        u / x.sqrt().max(self.min_root)
+    }
+}
+
+/// Differential-pressure feedback settings (designed from identification).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct DpParams {
+    /// K_dp, V/Pa.
+    pub gain_v_per_pa: f64,
+    /// First-order high-pass corner on P_L, Hz.
+    pub highpass_hz: f64,
+    /// Control period, s.
+    pub dt_s: f64,
+}
+
+/// A controller with compensations on its command.
+pub struct Compensated {
+    inner: Box<dyn Controller>,
+    flow: Option<FlowParams>,
+    dp: Option<DpParams>,
+    /// High-pass state: previous P_L and output.
+    hp_in: f64,
+    hp_out: f64,
+    primed: bool,
+}
+
+impl Compensated {
+    pub fn new(inner: Box<dyn Controller>, flow: Option<FlowParams>, dp: Option<DpParams>) -> Self {
+        Self {
+            inner,
+            flow,
+            dp,
+            hp_in: 0.0,
+            hp_out: 0.0,
+            primed: false,
+        }
+    }
+
+    /// Which compensations this wrapper applies.
+    pub fn compensation(&self) -> Compensation {
+        Compensation {
+            flow: self.flow.is_some(),
+            dp: self.dp.is_some(),
+        }
+    }
+
+    /// High-passed load pressure (bilinear first-order high-pass), Pa.
+    fn highpass(&mut self, p: &DpParams, p_l: f64) -> f64 {
+        if !self.primed {
+            // Start from the pressure the table holds at rest: no step into the loop.
+            self.hp_in = p_l;
+            self.hp_out = 0.0;
+            self.primed = true;
+            return 0.0;
+        }
+        let w = std::f64::consts::TAU * p.highpass_hz * p.dt_s;
+        let a = (2.0 - w) / (2.0 + w);
+        let b = 2.0 / (2.0 + w);
+        let y = a * self.hp_out + b * (p_l - self.hp_in);
+        self.hp_in = p_l;
+        self.hp_out = y;
+        y
+    }
+}
+
+impl Controller for Compensated {
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+
+    fn update(&mut self, input: &ControlInput) -> ControlOutput {
+        let mut out = self.inner.update(input);
+        let s = &input.sensed;
+        let p_l = s.load_pressure_pa();
+        let mut u = out.command_v;
+        if let Some(dp) = self.dp.clone() {
+            let hp = self.highpass(&dp, p_l);
+            u -= dp.gain_v_per_pa * hp;
+        }
+        if let Some(f) = &self.flow {
+            u = f.linearise(u, p_l, s.supply_pressure_pa - s.return_pressure_pa);
+        }
+        out.command_v = u;
+        out
+    }
+
+    fn reset(&mut self) {
+        self.inner.reset();
+        self.hp_in = 0.0;
+        self.hp_out = 0.0;
+        self.primed = false;
+    }
+
+    fn design(&self) -> serde_json::Value {
+        let mut d = self.inner.design();
+        if let serde_json::Value::Object(m) = &mut d {
+            m.insert(
+                "compensation".into(),
+                serde_json::json!({
+                    "name": self.compensation().name(),
+                    "flow": self.flow,
+                    "dp": self.dp,
+                }),
+            );
+        }
+        d
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plant::hydraulics::{ActuatorParams, NonlinearActuator};
+
+    /// Why: the linearisation must undo the valve's square-root law, so that the flow
+    /// under load equals the no-load flow k_v·u (the model the design inverts).
+    #[test]
+    fn flow_linearisation_restores_no_load_flow_under_load() {
+        let p = ActuatorParams::default();
+        let dp_valve = p.supply_pa - p.return_pa;
+        let pm = 0.5 * (p.supply_pa + p.return_pa);
+        let f = FlowParams::default();
+        for (u, p_l) in [(2.0, 8e6), (-2.0, 8e6), (3.0, -5e6), (-1.0, -1.2e7)] {
+            let uc = f.linearise(u, p_l, dp_valve);
+            // The spool at rest on the command (first-order valve), pressures held.
+            let spool = uc / p.full_scale_v;
+            let q = flow_at(&p, spool, pm + 0.5 * p_l, pm - 0.5 * p_l);
+            let want = p.valve_gain * u;
+            assert!(
+                (q - want).abs() < 2e-3 * want.abs(),
+                "u {u} V, P_L {p_l} Pa: flow {q} vs k_v·u {want}"
+            );
+        }
+    }
+
+    /// Flow into chamber 1 of the nonlinear valve at a held spool and pressures.
+    fn flow_at(p: &ActuatorParams, spool: f64, p1: f64, p2: f64) -> f64 {
+        let mut a = NonlinearActuator::new(p.clone());
+        a.set_pressures(p1, p2);
+        a.set_spool(spool);
+        a.state().flow_m3_per_s
+    }
+
+    /// Why: near saturation the division is bounded, and a dead supply reading leaves the
+    /// command untouched rather than dividing by zero.
+    #[test]
+    fn flow_linearisation_is_bounded_and_safe() {
+        let f = FlowParams::default();
+        assert_eq!(f.linearise(1.0, 2e7, 2e7), 1.0 / f.min_root);
+        assert_eq!(f.linearise(1.0, 5e6, 0.0), 1.0);
+        assert_eq!(f.linearise(0.0, 5e6, 2e7), 0.0);
+        assert_eq!(f.linearise(1.0, f64::NAN, 2e7), 1.0);
+    }
+
+    /// Why: the high-pass must pass the oil-column band and block a constant load (the
+    /// static stiffness is kept): DC gain 0, gain ≈ 1 a decade above the corner.
+    #[test]
+    fn dp_highpass_blocks_dc_and_passes_the_oil_column() {
+        let dp = DpParams {
+            gain_v_per_pa: 1.0,
+            highpass_hz: 2.0,
+            dt_s: 1.0 / 4096.0,
+        };
+        let mut c = Compensated::new(Box::new(Zero), None, Some(dp.clone()));
+        let mut last = 0.0;
+        for k in 0..40_000 {
+            last = c.highpass(&dp, 1e6 + if k > 10 { 1e5 } else { 0.0 });
+        }
+        assert!(last.abs() < 1.0, "constant load leaks through: {last}");
+        let f = 30.0;
+        let mut peak: f64 = 0.0;
+        for k in 0..8192 {
+            let x = 1.1e6 + 1e5 * (std::f64::consts::TAU * f * k as f64 * dp.dt_s).sin();
+            let y = c.highpass(&dp, x);
+            if k > 4096 {
+                peak = peak.max(y.abs() / 1e5);
+            }
+        }
+        assert!((peak - 1.0).abs() < 0.01, "30 Hz gain {peak}");
+    }
+
+    struct Zero;
+    impl Controller for Zero {
+        fn name(&self) -> &str {
+            "zero"
+        }
+        fn update(&mut self, _: &ControlInput) -> ControlOutput {
+            ControlOutput::default()
+        }
+        fn reset(&mut self) {}
+        fn design(&self) -> serde_json::Value {
+            serde_json::json!({})
+        }
+    }
+}

@@ -1,0 +1,168 @@
+//! Designing the differential-pressure feedback from identification, as a lab tunes its
+//! ΔP-stabilisation: from the measured FRFs u → a and u → P_L (taken with the flow
+//! linearisation on when it is asked for), predict the loop with the pressure feedback
+//! closed, H_au' = H_au / (1 + K·HP·H_pu), and take the smallest gain K whose velocity
+//! response u → v = H_au'/(jω) has its oil-column peak no higher than
+//! [`DpDesignLimits::max_peak_ratio`] times its level at low frequency (≈ ζ ≥ 0.45 for a
+//! second-order mode), keeping the pressure loop's modulus margin min |1 + L| above
+//! [`DpDesignLimits::min_modulus_margin`] on every measured line. The high-pass corner is
+//! a quarter of the measured oil-column frequency: the static stiffness and the specimen's
+//! low modes are left to the outer controller.
+
+use super::protocol::Identification;
+use super::{LabError, LabResult};
+use crate::control::DpParams;
+use num_complex::Complex64;
+
+/// Targets of the pressure-feedback design.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DpDesignLimits {
+    /// Peak of |u → v| over [`Self::oil_band_hz`] relative to its low-frequency level.
+    pub max_peak_ratio: f64,
+    /// Lower bound of min |1 + L(jω)| over the measured lines.
+    pub min_modulus_margin: f64,
+    /// Where the oil-column peak is looked for, Hz.
+    pub oil_band_hz: (f64, f64),
+    /// Where the low-frequency level is taken (median), Hz.
+    pub level_band_hz: (f64, f64),
+    /// Lines with a coherence below this are not trusted.
+    pub min_coherence: f64,
+}
+
+impl Default for DpDesignLimits {
+    fn default() -> Self {
+        Self {
+            max_peak_ratio: 1.25,
+            min_modulus_margin: 0.5,
+            oil_band_hz: (10.0, 150.0),
+            level_band_hz: (0.5, 1.5),
+            min_coherence: 0.8,
+        }
+    }
+}
+
+/// What the design found (stored with the identification, printed by `identify`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct DpDesign {
+    pub params: DpParams,
+    /// Oil-column peak frequency measured without the pressure feedback, Hz.
+    pub oil_column_hz: f64,
+    /// Peak ratio of u → v before and (predicted) after.
+    pub peak_ratio_before: f64,
+    pub peak_ratio_after: f64,
+    /// Predicted min |1 + L|.
+    pub modulus_margin: f64,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        f64::NAN
+    } else {
+        v[v.len() / 2]
+    }
+}
+
+/// The first-order high-pass of `Compensated`, at frequency f (bilinear, period dt).
+fn highpass(f_hz: f64, corner_hz: f64, dt: f64) -> Complex64 {
+    let w = std::f64::consts::TAU * corner_hz * dt;
+    let z = Complex64::from_polar(1.0, std::f64::consts::TAU * f_hz * dt);
+    let zi = z.inv();
+    let (a, b) = ((2.0 - w) / (2.0 + w), 2.0 / (2.0 + w));
+    b * (1.0 - zi) / (1.0 - a * zi)
+}
+
+/// Peak ratio and modulus margin of the velocity response with gain `k`.
+fn assess(
+    id: &Identification,
+    lines: &[usize],
+    corner_hz: f64,
+    dt: f64,
+    k: f64,
+    lim: &DpDesignLimits,
+) -> (f64, f64, f64) {
+    let f = &id.frf.frequency_hz;
+    let mut level = Vec::new();
+    let (mut peak, mut at) = (0.0f64, f64::NAN);
+    let mut margin = f64::INFINITY;
+    for &i in lines {
+        let l = k * highpass(f[i], corner_hz, dt) * id.valve_to_load_pressure[i];
+        let s = Complex64::new(1.0, 0.0) + l;
+        margin = margin.min(s.norm());
+        let v = (id.frf.valve_to_acceleration[i] / s).norm() / (std::f64::consts::TAU * f[i]);
+        if f[i] >= lim.level_band_hz.0 && f[i] <= lim.level_band_hz.1 {
+            level.push(v);
+        }
+        if f[i] >= lim.oil_band_hz.0 && f[i] <= lim.oil_band_hz.1 && v > peak {
+            peak = v;
+            at = f[i];
+        }
+    }
+    (peak / median(level), margin, at)
+}
+
+/// Design the pressure feedback from an identification made without it.
+pub fn design_dp(id: &Identification, fs_hz: f64, lim: &DpDesignLimits) -> LabResult<DpDesign> {
+    let dt = 1.0 / fs_hz;
+    let frf = &id.frf;
+    let lines: Vec<usize> = (0..frf.frequency_hz.len())
+        .filter(|&i| {
+            frf.coherence_acceleration[i] >= lim.min_coherence
+                && id
+                    .coherence_load_pressure
+                    .get(i)
+                    .is_some_and(|c| *c >= lim.min_coherence)
+        })
+        .collect();
+    let (ratio0, _, f_oil) = assess(id, &lines, 1.0, dt, 0.0, lim);
+    if !(ratio0.is_finite() && f_oil.is_finite()) {
+        return Err(LabError::QualityGate(format!(
+            "dp design: the identification has no coherent lines in {:?} Hz and {:?} Hz (coherence ≥ {}): raise the excitation amplitude or lengthen the period",
+            lim.level_band_hz, lim.oil_band_hz, lim.min_coherence
+        )));
+    }
+    let corner = 0.25 * f_oil;
+    // The gain scale: 1/|H_pu| at the oil column (a loop gain of one there).
+    let i_oil = lines
+        .iter()
+        .copied()
+        .find(|&i| frf.frequency_hz[i] == f_oil)
+        .unwrap_or(0);
+    let unit = 1.0
+        / id.valve_to_load_pressure[i_oil]
+            .norm()
+            .max(f64::MIN_POSITIVE);
+    let mut best: Option<(f64, f64, f64)> = None;
+    for j in 0..=80 {
+        // Loop gains 0.01 … 100 at the oil column, in 0.05-decade steps.
+        let k = unit * 10f64.powf(-2.0 + 0.05 * j as f64);
+        let (ratio, margin, _) = assess(id, &lines, corner, dt, k, lim);
+        if margin < lim.min_modulus_margin {
+            break;
+        }
+        if best.is_none_or(|b| ratio < b.1) {
+            best = Some((k, ratio, margin));
+        }
+        if ratio <= lim.max_peak_ratio {
+            best = Some((k, ratio, margin));
+            break;
+        }
+    }
+    let (k, ratio, margin) = best.ok_or_else(|| {
+        LabError::QualityGate(format!(
+            "dp design: no pressure-feedback gain keeps the modulus margin ≥ {} on the measured FRF",
+            lim.min_modulus_margin
+        ))
+    })?;
+    Ok(DpDesign {
+        params: DpParams {
+            gain_v_per_pa: k,
+            highpass_hz: corner,
+            dt_s: dt,
+        },
+        oil_column_hz: f_oil,
+        peak_ratio_before: ratio0,
+        peak_ratio_after: ratio,
+        modulus_margin: margin,
+    })
+}
