@@ -398,6 +398,24 @@ fn bad_input_exits_2_with_a_clear_message_and_no_file() {
             "--highpass-hz",
         ),
         (vec!["--highpass-hz=-5".into()], "--highpass-hz"),
+        (vec!["--compensation".into(), "lqr".into()], "lqr"),
+        (
+            vec![
+                "--compensation".into(),
+                "flow".into(),
+                "--controller".into(),
+                "pid".into(),
+            ],
+            "--compensation",
+        ),
+        (
+            vec!["--drive".into(), "no-such-drive.h5".into()],
+            "no-such-drive.h5",
+        ),
+        (
+            vec!["--set".into(), "pressure_noise_pa=-1".into()],
+            "pressure_noise_pa",
+        ),
         (vec!["--highpass-hz".into(), "NaN".into()], "--highpass-hz"),
         (vec!["--highpass-hz".into(), "5000".into()], "--highpass-hz"),
         (vec!["--scale".into(), "1e308".into()], "--scale"),

@@ -2,6 +2,7 @@
 
 mod cli;
 mod common;
+mod compensation;
 mod fidelity;
 mod properties;
 mod records;

@@ -5,13 +5,16 @@
 //! closed-loop acceleration FRF T (drive → table acceleration, a white-noise test of the
 //! same controller on the same table):
 //!
-//!   D_{i+1}(f) = D_i(f) + G · E_i(f) / T(f)   where T's coherence ≥ `min_coherence`,
+//!   D_{i+1}(f) = D_i(f) + G · W_i(f) · E_i(f) / T(f)   where T's coherence ≥ `min_coherence`,
 //!
+//! W_i = max(0, 1 − N/|E_i|²) a Wiener weight against the accelerometer's noise density N,
+//! measured on the quiet start of the first run (the table held before the record);
 //! with its velocity and displacement corrected by exact integration (÷ jω, ÷ −ω²).
 //! Iterating at a reduced level L (`--level`) corrects against L·R and then runs the drive
 //! scaled back by 1/L at full level, as a lab protects its specimen. An iteration whose J2
 //! comes out above the last accepted one is rejected and retried from the last accepted
-//! drive with half the gain, so the accepted drives never track worse.
+//! drive with half the gain, so the accepted drives never track worse. Each run has its own
+//! sensor noise (the run seed plus the run's number), as a lab's repeated runs do.
 
 use super::cache::prepare_with_cache;
 use super::config::RunConfig;
@@ -97,6 +100,9 @@ pub struct IterationRow {
     pub gain: f64,
     pub accepted: bool,
     pub j2_nrmse_pct: f64,
+    /// J2 of the noise-free table acceleration (what the table did; the measured J2 also
+    /// holds the accelerometer's noise), %.
+    pub j2_nrmse_true_pct: f64,
     pub j3_peak_error_pct: f64,
     pub j1_delay_ms: f64,
     pub status: String,
@@ -144,6 +150,48 @@ fn inverse_on_bins(tf: &ClosedLoopTf, min_coh: f64, bins: usize, df: f64) -> Vec
     out
 }
 
+/// The accelerometer's noise density at rest on the correction's bins, |Q(f)|²/L smoothed
+/// over 2 Hz, from the quiet start of a run (the table held before the record begins, its
+/// first 80 % of the leading padding): what the corrections must not chase.
+fn noise_floor(run: &RunOutcome, fs: f64, pre_pad_s: f64, nfft: usize) -> Option<Vec<f64>> {
+    let l = ((0.8 * pre_pad_s * fs) as usize).min(run.data.len());
+    if l < (fs * 0.5) as usize {
+        return None;
+    }
+    let q = &run.data.table_acceleration[..l];
+    let m = q.iter().sum::<f64>() / l as f64;
+    let lq = next_fast_len(l);
+    let mut buf: Vec<f64> = q.iter().map(|x| x - m).collect();
+    buf.resize(lq, 0.0);
+    let p: Vec<f64> = rfft(&buf).iter().map(|z| z.norm_sqr() / l as f64).collect();
+    let smooth = smoothed(&p, ((2.0 * lq as f64 / fs) as usize).max(1));
+    let dfq = fs / lq as f64;
+    let bins = nfft / 2 + 1;
+    Some(
+        (0..bins)
+            .map(|k| {
+                let f = k as f64 * fs / nfft as f64;
+                smooth[((f / dfq).round() as usize).min(smooth.len() - 1)]
+            })
+            .collect(),
+    )
+}
+
+/// Centred moving average over `w` bins.
+fn smoothed(p: &[f64], w: usize) -> Vec<f64> {
+    let mut c = vec![0.0; p.len() + 1];
+    for (i, x) in p.iter().enumerate() {
+        c[i + 1] = c[i] + x;
+    }
+    (0..p.len())
+        .map(|k| {
+            let lo = k.saturating_sub(w / 2);
+            let hi = (k + w / 2 + 1).min(p.len());
+            (c[hi] - c[lo]) / (hi - lo) as f64
+        })
+        .collect()
+}
+
 /// The drive corrected by `gain · E/T`, with exact integrals of the correction. The error
 /// is tapered to zero over the first and last second (within the padding), and the
 /// correction's velocity and displacement are brought to rest at both ends by the same
@@ -154,6 +202,7 @@ fn corrected(
     inv_t: &[Complex64],
     gain: f64,
     nfft: usize,
+    noise: Option<&[f64]>,
 ) -> Reference {
     let n = drive.len();
     let mut e = error.to_vec();
@@ -168,11 +217,30 @@ fn corrected(
     e.resize(nfft, 0.0);
     let spec = rfft(&e);
     let df = drive.fs_hz / nfft as f64;
+    // Wiener weight per bin, 1 − N/|E|² (|E|² smoothed over 0.5 Hz): bins where the error
+    // is the accelerometer's noise are left alone, so the drive does not learn noise.
+    let weight: Vec<f64> = match noise {
+        Some(nf) => {
+            let pe: Vec<f64> = spec.iter().map(|z| z.norm_sqr() / n as f64).collect();
+            let pe = smoothed(&pe, ((0.5 / df) as usize).max(1));
+            pe.iter()
+                .zip(nf)
+                .map(|(e, q)| {
+                    if *e > 0.0 {
+                        (1.0 - q / e).max(0.0)
+                    } else {
+                        0.0
+                    }
+                })
+                .collect()
+        }
+        None => vec![1.0; spec.len()],
+    };
     let mut da = vec![Complex64::new(0.0, 0.0); spec.len()];
     let mut dv = da.clone();
     let mut dx = da.clone();
     for k in 1..spec.len() {
-        let c = gain * spec[k] * inv_t[k];
+        let c = gain * weight[k] * spec[k] * inv_t[k];
         if c.norm() == 0.0 {
             continue;
         }
@@ -292,6 +360,7 @@ pub fn iterate(
         gain,
         accepted: true,
         j2_nrmse_pct: o.metrics.tracking.j2_nrmse_pct,
+        j2_nrmse_true_pct: o.metrics.j2_nrmse_true_pct,
         j3_peak_error_pct: o.metrics.tracking.j3_peak_error_pct,
         j1_delay_ms: o.metrics.tracking.j1_delay_ms,
         status: o.data.status.name().to_string(),
@@ -299,9 +368,20 @@ pub fn iterate(
     };
     // Iteration 0: the record itself.
     let mut drive = target.clone();
-    let (first, path) = run_one(&drive, &target, "iteration-00".into(), cfg)?;
+    // Every run has its own sensor noise (seed + run number), as a lab's runs do: the
+    // corrections learn what repeats, not one noise record.
+    let mut runs = 0u64;
+    let mut next_cfg = || {
+        runs += 1;
+        RunConfig {
+            seed: cfg.seed.wrapping_add(runs - 1),
+            ..cfg.clone()
+        }
+    };
+    let (first, path) = run_one(&drive, &target, "iteration-00".into(), &next_cfg())?;
     let mut best = row(0, o.level, 0.0, &first, path);
     let mut error = error_of(&target, &first);
+    let noise = noise_floor(&first, target.fs_hz, target.pre_pad_s, nfft);
     rows.push(best.clone());
     each(&best, total);
     for i in 1..=o.iterations {
@@ -314,13 +394,13 @@ pub fn iterate(
         let mut tries = 0;
         let mut improved = false;
         loop {
-            let next = corrected(&drive, &error, &inv_t, gain, nfft);
+            let next = corrected(&drive, &error, &inv_t, gain, nfft, noise.as_deref());
             let label = if tries == 0 {
                 format!("iteration-{i:02}")
             } else {
                 format!("iteration-{i:02}-retry{tries}")
             };
-            let (out, path) = run_one(&next, &target, label, cfg)?;
+            let (out, path) = run_one(&next, &target, label, &next_cfg())?;
             let mut r = row(i, o.level, gain, &out, path);
             let worse = r.j2_nrmse_pct > best.j2_nrmse_pct || r.status != "completed";
             if !worse || tries >= o.max_retries {
@@ -353,7 +433,7 @@ pub fn iterate(
             scale: full.scale,
             ..up
         };
-        let (out, path) = run_one(&up, &full, "full-level".into(), cfg)?;
+        let (out, path) = run_one(&up, &full, "full-level".into(), &next_cfg())?;
         let r = row(best.iteration + 1, 1.0, 0.0, &out, path);
         rows.push(r.clone());
         each(&r, total);

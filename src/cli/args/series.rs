@@ -132,6 +132,9 @@ pub struct IterateArgs {
     /// Output folder: one run file per iteration and drive.h5.
     #[arg(long, default_value = "runs/iterate")]
     pub out: PathBuf,
+    /// Also write a Rerun recording with each accepted iteration in its own lane.
+    #[arg(long, value_name = "FILE.rrd")]
+    pub rerun_save: Option<PathBuf>,
     #[arg(long)]
     pub json: bool,
 }

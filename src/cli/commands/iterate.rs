@@ -45,6 +45,22 @@ pub fn command(a: IterateArgs) -> anyhow::Result<()> {
     });
     pb.finish_and_clear();
     let out = out?;
+    let mut rrd_written = None;
+    if let Some(rrd) = &a.rerun_save {
+        // Each accepted iteration (and the full-level run) in its own lane, named by file.
+        rrd_written = super::view::replay(&crate::cli::args::ViewArgs {
+            files: out
+                .rows
+                .iter()
+                .filter(|r| r.accepted)
+                .map(|r| r.out.clone())
+                .collect(),
+            save: Some(rrd.clone()),
+            connect: None,
+            exaggeration: 10.0,
+            rerun_rate_hz: 1024.0,
+        })?;
+    }
     if a.json {
         let v = serde_json::json!({
             "command": "iterate",
@@ -58,6 +74,7 @@ pub fn command(a: IterateArgs) -> anyhow::Result<()> {
             "corrected_band_hz": [opts.tf.band_hz.0, opts.tf.band_hz.1],
             "drive": out.drive_path.display().to_string(),
             "iterations": out.rows,
+            "rerun": rrd_written.as_ref().map(|p| p.display().to_string()),
         });
         println!("{v}");
         return Ok(());
@@ -73,15 +90,18 @@ pub fn command(a: IterateArgs) -> anyhow::Result<()> {
         out.corrected_lines,
         opts.tf.band_hz
     );
-    println!("| iteration | level | gain | J2 % | J3 % | J1 ms | accepted | run file |");
-    println!("|---|---|---|---|---|---|---|---|");
+    println!(
+        "| iteration | level | gain | J2 % | J2 noise-free % | J3 % | J1 ms | accepted | run file |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
     for r in &out.rows {
         println!(
-            "| {} | {} | {} | {:.2} | {:.2} | {:.2} | {} | {} |",
+            "| {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} |",
             r.iteration,
             r.level,
             r.gain,
             r.j2_nrmse_pct,
+            r.j2_nrmse_true_pct,
             r.j3_peak_error_pct,
             r.j1_delay_ms,
             if r.accepted {
@@ -91,6 +111,9 @@ pub fn command(a: IterateArgs) -> anyhow::Result<()> {
             },
             r.out.display()
         );
+    }
+    if let Some(p) = &rrd_written {
+        println!("wrote {} (one lane per iteration)", p.display());
     }
     println!(
         "wrote {} (replay: bench run {} --drive {})",

@@ -9,6 +9,14 @@ use crate::scene::SceneParams;
 
 /// `bench view`.
 pub fn command(a: ViewArgs) -> anyhow::Result<()> {
+    if let Some(p) = replay(&a)? {
+        println!("wrote {}", p.display());
+    }
+    Ok(())
+}
+
+/// Replay stored runs as `bench view` does, one lane per file; the `.rrd` written, if any.
+pub fn replay(a: &ViewArgs) -> anyhow::Result<Option<std::path::PathBuf>> {
     let mut runs = Vec::new();
     for f in &a.files {
         let (data, info) = read_run(f).map_err(|e| BadInput(format!("{e}")))?;
@@ -67,13 +75,10 @@ pub fn command(a: ViewArgs) -> anyhow::Result<()> {
     let fs = runs.first().map_or(4096.0, |r| r.2.control_rate_hz);
     let view = super::live::ViewOpts::new(a.exaggeration, a.rerun_rate_hz, fs)?;
     let Some(mut live) = Live::open(&target, &title, &lanes, &view)? else {
-        return Ok(());
+        return Ok(None);
     };
     for (i, r) in runs.iter().enumerate() {
         live.push(i, &r.1, true);
     }
-    if let Some(p) = live.finish()? {
-        println!("wrote {}", p.display());
-    }
-    Ok(())
+    live.finish()
 }

@@ -1,0 +1,242 @@
+//! Beyond the paper: pressure-based compensations and drive-file iteration, each judged
+//! against plain ATTC on the same reference, seed and protocol. Limits are measured values
+//! with a stated margin (README, "Compensation and drive-file iteration").
+
+use crate::common::{bench, records_available, scene};
+use shakebench::control::AttcSettings;
+use shakebench::lab::{
+    Compensation, ControllerChoice, DpDesignLimits, Fidelity, IdentifyOptions, RunConfig, execute,
+    identify_compensated,
+};
+
+/// J2 of ATTC on a 40 s window of a shared record at `--scale fit`, seed 1, with `comp`.
+fn attc_j2(record: &str, spec: &str, comp: &str) -> f64 {
+    let mut cfg = RunConfig::new(
+        record,
+        spec,
+        ControllerChoice::Attc(AttcSettings::default()),
+        "unused.h5",
+    )
+    .expect("config");
+    cfg.condition.duration_s = Some(40.0);
+    cfg.compensation = Compensation::parse(comp).expect("compensation");
+    execute(&cfg).expect("run").metrics.tracking.j2_nrmse_pct
+}
+
+/// Why: each compensation must keep earning its place. Measured J2 (40 s of KJM000 at
+/// --scale fit): bare 3.35 % plain → 2.45 % with flow (0.73×); 3story 6.34 % → 5.90 % with
+/// dp (0.93×) and 4.44 % with flow,dp (0.70×). Limits: 0.85×, 0.98× and 0.80×.
+#[test]
+fn each_compensation_beats_plain_attc_on_the_same_run() {
+    if !records_available("each_compensation_beats_plain_attc_on_the_same_run") {
+        return;
+    }
+    let rec = "RSN1106_KOBE_KJM000.AT2";
+    let bare = attc_j2(rec, "bare", "none");
+    let bare_flow = attc_j2(rec, "bare", "flow");
+    assert!(
+        bare_flow < 0.85 * bare,
+        "flow: {bare_flow:.2} % vs plain {bare:.2} % (bare)"
+    );
+    let s3 = attc_j2(rec, "3story", "none");
+    let s3_dp = attc_j2(rec, "3story", "dp");
+    let s3_both = attc_j2(rec, "3story", "flow,dp");
+    assert!(
+        s3_dp < 0.98 * s3,
+        "dp: {s3_dp:.2} % vs plain {s3:.2} % (3story)"
+    );
+    assert!(
+        s3_both < 0.80 * s3,
+        "flow,dp: {s3_both:.2} % vs plain {s3:.2} % (3story)"
+    );
+}
+
+/// Velocity-response (u → v = H_au/jω) peak over the oil-column band relative to its
+/// median level at 0.5–1.5 Hz, from a measured FRF.
+fn peak_ratio(f: &[f64], h: &[num_complex::Complex64], lim: &DpDesignLimits) -> f64 {
+    let v = |i: usize| h[i].norm() / (std::f64::consts::TAU * f[i]);
+    let mut level: Vec<f64> = (0..f.len())
+        .filter(|&i| f[i] >= lim.level_band_hz.0 && f[i] <= lim.level_band_hz.1)
+        .map(v)
+        .collect();
+    level.sort_by(f64::total_cmp);
+    let peak = (0..f.len())
+        .filter(|&i| f[i] >= lim.oil_band_hz.0 && f[i] <= lim.oil_band_hz.1)
+        .map(v)
+        .fold(0.0, f64::max);
+    peak / level[level.len() / 2]
+}
+
+/// Why: the ΔP feedback is designed from the loop algebra H_au' = H_au/(1 + K·HP·H_pu) on
+/// the measured FRFs; the identification made with it closed must show the damping the
+/// design predicted (oil-column peak of the velocity response, measured vs predicted within
+/// 10 %), and lower than without it. Measured on the 3story twin: 5.82× → 4.33× predicted.
+#[test]
+fn dp_feedback_damps_the_oil_column_as_designed() {
+    let p = scene("3story", &[]);
+    let o = IdentifyOptions {
+        compensation: Compensation {
+            flow: false,
+            dp: true,
+        },
+        ..IdentifyOptions::for_seed(1)
+    };
+    let (id, dp) = identify_compensated(&p, Fidelity::Nonlinear, &o).expect("identify");
+    let dp = dp.expect("a dp design");
+    let lim = DpDesignLimits::default();
+    let measured = peak_ratio(&id.frf.frequency_hz, &id.frf.valve_to_acceleration, &lim);
+    assert!(
+        dp.peak_ratio_after < 0.85 * dp.peak_ratio_before,
+        "the design barely damps: {:.2}× → {:.2}×",
+        dp.peak_ratio_before,
+        dp.peak_ratio_after
+    );
+    assert!(
+        (measured / dp.peak_ratio_after - 1.0).abs() < 0.10,
+        "closed-loop peak {measured:.2}× measured vs {:.2}× predicted",
+        dp.peak_ratio_after
+    );
+    assert!(dp.modulus_margin >= lim.min_modulus_margin);
+}
+
+fn iterate_json(dir: &std::path::Path, extra: &[&str]) -> serde_json::Value {
+    let o = bench()
+        .args([
+            "iterate",
+            "kobe",
+            "--specimen",
+            "3story",
+            "--duration",
+            "20",
+            "--iterations",
+            "3",
+            "--json",
+            "--out",
+        ])
+        .arg(dir)
+        .args(extra)
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).expect("json")
+}
+
+/// Why: drive-file iteration must converge and never hand back a drive that tracks worse;
+/// the drive file must replay through `bench run --drive` and be refused for another
+/// record or scale. Measured (Kobe KJM000, 20 s, 3story, ATTC): J2 6.83 → 2.0 → 1.4 →
+/// 1.3 %; limit 1.5 % after three iterations.
+#[test]
+fn drive_iteration_converges_and_replays() {
+    if !records_available("drive_iteration_converges_and_replays") {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tmp");
+    let v = iterate_json(dir.path(), &[]);
+    let rows = v["iterations"].as_array().expect("iterations");
+    let accepted: Vec<f64> = rows
+        .iter()
+        .filter(|r| r["accepted"].as_bool() == Some(true))
+        .map(|r| r["j2_nrmse_pct"].as_f64().expect("j2"))
+        .collect();
+    assert!(accepted.len() >= 3, "{rows:?}");
+    assert!(
+        accepted.windows(2).all(|w| w[1] <= w[0]),
+        "J2 rose between accepted iterations: {accepted:?}"
+    );
+    let last = *accepted.last().expect("a run");
+    assert!(
+        last <= 1.5,
+        "J2 after iterating: {last:.2} % ({accepted:?})"
+    );
+    assert!(last < 0.4 * accepted[0], "{accepted:?}");
+    let drive = dir.path().join("drive.h5");
+    assert!(drive.is_file());
+    // Replay: the drive tracks as it did in its last iteration (other noise: within 25 %).
+    let out = dir.path().join("replay.h5");
+    let o = bench()
+        .args([
+            "run",
+            "kobe",
+            "--specimen",
+            "3story",
+            "--duration",
+            "20",
+            "--json",
+            "--drive",
+        ])
+        .arg(&drive)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    let j2 = r["metrics"]["j2_nrmse_pct"].as_f64().expect("j2");
+    assert!(
+        (j2 / last - 1.0).abs() < 0.25,
+        "replay J2 {j2:.2} % vs last iteration {last:.2} %"
+    );
+    // Another window (so another scale) and another record are refused, exit 2.
+    for args in [
+        vec!["kobe", "--duration", "30"],
+        vec!["loma-prieta", "--duration", "20"],
+    ] {
+        let o = bench()
+            .arg("run")
+            .args(&args)
+            .args(["--specimen", "3story", "--drive"])
+            .arg(&drive)
+            .arg("--out")
+            .arg(dir.path().join("refused.h5"))
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("--drive") && err.contains("made"), "{err}");
+        assert!(!dir.path().join("refused.h5").exists());
+    }
+}
+
+/// Why: an identification made with one compensation must not silently design a
+/// controller for another (the feed-forward would invert the wrong plant).
+#[test]
+fn ident_file_with_another_compensation_is_refused() {
+    if !records_available("ident_file_with_another_compensation_is_refused") {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tmp");
+    let id = dir.path().join("id.h5");
+    let o = bench()
+        .args(["identify", "--compensation", "flow", "--out"])
+        .arg(&id)
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = bench()
+        .args(["run", "kobe", "--duration", "5", "--ident"])
+        .arg(&id)
+        .arg("--out")
+        .arg(dir.path().join("r.h5"))
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("--compensation flow"), "{err}");
+    let o = bench()
+        .args([
+            "run",
+            "kobe",
+            "--duration",
+            "5",
+            "--compensation",
+            "flow",
+            "--json",
+            "--ident",
+        ])
+        .arg(&id)
+        .arg("--out")
+        .arg(dir.path().join("r.h5"))
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
