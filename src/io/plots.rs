@@ -347,6 +347,75 @@ pub fn panels_png(
     std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
 }
 
+/// One scatter panel: points (x, y).
+pub struct Scatter<'a> {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub x: &'a [f64],
+    pub y: &'a [f64],
+}
+
+/// Write scatter panels side by side in `cols` columns (ensembles: a metric against each
+/// varied parameter).
+pub fn scatter_png(path: &Path, title: &str, cols: usize, panels: &[Scatter]) -> Result<(), String> {
+    ensure_font();
+    let tmp = super::temp_path(path, ".png");
+    {
+        let cols = cols.clamp(1, panels.len().max(1));
+        let rows = panels.len().div_ceil(cols).max(1);
+        let root = BitMapBackend::new(&tmp, (560 * cols as u32, 420 * rows as u32 + 50))
+            .into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let root = root.titled(title, ("sans-serif", 24)).map_err(err)?;
+        for (area, p) in root.split_evenly((rows, cols)).iter().zip(panels) {
+            let fin = |v: &[f64]| {
+                let (lo, hi) = v
+                    .iter()
+                    .filter(|x| x.is_finite())
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(*x), b.max(*x)));
+                if lo.is_finite() && hi > lo {
+                    let pad = 0.05 * (hi - lo);
+                    (lo - pad, hi + pad)
+                } else if lo.is_finite() {
+                    (lo - 0.5 * lo.abs().max(1e-9), lo + 0.5 * lo.abs().max(1e-9))
+                } else {
+                    (0.0, 1.0)
+                }
+            };
+            let (x0, x1) = fin(p.x);
+            let (y0, y1) = fin(p.y);
+            let (y0, y1) = (y0.min(0.0), y1);
+            let mut chart = ChartBuilder::on(area)
+                .caption(&p.title, ("sans-serif", 18))
+                .margin(12)
+                .x_label_area_size(44)
+                .y_label_area_size(64)
+                .build_cartesian_2d(x0..x1, y0..y1)
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc(p.x_label.as_str())
+                .y_desc(p.y_label.as_str())
+                .label_style(("sans-serif", 14))
+                .draw()
+                .map_err(err)?;
+            let pts: Vec<(f64, f64)> = p
+                .x
+                .iter()
+                .zip(p.y)
+                .filter(|(x, y)| x.is_finite() && y.is_finite())
+                .map(|(x, y)| (*x, *y))
+                .collect();
+            chart
+                .draw_series(pts.iter().map(|q| Circle::new(*q, 3, BLUE.filled())))
+                .map_err(err)?;
+        }
+        root.present().map_err(err)?;
+    }
+    std::fs::rename(&tmp, path).map_err(|e| format!("{}: {e}", path.display()))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -418,6 +418,15 @@ pub fn write_design_inputs(w: &H5Writer, d: &DesignInputs) -> super::LabResult<(
     Ok(())
 }
 
+/// Write design inputs as an identification file a design (`--ident`) reads back bit for
+/// bit (through a temporary file and a rename).
+pub fn write_design_file(path: &Path, d: &DesignInputs) -> super::LabResult<()> {
+    let w = H5Writer::create(path)?;
+    write_design_inputs(&w, d)?;
+    w.commit()?;
+    Ok(())
+}
+
 /// Store the compensation an identification was made with (and its pressure feedback).
 pub fn write_compensation(
     w: &H5Writer,

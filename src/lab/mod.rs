@@ -23,6 +23,7 @@ mod controller;
 mod design_inputs;
 mod dp_design;
 mod drive;
+mod ensemble;
 mod envelope;
 mod error;
 mod execute;
@@ -43,10 +44,15 @@ pub use controller::{ControllerChoice, ControllerFactory, build_controller};
 pub use design_inputs::{
     DesignInputs, FIT_BAND_HZ, FIT_VERSION, check_design_margins, fit_fingerprint, fit_models,
     identification_quality, identify_compensated, prepare, prepare_compensated, read_design_inputs,
-    write_compensation, write_design_inputs, write_identification, write_model,
+    write_compensation, write_design_file, write_design_inputs, write_identification, write_model,
 };
 pub use dp_design::{DpDesign, DpDesignLimits, design_dp};
 pub use drive::Drive;
+pub use ensemble::{
+    DesignMode, EnsembleOptions, EnsembleRow, EnsembleSummary, Stats, Vary, ensemble,
+    ensemble_configs, ensemble_csv, ensemble_markdown, latin_hypercube, parse_vary, sample_scene,
+    summarise,
+};
 pub use envelope::{
     EnvelopeReport, FIT_SAFETY_FACTOR, LimitCheck, binding_limit, check_reference, engineering,
     fit_reference, format_report, require_envelope,

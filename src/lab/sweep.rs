@@ -31,6 +31,7 @@ pub struct SweepRow {
     pub j3_peak_error_pct: f64,
     pub psd_error_db_10_50hz: f64,
     pub peak_stroke_m: f64,
+    pub peak_force_n: f64,
     pub simulated_s: f64,
     pub wall_s: f64,
     pub file: String,
@@ -126,7 +127,7 @@ pub fn sweep(
     let rows = pool.install(|| {
         jobs.par_iter()
             .map(|j| {
-                let row = run_job(j, designs[j.specimen].clone());
+                let row = run_job(&j.cfg, designs[j.specimen].clone());
                 observer.run_done(&row);
                 row
             })
@@ -135,8 +136,9 @@ pub fn sweep(
     Ok((rows, used))
 }
 
-fn run_job(j: &SweepJob, design: Option<DesignInputs>) -> SweepRow {
-    let cfg = &j.cfg;
+/// Run one configuration (designed from `design`, or identifying when `None`) and write
+/// its file; a run that fails is a row with its error.
+pub(super) fn run_job(cfg: &RunConfig, design: Option<DesignInputs>) -> SweepRow {
     let mut row = SweepRow {
         record: cfg.record_name.clone(),
         controller: cfg.controller.name().into(),
@@ -149,6 +151,7 @@ fn run_job(j: &SweepJob, design: Option<DesignInputs>) -> SweepRow {
         j3_peak_error_pct: f64::NAN,
         psd_error_db_10_50hz: f64::NAN,
         peak_stroke_m: f64::NAN,
+        peak_force_n: f64::NAN,
         simulated_s: 0.0,
         wall_s: 0.0,
         file: String::new(),
@@ -178,6 +181,7 @@ fn run_job(j: &SweepJob, design: Option<DesignInputs>) -> SweepRow {
             row.j3_peak_error_pct = m.j3_peak_error_pct;
             row.psd_error_db_10_50hz = m.psd_error_db_10_50hz;
             row.peak_stroke_m = o.peaks.actuator_displacement_m;
+            row.peak_force_n = o.peaks.actuator_force_n;
             row.simulated_s = o.data.len() as f64 / o.reference.fs_hz;
             row.wall_s = o.wall_time_s;
             row.file = cfg.out.display().to_string();

@@ -10,7 +10,7 @@ mod validate;
 
 pub use error::SceneError;
 pub use load::{
-    EMBEDDED_SCENES, EMBEDDED_SPECIMENS, generated_specimen, load_scene, load_scene_text,
+    EMBEDDED_SCENES, EMBEDDED_SPECIMENS, apply_set, generated_specimen, load_scene, load_scene_text,
 };
 pub use params::{MechanicsStepper, SceneParams, SpecimenParams, ValveModel};
 pub use source::SceneSource;

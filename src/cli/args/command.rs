@@ -2,7 +2,9 @@
 
 use super::common::{ControllerArg, PlantArg, RerunArgs, SceneArgs, StoreArg};
 use super::measure::{CheckArgs, IdentifyArgs, PerfArgs, TfArgs};
-use super::series::{CompareArgs, IterateArgs, ReportArgs, SweepArgs, ViewArgs};
+use super::series::{
+    CollectArgs, CompareArgs, EnsembleArgs, IterateArgs, ReportArgs, SweepArgs, TaskArgs, ViewArgs,
+};
 use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
 
@@ -40,6 +42,12 @@ pub enum Command {
     /// Offline drive-file iteration: correct the drive through the inverse closed-loop FRF
     /// until the table tracks the record (replay with `bench run --drive`).
     Iterate(IterateArgs),
+    /// Robustness: a controller on Latin-hypercube samples of the table's parameters.
+    Ensemble(EnsembleArgs),
+    /// Run one task's share of an emitted manifest (what each Slurm array task calls).
+    Task(TaskArgs),
+    /// Merge the runs of an emitted manifest into the summary a local run writes.
+    Collect(CollectArgs),
     /// Scene inspection.
     Scene {
         #[command(subcommand)]

@@ -138,3 +138,71 @@ pub struct IterateArgs {
     #[arg(long)]
     pub json: bool,
 }
+
+#[derive(Args, Debug)]
+pub struct EnsembleArgs {
+    /// Record (as for `bench run`).
+    pub record: String,
+    #[arg(long, value_enum, default_value = "attc")]
+    pub controller: ControllerArg,
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    #[command(flatten)]
+    pub run: RecordArgs,
+    /// A scene key and its range, `KEY=±P%` (about the nominal value) or `KEY=LO:HI`
+    /// (repeatable; any numeric key of `scene show --json`).
+    #[arg(long = "vary", value_name = "KEY=±P%|KEY=LO:HI", required = true)]
+    pub vary: Vec<String>,
+    /// Latin-hypercube samples.
+    #[arg(long, default_value_t = 20)]
+    pub samples: usize,
+    /// Seed of the sampling (the runs' sensor noise uses --noise-seed).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Sensor-noise seed of every run (the same for every sample: only the table differs).
+    #[arg(long, default_value_t = 1)]
+    pub noise_seed: u64,
+    /// nominal: design once on the nominal table's identification; each: re-identify
+    /// every sampled table.
+    #[arg(long, value_enum, default_value = "nominal")]
+    pub design: DesignArg,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Instead of running: write a manifest and a Slurm job-array script into DIR
+    /// (`sbatch DIR/ensemble.sbatch`, then `bench collect DIR`).
+    #[arg(long, value_names = ["slurm", "DIR"], num_args = 2)]
+    pub emit: Option<Vec<String>>,
+    /// Output folder: one run file per sample, summary.csv, summary.md, summary.json and
+    /// j2_vs_parameters.png.
+    #[arg(long, default_value = "runs/ensemble")]
+    pub out: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum DesignArg {
+    Nominal,
+    Each,
+}
+
+#[derive(Args, Debug)]
+pub struct TaskArgs {
+    /// Folder written by `--emit slurm`.
+    pub dir: PathBuf,
+    /// This task's index (default: $SLURM_ARRAY_TASK_ID).
+    #[arg(long)]
+    pub task: Option<usize>,
+    /// Number of tasks the manifest is split into (default: the manifest's).
+    #[arg(long)]
+    pub tasks: Option<usize>,
+}
+
+#[derive(Args, Debug)]
+pub struct CollectArgs {
+    /// Folder written by `--emit slurm`, after its tasks ran.
+    pub dir: PathBuf,
+    #[arg(long)]
+    pub json: bool,
+}

@@ -1,7 +1,9 @@
 //! Command drivers.
 
 pub mod check;
+pub mod cluster;
 pub mod compare;
+pub mod ensemble;
 pub mod figures;
 pub mod identify;
 pub mod iterate;
@@ -33,6 +35,9 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::View(a) => view::command(a),
         Command::Report(a) => report::command(a),
         Command::Iterate(a) => iterate::command(a),
+        Command::Ensemble(a) => ensemble::command(a),
+        Command::Task(a) => cluster::task(a),
+        Command::Collect(a) => cluster::collect(a),
         Command::Cache { action } => cache(action),
         Command::Scene { action } => match action {
             SceneCommand::Show {
