@@ -1,6 +1,7 @@
 //! One integration-test binary; modules are named by the invariant family they guard.
 
 mod cli;
+mod cluster;
 mod common;
 mod compensation;
 mod fidelity;

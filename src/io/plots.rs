@@ -358,7 +358,12 @@ pub struct Scatter<'a> {
 
 /// Write scatter panels side by side in `cols` columns (ensembles: a metric against each
 /// varied parameter).
-pub fn scatter_png(path: &Path, title: &str, cols: usize, panels: &[Scatter]) -> Result<(), String> {
+pub fn scatter_png(
+    path: &Path,
+    title: &str,
+    cols: usize,
+    panels: &[Scatter],
+) -> Result<(), String> {
     ensure_font();
     let tmp = super::temp_path(path, ".png");
     {
@@ -373,7 +378,9 @@ pub fn scatter_png(path: &Path, title: &str, cols: usize, panels: &[Scatter]) ->
                 let (lo, hi) = v
                     .iter()
                     .filter(|x| x.is_finite())
-                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(*x), b.max(*x)));
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+                        (a.min(*x), b.max(*x))
+                    });
                 if lo.is_finite() && hi > lo {
                     let pad = 0.05 * (hi - lo);
                     (lo - pad, hi + pad)
@@ -400,13 +407,12 @@ pub fn scatter_png(path: &Path, title: &str, cols: usize, panels: &[Scatter]) ->
                 .label_style(("sans-serif", 14))
                 .draw()
                 .map_err(err)?;
-            let pts: Vec<(f64, f64)> = p
-                .x
-                .iter()
-                .zip(p.y)
-                .filter(|(x, y)| x.is_finite() && y.is_finite())
-                .map(|(x, y)| (*x, *y))
-                .collect();
+            let pts: Vec<(f64, f64)> =
+                p.x.iter()
+                    .zip(p.y)
+                    .filter(|(x, y)| x.is_finite() && y.is_finite())
+                    .map(|(x, y)| (*x, *y))
+                    .collect();
             chart
                 .draw_series(pts.iter().map(|q| Circle::new(*q, 3, BLUE.filled())))
                 .map_err(err)?;

@@ -72,8 +72,14 @@ pub fn parse_vary(s: &str, nominal: &SceneParams) -> LabResult<Vary> {
         let (a, b) = (value * (1.0 - p / 100.0), value * (1.0 + p / 100.0));
         (a.min(b), a.max(b))
     } else if let Some((a, b)) = range.split_once(':') {
-        let a: f64 = a.trim().parse().map_err(|_| bad("LO is not a number".into()))?;
-        let b: f64 = b.trim().parse().map_err(|_| bad("HI is not a number".into()))?;
+        let a: f64 = a
+            .trim()
+            .parse()
+            .map_err(|_| bad("LO is not a number".into()))?;
+        let b: f64 = b
+            .trim()
+            .parse()
+            .map_err(|_| bad("HI is not a number".into()))?;
         if !(a.is_finite() && b.is_finite() && a < b) {
             return Err(bad("expected finite LO < HI".into()));
         }
@@ -386,7 +392,12 @@ pub fn ensemble_markdown(
     out.push_str(
         &vary
             .iter()
-            .map(|v| format!("{} {:.4e} … {:.4e} (nominal {:.4e})", v.key, v.lo, v.hi, v.nominal))
+            .map(|v| {
+                format!(
+                    "{} {:.4e} … {:.4e} (nominal {:.4e})",
+                    v.key, v.lo, v.hi, v.nominal
+                )
+            })
             .collect::<Vec<_>>()
             .join("; "),
     );

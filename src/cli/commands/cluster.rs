@@ -7,8 +7,8 @@ use super::ensemble::{sample_args, title, write_outputs};
 use crate::cli::args::{Cli, CollectArgs, Command, EnsembleArgs, TaskArgs};
 use crate::cli::exit::BadInput;
 use crate::lab::{
-    DesignMode, EnsembleOptions, EnsembleRow, RunConfig, SweepRow, Vary, ensemble_configs,
-    execute, prepare_with_cache, write_design_file, write_run,
+    DesignMode, EnsembleOptions, EnsembleRow, RunConfig, SweepRow, Vary, ensemble_configs, execute,
+    prepare_with_cache, write_design_file, write_run,
 };
 use crate::records::RecordSpec;
 use clap::Parser;
@@ -109,7 +109,11 @@ pub fn emit_ensemble(
     let tasks = runs.len().clamp(1, 16);
     let m = Manifest {
         kind: "ensemble".into(),
-        title: title(&base.record_name, base.controller.name(), &base.scene.specimen),
+        title: title(
+            &base.record_name,
+            base.controller.name(),
+            &base.scene.specimen,
+        ),
         design: match opts.design {
             DesignMode::Nominal => "nominal".into(),
             DesignMode::Each => "each".into(),
@@ -129,7 +133,8 @@ pub fn emit_ensemble(
     };
     let put = |name: &str, text: &str| {
         let p = dir.join(name);
-        crate::io::write_atomic(&p, text).map_err(|e| anyhow::anyhow!("writing {}: {e}", p.display()))
+        crate::io::write_atomic(&p, text)
+            .map_err(|e| anyhow::anyhow!("writing {}: {e}", p.display()))
     };
     put("manifest.json", &serde_json::to_string_pretty(&m)?)?;
     let exe = std::env::current_exe()?;
@@ -164,8 +169,12 @@ pub fn emit_ensemble(
 
 fn read_manifest(dir: &Path) -> anyhow::Result<Manifest> {
     let p = dir.join("manifest.json");
-    let text = std::fs::read_to_string(&p)
-        .map_err(|e| BadInput(format!("{}: {e} (write it with --emit slurm DIR)", p.display())))?;
+    let text = std::fs::read_to_string(&p).map_err(|e| {
+        BadInput(format!(
+            "{}: {e} (write it with --emit slurm DIR)",
+            p.display()
+        ))
+    })?;
     Ok(serde_json::from_str(&text)
         .map_err(|e| BadInput(format!("{}: not a shakebench manifest: {e}", p.display())))?)
 }
@@ -179,7 +188,9 @@ pub fn task(a: TaskArgs) -> anyhow::Result<()> {
         None => std::env::var("SLURM_ARRAY_TASK_ID")
             .ok()
             .and_then(|v| v.parse().ok())
-            .ok_or_else(|| BadInput("give --task I, or run under a Slurm array (SLURM_ARRAY_TASK_ID)".into()))?,
+            .ok_or_else(|| {
+                BadInput("give --task I, or run under a Slurm array (SLURM_ARRAY_TASK_ID)".into())
+            })?,
     };
     if id >= tasks {
         return Err(BadInput(format!("--task {id}: must be below --tasks {tasks}")).into());
@@ -301,7 +312,11 @@ pub fn collect(a: CollectArgs) -> anyhow::Result<()> {
         );
     } else {
         print!("{md}");
-        println!("collected {} runs into {}/summary.{{csv,md,json}}", rows.len(), a.dir.display());
+        println!(
+            "collected {} runs into {}/summary.{{csv,md,json}}",
+            rows.len(),
+            a.dir.display()
+        );
     }
     Ok(())
 }

@@ -42,7 +42,8 @@ pub fn write_outputs(
     let s = summarise(rows);
     let put = |name: &str, text: &str| {
         let p = dir.join(name);
-        crate::io::write_atomic(&p, text).map_err(|e| anyhow::anyhow!("writing {}: {e}", p.display()))
+        crate::io::write_atomic(&p, text)
+            .map_err(|e| anyhow::anyhow!("writing {}: {e}", p.display()))
     };
     put("summary.csv", &ensemble_csv(vary, rows))?;
     let md = ensemble_markdown(title, vary, design, &s);
@@ -51,7 +52,10 @@ pub fn write_outputs(
         "title": title, "design": design, "vary": vary, "summary": s,
     });
     put("summary.json", &format!("{json}\n"))?;
-    let done: Vec<&EnsembleRow> = rows.iter().filter(|r| r.run.status == "completed").collect();
+    let done: Vec<&EnsembleRow> = rows
+        .iter()
+        .filter(|r| r.run.status == "completed")
+        .collect();
     let j2: Vec<f64> = done.iter().map(|r| r.run.j2_nrmse_pct).collect();
     let xs: Vec<Vec<f64>> = (0..vary.len())
         .map(|j| done.iter().map(|r| r.values[j]).collect())
@@ -135,7 +139,11 @@ pub fn command(a: EnsembleArgs) -> anyhow::Result<()> {
     bars.runs.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64();
     crate::cli::signals::check(&sig, "during the ensemble")?;
-    let t = title(&base.record_name, base.controller.name(), &base.scene.specimen);
+    let t = title(
+        &base.record_name,
+        base.controller.name(),
+        &base.scene.specimen,
+    );
     let (s, md) = write_outputs(&a.out, &t, &opts.vary, opts.design, &rows)?;
     let sim: f64 = rows.iter().map(|r| r.run.simulated_s).sum();
     if a.json {

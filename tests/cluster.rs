@@ -1,0 +1,122 @@
+//! Ensembles and the cluster path without a scheduler: the tasks of an emitted manifest run
+//! as a Slurm array would run them (SLURM_ARRAY_TASK_ID set), and `bench collect` must give
+//! the local ensemble's summaries bit for bit, whatever the thread count.
+
+use crate::common::bench;
+
+fn ensemble_args() -> Vec<&'static str> {
+    vec![
+        "ensemble",
+        "synthetic",
+        "--specimen",
+        "1story",
+        "--duration",
+        "4",
+        "--vary",
+        "bulk_modulus_pa=±30%",
+        "--vary",
+        "guide_friction_coefficient=0.001:0.005",
+        "--samples",
+        "5",
+        "--seed",
+        "9",
+    ]
+}
+
+fn ok(o: std::process::Output) -> String {
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+/// Why: a sweep past one machine is only worth having if its merged results are the local
+/// results; tasks must split the manifest without overlap and resume without redoing.
+#[test]
+fn slurm_tasks_collect_to_the_local_ensemble_bit_for_bit() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let (local1, local2, cluster) = (
+        dir.path().join("local1"),
+        dir.path().join("local2"),
+        dir.path().join("cluster"),
+    );
+    for (out, threads) in [(&local1, "1"), (&local2, "2")] {
+        ok(bench()
+            .args(ensemble_args())
+            .args(["--threads", threads, "--out"])
+            .arg(out)
+            .output()
+            .expect("runs"));
+    }
+    ok(bench()
+        .args(ensemble_args())
+        .args(["--emit", "slurm"])
+        .arg(&cluster)
+        .output()
+        .expect("runs"));
+    let script = std::fs::read_to_string(cluster.join("ensemble.sbatch")).expect("script");
+    assert!(script.contains("#SBATCH --array=0-4"), "{script}");
+    for task in 0..5 {
+        let s = ok(bench()
+            .args(["task"])
+            .arg(&cluster)
+            .env("SLURM_ARRAY_TASK_ID", task.to_string())
+            .output()
+            .expect("runs"));
+        assert!(s.contains("1 runs made, 0 already there"), "{s}");
+    }
+    // A resubmitted task finds its run done.
+    let s = ok(bench()
+        .args(["task"])
+        .arg(&cluster)
+        .env("SLURM_ARRAY_TASK_ID", "2")
+        .output()
+        .expect("runs"));
+    assert!(s.contains("0 runs made, 1 already there"), "{s}");
+    ok(bench().arg("collect").arg(&cluster).output().expect("runs"));
+    for f in ["summary.csv", "summary.md", "summary.json"] {
+        let a = std::fs::read(local1.join(f)).expect("local");
+        assert_eq!(
+            a,
+            std::fs::read(local2.join(f)).expect("local2"),
+            "{f}: threads"
+        );
+        assert_eq!(
+            a,
+            std::fs::read(cluster.join(f)).expect("cluster"),
+            "{f}: collected"
+        );
+    }
+    let csv = std::fs::read_to_string(local1.join("summary.csv")).expect("csv");
+    assert_eq!(csv.lines().count(), 6, "{csv}");
+    assert!(local1.join("j2_vs_parameters.png").is_file());
+}
+
+/// Why: an unknown or non-numeric key, an empty range or a percentage out of (0, 100) is
+/// refused up front (exit 2) naming it, before anything runs.
+#[test]
+fn ensemble_refuses_bad_vary_specs() {
+    for (vary, needle) in [
+        ("no_such_key=±10%", "no_such_key"),
+        ("specimen=±10%", "specimen"),
+        ("bulk_modulus_pa=±150%", "percentage"),
+        ("bulk_modulus_pa=5:1", "LO < HI"),
+    ] {
+        let dir = tempfile::tempdir().expect("tmp");
+        let o = bench()
+            .args([
+                "ensemble",
+                "synthetic",
+                "--vary",
+                vary,
+                "--samples",
+                "2",
+                "--out",
+            ])
+            .arg(dir.path().join("e"))
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{vary}: {err}");
+        assert!(err.contains(needle), "{vary}: {err}");
+        assert!(!dir.path().join("e").exists(), "{vary}: output left behind");
+    }
+}
