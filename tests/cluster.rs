@@ -90,6 +90,55 @@ fn slurm_tasks_collect_to_the_local_ensemble_bit_for_bit() {
     assert!(local1.join("j2_vs_parameters.png").is_file());
 }
 
+/// Why: a sweep emitted for a cluster must collect into the local sweep's summaries, bit
+/// for bit (one identification per specimen, shared through its file).
+#[test]
+fn emitted_sweep_collects_to_the_local_sweep_bit_for_bit() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let args = [
+        "sweep",
+        "--records",
+        "synthetic",
+        "--controllers",
+        "attc,pid",
+        "--specimens",
+        "bare,1story",
+        "--seeds",
+        "1",
+        "--duration",
+        "3",
+    ];
+    let (local, cluster) = (dir.path().join("local"), dir.path().join("cluster"));
+    ok(bench()
+        .args(args)
+        .arg("--out")
+        .arg(&local)
+        .output()
+        .expect("runs"));
+    ok(bench()
+        .args(args)
+        .args(["--emit", "slurm"])
+        .arg(&cluster)
+        .output()
+        .expect("runs"));
+    for task in 0..2 {
+        ok(bench()
+            .args(["task"])
+            .arg(&cluster)
+            .args(["--task", &task.to_string(), "--tasks", "2"])
+            .output()
+            .expect("runs"));
+    }
+    ok(bench().arg("collect").arg(&cluster).output().expect("runs"));
+    for f in ["summary.csv", "summary.md"] {
+        assert_eq!(
+            std::fs::read(local.join(f)).expect("local"),
+            std::fs::read(cluster.join(f)).expect("cluster"),
+            "{f}"
+        );
+    }
+}
+
 /// Why: an unknown or non-numeric key, an empty range or a percentage out of (0, 100) is
 /// refused up front (exit 2) naming it, before anything runs.
 #[test]

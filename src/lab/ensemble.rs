@@ -10,7 +10,7 @@ use super::cache::prepare_with_cache;
 use super::config::RunConfig;
 use super::design_inputs::DesignInputs;
 use super::envelope::fit_reference;
-use super::sweep::{SweepObserver, SweepRow, file_label, run_job};
+use super::sweep::{SweepObserver, SweepRow, run_file_name, run_job};
 use super::{LabError, LabResult};
 use crate::records::load_record;
 use crate::scene::{SceneParams, SceneSource, apply_set, validate};
@@ -374,7 +374,7 @@ pub fn ensemble_csv(vary: &[Vary], rows: &[EnsembleRow]) -> String {
             m.j3_peak_error_pct,
             m.peak_stroke_m,
             m.peak_force_n,
-            file_label(&m.file),
+            run_file_name(&m.file),
             m.error.lines().last().unwrap_or("").replace('"', "'")
         ));
     }

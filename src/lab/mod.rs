@@ -71,8 +71,8 @@ pub use protocol::{
 };
 pub use run_file::write_run;
 pub use sweep::{
-    Quiet, SweepJob, SweepObserver, SweepRow, csv, file_label, markdown, max_threads, sweep,
-    write_summaries,
+    Quiet, SweepJob, SweepObserver, SweepRow, csv, file_label, markdown, max_threads,
+    run_file_name, sweep, write_summaries,
 };
 pub use tf::{
     ClosedLoopTf, TfOptions, closed_loop_tf, closed_loop_tf_designed, white_reference,

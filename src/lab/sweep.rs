@@ -76,7 +76,7 @@ pub fn max_threads() -> usize {
 ///     }
 /// }
 /// let (rows, threads) = sweep(&jobs, 0, &Quiet)?;
-/// print!("{}", write_summaries("out".as_ref(), &rows, 0.0, threads)?);
+/// print!("{}", write_summaries("out".as_ref(), &rows)?);
 /// # Ok::<(), shakebench::lab::LabError>(())
 /// ```
 ///
@@ -193,12 +193,7 @@ pub(super) fn run_job(cfg: &RunConfig, design: Option<DesignInputs>) -> SweepRow
 
 /// Write `summary.csv` and `summary.md` into `dir` (each through a temporary file and a
 /// rename); returns the Markdown.
-pub fn write_summaries(
-    dir: &Path,
-    rows: &[SweepRow],
-    wall_s: f64,
-    threads: usize,
-) -> LabResult<String> {
+pub fn write_summaries(dir: &Path, rows: &[SweepRow]) -> LabResult<String> {
     let put = |name: &str, text: &str| {
         let path = dir.join(name);
         crate::io::write_atomic(&path, text).map_err(|source| LabError::File {
@@ -207,7 +202,7 @@ pub fn write_summaries(
         })
     };
     put("summary.csv", &csv(rows))?;
-    let md = markdown(rows, wall_s, threads);
+    let md = markdown(rows);
     put("summary.md", &md)?;
     Ok(md)
 }
@@ -239,11 +234,11 @@ pub fn file_label(name: &str) -> String {
 /// `summary.csv`: one line per run.
 pub fn csv(rows: &[SweepRow]) -> String {
     let mut s = String::from(
-        "record,controller,specimen,seed,status,scale,j1_delay_ms,j2_nrmse_pct,j3_peak_error_pct,psd_error_db_10_50hz,peak_stroke_m,simulated_s,wall_s,file,error\n",
+        "record,controller,specimen,seed,status,scale,j1_delay_ms,j2_nrmse_pct,j3_peak_error_pct,psd_error_db_10_50hz,peak_stroke_m,peak_force_n,simulated_s,file,error\n",
     );
     for r in rows {
         s.push_str(&format!(
-            "{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6e},{:.3},{:.3},{},\"{}\"\n",
+            "{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6e},{:.6e},{:.3},{},\"{}\"\n",
             r.record,
             r.controller,
             r.specimen,
@@ -255,13 +250,22 @@ pub fn csv(rows: &[SweepRow]) -> String {
             r.j3_peak_error_pct,
             r.psd_error_db_10_50hz,
             r.peak_stroke_m,
+            r.peak_force_n,
             r.simulated_s,
-            r.wall_s,
-            r.file,
+            run_file_name(&r.file),
             r.error.replace('"', "'")
         ));
     }
     s
+}
+
+/// The run file's name (the summary sits beside it): the same whether the run was made
+/// here or collected from a cluster.
+pub fn run_file_name(path: &str) -> String {
+    Path::new(path)
+        .file_name()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default()
 }
 
 /// Mean and sample standard deviation.
@@ -277,8 +281,9 @@ fn mean_sd(v: &[f64]) -> (f64, f64) {
 }
 
 /// `summary.md`: mean ± sample standard deviation over seeds per record, specimen and
-/// controller, the runs that did not run, and the wall time.
-pub fn markdown(rows: &[SweepRow], wall_s: f64, threads: usize) -> String {
+/// controller, and the runs that did not run (no wall times: a sweep collected from a
+/// cluster writes the same file, bit for bit).
+pub fn markdown(rows: &[SweepRow]) -> String {
     let mut s = String::from(
         "| record | specimen | controller | runs | scale | J1 delay, ms | J2 NRMSE, % | J3 peak error, % | PSD error 10–50 Hz, dB |\n|---|---|---|---|---|---|---|---|---|\n",
     );
@@ -325,14 +330,10 @@ pub fn markdown(rows: &[SweepRow], wall_s: f64, threads: usize) -> String {
         }
     }
     let sim: f64 = rows.iter().map(|r| r.simulated_s).sum();
-    let run_wall: f64 = rows.iter().map(|r| r.wall_s).sum();
     s.push_str(&format!(
-        "\n{} runs, {:.0} s simulated, in {:.1} s wall on {threads} thread(s) (sum of run times {:.1} s; {:.0}× real time overall). Mean ± sample standard deviation over seeds.\n",
+        "\n{} runs, {:.0} s simulated. Mean ± sample standard deviation over seeds.\n",
         rows.len(),
         sim,
-        wall_s,
-        run_wall,
-        sim / wall_s.max(1e-9)
     ));
     s
 }

@@ -1,7 +1,8 @@
 #!/bin/bash
 # The cluster path against a real Slurm (run by .ci/run as root): start munged, slurmctld and
-# slurmd for this one machine, submit an emitted ensemble with sbatch, wait, collect, compare
-# with the same ensemble run locally (bit for bit), and stop the daemons started here.
+# slurmd for this one machine, submit an emitted ensemble and an emitted sweep with sbatch,
+# wait, collect, compare each with the same work run locally (bit for bit), and stop the
+# daemons started here.
 # Needs: slurm-wlm and munge (Debian), the release `bench` binary.
 set -euo pipefail
 BENCH=${BENCH:-$(cd "$(dirname "$0")/../.." && pwd)/target/release/bench}
@@ -98,5 +99,15 @@ sbatch --wait "$WORK/cluster/ensemble.sbatch"
 for f in summary.csv summary.md summary.json; do
   cmp "$WORK/local/$f" "$WORK/cluster/$f"
 done
-echo "slurm: collected results equal the local ensemble, bit for bit"
+echo "slurm: the collected ensemble equals the local one, bit for bit"
+SWEEP=(sweep --records synthetic --controllers attc,pid --specimens bare,1story --seeds 2
+       --duration 3 --no-cache)
+"$BENCH" "${SWEEP[@]}" --emit slurm "$WORK/sweep-cluster"
+sbatch --wait "$WORK/sweep-cluster/sweep.sbatch"
+"$BENCH" collect "$WORK/sweep-cluster"
+"$BENCH" "${SWEEP[@]}" --out "$WORK/sweep-local"
+for f in summary.csv summary.md; do
+  cmp "$WORK/sweep-local/$f" "$WORK/sweep-cluster/$f"
+done
+echo "slurm: the collected sweep equals the local one, bit for bit"
 rm -rf "$WORK"

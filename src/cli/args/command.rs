@@ -85,7 +85,7 @@ pub enum SceneCommand {
     },
 }
 
-#[derive(Args, Debug)]
+#[derive(Args, Debug, Clone)]
 pub struct RunArgs {
     /// Record: synthetic[:SEED] (embedded, default), kobe, loma-prieta, a file name on the
     /// record search path, or a path to an AT2 / two-column file.

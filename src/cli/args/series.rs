@@ -30,6 +30,10 @@ pub struct SweepArgs {
     /// Output folder: one HDF5 file per run, summary.csv and summary.md.
     #[arg(long, default_value = "runs/sweep")]
     pub out: PathBuf,
+    /// Instead of running: write a manifest and a Slurm job-array script into DIR
+    /// (`sbatch DIR/sweep.sbatch`, then `bench collect DIR`).
+    #[arg(long, value_names = ["slurm", "DIR"], num_args = 2)]
+    pub emit: Option<Vec<String>>,
     #[arg(long)]
     pub json: bool,
 }

@@ -4,7 +4,7 @@
 //! merges the run files into the summaries the local command writes, bit for bit.
 
 use super::ensemble::{sample_args, title, write_outputs};
-use crate::cli::args::{Cli, CollectArgs, Command, EnsembleArgs, TaskArgs};
+use crate::cli::args::{Cli, CollectArgs, Command, EnsembleArgs, RunArgs, TaskArgs};
 use crate::cli::exit::BadInput;
 use crate::lab::{
     DesignMode, EnsembleOptions, EnsembleRow, RunConfig, SweepRow, Vary, ensemble_configs, execute,
@@ -18,8 +18,15 @@ use std::path::{Path, PathBuf};
 /// One run of a manifest.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ManifestRun {
+    /// 1-based position (the ensemble's sample number).
     pub sample: usize,
+    /// The varied values (ensembles).
     pub values: Vec<f64>,
+    /// Record, controller, specimen and seed (sweeps: the summary's labels).
+    pub record: String,
+    pub controller: String,
+    pub specimen: String,
+    pub seed: u64,
     pub out: PathBuf,
     /// The `bench run` command line (argv) that makes it.
     pub args: Vec<String>,
@@ -43,6 +50,66 @@ pub struct VaryOut {
     pub lo: f64,
     pub hi: f64,
     pub nominal: f64,
+}
+
+fn name<T: clap::ValueEnum>(v: T) -> String {
+    v.to_possible_value()
+        .map(|p| p.get_name().to_string())
+        .unwrap_or_default()
+}
+
+/// The `bench run` command line (argv) of `a`: what a task parses back into the same run.
+pub fn run_argv(a: &RunArgs) -> Vec<String> {
+    let mut v: Vec<String> = vec!["bench".into(), "run".into(), a.record.clone()];
+    let mut opt = |k: &str, x: String| {
+        v.push(k.into());
+        v.push(x);
+    };
+    opt("--controller", name(a.controller));
+    opt("--scene", a.scene.scene.clone());
+    opt("--specimen", a.scene.specimen.clone());
+    for s in &a.scene.sets {
+        opt("--set", s.clone());
+    }
+    opt("--scale", a.scale.clone());
+    opt("--plant", name(a.plant));
+    opt("--seed", a.seed.to_string());
+    if let Some(d) = a.duration {
+        opt("--duration", format!("{d}"));
+    }
+    opt("--start", format!("{}", a.start));
+    opt("--highpass-hz", format!("{}", a.highpass_hz));
+    opt("--pad", format!("{}", a.pad));
+    if let Some(r) = &a.records {
+        opt("--records", r.display().to_string());
+    }
+    for (k, x) in [("--kp", a.kp), ("--ki", a.ki), ("--kd", a.kd)] {
+        if let Some(x) = x {
+            opt(k, format!("{x}"));
+        }
+    }
+    if let Some(p) = &a.ident {
+        opt("--ident", p.display().to_string());
+    }
+    opt("--compensation", a.compensation.clone());
+    if let Some(p) = &a.drive {
+        opt("--drive", p.display().to_string());
+    }
+    if let Some(p) = &a.out {
+        opt("--out", p.display().to_string());
+    }
+    opt("--store", name(a.store));
+    for (flag, on) in [
+        ("--force", a.force),
+        ("--no-cache", a.no_cache),
+        ("--overwrite", a.overwrite),
+        ("--json", a.json),
+    ] {
+        if on {
+            v.push(flag.into());
+        }
+    }
+    v
 }
 
 fn abs(p: &Path) -> anyhow::Result<PathBuf> {
@@ -102,8 +169,12 @@ pub fn emit_ensemble(
         .map(|(i, (cfg, x))| ManifestRun {
             sample: i + 1,
             values: x.clone(),
+            record: cfg.record_name.clone(),
+            controller: cfg.controller.name().into(),
+            specimen: cfg.scene.specimen.clone(),
+            seed: cfg.seed,
             out: cfg.out.clone(),
-            args: sample_args(&record, a, &a.run, cfg, &opts.vary, x, ident.as_deref()),
+            args: sample_args(&record, a, cfg, &opts.vary, x, ident.as_deref()),
         })
         .collect();
     let tasks = runs.len().clamp(1, 16);
@@ -131,19 +202,25 @@ pub fn emit_ensemble(
         tasks,
         runs,
     };
-    let put = |name: &str, text: &str| {
-        let p = dir.join(name);
+    write_manifest(&dir, &m, "ensemble")
+}
+
+/// Write `manifest.json` and `NAME.sbatch` (a job array over the manifest's tasks).
+fn write_manifest(dir: &Path, m: &Manifest, name: &str) -> anyhow::Result<()> {
+    let put = |file: &str, text: &str| {
+        let p = dir.join(file);
         crate::io::write_atomic(&p, text)
             .map_err(|e| anyhow::anyhow!("writing {}: {e}", p.display()))
     };
-    put("manifest.json", &serde_json::to_string_pretty(&m)?)?;
+    put("manifest.json", &serde_json::to_string_pretty(m)?)?;
     let exe = std::env::current_exe()?;
+    let tasks = m.tasks;
     let script = format!(
         "#!/bin/bash\n\
-         # shakebench ensemble: {n} runs in {tasks} array tasks. Submit: sbatch {d}/ensemble.sbatch\n\
+         # shakebench {name}: {n} runs in {tasks} array tasks. Submit: sbatch {d}/{name}.sbatch\n\
          # then merge: bench collect {d}. Without a scheduler (GNU parallel):\n\
          #   seq 0 {last} | parallel {exe} task {d} --task {{}} --tasks {tasks}\n\
-         #SBATCH --job-name=shakebench-ensemble\n\
+         #SBATCH --job-name=shakebench-{name}\n\
          #SBATCH --array=0-{last}\n\
          #SBATCH --ntasks=1\n\
          #SBATCH --cpus-per-task=1\n\
@@ -155,16 +232,71 @@ pub fn emit_ensemble(
         d = dir.display(),
         exe = exe.display(),
     );
-    put("ensemble.sbatch", &script)?;
+    put(&format!("{name}.sbatch"), &script)?;
     println!(
         "wrote {} ({} runs in {tasks} tasks) and {}: submit with `sbatch {}`, then `bench collect {}`",
         dir.join("manifest.json").display(),
         m.runs.len(),
-        dir.join("ensemble.sbatch").display(),
-        dir.join("ensemble.sbatch").display(),
+        dir.join(format!("{name}.sbatch")).display(),
+        dir.join(format!("{name}.sbatch")).display(),
         dir.display()
     );
     Ok(())
+}
+
+/// `bench sweep … --emit slurm DIR`: every specimen identified once here (seed 1, as the
+/// local sweep does), each run reading its specimen's identification file.
+pub fn emit_sweep(dir: &Path, jobs: &[(crate::lab::SweepJob, RunArgs)]) -> anyhow::Result<()> {
+    let dir = abs(dir)?;
+    std::fs::create_dir_all(dir.join("logs"))
+        .map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;
+    let mut idents: std::collections::BTreeMap<usize, PathBuf> = Default::default();
+    let mut runs = Vec::new();
+    for (i, (j, ra)) in jobs.iter().enumerate() {
+        let mut ra = ra.clone();
+        if j.cfg.controller.needs_identification() {
+            if !idents.contains_key(&j.specimen) {
+                let d = prepare_with_cache(
+                    &j.cfg.scene,
+                    j.cfg.fidelity,
+                    1,
+                    None,
+                    j.cfg.ident_cache.as_deref(),
+                    j.cfg.compensation,
+                )?;
+                let p = dir.join(format!("ident-specimen{}.h5", j.specimen + 1));
+                write_design_file(&p, &d)?;
+                idents.insert(j.specimen, p);
+            }
+            ra.ident = idents.get(&j.specimen).cloned();
+        }
+        let name = j.cfg.out.file_name().map(PathBuf::from).unwrap_or_default();
+        let out = dir.join(name);
+        ra.out = Some(out.clone());
+        if let RecordSpec::File { path, .. } = &j.cfg.record {
+            ra.record = abs(path)?.display().to_string();
+            ra.records = None;
+        }
+        runs.push(ManifestRun {
+            sample: i + 1,
+            values: Vec::new(),
+            record: j.cfg.record_name.clone(),
+            controller: j.cfg.controller.name().into(),
+            specimen: j.cfg.scene.specimen.clone(),
+            seed: j.cfg.seed,
+            out,
+            args: run_argv(&ra),
+        });
+    }
+    let m = Manifest {
+        kind: "sweep".into(),
+        title: "sweep".into(),
+        design: "per specimen".into(),
+        vary: Vec::new(),
+        tasks: runs.len().clamp(1, 16),
+        runs,
+    };
+    write_manifest(&dir, &m, "sweep")
 }
 
 fn read_manifest(dir: &Path) -> anyhow::Result<Manifest> {
@@ -233,10 +365,10 @@ pub fn task(a: TaskArgs) -> anyhow::Result<()> {
 fn row_from_file(r: &ManifestRun) -> anyhow::Result<SweepRow> {
     use crate::io::{read_attr_f64, read_attr_string};
     let mut row = SweepRow {
-        record: String::new(),
-        controller: String::new(),
-        specimen: String::new(),
-        seed: 0,
+        record: r.record.clone(),
+        controller: r.controller.clone(),
+        specimen: r.specimen.clone(),
+        seed: r.seed,
         status: "error".into(),
         scale: f64::NAN,
         j1_delay_ms: f64::NAN,
@@ -271,6 +403,8 @@ fn row_from_file(r: &ManifestRun) -> anyhow::Result<SweepRow> {
     row.psd_error_db_10_50hz = m("psd_error_db_10_50hz")?;
     row.peak_stroke_m = read_attr_f64(p, "/peaks", "actuator_displacement_m")?;
     row.peak_force_n = read_attr_f64(p, "/peaks", "actuator_force_n")?;
+    let fs = read_attr_f64(p, "/", "control_rate_hz")?;
+    row.simulated_s = crate::io::read_vector(p, "/time_s")?.len() as f64 / fs;
     row.file = p.display().to_string();
     Ok(row)
 }
@@ -278,6 +412,28 @@ fn row_from_file(r: &ManifestRun) -> anyhow::Result<SweepRow> {
 /// `bench collect DIR`.
 pub fn collect(a: CollectArgs) -> anyhow::Result<()> {
     let m = read_manifest(&a.dir)?;
+    if m.kind == "sweep" {
+        let rows = m
+            .runs
+            .iter()
+            .map(row_from_file)
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        let md = crate::lab::write_summaries(&a.dir, &rows)?;
+        if a.json {
+            println!(
+                "{}",
+                serde_json::json!({ "command": "collect", "dir": a.dir.display().to_string(), "runs": rows })
+            );
+        } else {
+            print!("{md}");
+            println!(
+                "collected {} runs into {}/summary.{{csv,md}}",
+                rows.len(),
+                a.dir.display()
+            );
+        }
+        return Ok(());
+    }
     let vary: Vec<Vary> = m
         .vary
         .iter()

@@ -2,7 +2,7 @@
 //! run here on all cores, or emitted as a manifest and a Slurm job-array script.
 
 use super::sweep::run_args;
-use crate::cli::args::{DesignArg, EnsembleArgs, RecordArgs};
+use crate::cli::args::{DesignArg, EnsembleArgs};
 use crate::cli::exit::BadInput;
 use crate::io::plots::{Scatter, scatter_png};
 use crate::lab::{
@@ -165,61 +165,31 @@ pub fn command(a: EnsembleArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// `bench run` arguments that reproduce one sample of an ensemble exactly.
+/// `bench run` arguments that reproduce one sample of an ensemble exactly: the base run's
+/// arguments with the sample's values set, the nominal scale given, the noise seed.
 pub fn sample_args(
     record: &str,
     a: &EnsembleArgs,
-    r: &RecordArgs,
     cfg: &RunConfig,
     vary: &[Vary],
     values: &[f64],
     ident: Option<&Path>,
 ) -> Vec<String> {
-    let mut v: Vec<String> = vec![
-        "bench".into(),
-        "run".into(),
-        record.into(),
-        "--controller".into(),
-        cfg.controller.name().into(),
-        "--scene".into(),
-        a.scene.scene.clone(),
-        "--specimen".into(),
-        a.scene.specimen.clone(),
-    ];
-    for s in &a.scene.sets {
-        v.extend(["--set".into(), s.clone()]);
-    }
+    let mut sets = a.scene.sets.clone();
     for (k, x) in vary.iter().zip(values) {
-        v.extend(["--set".into(), format!("{}={x}", k.key)]);
+        sets.push(format!("{}={x}", k.key));
     }
-    v.extend([
-        "--scale".into(),
-        format!("{}", cfg.condition.scale),
-        "--plant".into(),
-        cfg.fidelity.name().into(),
-        "--seed".into(),
-        cfg.seed.to_string(),
-        "--start".into(),
-        format!("{}", r.start),
-        "--pad".into(),
-        format!("{}", r.pad),
-        "--store".into(),
-        cfg.store.name().into(),
-        "--compensation".into(),
-        cfg.compensation.name().into(),
-        "--out".into(),
-        cfg.out.display().to_string(),
-        "--overwrite".into(),
-        "--json".into(),
-    ]);
-    if let Some(d) = r.duration {
-        v.extend(["--duration".into(), format!("{d}")]);
-    }
-    if let Some(p) = ident {
-        v.extend(["--ident".into(), p.display().to_string()]);
-    }
-    if r.no_cache {
-        v.push("--no-cache".into());
-    }
-    v
+    let mut ra = run_args(
+        record,
+        a.controller,
+        &a.scene.scene,
+        &a.scene.specimen,
+        &sets,
+        &a.run,
+        cfg.seed,
+        cfg.out.clone(),
+    );
+    ra.scale = format!("{}", cfg.condition.scale);
+    ra.ident = ident.map(Path::to_path_buf);
+    super::cluster::run_argv(&ra)
 }

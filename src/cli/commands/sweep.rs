@@ -130,11 +130,21 @@ pub fn command(a: SweepArgs) -> anyhow::Result<()> {
                     ));
                     let ra = run_args(rec, c, &a.scene, spec, &a.sets, &run, seed, file);
                     let cfg = super::run::config(&ra)?;
-                    jobs.push(SweepJob { cfg, specimen: si });
+                    jobs.push((SweepJob { cfg, specimen: si }, ra));
                 }
             }
         }
     }
+    if let Some(e) = &a.emit {
+        let [engine, dir] = e.as_slice() else {
+            return Err(BadInput("--emit expects: slurm DIR".into()).into());
+        };
+        if engine != "slurm" {
+            return Err(BadInput(format!("--emit {engine}: the engine is slurm")).into());
+        }
+        return super::cluster::emit_sweep(std::path::Path::new(dir), &jobs);
+    }
+    let mut jobs: Vec<SweepJob> = jobs.into_iter().map(|(j, _)| j).collect();
     std::fs::create_dir_all(&a.out)
         .map_err(|e| anyhow::anyhow!("creating {}: {e}", a.out.display()))?;
     let sig = crate::cli::signals::install();
@@ -155,7 +165,7 @@ pub fn command(a: SweepArgs) -> anyhow::Result<()> {
     bars.identify.finish_and_clear();
     bars.runs.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64();
-    let md = crate::lab::write_summaries(&a.out, &rows, wall, threads)?;
+    let md = crate::lab::write_summaries(&a.out, &rows)?;
     if a.json {
         let v = serde_json::json!({
             "threads": threads,
@@ -166,6 +176,13 @@ pub fn command(a: SweepArgs) -> anyhow::Result<()> {
         println!("{v}");
     } else {
         print!("{md}");
+        let sim: f64 = rows.iter().map(|r| r.simulated_s).sum();
+        let run_wall: f64 = rows.iter().map(|r| r.wall_s).sum();
+        println!(
+            "{} runs in {wall:.1} s wall on {threads} thread(s) (sum of run times {run_wall:.1} s; {:.0}× real time overall)",
+            rows.len(),
+            sim / wall.max(1e-9)
+        );
         println!(
             "wrote {} run files, {} and {}",
             rows.iter().filter(|r| r.error.is_empty()).count(),
