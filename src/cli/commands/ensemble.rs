@@ -57,15 +57,25 @@ pub fn write_outputs(
         .filter(|r| r.run.status == "completed")
         .collect();
     let j2: Vec<f64> = done.iter().map(|r| r.run.j2_nrmse_pct).collect();
-    let xs: Vec<Vec<f64>> = (0..vary.len())
-        .map(|j| done.iter().map(|r| r.values[j]).collect())
+    // x relative to the nominal value (readable ticks whatever the key's units).
+    let xs: Vec<Vec<f64>> = vary
+        .iter()
+        .enumerate()
+        .map(|(j, v)| {
+            let k = if v.nominal != 0.0 { 1.0 / v.nominal } else { 1.0 };
+            done.iter().map(|r| k * r.values[j]).collect()
+        })
         .collect();
     let panels: Vec<Scatter> = vary
         .iter()
         .zip(&xs)
         .map(|(v, x)| Scatter {
             title: format!("J2 against {}", v.key),
-            x_label: v.key.clone(),
+            x_label: if v.nominal != 0.0 {
+                format!("{} / nominal ({:.4e})", v.key, v.nominal)
+            } else {
+                v.key.clone()
+            },
             y_label: "J2 NRMSE (%)".into(),
             x,
             y: &j2,
