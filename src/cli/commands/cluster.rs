@@ -255,20 +255,23 @@ pub fn emit_sweep(dir: &Path, jobs: &[(crate::lab::SweepJob, RunArgs)]) -> anyho
     for (i, (j, ra)) in jobs.iter().enumerate() {
         let mut ra = ra.clone();
         if j.cfg.controller.needs_identification() {
-            if !idents.contains_key(&j.specimen) {
-                let d = prepare_with_cache(
-                    &j.cfg.scene,
-                    j.cfg.fidelity,
-                    1,
-                    None,
-                    j.cfg.ident_cache.as_deref(),
-                    j.cfg.compensation,
-                )?;
-                let p = dir.join(format!("ident-specimen{}.h5", j.specimen + 1));
-                write_design_file(&p, &d)?;
-                idents.insert(j.specimen, p);
-            }
-            ra.ident = idents.get(&j.specimen).cloned();
+            let p = match idents.entry(j.specimen) {
+                std::collections::btree_map::Entry::Occupied(e) => e.get().clone(),
+                std::collections::btree_map::Entry::Vacant(e) => {
+                    let d = prepare_with_cache(
+                        &j.cfg.scene,
+                        j.cfg.fidelity,
+                        1,
+                        None,
+                        j.cfg.ident_cache.as_deref(),
+                        j.cfg.compensation,
+                    )?;
+                    let p = dir.join(format!("ident-specimen{}.h5", j.specimen + 1));
+                    write_design_file(&p, &d)?;
+                    e.insert(p).clone()
+                }
+            };
+            ra.ident = Some(p);
         }
         let name = j.cfg.out.file_name().map(PathBuf::from).unwrap_or_default();
         let out = dir.join(name);

@@ -62,7 +62,11 @@ pub fn write_outputs(
         .iter()
         .enumerate()
         .map(|(j, v)| {
-            let k = if v.nominal != 0.0 { 1.0 / v.nominal } else { 1.0 };
+            let k = if v.nominal != 0.0 {
+                1.0 / v.nominal
+            } else {
+                1.0
+            };
             done.iter().map(|r| k * r.values[j]).collect()
         })
         .collect();
