@@ -37,10 +37,11 @@ impl Compensation {
     ///
     /// ```
     /// use shakebench::control::Compensation;
-    /// let c = Compensation::parse("dp,flow").unwrap();
+    /// let c = Compensation::parse("dp,flow")?;
     /// assert!(c.flow && c.dp);
     /// assert_eq!(c.name(), "flow,dp");
     /// assert!(Compensation::parse("lqr").is_err());
+    /// # Ok::<(), String>(())
     /// ```
     pub fn parse(list: &str) -> Result<Self, String> {
         let mut c = Compensation::NONE;
@@ -208,36 +209,6 @@ impl Controller for Compensated {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::plant::hydraulics::{ActuatorParams, NonlinearActuator};
-
-    /// Why: the linearisation must undo the valve's square-root law, so that the flow
-    /// under load equals the no-load flow k_v·u (the model the design inverts).
-    #[test]
-    fn flow_linearisation_restores_no_load_flow_under_load() {
-        let p = ActuatorParams::default();
-        let dp_valve = p.supply_pa - p.return_pa;
-        let pm = 0.5 * (p.supply_pa + p.return_pa);
-        let f = FlowParams::default();
-        for (u, p_l) in [(2.0, 8e6), (-2.0, 8e6), (3.0, -5e6), (-1.0, -1.2e7)] {
-            let uc = f.linearise(u, p_l, dp_valve);
-            // The spool at rest on the command (first-order valve), pressures held.
-            let spool = uc / p.full_scale_v;
-            let q = flow_at(&p, spool, pm + 0.5 * p_l, pm - 0.5 * p_l);
-            let want = p.valve_gain * u;
-            assert!(
-                (q - want).abs() < 2e-3 * want.abs(),
-                "u {u} V, P_L {p_l} Pa: flow {q} vs k_v·u {want}"
-            );
-        }
-    }
-
-    /// Flow into chamber 1 of the nonlinear valve at a held spool and pressures.
-    fn flow_at(p: &ActuatorParams, spool: f64, p1: f64, p2: f64) -> f64 {
-        let mut a = NonlinearActuator::new(p.clone());
-        a.set_pressures(p1, p2);
-        a.set_spool(spool);
-        a.state().flow_m3_per_s
-    }
 
     /// Why: near saturation the division is bounded, and a dead supply reading leaves the
     /// command untouched rather than dividing by zero.

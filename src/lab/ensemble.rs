@@ -20,7 +20,7 @@ use serde::Serialize;
 use std::path::Path;
 
 /// One varied scene key and its range.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct Vary {
     pub key: String,
     pub lo: f64,
@@ -298,6 +298,23 @@ pub fn ensemble_configs(
     Ok((cfgs, values))
 }
 
+/// The nominal table's design inputs (`--design nominal` with a controller that needs
+/// one), else `None`: each sample then identifies its own table.
+pub fn nominal_design(base: &RunConfig, o: &EnsembleOptions) -> LabResult<Option<DesignInputs>> {
+    if o.design != DesignMode::Nominal || !base.controller.needs_identification() {
+        return Ok(None);
+    }
+    prepare_with_cache(
+        &base.scene,
+        base.fidelity,
+        base.seed,
+        base.ident.as_deref(),
+        base.ident_cache.as_deref(),
+        base.compensation,
+    )
+    .map(Some)
+}
+
 /// Run an ensemble: sample run files under `dir`, rows in sample order.
 pub fn ensemble(
     base: &RunConfig,
@@ -315,21 +332,10 @@ pub fn ensemble(
         .build()
         .map_err(|e| LabError::InvalidInput(format!("--threads {}: {e}", o.threads)))?;
     let used = pool.current_num_threads();
-    let nominal: Option<DesignInputs> =
-        if o.design == DesignMode::Nominal && base.controller.needs_identification() {
-            let d = prepare_with_cache(
-                &base.scene,
-                base.fidelity,
-                base.seed,
-                base.ident.as_deref(),
-                base.ident_cache.as_deref(),
-                base.compensation,
-            )?;
-            observer.identified();
-            Some(d)
-        } else {
-            None
-        };
+    let nominal = nominal_design(base, o)?;
+    if nominal.is_some() {
+        observer.identified();
+    }
     let rows = pool.install(|| {
         cfgs.par_iter()
             .zip(values.par_iter())

@@ -50,8 +50,8 @@ pub use dp_design::{DpDesign, DpDesignLimits, design_dp};
 pub use drive::Drive;
 pub use ensemble::{
     DesignMode, EnsembleOptions, EnsembleRow, EnsembleSummary, Stats, Vary, ensemble,
-    ensemble_configs, ensemble_csv, ensemble_markdown, latin_hypercube, parse_vary, sample_scene,
-    summarise,
+    ensemble_configs, ensemble_csv, ensemble_markdown, latin_hypercube, nominal_design, parse_vary,
+    sample_scene, summarise,
 };
 pub use envelope::{
     EnvelopeReport, FIT_SAFETY_FACTOR, LimitCheck, binding_limit, check_reference, engineering,

@@ -39,6 +39,30 @@ pub struct SweepRow {
     pub error: String,
 }
 
+impl SweepRow {
+    /// A row for a run that has not run (yet): labels, status `error`, no numbers.
+    pub fn not_run(record: &str, controller: &str, specimen: &str, seed: u64) -> Self {
+        Self {
+            record: record.into(),
+            controller: controller.into(),
+            specimen: specimen.into(),
+            seed,
+            status: "error".into(),
+            scale: f64::NAN,
+            j1_delay_ms: f64::NAN,
+            j2_nrmse_pct: f64::NAN,
+            j3_peak_error_pct: f64::NAN,
+            psd_error_db_10_50hz: f64::NAN,
+            peak_stroke_m: f64::NAN,
+            peak_force_n: f64::NAN,
+            simulated_s: 0.0,
+            wall_s: 0.0,
+            file: String::new(),
+            error: String::new(),
+        }
+    }
+}
+
 /// One run of a sweep: its configuration and which specimen's identification it uses.
 #[derive(Clone, Debug)]
 pub struct SweepJob {
@@ -139,24 +163,12 @@ pub fn sweep(
 /// Run one configuration (designed from `design`, or identifying when `None`) and write
 /// its file; a run that fails is a row with its error.
 pub(super) fn run_job(cfg: &RunConfig, design: Option<DesignInputs>) -> SweepRow {
-    let mut row = SweepRow {
-        record: cfg.record_name.clone(),
-        controller: cfg.controller.name().into(),
-        specimen: cfg.scene.specimen.clone(),
-        seed: cfg.seed,
-        status: "error".into(),
-        scale: f64::NAN,
-        j1_delay_ms: f64::NAN,
-        j2_nrmse_pct: f64::NAN,
-        j3_peak_error_pct: f64::NAN,
-        psd_error_db_10_50hz: f64::NAN,
-        peak_stroke_m: f64::NAN,
-        peak_force_n: f64::NAN,
-        simulated_s: 0.0,
-        wall_s: 0.0,
-        file: String::new(),
-        error: String::new(),
-    };
+    let mut row = SweepRow::not_run(
+        &cfg.record_name,
+        cfg.controller.name(),
+        &cfg.scene.specimen,
+        cfg.seed,
+    );
     if cfg
         .interrupt
         .as_ref()

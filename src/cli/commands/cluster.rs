@@ -8,7 +8,7 @@ use crate::cli::args::{Cli, CollectArgs, Command, EnsembleArgs, RunArgs, TaskArg
 use crate::cli::exit::BadInput;
 use crate::lab::{
     DesignMode, EnsembleOptions, EnsembleRow, RunConfig, SweepRow, Vary, ensemble_configs, execute,
-    prepare_with_cache, write_design_file, write_run,
+    nominal_design, prepare_with_cache, write_design_file, write_run,
 };
 use crate::records::RecordSpec;
 use clap::Parser;
@@ -38,18 +38,9 @@ pub struct Manifest {
     pub kind: String,
     pub title: String,
     pub design: String,
-    pub vary: Vec<VaryOut>,
+    pub vary: Vec<Vary>,
     pub tasks: usize,
     pub runs: Vec<ManifestRun>,
-}
-
-/// A varied key as the manifest stores it.
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct VaryOut {
-    pub key: String,
-    pub lo: f64,
-    pub hi: f64,
-    pub nominal: f64,
 }
 
 fn name<T: clap::ValueEnum>(v: T) -> String {
@@ -143,20 +134,13 @@ pub fn emit_ensemble(
         .map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;
     let (cfgs, values) = ensemble_configs(base, opts, &dir)?;
     // The nominal design, identified once here and read by every task.
-    let ident = if opts.design == DesignMode::Nominal && base.controller.needs_identification() {
-        let d = prepare_with_cache(
-            &base.scene,
-            base.fidelity,
-            base.seed,
-            base.ident.as_deref(),
-            base.ident_cache.as_deref(),
-            base.compensation,
-        )?;
-        let p = dir.join("ident-nominal.h5");
-        write_design_file(&p, &d)?;
-        Some(p)
-    } else {
-        None
+    let ident = match nominal_design(base, opts)? {
+        Some(d) => {
+            let p = dir.join("ident-nominal.h5");
+            write_design_file(&p, &d)?;
+            Some(p)
+        }
+        None => None,
     };
     let record = match &base.record {
         RecordSpec::Synthetic(s) => format!("synthetic:{s}"),
@@ -189,16 +173,7 @@ pub fn emit_ensemble(
             DesignMode::Nominal => "nominal".into(),
             DesignMode::Each => "each".into(),
         },
-        vary: opts
-            .vary
-            .iter()
-            .map(|v| VaryOut {
-                key: v.key.clone(),
-                lo: v.lo,
-                hi: v.hi,
-                nominal: v.nominal,
-            })
-            .collect(),
+        vary: opts.vary.clone(),
         tasks,
         runs,
     };
@@ -367,24 +342,7 @@ pub fn task(a: TaskArgs) -> anyhow::Result<()> {
 /// A sample's row from its run file (or its error file).
 fn row_from_file(r: &ManifestRun) -> anyhow::Result<SweepRow> {
     use crate::io::{read_attr_f64, read_attr_string};
-    let mut row = SweepRow {
-        record: r.record.clone(),
-        controller: r.controller.clone(),
-        specimen: r.specimen.clone(),
-        seed: r.seed,
-        status: "error".into(),
-        scale: f64::NAN,
-        j1_delay_ms: f64::NAN,
-        j2_nrmse_pct: f64::NAN,
-        j3_peak_error_pct: f64::NAN,
-        psd_error_db_10_50hz: f64::NAN,
-        peak_stroke_m: f64::NAN,
-        peak_force_n: f64::NAN,
-        simulated_s: 0.0,
-        wall_s: 0.0,
-        file: String::new(),
-        error: String::new(),
-    };
+    let mut row = SweepRow::not_run(&r.record, &r.controller, &r.specimen, r.seed);
     if !r.out.is_file() {
         match std::fs::read_to_string(error_file(&r.out)) {
             Ok(e) => row.error = e,
@@ -437,16 +395,7 @@ pub fn collect(a: CollectArgs) -> anyhow::Result<()> {
         }
         return Ok(());
     }
-    let vary: Vec<Vary> = m
-        .vary
-        .iter()
-        .map(|v| Vary {
-            key: v.key.clone(),
-            lo: v.lo,
-            hi: v.hi,
-            nominal: v.nominal,
-        })
-        .collect();
+    let vary = m.vary.clone();
     let design = if m.design == "each" {
         DesignMode::Each
     } else {
