@@ -169,3 +169,34 @@ fn ensemble_refuses_bad_vary_specs() {
         assert!(!dir.path().join("e").exists(), "{vary}: output left behind");
     }
 }
+
+/// Why: the new commands' options are range-checked up front (exit 2, naming the option)
+/// and a folder that is not an emitted manifest is refused, not half-processed.
+#[test]
+fn iterate_task_and_collect_refuse_bad_input() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("it");
+    for (args, needle) in [
+        (vec!["--gain", "2"], "--gain"),
+        (vec!["--level", "0"], "--level"),
+        (vec!["--iterations", "0"], "--iterations"),
+    ] {
+        let o = bench()
+            .args(["iterate", "synthetic", "--duration", "2"])
+            .args(&args)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert!(!out.exists(), "{args:?}: output left behind");
+    }
+    for cmd in [vec!["collect"], vec!["task", "--task", "0"]] {
+        let o = bench().args(&cmd).arg(dir.path()).output().expect("runs");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{cmd:?}: {err}");
+        assert!(err.contains("manifest.json"), "{cmd:?}: {err}");
+    }
+}
