@@ -271,3 +271,62 @@ fn ident_file_with_another_compensation_is_refused() {
         .expect("runs");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+/// Why: `compare --compensations` puts each variant in its own lane and run file, each
+/// designed from an identification made with that compensation (not one shared design).
+#[test]
+fn compare_puts_each_compensation_in_its_own_lane() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let o = bench()
+        .args([
+            "compare",
+            "synthetic",
+            "--controller",
+            "attc",
+            "--compensations",
+            "none,flow+dp",
+            "--duration",
+            "3",
+            "--json",
+            "--out",
+        ])
+        .arg(dir.path())
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    let runs = v["runs"].as_array().expect("runs");
+    let lanes: Vec<&str> = runs
+        .iter()
+        .map(|r| r["lane"].as_str().unwrap_or(""))
+        .collect();
+    assert_eq!(lanes, ["attc", "attc-flow+dp"]);
+    let files: Vec<std::path::PathBuf> = runs
+        .iter()
+        .map(|r| r["file"].as_str().unwrap_or("").into())
+        .collect();
+    assert!(files.iter().all(|f| f.is_file()), "{files:?}");
+    let comp = |f: &std::path::Path| {
+        let h = hdf5::File::open(f).expect("h5");
+        let a = h.attr("compensation").expect("attr");
+        a.read_scalar::<hdf5::types::VarLenUnicode>()
+            .expect("str")
+            .as_str()
+            .to_string()
+    };
+    assert_eq!(comp(&files[0]), "none");
+    assert_eq!(comp(&files[1]), "flow,dp");
+    let src = |f: &std::path::Path| {
+        let h = hdf5::File::open(f).expect("h5");
+        h.group("identification")
+            .and_then(|g| g.attr("compensation"))
+            .and_then(|a| a.read_scalar::<hdf5::types::VarLenUnicode>())
+            .map(|s| s.as_str().to_string())
+            .expect("identification compensation")
+    };
+    assert_eq!(
+        src(&files[1]),
+        "flow,dp",
+        "designed from a flow,dp identification"
+    );
+}

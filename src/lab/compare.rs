@@ -10,6 +10,7 @@ use super::execute::{RunMetrics, RunOutcome, execute_observed};
 use super::observer::{Observer, Phase};
 use super::run_file::write_run;
 use super::{LabError, LabResult};
+use crate::control::Compensation;
 use crate::records::{condition, load_record};
 use serde::Serialize;
 
@@ -109,11 +110,11 @@ pub fn common_scale(cfgs: &mut [(String, RunConfig)]) -> LabResult<()> {
     Ok(())
 }
 
-/// Identifications made once per specimen and shared by every run on it (as a lab
-/// identifies a specimen once before a test series).
+/// Identifications made once per specimen (and compensation) and shared by every run on
+/// it (as a lab identifies a specimen once before a test series).
 #[derive(Default)]
 pub struct Designs {
-    by_specimen: Vec<(String, DesignInputs)>,
+    by_specimen: Vec<((String, Compensation), DesignInputs)>,
 }
 
 impl Designs {
@@ -130,7 +131,7 @@ impl Designs {
         if let Some((_, d)) = self
             .by_specimen
             .iter()
-            .find(|(s, _)| *s == cfg.scene.specimen)
+            .find(|((s, c), _)| *s == cfg.scene.specimen && *c == cfg.compensation)
         {
             return Ok(Some(d.clone()));
         }
@@ -144,7 +145,7 @@ impl Designs {
             cfg.compensation,
         )?;
         self.by_specimen
-            .push((cfg.scene.specimen.clone(), d.clone()));
+            .push(((cfg.scene.specimen.clone(), cfg.compensation), d.clone()));
         Ok(Some(d))
     }
 }

@@ -52,6 +52,10 @@ pub struct CompareArgs {
     /// Specimens, comma separated (with --controller).
     #[arg(long)]
     pub specimens: Option<String>,
+    /// Compensation variants, comma separated, each in its own lane (with --controller,
+    /// one --specimen): none, flow, dp, flow+dp.
+    #[arg(long)]
+    pub compensations: Option<String>,
     #[command(flatten)]
     pub scene: SceneArgs,
     #[command(flatten)]

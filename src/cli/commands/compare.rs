@@ -9,7 +9,7 @@ use super::sweep::{controller_arg, run_args};
 use crate::cli::args::CompareArgs;
 use crate::cli::exit::BadInput;
 use crate::cli::progress::RunProgress;
-use crate::lab::{Both, compare, table_rows};
+use crate::lab::{Both, compare, file_label, table_rows};
 
 /// Print a Markdown table with one column per run.
 pub fn print_table(lanes: &[String], rows: &[(String, Vec<String>)]) {
@@ -22,44 +22,70 @@ pub fn print_table(lanes: &[String], rows: &[(String, Vec<String>)]) {
 
 /// `bench compare`.
 pub fn command(a: CompareArgs) -> anyhow::Result<()> {
-    // (lane, controller, specimen)
-    let runs: Vec<(String, String, String)> = match (&a.controller, &a.specimens) {
-        (Some(c), Some(s)) => super::split_list(s)
+    // (lane, controller, specimen, compensation)
+    let comp = a.run.compensation.clone();
+    let runs: Vec<(String, String, String, String)> = match (
+        &a.controller,
+        &a.specimens,
+        &a.compensations,
+    ) {
+        (Some(c), Some(s), None) => super::split_list(s)
             .into_iter()
-            .map(|sp| (sp.clone(), c.clone(), sp))
+            .map(|sp| (sp.clone(), c.clone(), sp, comp.clone()))
             .collect(),
-        (None, None) => super::split_list(&a.controllers)
+        (None, None, None) => super::split_list(&a.controllers)
             .into_iter()
-            .map(|c| (c.clone(), c, a.scene.specimen.clone()))
+            .map(|c| (c.clone(), c, a.scene.specimen.clone(), comp.clone()))
+            .collect(),
+        // One controller, one specimen, each compensation variant in its own lane.
+        (Some(c), None, Some(list)) => super::split_list(list)
+            .into_iter()
+            .map(|v| {
+                let cv = v.replace('+', ",");
+                let lane = if v == "none" {
+                    c.clone()
+                } else {
+                    format!("{c}-{v}")
+                };
+                (lane, c.clone(), a.scene.specimen.clone(), cv)
+            })
             .collect(),
         _ => {
             return Err(BadInput(
-                "use --controllers A,B (one --specimen) or --controller C with --specimens S1,S2"
-                    .into(),
-            )
-            .into());
+                    "use --controllers A,B (one --specimen), --controller C with --specimens S1,S2, or --controller C with --compensations none,flow,flow+dp"
+                        .into(),
+                )
+                .into());
         }
     };
     if runs.is_empty() {
         return Err(BadInput("nothing to compare".into()).into());
     }
     let mut seen = Vec::new();
-    for (lane, _, _) in &runs {
+    for (lane, _, _, _) in &runs {
         if seen.contains(lane) {
             return Err(BadInput(format!("{lane} is listed twice")).into());
         }
         seen.push(lane.clone());
     }
     let mut cfgs = Vec::new();
-    for (lane, c, spec) in &runs {
-        let file = a.out.join(format!("{}_{c}_{spec}.h5", a.record));
+    for (lane, c, spec, cv) in &runs {
+        // Compensation variants add theirs to the controller's name.
+        let variant = if *cv == comp || cv == "none" {
+            String::new()
+        } else {
+            format!("-{}", file_label(&cv.replace(',', "+")))
+        };
+        let file = a.out.join(format!("{}_{c}{variant}_{spec}.h5", a.record));
+        let mut rec_args = a.run.clone();
+        rec_args.compensation = cv.clone();
         let ra = run_args(
             &a.record,
             controller_arg(c)?,
             &a.scene.scene,
             spec,
             &a.scene.sets,
-            &a.run,
+            &rec_args,
             a.seed,
             file,
         );
