@@ -7,6 +7,7 @@ mod compensation;
 mod fidelity;
 mod properties;
 mod records;
+mod specimens;
 mod sweep;
 mod tracking;
 mod viewers;

@@ -69,20 +69,46 @@ pub fn read_run(path: &Path) -> Result<(RunData, RunFileInfo), H5Error> {
         fs_hz: fs,
         ..Default::default()
     };
+    // Series added in later versions (measured pressures, story forces) may be absent
+    // from an older file: they read as zeros.
+    let later = [
+        "/actuator/pressure_1_measured",
+        "/actuator/pressure_2_measured",
+        "/specimen/story_force",
+    ];
+    let absent = |ds: &str| later.contains(&ds) && !f.link_exists(ds);
+    let mut missing = Vec::new();
     for (ds, _, col) in data.columns_mut() {
+        if absent(ds) {
+            missing.push(ds);
+            continue;
+        }
         *col = f
             .dataset(ds)
             .and_then(|d| d.read_raw())
             .map_err(|e| hdf(&format!("{name}:{ds}"), e))?;
     }
+    let mut floors = 0;
     for (ds, _, rows) in data.matrices_mut() {
+        if absent(ds) {
+            continue;
+        }
         let a: ndarray::Array2<f64> = f
             .dataset(ds)
             .and_then(|d| d.read_2d())
             .map_err(|e| hdf(&format!("{name}:{ds}"), e))?;
         *rows = a.outer_iter().map(|r| r.to_vec()).collect();
+        floors = rows.len();
     }
     let n = data.len();
+    for (ds, _, col) in data.columns_mut() {
+        if missing.contains(&ds) {
+            col.resize(n, 0.0);
+        }
+    }
+    if data.story_force.is_empty() {
+        data.story_force = vec![vec![0.0; n]; floors];
+    }
     if let Some((ds, _, _)) = data.columns().into_iter().find(|(_, _, c)| c.len() != n) {
         return Err(H5Error::Other {
             file: name,

@@ -62,6 +62,9 @@ pub fn write_run(path: &Path, cfg: &RunConfig, o: &RunOutcome) -> LabResult<()> 
         axes.extend(d.matrices().iter().map(|(p, _, _)| (*p, 1)));
     }
     w.attach_scale("/time_s", "time", &axes)?;
+    if !d.is_empty() && !d.story_force.is_empty() {
+        w.attr_f64_array("/specimen", "hysteretic_energy_j", &d.hysteretic_energy_j)?;
+    }
     w.attrs_json("/metrics", &serde_json::to_value(&o.metrics)?)?;
     w.attr_f64("/metrics", "analysis_lowpass_hz", ANALYSIS_LOWPASS_HZ)?;
     w.attrs_json("/peaks", &serde_json::to_value(&o.peaks)?)?;

@@ -4,6 +4,7 @@
 
 pub mod envelope;
 pub mod hydraulics;
+pub mod hysteresis;
 pub mod linear_model;
 pub mod mechanics;
 mod modal;

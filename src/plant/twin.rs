@@ -20,6 +20,7 @@
 use super::hydraulics::{
     ActuatorParams, DeadTime, HydraulicState, LinearActuator, NonlinearActuator, ValveParams,
 };
+use super::hysteresis::{BoucWen, BoucWenParams};
 use super::mechanics::{Chain, ChainParams};
 use super::sensors::{Measurement, SensorParams, Sensors};
 use crate::scene::SceneParams;
@@ -77,6 +78,10 @@ pub struct TrueState {
     pub floor_acceleration_m_per_s2: Vec<f64>,
     /// Story drifts (floor i minus floor below), m.
     pub story_drift_m: Vec<f64>,
+    /// Story restoring forces (spring or hysteretic element, viscous part excluded), N.
+    pub story_force_n: Vec<f64>,
+    /// Energy dissipated by each story's hysteresis so far, J (0 for linear stories).
+    pub hysteretic_energy_j: Vec<f64>,
 }
 
 enum Hydraulics {
@@ -112,6 +117,10 @@ pub struct Twin {
     cb: f64,
     story_k: Vec<f64>,
     story_c: Vec<f64>,
+    /// Bouc–Wen stories (empty: linear springs k·δ).
+    story_bw: Vec<(BoucWenParams, BoucWen)>,
+    /// Drifts at the start of a substep (Bouc–Wen stories only).
+    bw_drift: Vec<f64>,
     coulomb_n: f64,
     viscous: f64,
     v_slip: f64,
@@ -203,6 +212,25 @@ impl Twin {
             cb: p.base_damping_ns_per_m,
             story_k: p.story_stiffness_n_per_m.clone(),
             story_c: p.story_damping_ns_per_m.clone(),
+            story_bw: p
+                .story_yield_drift_m
+                .iter()
+                .zip(&p.story_stiffness_n_per_m)
+                .map(|(&dy, &k)| {
+                    (
+                        BoucWenParams {
+                            stiffness_n_per_m: k,
+                            alpha: p.story_post_yield_ratio,
+                            yield_drift_m: dy,
+                            n: p.bouc_wen_n,
+                            beta: p.bouc_wen_beta,
+                            gamma: p.bouc_wen_gamma,
+                        },
+                        BoucWen::default(),
+                    )
+                })
+                .collect(),
+            bw_drift: vec![0.0; p.story_yield_drift_m.len()],
             coulomb_n: if nl {
                 p.guide_friction_coefficient * weight
             } else {
@@ -306,7 +334,11 @@ impl Twin {
             let (lo, hi) = (s + 1, s + 2);
             let d = self.x[hi] - self.x[lo];
             let dv = ve(hi, &self.v, &self.v_prev) - ve(lo, &self.v, &self.v_prev);
-            let fs = self.story_k[s] * d + self.story_c[s] * dv;
+            let spring = match self.story_bw.get(s) {
+                Some((p, st)) => p.force(st, d),
+                None => self.story_k[s] * d,
+            };
+            let fs = spring + self.story_c[s] * dv;
             self.f[hi] -= fs;
             self.f[lo] += fs;
         }
@@ -326,10 +358,19 @@ impl Twin {
         out.floor_displacement_m.resize(ns, 0.0);
         out.floor_acceleration_m_per_s2.resize(ns, 0.0);
         out.story_drift_m.resize(ns, 0.0);
+        out.story_force_n.resize(ns, 0.0);
+        out.hysteretic_energy_j.resize(ns, 0.0);
         for s in 0..ns {
             out.floor_displacement_m[s] = self.x[s + 2];
             out.floor_acceleration_m_per_s2[s] = acc(s + 2, self);
-            out.story_drift_m[s] = self.x[s + 2] - self.x[s + 1];
+            let d = self.x[s + 2] - self.x[s + 1];
+            out.story_drift_m[s] = d;
+            let (f, e) = match self.story_bw.get(s) {
+                Some((p, st)) => (p.force(st, d), st.dissipated_j),
+                None => (self.story_k[s] * d, 0.0),
+            };
+            out.story_force_n[s] = f;
+            out.hysteretic_energy_j[s] = e;
         }
     }
 
@@ -360,7 +401,15 @@ impl Twin {
             std::mem::swap(&mut self.v, &mut self.v_prev);
             self.chain.velocities(&mut self.v);
             let x_start = self.x[1] - self.x[0];
+            // Bouc–Wen stories follow this step's drift increment.
+            for (s, old) in self.bw_drift.iter_mut().enumerate() {
+                *old = self.x[s + 2] - self.x[s + 1];
+            }
             self.chain.positions(&mut self.x);
+            for (s, (p, st)) in self.story_bw.iter_mut().enumerate() {
+                let d = self.x[s + 2] - self.x[s + 1];
+                st.step(p, d - self.bw_drift[s]);
+            }
             let v_pis = self.v[1] - self.v[0];
             match &mut self.hyd {
                 Hydraulics::Linear(a) => a.step(self.h, self.u_held, v_pis),
@@ -382,7 +431,14 @@ impl Twin {
         e += 0.5 * self.kb * self.x[0] * self.x[0];
         for s in 0..self.story_k.len() {
             let d = self.x[s + 2] - self.x[s + 1];
-            e += 0.5 * self.story_k[s] * d * d;
+            e += match self.story_bw.get(s) {
+                // ½αkδ² + ½(1−α)kz²: what the hysteretic story stores.
+                Some((p, st)) => {
+                    let k = p.stiffness_n_per_m;
+                    0.5 * p.alpha * k * d * d + 0.5 * (1.0 - p.alpha) * k * st.z * st.z
+                }
+                None => 0.5 * self.story_k[s] * d * d,
+            };
         }
         if let Hydraulics::Linear(a) = &self.hyd {
             e += a.stored_energy();

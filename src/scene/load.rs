@@ -32,6 +32,11 @@ pub const EMBEDDED_SPECIMENS: &[(&str, &str, &str)] = &[
         "scenes/specimens/3story.toml",
         include_str!("../../scenes/specimens/3story.toml"),
     ),
+    (
+        "3story-bw",
+        "scenes/specimens/3story-bw.toml",
+        include_str!("../../scenes/specimens/3story-bw.toml"),
+    ),
 ];
 
 #[derive(Deserialize)]
@@ -296,6 +301,11 @@ pub fn load_scene_text(
         story_stiffness_n_per_m: sp.story_stiffness_n_per_m,
         story_damping_ns_per_m: sp.story_damping_ns_per_m,
         story_height_m: sp.story_height_m,
+        story_yield_drift_m: sp.story_yield_drift_m,
+        story_post_yield_ratio: sp.story_post_yield_ratio,
+        bouc_wen_n: sp.bouc_wen_n,
+        bouc_wen_beta: sp.bouc_wen_beta,
+        bouc_wen_gamma: sp.bouc_wen_gamma,
     };
     for (k, v) in sets {
         apply_set(&mut p, k, v)?;

@@ -41,6 +41,31 @@ pub struct SpecimenParams {
     /// Story height, m (drawing only).
     #[serde(default = "default_story_height")]
     pub story_height_m: f64,
+    /// Bouc–Wen yield drift per story, m (empty: linear stories).
+    #[serde(default)]
+    pub story_yield_drift_m: Vec<f64>,
+    /// Bouc–Wen post-yield stiffness ratio α, exponent n, β and γ (all stories).
+    #[serde(default = "default_post_yield_ratio")]
+    pub story_post_yield_ratio: f64,
+    #[serde(default = "default_bw_n")]
+    pub bouc_wen_n: f64,
+    #[serde(default = "default_bw_half")]
+    pub bouc_wen_beta: f64,
+    #[serde(default = "default_bw_half")]
+    pub bouc_wen_gamma: f64,
+}
+
+/// Bouc–Wen defaults: 5 % post-yield stiffness, n = 2, β = γ = ½ (z saturates at δ_y).
+pub fn default_post_yield_ratio() -> f64 {
+    0.05
+}
+
+pub fn default_bw_n() -> f64 {
+    2.0
+}
+
+pub fn default_bw_half() -> f64 {
+    0.5
 }
 
 fn default_story_height() -> f64 {
@@ -108,6 +133,17 @@ pub struct SceneParams {
     pub story_stiffness_n_per_m: Vec<f64>,
     pub story_damping_ns_per_m: Vec<f64>,
     pub story_height_m: f64,
+    /// Bouc–Wen stories (see `plant::hysteresis`): yield drift per story, m (empty: linear).
+    #[serde(default)]
+    pub story_yield_drift_m: Vec<f64>,
+    #[serde(default = "default_post_yield_ratio")]
+    pub story_post_yield_ratio: f64,
+    #[serde(default = "default_bw_n")]
+    pub bouc_wen_n: f64,
+    #[serde(default = "default_bw_half")]
+    pub bouc_wen_beta: f64,
+    #[serde(default = "default_bw_half")]
+    pub bouc_wen_gamma: f64,
 }
 
 /// The interlock's soft stroke limit as a fraction of the stroke: the pre-test check
@@ -210,6 +246,11 @@ impl SceneParams {
             "story_stiffness_n_per_m",
             "story_damping_ns_per_m",
             "story_height_m",
+            "story_yield_drift_m",
+            "story_post_yield_ratio",
+            "bouc_wen_n",
+            "bouc_wen_beta",
+            "bouc_wen_gamma",
         ]
     }
 }

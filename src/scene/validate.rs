@@ -277,6 +277,42 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
             }
         }
     }
+    let y = &p.story_yield_drift_m;
+    if !y.is_empty() && y.len() != n {
+        return fail(
+            "story_yield_drift_m",
+            format!("{} entries", y.len()),
+            &format!("story_mass_kg has {n} entries; give a yield drift per story, or none"),
+        );
+    }
+    if let Some((i, v)) = y
+        .iter()
+        .enumerate()
+        .find(|(_, v)| !(v.is_finite() && **v > 0.0 && **v <= 1.0))
+    {
+        return fail(
+            "story_yield_drift_m",
+            format!("{v} (story {})", i + 1),
+            "must be > 0 and ≤ 1 m",
+        );
+    }
+    for (k, v, lo, hi) in [
+        ("story_post_yield_ratio", p.story_post_yield_ratio, 0.0, 1.0),
+        ("bouc_wen_n", p.bouc_wen_n, 1.0, 20.0),
+        ("bouc_wen_beta", p.bouc_wen_beta, -10.0, 10.0),
+        ("bouc_wen_gamma", p.bouc_wen_gamma, -10.0, 10.0),
+    ] {
+        if !(v.is_finite() && v >= lo && v <= hi) {
+            return fail(k, format!("{v}"), &format!("must be within {lo} … {hi}"));
+        }
+    }
+    if !y.is_empty() && p.bouc_wen_beta + p.bouc_wen_gamma <= 0.0 {
+        return fail(
+            "bouc_wen_beta",
+            format!("{} + γ {}", p.bouc_wen_beta, p.bouc_wen_gamma),
+            "β + γ must be > 0 (else the hysteretic force does not saturate)",
+        );
+    }
     stiffness_within_step(p, &fail)?;
     Ok(())
 }

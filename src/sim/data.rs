@@ -46,10 +46,11 @@ pub const COLUMNS: [(&str, &str); 20] = [
 ];
 
 /// Run-file dataset path and units of the floors × samples matrices.
-pub const MATRICES: [(&str, &str); 3] = [
+pub const MATRICES: [(&str, &str); 4] = [
     ("/specimen/floor_acceleration", "m/s^2"),
     ("/specimen/drift", "m"),
     ("/specimen/floor_displacement", "m"),
+    ("/specimen/story_force", "N"),
 ];
 
 /// Everything a run records, sampled at the control rate. Tick k holds the state at
@@ -85,6 +86,10 @@ pub struct RunData {
     pub story_drift: Vec<Vec<f64>>,
     /// floors × samples.
     pub floor_displacement: Vec<Vec<f64>>,
+    /// floors × samples: story restoring force (viscous part excluded).
+    pub story_force: Vec<Vec<f64>>,
+    /// Energy dissipated by each story's hysteresis over the run, J.
+    pub hysteretic_energy_j: Vec<f64>,
 }
 
 impl RunData {
@@ -116,6 +121,8 @@ impl RunData {
             floor_acceleration: (0..floors).map(|_| v()).collect(),
             story_drift: (0..floors).map(|_| v()).collect(),
             floor_displacement: (0..floors).map(|_| v()).collect(),
+            story_force: (0..floors).map(|_| v()).collect(),
+            hysteretic_energy_j: vec![0.0; floors],
         }
     }
 
@@ -196,22 +203,24 @@ impl RunData {
     }
 
     /// The per-floor matrices (floors × samples) with dataset path and units.
-    pub fn matrices(&self) -> [(&'static str, &'static str, &Vec<Vec<f64>>); 3] {
-        let [a, b, c] = MATRICES;
+    pub fn matrices(&self) -> [(&'static str, &'static str, &Vec<Vec<f64>>); 4] {
+        let [a, b, c, d] = MATRICES;
         [
             (a.0, a.1, &self.floor_acceleration),
             (b.0, b.1, &self.story_drift),
             (c.0, c.1, &self.floor_displacement),
+            (d.0, d.1, &self.story_force),
         ]
     }
 
     /// As [`RunData::matrices`], mutable.
-    pub fn matrices_mut(&mut self) -> [(&'static str, &'static str, &mut Vec<Vec<f64>>); 3] {
-        let [a, b, c] = MATRICES;
+    pub fn matrices_mut(&mut self) -> [(&'static str, &'static str, &mut Vec<Vec<f64>>); 4] {
+        let [a, b, c, d] = MATRICES;
         [
             (a.0, a.1, &mut self.floor_acceleration),
             (b.0, b.1, &mut self.story_drift),
             (c.0, c.1, &mut self.floor_displacement),
+            (d.0, d.1, &mut self.story_force),
         ]
     }
 

@@ -356,7 +356,9 @@ fn record_system(
         r.floor_acceleration[i].push(*v);
         r.story_drift[i].push(t.story_drift_m[i]);
         r.floor_displacement[i].push(t.floor_displacement_m[i]);
+        r.story_force[i].push(t.story_force_n[i]);
     }
+    r.hysteretic_energy_j.clone_from(&t.hysteretic_energy_j);
     prof.lap(5);
 }
 
