@@ -5,6 +5,7 @@
 //! version; a design from an entry equals the design from a fresh identification to the
 //! bit (the fits are stored as held, see `design_inputs`).
 
+use super::config::RunConfig;
 use super::design_inputs::{DesignInputs, FIT_VERSION, prepare_from, write_design_inputs};
 use super::protocol::IdentifyOptions;
 use super::{LabError, LabResult};
@@ -113,6 +114,32 @@ pub fn prepare_with_cache(
         (None, Some(dir)) => prepare_cached(p, fidelity, seed, dir, compensation),
         _ => prepare_from(p, fidelity, seed, ident, compensation),
     }
+}
+
+/// The identification a run asks for: its own seed, its `--ident` file or the cache, its
+/// compensation.
+pub fn prepare_for(cfg: &RunConfig) -> LabResult<DesignInputs> {
+    prepare_with_cache(
+        &cfg.scene,
+        cfg.fidelity,
+        cfg.seed,
+        cfg.ident.as_deref(),
+        cfg.ident_cache.as_deref(),
+        cfg.compensation,
+    )
+}
+
+/// The identification a series of runs on `cfg`'s specimen shares (seed 1, as a lab
+/// identifies a specimen once before a test series; the cache, never a file).
+pub fn prepare_specimen(cfg: &RunConfig) -> LabResult<DesignInputs> {
+    prepare_with_cache(
+        &cfg.scene,
+        cfg.fidelity,
+        1,
+        None,
+        cfg.ident_cache.as_deref(),
+        cfg.compensation,
+    )
 }
 
 /// Remove every entry from `dir`; returns how many were removed.

@@ -2,7 +2,7 @@
 //! or one controller across specimens, with one reference for all (the smallest fitting
 //! scale), each specimen identified once, one run file per run.
 
-use super::cache::prepare_with_cache;
+use super::cache::prepare_specimen;
 use super::config::RunConfig;
 use super::design_inputs::DesignInputs;
 use super::envelope::{FIT_SAFETY_FACTOR, check_reference};
@@ -136,14 +136,7 @@ impl Designs {
             return Ok(Some(d.clone()));
         }
         observer.phase(&Phase::Identifying { from_file: false });
-        let d = prepare_with_cache(
-            &cfg.scene,
-            cfg.fidelity,
-            1,
-            None,
-            cfg.ident_cache.as_deref(),
-            cfg.compensation,
-        )?;
+        let d = prepare_specimen(cfg)?;
         self.by_specimen
             .push(((cfg.scene.specimen.clone(), cfg.compensation), d.clone()));
         Ok(Some(d))

@@ -6,7 +6,7 @@
 //! table) with the same sensor-noise seed, so only the table differs; results do not
 //! depend on the thread count.
 
-use super::cache::prepare_with_cache;
+use super::cache::prepare_for;
 use super::config::RunConfig;
 use super::design_inputs::DesignInputs;
 use super::envelope::fit_reference;
@@ -304,15 +304,7 @@ pub fn nominal_design(base: &RunConfig, o: &EnsembleOptions) -> LabResult<Option
     if o.design != DesignMode::Nominal || !base.controller.needs_identification() {
         return Ok(None);
     }
-    prepare_with_cache(
-        &base.scene,
-        base.fidelity,
-        base.seed,
-        base.ident.as_deref(),
-        base.ident_cache.as_deref(),
-        base.compensation,
-    )
-    .map(Some)
+    prepare_for(base).map(Some)
 }
 
 /// Run an ensemble: sample run files under `dir`, rows in sample order.

@@ -1,7 +1,7 @@
 //! The run itself: condition the record, check it against the envelope, identify and
 //! design (or take a design at hand), step the twin under the controller, and measure.
 
-use super::cache::prepare_with_cache;
+use super::cache::prepare_for;
 use super::config::RunConfig;
 use super::controller::build_controller;
 use super::design_inputs::DesignInputs;
@@ -196,14 +196,7 @@ pub fn execute_reference(
             observer.phase(&Phase::Identifying {
                 from_file: cfg.ident.is_some(),
             });
-            Some(prepare_with_cache(
-                &cfg.scene,
-                cfg.fidelity,
-                cfg.seed,
-                cfg.ident.as_deref(),
-                cfg.ident_cache.as_deref(),
-                cfg.compensation,
-            )?)
+            Some(prepare_for(cfg)?)
         }
         None => None,
     };

@@ -16,7 +16,7 @@
 //! drive with half the gain, so the accepted drives never track worse. Each run has its own
 //! sensor noise (the run seed plus the run's number), as a lab's repeated runs do.
 
-use super::cache::prepare_with_cache;
+use super::cache::prepare_for;
 use super::config::RunConfig;
 use super::design_inputs::DesignInputs;
 use super::drive::Drive;
@@ -294,14 +294,7 @@ pub fn iterate(
     let rec = load_record(&cfg.record)?;
     let (full, scale_reason) = fit_reference(&rec, &cfg.scene, &cfg.condition, cfg.fit_scale)?;
     require_envelope(&cfg.scene, &cfg.record_name, &full, cfg.force)?;
-    let design: DesignInputs = prepare_with_cache(
-        &cfg.scene,
-        cfg.fidelity,
-        cfg.seed,
-        cfg.ident.as_deref(),
-        cfg.ident_cache.as_deref(),
-        cfg.compensation,
-    )?;
+    let design: DesignInputs = prepare_for(cfg)?;
     let tf = closed_loop_tf_designed(
         &cfg.scene,
         cfg.fidelity,

@@ -36,7 +36,8 @@ mod sweep;
 mod tf;
 
 pub use cache::{
-    cache_entry, cache_key, clear_cache, default_cache_dir, prepare_cached, prepare_with_cache,
+    cache_entry, cache_key, clear_cache, default_cache_dir, prepare_cached, prepare_for,
+    prepare_specimen, prepare_with_cache,
 };
 pub use compare::{CompareColumn, Designs, common_scale, compare, interrupted, table_rows};
 pub use config::{RunConfig, StorePolicy, check_output, partial_out, record_name};

@@ -6,7 +6,7 @@
 //! results do not depend on the thread count or on scheduling order: rows are collected in
 //! job order and every run file is bit-identical whatever the thread count is (tested).
 
-use super::cache::prepare_with_cache;
+use super::cache::prepare_specimen;
 use super::config::RunConfig;
 use super::design_inputs::DesignInputs;
 use super::execute::execute_with;
@@ -135,14 +135,7 @@ pub fn sweep(
                 else {
                     return Ok(None);
                 };
-                let d = prepare_with_cache(
-                    &j.cfg.scene,
-                    j.cfg.fidelity,
-                    1,
-                    None,
-                    j.cfg.ident_cache.as_deref(),
-                    j.cfg.compensation,
-                )?;
+                let d = prepare_specimen(&j.cfg)?;
                 observer.identified();
                 Ok(Some(d))
             })

@@ -8,7 +8,7 @@ use crate::cli::args::{Cli, CollectArgs, Command, EnsembleArgs, RunArgs, TaskArg
 use crate::cli::exit::BadInput;
 use crate::lab::{
     DesignMode, EnsembleOptions, EnsembleRow, RunConfig, SweepRow, Vary, ensemble_configs, execute,
-    nominal_design, prepare_with_cache, write_design_file, write_run,
+    nominal_design, prepare_specimen, write_design_file, write_run,
 };
 use crate::records::RecordSpec;
 use clap::Parser;
@@ -233,14 +233,7 @@ pub fn emit_sweep(dir: &Path, jobs: &[(crate::lab::SweepJob, RunArgs)]) -> anyho
             let p = match idents.entry(j.specimen) {
                 std::collections::btree_map::Entry::Occupied(e) => e.get().clone(),
                 std::collections::btree_map::Entry::Vacant(e) => {
-                    let d = prepare_with_cache(
-                        &j.cfg.scene,
-                        j.cfg.fidelity,
-                        1,
-                        None,
-                        j.cfg.ident_cache.as_deref(),
-                        j.cfg.compensation,
-                    )?;
+                    let d = prepare_specimen(&j.cfg)?;
                     let p = dir.join(format!("ident-specimen{}.h5", j.specimen + 1));
                     write_design_file(&p, &d)?;
                     e.insert(p).clone()
