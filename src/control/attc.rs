@@ -181,9 +181,13 @@ impl AttcParams {
     /// Nyquist, and the spectral radius of the discrete closed loop on the Kalman
     /// filter's own model of the plant.
     pub fn margins(&self) -> super::margins::LoopMargins {
-        let h = |f: f64| self.h_xu.eval(jw(f));
-        let mut m =
-            super::margins::loop_margins(|f| self.loop_gain(h, f), 0.01, 0.49 / self.dt_s, 4000);
+        let k = self.kalman.responder(self.dt_s);
+        // As `loop_gain`, with the filter's constant matrices made once.
+        let l = |f: f64| {
+            let (ku, ky) = k.at(f);
+            self.pd_response(f) * (ku + ky * self.h_xu.eval(jw(f)))
+        };
+        let mut m = super::margins::loop_margins(l, 0.01, 0.49 / self.dt_s, 4000);
         m.closed_loop_spectral_radius = self.closed_loop_spectral_radius();
         m
     }

@@ -130,24 +130,21 @@ impl KalmanParams {
     /// the reading to the estimate: x̄ = K_u(z)·u + K_y(z)·y (paper eq 3.7), with
     /// K_u = c'(zI − AΦ)⁻¹AΓ and K_y = z·c'(zI − AΦ)⁻¹L, A = I − Lc'.
     pub fn responses(&self, f: f64, dt: f64) -> (Complex64, Complex64) {
+        self.responder(dt).at(f)
+    }
+
+    /// [`KalmanParams::responses`] with the frequency-independent matrices made once, for
+    /// evaluation on a grid (same numbers to the bit).
+    pub fn responder(&self, dt: f64) -> KalmanResponder {
         let n = self.phi.nrows();
-        let z = Complex64::from_polar(1.0, std::f64::consts::TAU * f * dt);
         let a = DMatrix::<f64>::identity(n, n) - &self.gain * self.c.transpose();
-        let aphi = (&a * &self.phi).map(|v| Complex64::new(v, 0.0));
-        let m = DMatrix::<Complex64>::identity(n, n) * z - aphi;
-        let rhs_u = (&a * &self.gamma).map(|v| Complex64::new(v, 0.0));
-        let rhs_y = self.gain.map(|v| Complex64::new(v, 0.0)) * z;
-        let lu = m.lu();
-        let c = self.c.map(|v| Complex64::new(v, 0.0));
-        let ku = lu
-            .solve(&rhs_u)
-            .map(|x| c.dot(&x))
-            .unwrap_or(Complex64::new(f64::NAN, 0.0));
-        let ky = lu
-            .solve(&rhs_y)
-            .map(|x| c.dot(&x))
-            .unwrap_or(Complex64::new(f64::NAN, 0.0));
-        (ku, ky)
+        KalmanResponder {
+            aphi: (&a * &self.phi).map(|v| Complex64::new(v, 0.0)),
+            rhs_u: (&a * &self.gamma).map(|v| Complex64::new(v, 0.0)),
+            gain: self.gain.map(|v| Complex64::new(v, 0.0)),
+            c: self.c.map(|v| Complex64::new(v, 0.0)),
+            dt,
+        }
     }
 
     pub fn summary(&self) -> KalmanSummary {
@@ -158,6 +155,36 @@ impl KalmanParams {
             process_sigma_v: self.process_sigma_v,
             gain_norm: self.c.dot(&self.gain),
         }
+    }
+}
+
+/// The filter's frequency responses (see [`KalmanParams::responder`]).
+#[derive(Clone, Debug)]
+pub struct KalmanResponder {
+    aphi: DMatrix<Complex64>,
+    rhs_u: DVector<Complex64>,
+    gain: DVector<Complex64>,
+    c: DVector<Complex64>,
+    dt: f64,
+}
+
+impl KalmanResponder {
+    /// (K_u, K_y) at `f` Hz.
+    pub fn at(&self, f: f64) -> (Complex64, Complex64) {
+        let n = self.aphi.nrows();
+        let z = Complex64::from_polar(1.0, std::f64::consts::TAU * f * self.dt);
+        let m = DMatrix::<Complex64>::identity(n, n) * z - &self.aphi;
+        let rhs_y = &self.gain * z;
+        let lu = m.lu();
+        let ku = lu
+            .solve(&self.rhs_u)
+            .map(|x| self.c.dot(&x))
+            .unwrap_or(Complex64::new(f64::NAN, 0.0));
+        let ky = lu
+            .solve(&rhs_y)
+            .map(|x| self.c.dot(&x))
+            .unwrap_or(Complex64::new(f64::NAN, 0.0));
+        (ku, ky)
     }
 }
 

@@ -4,6 +4,7 @@
 //! itself says is unstable never reaches the twin.
 
 use num_complex::Complex64;
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// Margins of one loop.
@@ -22,12 +23,18 @@ pub struct LoopMargins {
 
 /// Margins of `l(f)` scanned on a log grid from `f_lo` to `f_hi` Hz (`n` points). The
 /// phase is unwrapped along the scan so crossings of −180° (mod 360°) are found.
-pub fn loop_margins(l: impl Fn(f64) -> Complex64, f_lo: f64, f_hi: f64, n: usize) -> LoopMargins {
+pub fn loop_margins(
+    l: impl Fn(f64) -> Complex64 + Sync,
+    f_lo: f64,
+    f_hi: f64,
+    n: usize,
+) -> LoopMargins {
     let n = n.max(3);
     let f: Vec<f64> = (0..n)
         .map(|i| f_lo * (f_hi / f_lo).powf(i as f64 / (n - 1) as f64))
         .collect();
-    let v: Vec<Complex64> = f.iter().map(|&x| l(x)).collect();
+    // Each frequency on its own: evaluated on every core, same numbers.
+    let v: Vec<Complex64> = f.par_iter().map(|&x| l(x)).collect();
     // Unwrapped phase, degrees.
     let mut ph = Vec::with_capacity(n);
     let mut prev = v[0].arg();

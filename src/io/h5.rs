@@ -1,6 +1,7 @@
 //! A small HDF5 writer: nested groups on demand, `units` on every dataset, complex data
 //! as h5py stores it (compound {r, i}), atomic commit by rename.
 
+use super::compact::{CompactSeries, DEFLATE_LEVEL, compress_all};
 use hdf5::types::VarLenUnicode;
 use ndarray::Array2;
 use num_complex::Complex64;
@@ -36,10 +37,6 @@ pub enum H5Error {
 /// The `storage` attribute of compact datasets.
 const COMPACT_STORAGE: &str = "float32 + shuffle + deflate 1";
 
-/// zlib level of compact datasets: 1 writes a whole Kobe 3story run (160 s, 42 MB) about
-/// as small as 4 does, in a fraction of the time (README, "Run files").
-const DEFLATE_LEVEL: u8 = 1;
-
 /// Rows × samples as one array (rows shorter than `n` are zero-padded).
 fn rows_array(rows: &[Vec<f64>], n: usize) -> Array2<f64> {
     let mut a = Array2::<f64>::zeros((rows.len(), n));
@@ -49,6 +46,21 @@ fn rows_array(rows: &[Vec<f64>], n: usize) -> Array2<f64> {
         }
     }
     a
+}
+
+mod chunk_io {
+    //! Direct chunk writes (HDF5 ≥ 1.10.3, main library).
+    use std::ffi::{c_int, c_void};
+    unsafe extern "C" {
+        pub fn H5Dwrite_chunk(
+            dset_id: i64,
+            dxpl_id: i64,
+            filters: u32,
+            offset: *const u64,
+            data_size: usize,
+            buf: *const c_void,
+        ) -> c_int;
+    }
 }
 
 #[cfg(not(no_hdf5_hl))]
@@ -160,22 +172,13 @@ impl H5Writer {
     /// scale-offset filter at the same decimals, in about half the time (that filter calls
     /// `pow` per value).
     pub fn vector_compact(&self, path: &str, data: &[f64], units: &str) -> Result<(), H5Error> {
-        if data.is_empty() {
-            return self.vector(path, data, units);
-        }
-        let (g, name) = Self::split(path);
-        let grp = self.group(g)?;
-        let single: Vec<f32> = data.iter().map(|&x| x as f32).collect();
-        let ds = grp
-            .new_dataset_builder()
-            .with_data(&single)
-            .chunk(data.len().min(1 << 16))
-            .shuffle()
-            .deflate(DEFLATE_LEVEL)
-            .create(name)
-            .map_err(|e| self.err(e))?;
-        self.attr_on(&ds, "storage", COMPACT_STORAGE)?;
-        self.units(&ds, units)
+        self.compact(&[CompactSeries {
+            path,
+            rows: vec![data],
+            n: data.len(),
+            units,
+            matrix: false,
+        }])
     }
 
     /// 2-D float dataset (rows × samples), stored as [`H5Writer::vector_compact`].
@@ -186,22 +189,80 @@ impl H5Writer {
         n: usize,
         units: &str,
     ) -> Result<(), H5Error> {
-        if rows.is_empty() || n == 0 {
-            return self.matrix(path, rows, n, units);
+        self.compact(&[CompactSeries {
+            path,
+            rows: rows.iter().map(|r| r.as_slice()).collect(),
+            n,
+            units,
+            matrix: true,
+        }])
+    }
+
+    /// Several compact datasets at once (as [`H5Writer::vector_compact`]): their chunks are
+    /// compressed on every core, then written in order. The file does not depend on the
+    /// thread count.
+    pub fn compact(&self, series: &[CompactSeries]) -> Result<(), H5Error> {
+        let (empty, full): (Vec<&CompactSeries>, Vec<&CompactSeries>) =
+            series.iter().partition(|x| x.n == 0 || x.rows.is_empty());
+        for x in empty {
+            let owned: Vec<Vec<f64>> = x.rows.iter().map(|r| r.to_vec()).collect();
+            match x.matrix {
+                true => self.matrix(x.path, &owned, x.n, x.units)?,
+                false => self.vector(x.path, &[], x.units)?,
+            }
         }
-        let (g, name) = Self::split(path);
+        let chunks = compress_all(&full).map_err(|source| H5Error::Io {
+            file: self.dest.display().to_string(),
+            source,
+        })?;
+        for (x, ch) in full.iter().zip(chunks) {
+            self.write_chunks(x, &ch)?;
+        }
+        Ok(())
+    }
+
+    /// Create `x`'s dataset with the shuffle + deflate pipeline and store its finished
+    /// chunks directly.
+    fn write_chunks(&self, x: &CompactSeries, chunks: &[Vec<u8>]) -> Result<(), H5Error> {
+        let (g, name) = Self::split(x.path);
         let grp = self.group(g)?;
-        let a = rows_array(rows, n).mapv(|x| x as f32);
-        let ds = grp
-            .new_dataset_builder()
-            .with_data(&a)
-            .chunk((1, n.min(1 << 16)))
-            .shuffle()
-            .deflate(DEFLATE_LEVEL)
-            .create(name)
-            .map_err(|e| self.err(e))?;
+        let len = x.chunk_len();
+        let b = grp.new_dataset::<f32>();
+        let ds = match x.matrix {
+            true => b.shape((x.rows.len(), x.n)).chunk((1, len)),
+            false => b.shape(x.n).chunk(len),
+        }
+        .shuffle()
+        .deflate(DEFLATE_LEVEL as u8)
+        .create(name)
+        .map_err(|e| self.err(e))?;
+        let per = x.chunks_per_row();
+        for (j, bytes) in chunks.iter().enumerate() {
+            let (r, c) = ((j / per) as u64, ((j % per) * len) as u64);
+            let offset: Vec<u64> = if x.matrix { vec![r, c] } else { vec![c] };
+            // SAFETY: `ds` is a live chunked dataset of the open file whose rank equals
+            // `offset.len()`; `bytes` is one whole chunk passed through the dataset's own
+            // filters (filter mask 0) and outlives the call, which is serialised with the
+            // rest of the HDF5 library through hdf5-metno's global lock.
+            let rc = hdf5::sync::sync(|| unsafe {
+                chunk_io::H5Dwrite_chunk(
+                    ds.id(),
+                    0,
+                    0,
+                    offset.as_ptr(),
+                    bytes.len(),
+                    bytes.as_ptr().cast(),
+                )
+            });
+            if rc < 0 {
+                return Err(H5Error::Other {
+                    file: self.dest.display().to_string(),
+                    message: format!("cannot write chunk {j} of {}", x.path),
+                });
+            }
+        }
         self.attr_on(&ds, "storage", COMPACT_STORAGE)?;
-        self.units(&ds, units)
+        self.units(&ds, x.units)
     }
 
     /// Make the 1-D dataset `scale` (e.g. `/time_s`) a dimension scale and attach it to

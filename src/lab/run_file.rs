@@ -5,7 +5,7 @@ use super::LabResult;
 use super::config::{RunConfig, StorePolicy};
 use super::design_inputs::write_design_inputs;
 use super::execute::{ANALYSIS_LOWPASS_HZ, RunOutcome};
-use crate::io::H5Writer;
+use crate::io::{CompactSeries, H5Writer};
 use crate::sim::RunStatus;
 use std::path::Path;
 
@@ -44,16 +44,38 @@ pub fn write_run(path: &Path, cfg: &RunConfig, o: &RunOutcome) -> LabResult<()> 
     w.attr_f64("/", "pre_pad_s", o.reference.pre_pad_s)?;
     w.vector("/time_s", &d.time_s(), "s")?;
     w.attr_str("/", "store", cfg.store.name())?;
-    for (path, units, col) in d.columns() {
-        match cfg.store {
-            StorePolicy::Full => w.vector(path, col, units)?,
-            StorePolicy::Compact => w.vector_compact(path, col, units)?,
+    match cfg.store {
+        StorePolicy::Full => {
+            for (path, units, col) in d.columns() {
+                w.vector(path, col, units)?;
+            }
+            for (path, units, rows) in d.matrices() {
+                w.matrix(path, rows, d.len(), units)?;
+            }
         }
-    }
-    for (path, units, rows) in d.matrices() {
-        match cfg.store {
-            StorePolicy::Full => w.matrix(path, rows, d.len(), units)?,
-            StorePolicy::Compact => w.matrix_compact(path, rows, d.len(), units)?,
+        StorePolicy::Compact => {
+            // All series at once, so their chunks compress on every core together.
+            let columns = d
+                .columns()
+                .into_iter()
+                .map(|(path, units, col)| CompactSeries {
+                    path,
+                    rows: vec![col],
+                    n: col.len(),
+                    units,
+                    matrix: false,
+                });
+            let matrices = d
+                .matrices()
+                .into_iter()
+                .map(|(path, units, rows)| CompactSeries {
+                    path,
+                    rows: rows.iter().map(|r| r.as_slice()).collect(),
+                    n: d.len(),
+                    units,
+                    matrix: true,
+                });
+            w.compact(&columns.chain(matrices).collect::<Vec<_>>())?;
         }
     }
     // /time_s is the time axis of every series (dimension 1 of the floors × samples ones).

@@ -1,7 +1,24 @@
 //! Real FFT helpers (realfft), unnormalised forward, 1/n-normalised inverse.
 
 use num_complex::Complex64;
-use realfft::RealFftPlanner;
+use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
+use std::cell::RefCell;
+use std::sync::Arc;
+
+thread_local! {
+    /// One planner per thread: it keeps each length's plan (twiddle factors, whose `sincos`
+    /// showed in the whole command's profile when every call planned afresh). A cached
+    /// plan is the same algorithm, so results do not change by a bit.
+    static PLANNER: RefCell<RealFftPlanner<f64>> = RefCell::new(RealFftPlanner::new());
+}
+
+fn forward_plan(n: usize) -> Arc<dyn RealToComplex<f64>> {
+    PLANNER.with(|p| p.borrow_mut().plan_fft_forward(n))
+}
+
+fn inverse_plan(n: usize) -> Arc<dyn ComplexToReal<f64>> {
+    PLANNER.with(|p| p.borrow_mut().plan_fft_inverse(n))
+}
 
 /// Smallest length ≥ n whose only prime factors are 2, 3 and 5.
 pub fn next_fast_len(n: usize) -> usize {
@@ -23,8 +40,7 @@ pub fn next_fast_len(n: usize) -> usize {
 /// Forward real FFT of `x` (length n) → n/2+1 bins.
 pub fn rfft(x: &[f64]) -> Vec<Complex64> {
     let n = x.len();
-    let mut planner = RealFftPlanner::<f64>::new();
-    let fft = planner.plan_fft_forward(n);
+    let fft = forward_plan(n);
     let mut input = x.to_vec();
     let mut out = fft.make_output_vec();
     // Lengths always match the plan, so the only error case cannot occur; fall back to zeros.
@@ -36,8 +52,7 @@ pub fn rfft(x: &[f64]) -> Vec<Complex64> {
 
 /// Inverse real FFT of n/2+1 bins to a length-`n` signal, normalised so irfft(rfft(x)) = x.
 pub fn irfft(spec: &[Complex64], n: usize) -> Vec<f64> {
-    let mut planner = RealFftPlanner::<f64>::new();
-    let ifft = planner.plan_fft_inverse(n);
+    let ifft = inverse_plan(n);
     let mut input = spec.to_vec();
     input.resize(n / 2 + 1, Complex64::new(0.0, 0.0));
     // A real signal has real DC and (even n) Nyquist bins.
