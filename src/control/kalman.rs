@@ -193,20 +193,54 @@ impl KalmanResponder {
 pub struct KalmanState {
     x: DVector<f64>,
     pred: DVector<f64>,
+    /// Φ's non-zero entries by row (start offsets, columns, values), from the parameters
+    /// the state was made for: the shift register of the delay leaves most of Φ zero.
+    row_start: Vec<usize>,
+    cols: Vec<usize>,
+    vals: Vec<f64>,
 }
 
 impl KalmanState {
     pub fn new(p: &KalmanParams) -> Self {
+        let n = p.phi.nrows();
+        let mut row_start = Vec::with_capacity(n + 1);
+        let (mut cols, mut vals) = (Vec::new(), Vec::new());
+        for i in 0..n {
+            row_start.push(cols.len());
+            for j in 0..p.phi.ncols() {
+                let v = p.phi[(i, j)];
+                if v != 0.0 {
+                    cols.push(j);
+                    vals.push(v);
+                }
+            }
+        }
+        row_start.push(cols.len());
         Self {
-            x: DVector::zeros(p.phi.nrows()),
-            pred: DVector::zeros(p.phi.nrows()),
+            x: DVector::zeros(n),
+            pred: DVector::zeros(n),
+            row_start,
+            cols,
+            vals,
         }
     }
 
     /// One step: predict with the previous command, correct with the reading `y`;
     /// returns the current displacement estimate.
     pub fn step(&mut self, p: &KalmanParams, u_prev: f64, y: f64) -> f64 {
-        self.pred.gemv(1.0, &p.phi, &self.x, 0.0);
+        // Φx over the non-zero entries, each row summed in column order as a dense
+        // product sums it (the left-out terms are exact zeros), so the estimate is the
+        // dense product's to the bit.
+        let x = self.x.as_slice();
+        for (i, out) in self.pred.iter_mut().enumerate() {
+            let (a, b) = (self.row_start[i], self.row_start[i + 1]);
+            let mut acc = 0.0;
+            for (k, (&j, &v)) in self.cols[a..b].iter().zip(&self.vals[a..b]).enumerate() {
+                let t = v * x[j];
+                acc = if k == 0 { t } else { t + acc };
+            }
+            *out = acc;
+        }
         self.pred.axpy(u_prev, &p.gamma, 1.0);
         let innov = y - p.c.dot(&self.pred);
         self.x.copy_from(&self.pred);

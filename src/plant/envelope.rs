@@ -196,28 +196,51 @@ pub fn envelope_check(
         .collect();
     let d_peak = argmax_abs(disp).1;
     let v_peak = argmax_abs(vel).1;
-    let ok = |s: f64| {
-        // As `check`'s verdict: pass iff needed ≤ limit (a NaN fails).
-        let within = |needed: f64, limit: f64| needed <= limit;
-        if !(within(s * d_peak, p.soft_stroke_m()) && within(s * v_peak, q_max / area)) {
+    // The samples whose load-dependent limits could fail at some 0 < s ≤ `cap`: a sample
+    // is left out only if a bound on its demand at `cap` passes with room — |s·g + F·σ| ≤
+    // cap·|g| + F for |σ| ≤ 1, the pressure grows with the force, the flow ratio with the
+    // force and the velocity — so below `cap` the verdict over these samples is exactly
+    // the verdict over all of them, at a fraction of the passes' cost.
+    let candidates = |cap: f64| -> Option<Vec<usize>> {
+        if !(cap.is_finite() && cap > 0.0) {
+            return None;
+        }
+        let room = 1.0 - 1e-9;
+        let kept = inertial
+            .iter()
+            .zip(vel)
+            .enumerate()
+            .filter(|(_, (g, vi))| {
+                let f = cap * g.abs() + friction;
+                let safe = f <= room * area * dp
+                    && pm + f / (2.0 * area) <= room * p.pressure_max_pa()
+                    && flow_ratio(f, area * (*vi * cap).abs()) <= room;
+                !safe
+            })
+            .map(|(i, _)| i)
+            .collect();
+        Some(kept)
+    };
+    let demands_pass = |s: f64, i: usize| {
+        let (g, vi) = (inertial[i], vel[i]);
+        let fi = s * g + friction * crate::signal::smooth_sign(vi * s / 1e-3);
+        let f = fi.abs();
+        if f > area * dp || pm + f * s.signum() / (2.0 * area) > p.pressure_max_pa() {
             return false;
         }
-        if p.rated_velocity_m_per_s
-            .is_some_and(|r| !within(s * v_peak, r))
-        {
+        if flow_ratio(f, area * (vi * s).abs()) > 1.0 {
             return false;
-        }
-        for (g, vi) in inertial.iter().zip(vel) {
-            let fi = s * g + friction * crate::signal::smooth_sign(vi * s / 1e-3);
-            let f = fi.abs();
-            if f > area * dp || pm + f * s.signum() / (2.0 * area) > p.pressure_max_pa() {
-                return false;
-            }
-            if flow_ratio(f, area * (vi * s).abs()) > 1.0 {
-                return false;
-            }
         }
         true
+    };
+    let linear_pass = |s: f64| {
+        // As `check`'s verdict: pass iff needed ≤ limit (a NaN fails).
+        let within = |needed: f64, limit: f64| needed <= limit;
+        within(s * d_peak, p.soft_stroke_m())
+            && within(s * v_peak, q_max / area)
+            && !p
+                .rated_velocity_m_per_s
+                .is_some_and(|r| !within(s * v_peak, r))
     };
     let linear = limits
         .iter()
@@ -230,6 +253,18 @@ pub fn envelope_check(
         scale.max(1e-6)
     };
     let (mut lo, mut hi) = (0.8 * guess, 1.25 * guess);
+    let cap = hi;
+    let kept = candidates(cap);
+    // `eval(s)`'s verdict, computed without the report.
+    let ok = |s: f64| {
+        if !linear_pass(s) {
+            return false;
+        }
+        match &kept {
+            Some(k) if s > 0.0 && s <= cap => k.iter().all(|&i| demands_pass(s, i)),
+            _ => (0..inertial.len()).all(|i| demands_pass(s, i)),
+        }
+    };
     while !ok(lo) && lo > 1e-12 {
         hi = lo;
         lo *= 0.5;

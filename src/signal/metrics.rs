@@ -4,6 +4,7 @@
 use super::fft::{irfft, next_fast_len, rfft};
 use super::welch::{Window, cross_spectra};
 use nalgebra::{Matrix2, Vector2};
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// Tracking metrics of `achieved` against `reference`.
@@ -125,7 +126,8 @@ pub fn band_rms(e: &[f64], fs: f64) -> [f64; 5] {
 /// held over each sample.
 pub fn response_spectrum(a: &[f64], fs: f64, f_hz: &[f64], zeta: f64) -> Vec<f64> {
     let dt = 1.0 / fs;
-    f_hz.iter()
+    // One oscillator per frequency, each on its own: every core, same numbers.
+    f_hz.par_iter()
         .map(|&f| {
             let w = std::f64::consts::TAU * f;
             let am = Matrix2::new(0.0, 1.0, -w * w, -2.0 * zeta * w);
@@ -236,7 +238,22 @@ pub fn tracking_metrics(reference: &[f64], achieved: &[f64], fs: f64) -> Trackin
         .map(|(x, y)| (x - mr) * (y - ma))
         .sum::<f64>()
         / n.max(1) as f64;
-    let lag = xcorr_lag(r, a, (0.5 * fs) as usize);
+    // The independent parts side by side (each computes what it did alone).
+    let fr = log_space(1.3, 33.0, 40);
+    let ((lag, bands), ((rs_r, rs_a), spectra)) = rayon::join(
+        || rayon::join(|| xcorr_lag(r, a, (0.5 * fs) as usize), || band_rms(&e, fs)),
+        || {
+            rayon::join(
+                || {
+                    (
+                        response_spectrum(r, fs, &fr, 0.05),
+                        response_spectrum(a, fs, &fr, 0.05),
+                    )
+                },
+                || psds(r, a, fs),
+            )
+        },
+    );
     let pct = |num: f64, den: f64| {
         if den > 0.0 {
             100.0 * num / den
@@ -244,12 +261,7 @@ pub fn tracking_metrics(reference: &[f64], achieved: &[f64], fs: f64) -> Trackin
             f64::NAN
         }
     };
-    let fr = log_space(1.3, 33.0, 40);
-    let rs_r = response_spectrum(r, fs, &fr, 0.05);
-    let rs_a = response_spectrum(a, fs, &fr, 0.05);
     let ratios: Vec<f64> = rs_a.iter().zip(&rs_r).map(|(x, y)| x / y).collect();
-    let spectra = psds(r, a, fs);
-    let bands = band_rms(&e, fs);
     let se = std_dev(&e);
     TrackingMetrics {
         psd_error_db_1_10hz: psd_error_from(&spectra, 1.0, 10.0),
