@@ -119,18 +119,32 @@ impl AttcParams {
         let pad = inverse_padding(h_au, fs);
         // Evaluate at a tiny frequency instead of exactly 0 (the models have poles/zeros there).
         let at = |f: f64| jw(f.max(1e-6));
-        let u_ff = filter_offline(reference_velocity, fs, pad, |f| {
-            gff(f) * at(f) / h_au.eval(at(f))
-        });
         let (xr, ar) = (h_xu.without_delay(), h_au.without_delay());
         let tau_t = (h_xu.delay_s - h_au.delay_s).max(0.0) / 2.0;
-        let x_tilde = filter_offline(reference_displacement, fs, pad, |f| {
-            gff(f) * at(f) * at(f) * xr.eval(at(f)) / ar.eval(at(f))
-        });
-        let x_hat = filter_offline(&x_tilde, fs, pad, |f| {
-            let st = jw(f) * tau_t;
-            (1.0 - st) / (1.0 + st)
-        });
+        // The feed-forward, the shaped displacement reference and the Kalman filter do not
+        // depend on each other: made side by side, each as it would be alone.
+        let (u_ff, ((x_tilde, x_hat), kalman)) = rayon::join(
+            || {
+                filter_offline(reference_velocity, fs, pad, |f| {
+                    gff(f) * at(f) / h_au.eval(at(f))
+                })
+            },
+            || {
+                rayon::join(
+                    || {
+                        let x_tilde = filter_offline(reference_displacement, fs, pad, |f| {
+                            gff(f) * at(f) * at(f) * xr.eval(at(f)) / ar.eval(at(f))
+                        });
+                        let x_hat = filter_offline(&x_tilde, fs, pad, |f| {
+                            let st = jw(f) * tau_t;
+                            (1.0 - st) / (1.0 + st)
+                        });
+                        (x_tilde, x_hat)
+                    },
+                    || KalmanParams::design(h_xu, 1.0 / fs, lvdt_sigma_m, s.kalman_process_sigma_v),
+                )
+            },
+        );
         // Low-frequency integrator gain g = lim s·H_xu(s).
         let g = (jw(1e-4) * xr.eval(jw(1e-4))).norm();
         if !(g.is_finite() && g > 0.0) {
@@ -140,8 +154,7 @@ impl AttcParams {
         let kd = s
             .pd_zero_hz
             .map_or(0.0, |fz| kp / (std::f64::consts::TAU * fz));
-        let kalman = KalmanParams::design(h_xu, 1.0 / fs, lvdt_sigma_m, s.kalman_process_sigma_v)
-            .ok_or(DesignError::Unrealisable("valve→displacement"))?;
+        let kalman = kalman.ok_or(DesignError::Unrealisable("valve→displacement"))?;
         Ok(Self {
             settings: s,
             dt_s: 1.0 / fs,

@@ -5,7 +5,9 @@
 //! zlib, which took a third of a whole `bench run` (README, "Performance").
 
 use rayon::prelude::*;
+use std::collections::HashMap;
 use std::io::Write;
+use std::sync::mpsc;
 
 /// Samples per chunk (the last one is zero-padded, as HDF5 stores edge chunks).
 pub(crate) const CHUNK_SAMPLES: usize = 1 << 16;
@@ -60,9 +62,108 @@ fn deflate(data: &[u8]) -> std::io::Result<Vec<u8>> {
     e.finish()
 }
 
-/// Every chunk of every series, compressed in parallel: `result[s][r * chunks_per_row + c]`
-/// is chunk `c` of row `r` of series `s`. The bytes do not depend on the thread count.
-pub(crate) fn compress_all(series: &[&CompactSeries]) -> std::io::Result<Vec<Vec<Vec<u8>>>> {
+/// A chunk: dataset path, row, chunk index.
+type ChunkKey = (String, usize, usize);
+
+/// Chunks compressed ahead of the write: each with the exact bytes it was made from.
+#[derive(Default)]
+pub struct Precompressed {
+    chunks: HashMap<ChunkKey, (Vec<u8>, Vec<u8>)>,
+}
+
+/// Whether `made_from` holds exactly the shuffled bytes of `len` samples of `row` from
+/// `start` (what [`shuffled_chunk`] would make), compared in place.
+fn same_chunk(made_from: &[u8], row: &[f64], start: usize, len: usize) -> bool {
+    if made_from.len() != 4 * len {
+        return false;
+    }
+    (0..len).all(|i| {
+        let b = row
+            .get(start + i)
+            .map_or([0u8; 4], |&x| (x as f32).to_le_bytes());
+        (0..4).all(|k| made_from[k * len + i] == b[k])
+    })
+}
+
+/// Compresses the whole chunks of series while they are still being recorded, on a thread
+/// of its own (the tick loop uses one core; this uses the other). [`H5Writer::compact`]
+/// takes a finished chunk only if its input bytes are exactly those of the final series,
+/// so a series changed after it was offered is simply compressed again.
+///
+/// [`H5Writer::compact`]: super::H5Writer::compact
+pub struct BackgroundCompressor {
+    tx: Option<mpsc::Sender<(ChunkKey, Vec<f64>)>>,
+    worker: Option<std::thread::JoinHandle<Precompressed>>,
+    /// Next chunk to offer per (path, row).
+    next: HashMap<(String, usize), usize>,
+}
+
+impl BackgroundCompressor {
+    /// Start the compressing thread.
+    pub fn start() -> Self {
+        let (tx, rx) = mpsc::channel::<(ChunkKey, Vec<f64>)>();
+        let worker = std::thread::spawn(move || {
+            let mut done = Precompressed::default();
+            for (key, samples) in rx {
+                let input = shuffled_chunk(&samples, 0, samples.len());
+                // A chunk that fails here is compressed again at the write, which reports.
+                if let Ok(out) = deflate(&input) {
+                    done.chunks.insert(key, (input, out));
+                }
+            }
+            done
+        });
+        Self {
+            tx: Some(tx),
+            worker: Some(worker),
+            next: HashMap::new(),
+        }
+    }
+
+    /// Offer the series as recorded so far: their whole chunks not offered yet are copied
+    /// here (a memcpy, so the tick loop hardly notices) and shuffled and compressed on the
+    /// thread.
+    pub fn offer(&mut self, series: &[CompactSeries]) {
+        let Some(tx) = &self.tx else { return };
+        for x in series {
+            for (r, row) in x.rows.iter().enumerate() {
+                let next = self.next.entry((x.path.to_string(), r)).or_insert(0);
+                while row.len() >= (*next + 1) * CHUNK_SAMPLES {
+                    let start = *next * CHUNK_SAMPLES;
+                    let samples = row[start..start + CHUNK_SAMPLES].to_vec();
+                    if tx.send(((x.path.to_string(), r, *next), samples)).is_err() {
+                        return;
+                    }
+                    *next += 1;
+                }
+            }
+        }
+    }
+
+    /// Wait for the thread and take what it made.
+    pub fn finish(mut self) -> Precompressed {
+        self.tx = None;
+        self.worker
+            .take()
+            .and_then(|w| w.join().ok())
+            .unwrap_or_default()
+    }
+}
+
+impl Drop for BackgroundCompressor {
+    fn drop(&mut self) {
+        // Closing the channel ends the thread; it is not waited for.
+        self.tx = None;
+    }
+}
+
+/// Every chunk of every series, compressed in parallel (or taken from `pre` where it was
+/// made from the same bytes): `result[s][r * chunks_per_row + c]` is chunk `c` of row `r`
+/// of series `s`. The bytes do not depend on the thread count or on `pre`.
+pub(crate) fn compress_all(
+    series: &[&CompactSeries],
+    mut pre: Option<Precompressed>,
+) -> std::io::Result<Vec<Vec<Vec<u8>>>> {
     let jobs: Vec<(usize, usize, usize)> = series
         .iter()
         .enumerate()
@@ -71,14 +172,47 @@ pub(crate) fn compress_all(series: &[&CompactSeries]) -> std::io::Result<Vec<Vec
             (0..x.rows.len()).flat_map(move |r| (0..per).map(move |c| (s, r, c)))
         })
         .collect();
-    let done: Vec<std::io::Result<Vec<u8>>> = jobs
-        .par_iter()
-        .map(|&(s, r, c)| {
-            let x = &series[s];
-            let len = x.chunk_len();
-            deflate(&shuffled_chunk(x.rows[r], c * len, len))
-        })
-        .collect();
+    let done: Vec<std::io::Result<Vec<u8>>> = match pre.as_mut() {
+        None => jobs
+            .par_iter()
+            .map(|&(s, r, c)| {
+                let x = &series[s];
+                let len = x.chunk_len();
+                deflate(&shuffled_chunk(x.rows[r], c * len, len))
+            })
+            .collect(),
+        Some(pre) => {
+            // Take the chunks made ahead from the same bytes, compress the rest.
+            let key = |&(s, r, c): &(usize, usize, usize)| (series[s].path.to_string(), r, c);
+            let same: Vec<bool> = jobs
+                .par_iter()
+                .map(|j| {
+                    let x = &series[j.0];
+                    let len = x.chunk_len();
+                    pre.chunks
+                        .get(&key(j))
+                        .is_some_and(|(from, _)| same_chunk(from, x.rows[j.1], j.2 * len, len))
+                })
+                .collect();
+            let taken: Vec<Option<Vec<u8>>> = jobs
+                .iter()
+                .zip(same)
+                .map(|(j, ok)| ok.then(|| pre.chunks.remove(&key(j))).flatten())
+                .map(|t| t.map(|(_, out)| out))
+                .collect();
+            jobs.par_iter()
+                .zip(taken)
+                .map(|(&(s, r, c), taken)| match taken {
+                    Some(out) => Ok(out),
+                    None => {
+                        let x = &series[s];
+                        let len = x.chunk_len();
+                        deflate(&shuffled_chunk(x.rows[r], c * len, len))
+                    }
+                })
+                .collect()
+        }
+    };
     let mut out: Vec<Vec<Vec<u8>>> = series.iter().map(|_| Vec::new()).collect();
     for ((s, _, _), bytes) in jobs.into_iter().zip(done) {
         out[s].push(bytes?);
@@ -105,6 +239,47 @@ mod tests {
         for k in 0..4 {
             assert_eq!(b[k * 3 + 2], 0, "padding");
         }
+    }
+
+    /// Chunks made in the background are the ones the write makes itself, and a series
+    /// changed after it was offered is compressed afresh rather than taken stale.
+    #[test]
+    fn background_chunks_equal_fresh_ones_and_stale_ones_are_redone() {
+        let n = 3 * CHUNK_SAMPLES + 100;
+        let a: Vec<f64> = (0..n).map(|i| (i as f64 * 1e-3).sin()).collect();
+        let mut b: Vec<f64> = (0..n).map(|i| (i as f64 * 2e-3).cos()).collect();
+        let series = |a: &[f64], b: &[f64]| -> Vec<Vec<Vec<u8>>> {
+            let x = CompactSeries {
+                path: "/a",
+                rows: vec![a, b],
+                n,
+                units: "m",
+                matrix: true,
+            };
+            compress_all(&[&x], None).expect("fresh")
+        };
+        let mut bg = BackgroundCompressor::start();
+        for len in [CHUNK_SAMPLES / 2, 2 * CHUNK_SAMPLES + 7, n] {
+            bg.offer(&[CompactSeries {
+                path: "/a",
+                rows: vec![&a[..len], &b[..len]],
+                n: len,
+                units: "m",
+                matrix: true,
+            }]);
+        }
+        b[5] += 1.0;
+        let pre = bg.finish();
+        assert_eq!(pre.chunks.len(), 6, "three whole chunks per row offered");
+        let x = CompactSeries {
+            path: "/a",
+            rows: vec![&a, &b],
+            n,
+            units: "m",
+            matrix: true,
+        };
+        let with_pre = compress_all(&[&x], Some(pre)).expect("with pre");
+        assert_eq!(with_pre, series(&a, &b));
     }
 
     /// A compressed chunk inflates back to the shuffled bytes.

@@ -1,7 +1,7 @@
 //! A small HDF5 writer: nested groups on demand, `units` on every dataset, complex data
 //! as h5py stores it (compound {r, i}), atomic commit by rename.
 
-use super::compact::{CompactSeries, DEFLATE_LEVEL, compress_all};
+use super::compact::{CompactSeries, DEFLATE_LEVEL, Precompressed, compress_all};
 use hdf5::types::VarLenUnicode;
 use ndarray::Array2;
 use num_complex::Complex64;
@@ -202,6 +202,18 @@ impl H5Writer {
     /// compressed on every core, then written in order. The file does not depend on the
     /// thread count.
     pub fn compact(&self, series: &[CompactSeries]) -> Result<(), H5Error> {
+        self.compact_with(series, None)
+    }
+
+    /// As [`H5Writer::compact`], taking the chunks `pre` made ahead from the same bytes
+    /// (see [`BackgroundCompressor`]); the file is the same either way.
+    ///
+    /// [`BackgroundCompressor`]: super::BackgroundCompressor
+    pub fn compact_with(
+        &self,
+        series: &[CompactSeries],
+        pre: Option<Precompressed>,
+    ) -> Result<(), H5Error> {
         let (empty, full): (Vec<&CompactSeries>, Vec<&CompactSeries>) =
             series.iter().partition(|x| x.n == 0 || x.rows.is_empty());
         for x in empty {
@@ -211,7 +223,7 @@ impl H5Writer {
                 false => self.vector(x.path, &[], x.units)?,
             }
         }
-        let chunks = compress_all(&full).map_err(|source| H5Error::Io {
+        let chunks = compress_all(&full, pre).map_err(|source| H5Error::Io {
             file: self.dest.display().to_string(),
             source,
         })?;

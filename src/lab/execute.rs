@@ -2,12 +2,14 @@
 //! design (or take a design at hand), step the twin under the controller, and measure.
 
 use super::cache::prepare_for;
-use super::config::RunConfig;
+use super::config::{RunConfig, StorePolicy};
 use super::controller::build_controller;
 use super::design_inputs::DesignInputs;
 use super::envelope::{fit_reference, require_envelope};
 use super::observer::{NoObserver, Observer, Phase};
+use super::run_file::compact_series;
 use super::{LabError, LabResult};
+use crate::io::BackgroundCompressor;
 use crate::plant::{Twin, TwinInit};
 use crate::records::{Reference, load_record};
 
@@ -102,6 +104,9 @@ pub struct RunOutcome {
     pub design_time_s: f64,
     pub stage_times: StageTimes,
     pub phases: PhaseTimes,
+    /// The compact run file's chunks, compressed while the twin ran (taken by
+    /// [`write_run`](super::write_run); the file is the same without them).
+    pub chunks_ahead: std::sync::Mutex<Option<BackgroundCompressor>>,
 }
 
 fn peak(v: &[f64]) -> f64 {
@@ -222,6 +227,9 @@ pub fn execute_reference(
         ticks: reference.len() as u64,
         fs_hz: reference.fs_hz,
     });
+    // The tick loop takes one core: the other compresses the run file's chunks as they
+    // fill.
+    let mut ahead = matches!(cfg.store, StorePolicy::Compact).then(BackgroundCompressor::start);
     let (mut data, ctrl, stage_times) = run_profiled(
         RunInputs {
             twin,
@@ -235,7 +243,12 @@ pub fn execute_reference(
             interlocks: Some(InterlockParams::from_scene(&cfg.scene)),
             interrupt: cfg.interrupt.clone(),
         },
-        |d, done, total| observer.progress(d, done, total),
+        |d, done, total| {
+            if let Some(b) = ahead.as_mut() {
+                b.offer(&compact_series(d));
+            }
+            observer.progress(d, done, total)
+        },
     )?;
     observer.phase(&Phase::RunDone);
     if drive.is_some() {
@@ -261,6 +274,7 @@ pub fn execute_reference(
         design_time_s,
         stage_times,
         phases,
+        chunks_ahead: std::sync::Mutex::new(ahead),
     })
 }
 

@@ -6,7 +6,7 @@ use super::config::{RunConfig, StorePolicy};
 use super::design_inputs::write_design_inputs;
 use super::execute::{ANALYSIS_LOWPASS_HZ, RunOutcome};
 use crate::io::{CompactSeries, H5Writer};
-use crate::sim::RunStatus;
+use crate::sim::{RunData, RunStatus};
 use std::path::Path;
 
 /// Write a run file.
@@ -54,28 +54,15 @@ pub fn write_run(path: &Path, cfg: &RunConfig, o: &RunOutcome) -> LabResult<()> 
             }
         }
         StorePolicy::Compact => {
-            // All series at once, so their chunks compress on every core together.
-            let columns = d
-                .columns()
-                .into_iter()
-                .map(|(path, units, col)| CompactSeries {
-                    path,
-                    rows: vec![col],
-                    n: col.len(),
-                    units,
-                    matrix: false,
-                });
-            let matrices = d
-                .matrices()
-                .into_iter()
-                .map(|(path, units, rows)| CompactSeries {
-                    path,
-                    rows: rows.iter().map(|r| r.as_slice()).collect(),
-                    n: d.len(),
-                    units,
-                    matrix: true,
-                });
-            w.compact(&columns.chain(matrices).collect::<Vec<_>>())?;
+            // All series at once, so their chunks compress on every core together, with
+            // those compressed while the twin ran.
+            let ahead = o
+                .chunks_ahead
+                .lock()
+                .ok()
+                .and_then(|mut g| g.take())
+                .map(|b| b.finish());
+            w.compact_with(&compact_series(d), ahead)?;
         }
     }
     // /time_s is the time axis of every series (dimension 1 of the floors × samples ones).
@@ -111,6 +98,32 @@ pub fn write_run(path: &Path, cfg: &RunConfig, o: &RunOutcome) -> LabResult<()> 
     }
     w.commit()?;
     Ok(())
+}
+
+/// The run's series as the compact run file stores them (also what the background
+/// compressor is offered while the twin runs).
+pub(crate) fn compact_series(d: &RunData) -> Vec<CompactSeries<'_>> {
+    let columns = d
+        .columns()
+        .into_iter()
+        .map(|(path, units, col)| CompactSeries {
+            path,
+            rows: vec![col],
+            n: col.len(),
+            units,
+            matrix: false,
+        });
+    let matrices = d
+        .matrices()
+        .into_iter()
+        .map(|(path, units, rows)| CompactSeries {
+            path,
+            rows: rows.iter().map(|r| r.as_slice()).collect(),
+            n: d.len(),
+            units,
+            matrix: true,
+        });
+    columns.chain(matrices).collect()
 }
 
 /// The numeric top-level fields of a design (for `/controller` attributes).

@@ -251,9 +251,9 @@ pub fn condition(rec: &Record, fs_out: f64, p: &ConditionParams) -> Result<Refer
     let o0 = extra / den as usize * num as usize;
     let olen = (((x.len() + 2 * pad) as f64 * ratio).round() as usize).min(n_out - o0);
     let crop = |c: &[Complex64]| irfft(c, n_out)[o0..o0 + olen].to_vec();
-    let mut acc = crop(&a);
-    let mut vel = crop(&v);
-    let mut dis = crop(&d);
+    // Three independent inverse transforms, side by side.
+    let (mut acc, (mut vel, mut dis)) =
+        rayon::join(|| crop(&a), || rayon::join(|| crop(&v), || crop(&d)));
     baseline_correct(&mut acc, &mut vel, &mut dis, 1.0 / fs_out);
     if let Some(i) = acc
         .iter()
