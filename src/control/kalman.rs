@@ -133,16 +133,19 @@ impl KalmanParams {
         self.responder(dt).at(f)
     }
 
-    /// [`KalmanParams::responses`] with the frequency-independent matrices made once, for
-    /// evaluation on a grid (same numbers to the bit).
+    /// [`KalmanParams::responses`] with the frequency-independent work done once: AΦ is
+    /// reduced to Hessenberg form H = Q'(AΦ)Q, so each frequency solves (zI − H) by
+    /// O(n²) elimination instead of a dense O(n³) LU (the margin sweep evaluates 4000).
     pub fn responder(&self, dt: f64) -> KalmanResponder {
         let n = self.phi.nrows();
         let a = DMatrix::<f64>::identity(n, n) - &self.gain * self.c.transpose();
+        let (q, h) = nalgebra::linalg::Hessenberg::new(&a * &self.phi).unpack();
+        let qt = q.transpose();
         KalmanResponder {
-            aphi: (&a * &self.phi).map(|v| Complex64::new(v, 0.0)),
-            rhs_u: (&a * &self.gamma).map(|v| Complex64::new(v, 0.0)),
-            gain: self.gain.map(|v| Complex64::new(v, 0.0)),
-            c: self.c.map(|v| Complex64::new(v, 0.0)),
+            h,
+            c: q.transpose() * &self.c,
+            rhs_u: &qt * (&a * &self.gamma),
+            gain: &qt * &self.gain,
             dt,
         }
     }
@@ -158,33 +161,71 @@ impl KalmanParams {
     }
 }
 
-/// The filter's frequency responses (see [`KalmanParams::responder`]).
+/// The filter's frequency responses (see [`KalmanParams::responder`]), in the Hessenberg
+/// basis: H, and Q'c, Q'AΓ, Q'L.
 #[derive(Clone, Debug)]
 pub struct KalmanResponder {
-    aphi: DMatrix<Complex64>,
-    rhs_u: DVector<Complex64>,
-    gain: DVector<Complex64>,
-    c: DVector<Complex64>,
+    h: DMatrix<f64>,
+    c: DVector<f64>,
+    rhs_u: DVector<f64>,
+    gain: DVector<f64>,
     dt: f64,
 }
 
 impl KalmanResponder {
-    /// (K_u, K_y) at `f` Hz.
+    /// (K_u, K_y) at `f` Hz: c'(zI − AΦ)⁻¹AΓ and z·c'(zI − AΦ)⁻¹L.
     pub fn at(&self, f: f64) -> (Complex64, Complex64) {
-        let n = self.aphi.nrows();
+        let n = self.h.nrows();
         let z = Complex64::from_polar(1.0, std::f64::consts::TAU * f * self.dt);
-        let m = DMatrix::<Complex64>::identity(n, n) * z - &self.aphi;
-        let rhs_y = &self.gain * z;
-        let lu = m.lu();
-        let ku = lu
-            .solve(&self.rhs_u)
-            .map(|x| self.c.dot(&x))
-            .unwrap_or(Complex64::new(f64::NAN, 0.0));
-        let ky = lu
-            .solve(&rhs_y)
-            .map(|x| self.c.dot(&x))
-            .unwrap_or(Complex64::new(f64::NAN, 0.0));
-        (ku, ky)
+        let nan = (Complex64::new(f64::NAN, 0.0), Complex64::new(f64::NAN, 0.0));
+        // zI − H, and both right-hand sides as columns n and n+1.
+        let mut m = DMatrix::<Complex64>::from_fn(n, n + 2, |i, j| match j {
+            j if j == n => Complex64::new(self.rhs_u[i], 0.0),
+            j if j == n + 1 => Complex64::new(self.gain[i], 0.0),
+            j if j == i => z - self.h[(i, j)],
+            j => Complex64::new(-self.h[(i, j)], 0.0),
+        });
+        // Elimination of the one sub-diagonal, pivoting between neighbouring rows.
+        for k in 0..n.saturating_sub(1) {
+            if m[(k + 1, k)].norm() > m[(k, k)].norm() {
+                m.swap_rows(k, k + 1);
+            }
+            let p = m[(k, k)];
+            if p.norm() == 0.0 {
+                return nan;
+            }
+            let l = m[(k + 1, k)] / p;
+            if l.norm() != 0.0 {
+                for j in k..n + 2 {
+                    let v = m[(k, j)];
+                    m[(k + 1, j)] -= l * v;
+                }
+            }
+        }
+        // Back substitution for both columns at once.
+        let mut y = [
+            vec![Complex64::new(0.0, 0.0); n],
+            vec![Complex64::new(0.0, 0.0); n],
+        ];
+        for i in (0..n).rev() {
+            let d = m[(i, i)];
+            if d.norm() == 0.0 {
+                return nan;
+            }
+            for (col, yc) in y.iter_mut().enumerate() {
+                let mut acc = m[(i, n + col)];
+                for j in i + 1..n {
+                    acc -= m[(i, j)] * yc[j];
+                }
+                yc[i] = acc / d;
+            }
+        }
+        let dot = |v: &[Complex64]| {
+            v.iter()
+                .zip(self.c.iter())
+                .fold(Complex64::new(0.0, 0.0), |s, (a, b)| s + a * *b)
+        };
+        (dot(&y[0]), z * dot(&y[1]))
     }
 }
 
@@ -253,6 +294,48 @@ impl KalmanState {
 mod tests {
     use super::*;
     use crate::signal::NoiseRng;
+
+    /// The Hessenberg responses equal the dense solve c'(zI − AΦ)⁻¹(·) they stand for.
+    #[test]
+    fn hessenberg_responses_equal_the_dense_solve() {
+        let dt = 1.0 / 4096.0;
+        let m = RationalModel {
+            num: vec![0.083 * 200.0 * 900.0],
+            den: vec![1.0, 30.0, 900.0 + 200.0 * 0.0, 200.0 * 900.0],
+            integrators: 1,
+            delay_s: 0.005,
+            fit_error: 0.0,
+        };
+        let kp = KalmanParams::design(&m, dt, 16e-6, 0.05).expect("design");
+        let n = kp.phi.nrows();
+        assert!(n > 20, "delay states included ({n})");
+        let r = kp.responder(dt);
+        for f in [0.01, 0.3, 3.0, 27.0, 150.0, 1900.0] {
+            let z = Complex64::from_polar(1.0, std::f64::consts::TAU * f * dt);
+            let a = DMatrix::<f64>::identity(n, n) - &kp.gain * kp.c.transpose();
+            let mm = DMatrix::<Complex64>::identity(n, n) * z
+                - (&a * &kp.phi).map(|v| Complex64::new(v, 0.0));
+            let lu = mm.lu();
+            let c = kp.c.map(|v| Complex64::new(v, 0.0));
+            let ku = c.dot(
+                &lu.solve(&(&a * &kp.gamma).map(|v| Complex64::new(v, 0.0)))
+                    .expect("solve"),
+            );
+            let ky = c.dot(
+                &lu.solve(&(kp.gain.map(|v| Complex64::new(v, 0.0)) * z))
+                    .expect("solve"),
+            );
+            let (hu, hy) = r.at(f);
+            assert!(
+                (hu - ku).norm() <= 1e-9 * ku.norm().max(1e-12),
+                "K_u at {f} Hz: {hu} vs {ku}"
+            );
+            assert!(
+                (hy - ky).norm() <= 1e-9 * ky.norm().max(1e-12),
+                "K_y at {f} Hz: {hy} vs {ky}"
+            );
+        }
+    }
 
     /// On its own model with white LVDT noise, the filter reduces the noise and tracks.
     #[test]
