@@ -142,6 +142,44 @@ pub fn execute_observed(
     design: Option<DesignInputs>,
     observer: &mut dyn Observer,
 ) -> LabResult<RunOutcome> {
+    execute_observed_then(cfg, design, observer, measure_only).map(|(o, ())| o)
+}
+
+/// What ends a run once the twin has stopped: its metrics and peaks, and whatever else is
+/// made from the data meanwhile (e.g. the run file's series, written while the metrics are
+/// computed); it records the metrics' time in the phases.
+pub(crate) type Finish<'a, T> = &'a mut dyn FnMut(
+    &RunData,
+    f64,
+    &mut PhaseTimes,
+    &mut Option<BackgroundCompressor>,
+) -> LabResult<(RunMetrics, RunPeaks, T)>;
+
+/// The plain ending: the metrics alone.
+fn measure_only(
+    data: &RunData,
+    fs_hz: f64,
+    phases: &mut PhaseTimes,
+    _: &mut Option<BackgroundCompressor>,
+) -> LabResult<(RunMetrics, RunPeaks, ())> {
+    let t = std::time::Instant::now();
+    let (m, p) = measure(data, fs_hz)?;
+    phases.metrics_s = t.elapsed().as_secs_f64();
+    Ok((m, p, ()))
+}
+
+/// As [`execute_observed`], ending the run with `finish`.
+pub(crate) fn execute_observed_then<T>(
+    cfg: &RunConfig,
+    design: Option<DesignInputs>,
+    observer: &mut dyn Observer,
+    mut finish: impl FnMut(
+        &RunData,
+        f64,
+        &mut PhaseTimes,
+        &mut Option<BackgroundCompressor>,
+    ) -> LabResult<(RunMetrics, RunPeaks, T)>,
+) -> LabResult<(RunOutcome, T)> {
     let clock = std::time::Instant::now();
     let mut phases = PhaseTimes::default();
     let rec = load_record(&cfg.record)?;
@@ -163,7 +201,7 @@ pub fn execute_observed(
         None => None,
     };
     phases.condition_s = clock.elapsed().as_secs_f64() - phases.load_s;
-    execute_reference(
+    execute_reference_then(
         cfg,
         reference,
         scale_reason,
@@ -171,6 +209,7 @@ pub fn execute_observed(
         design,
         observer,
         phases,
+        &mut finish,
     )
 }
 
@@ -184,8 +223,34 @@ pub fn execute_reference(
     drive: Option<Reference>,
     design: Option<DesignInputs>,
     observer: &mut dyn Observer,
-    mut phases: PhaseTimes,
+    phases: PhaseTimes,
 ) -> LabResult<RunOutcome> {
+    let mut finish = measure_only;
+    execute_reference_then(
+        cfg,
+        reference,
+        scale_reason,
+        drive,
+        design,
+        observer,
+        phases,
+        &mut finish,
+    )
+    .map(|(o, ())| o)
+}
+
+/// As [`execute_reference`], ending the run with `finish`.
+#[allow(clippy::too_many_arguments)]
+fn execute_reference_then<T>(
+    cfg: &RunConfig,
+    reference: Reference,
+    scale_reason: String,
+    drive: Option<Reference>,
+    design: Option<DesignInputs>,
+    observer: &mut dyn Observer,
+    mut phases: PhaseTimes,
+    finish: Finish<'_, T>,
+) -> LabResult<(RunOutcome, T)> {
     let clock = std::time::Instant::now();
     let mut last = clock.elapsed();
     let mut lap = || {
@@ -259,9 +324,8 @@ pub fn execute_reference(
     }
     let wall_time_s = t0.elapsed().as_secs_f64();
     phases.twin_s = lap();
-    let (metrics, peaks) = measure(&data, reference.fs_hz)?;
-    phases.metrics_s = lap();
-    Ok(RunOutcome {
+    let (metrics, peaks, made) = finish(&data, reference.fs_hz, &mut phases, &mut ahead)?;
+    let outcome = RunOutcome {
         reference,
         drive,
         scale_reason,
@@ -275,7 +339,8 @@ pub fn execute_reference(
         stage_times,
         phases,
         chunks_ahead: std::sync::Mutex::new(ahead),
-    })
+    };
+    Ok((outcome, made))
 }
 
 /// The metrics and peaks of a run's data. Metrics are taken in the analysis bandwidth:

@@ -70,7 +70,7 @@ pub use protocol::{
     ALIGNMENT, IDENT_SEED_OFFSET, Identification, IdentifyOptions, LVDT_SEED_OFFSET, SETTLE_S,
     compensated, identify, measure_lvdt_noise,
 };
-pub use run_file::write_run;
+pub use run_file::{execute_and_write, write_run};
 pub use sweep::{
     Quiet, SweepJob, SweepObserver, SweepRow, csv, file_label, markdown, max_threads,
     run_file_name, sweep, write_summaries,

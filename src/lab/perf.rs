@@ -2,9 +2,9 @@
 
 use super::config::RunConfig;
 use super::design_inputs::{prepare, write_design_inputs};
-use super::execute::{PhaseTimes, execute_observed};
+use super::execute::PhaseTimes;
 use super::observer::NoObserver;
-use super::run_file::write_run;
+use super::run_file::execute_and_write;
 use super::{LabError, LabResult};
 use serde::Serialize;
 
@@ -73,10 +73,8 @@ pub fn time_all_in(
     let mut runs = Vec::new();
     let mut simulated_s = 0.0;
     for _ in 0..repeat {
-        let mut o = execute_observed(&cfg, None, &mut NoObserver)?;
-        let tw = std::time::Instant::now();
-        write_run(&cfg.out, &cfg, &o)?;
-        o.phases.write_s = tw.elapsed().as_secs_f64();
+        let out = cfg.out.clone();
+        let (o, _) = execute_and_write(&cfg, None, &mut NoObserver, |_| out.clone())?;
         simulated_s = o.data.len() as f64 / o.reference.fs_hz;
         runs.push(o.phases);
     }

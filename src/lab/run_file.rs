@@ -3,15 +3,102 @@
 
 use super::LabResult;
 use super::config::{RunConfig, StorePolicy};
-use super::design_inputs::write_design_inputs;
-use super::execute::{ANALYSIS_LOWPASS_HZ, RunOutcome};
-use crate::io::{CompactSeries, H5Writer};
+use super::design_inputs::{DesignInputs, write_design_inputs};
+use super::execute::{ANALYSIS_LOWPASS_HZ, RunOutcome, execute_observed_then, measure};
+use super::observer::Observer;
+use crate::io::{CompactSeries, H5Writer, Precompressed};
 use crate::sim::{RunData, RunStatus};
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
 
 /// Write a run file.
 pub fn write_run(path: &Path, cfg: &RunConfig, o: &RunOutcome) -> LabResult<()> {
     let w = H5Writer::create(path)?;
+    let ahead = o
+        .chunks_ahead
+        .lock()
+        .ok()
+        .and_then(|mut g| g.take())
+        .map(|b| b.finish());
+    write_series(&w, cfg.store, &o.data, ahead)?;
+    write_rest(&w, cfg, o)?;
+    w.commit()?;
+    Ok(())
+}
+
+/// Run, and write the run file while the metrics are computed (they need only the data;
+/// the file's series need nothing else): what `bench run` does. `out` names the file
+/// from the run's status. Returns the outcome and the file written; the outcome's
+/// `write_s` is the time the file took beyond the metrics.
+pub fn execute_and_write(
+    cfg: &RunConfig,
+    design: Option<DesignInputs>,
+    observer: &mut dyn Observer,
+    out: impl Fn(&RunStatus) -> PathBuf,
+) -> LabResult<(RunOutcome, PathBuf)> {
+    let store = cfg.store;
+    let mut started = None;
+    let (mut o, (w, path)) =
+        execute_observed_then(cfg, design, observer, |d, fs, phases, ahead| {
+            let path = out(&d.status);
+            let t = Instant::now();
+            let ahead = ahead.take();
+            let (measured, written) = rayon::join(
+                || {
+                    let t = Instant::now();
+                    measure(d, fs).map(|m| (m, t.elapsed().as_secs_f64()))
+                },
+                || -> LabResult<H5Writer> {
+                    let w = H5Writer::create(&path)?;
+                    write_series(&w, store, d, ahead.map(|a| a.finish()))?;
+                    Ok(w)
+                },
+            );
+            let ((metrics, peaks), metrics_s) = measured?;
+            let w = written?;
+            phases.metrics_s = metrics_s;
+            started = Some(t);
+            Ok((metrics, peaks, (w, path)))
+        })?;
+    write_rest(&w, cfg, &o)?;
+    w.commit()?;
+    let both = started.map_or(0.0, |t| t.elapsed().as_secs_f64());
+    o.phases.write_s = (both - o.phases.metrics_s).max(0.0);
+    Ok((o, path))
+}
+
+/// The series: `/time_s` and every column and matrix, with the time axis attached.
+fn write_series(
+    w: &H5Writer,
+    store: StorePolicy,
+    d: &RunData,
+    ahead: Option<Precompressed>,
+) -> LabResult<()> {
+    w.vector("/time_s", &d.time_s(), "s")?;
+    match store {
+        StorePolicy::Full => {
+            for (path, units, col) in d.columns() {
+                w.vector(path, col, units)?;
+            }
+            for (path, units, rows) in d.matrices() {
+                w.matrix(path, rows, d.len(), units)?;
+            }
+        }
+        // All series at once, so their chunks compress on every core together, with
+        // those compressed while the twin ran.
+        StorePolicy::Compact => w.compact_with(&compact_series(d), ahead)?,
+    }
+    // /time_s is the time axis of every series (dimension 1 of the floors × samples ones).
+    let mut axes: Vec<(&str, u32)> = d.columns().iter().map(|(p, _, _)| (*p, 0)).collect();
+    if !d.is_empty() {
+        axes.extend(d.matrices().iter().map(|(p, _, _)| (*p, 1)));
+    }
+    w.attach_scale("/time_s", "time", &axes)?;
+    Ok(())
+}
+
+/// Everything but the series: identity, status, metrics, design, drive.
+fn write_rest(w: &H5Writer, cfg: &RunConfig, o: &RunOutcome) -> LabResult<()> {
     let d = &o.data;
     let p = &cfg.scene;
     w.attr_str("/", "record", &cfg.record_name)?;
@@ -42,35 +129,7 @@ pub fn write_run(path: &Path, cfg: &RunConfig, o: &RunOutcome) -> LabResult<()> 
     w.attr_str("/", "scene_json", &serde_json::to_string(p)?)?;
     w.attr_f64("/", "highpass_hz", cfg.condition.highpass_hz)?;
     w.attr_f64("/", "pre_pad_s", o.reference.pre_pad_s)?;
-    w.vector("/time_s", &d.time_s(), "s")?;
     w.attr_str("/", "store", cfg.store.name())?;
-    match cfg.store {
-        StorePolicy::Full => {
-            for (path, units, col) in d.columns() {
-                w.vector(path, col, units)?;
-            }
-            for (path, units, rows) in d.matrices() {
-                w.matrix(path, rows, d.len(), units)?;
-            }
-        }
-        StorePolicy::Compact => {
-            // All series at once, so their chunks compress on every core together, with
-            // those compressed while the twin ran.
-            let ahead = o
-                .chunks_ahead
-                .lock()
-                .ok()
-                .and_then(|mut g| g.take())
-                .map(|b| b.finish());
-            w.compact_with(&compact_series(d), ahead)?;
-        }
-    }
-    // /time_s is the time axis of every series (dimension 1 of the floors × samples ones).
-    let mut axes: Vec<(&str, u32)> = d.columns().iter().map(|(p, _, _)| (*p, 0)).collect();
-    if !d.is_empty() {
-        axes.extend(d.matrices().iter().map(|(p, _, _)| (*p, 1)));
-    }
-    w.attach_scale("/time_s", "time", &axes)?;
     if !d.is_empty() && !d.story_force.is_empty() {
         w.attr_f64_array("/specimen", "hysteretic_energy_j", &d.hysteretic_energy_j)?;
     }
@@ -80,7 +139,7 @@ pub fn write_run(path: &Path, cfg: &RunConfig, o: &RunOutcome) -> LabResult<()> 
     w.attr_str("/controller", "design", &o.design.to_string())?;
     w.attrs_json("/controller", &scalar_fields(&o.design))?;
     if let Some(d) = &o.design_inputs {
-        write_design_inputs(&w, d)?;
+        write_design_inputs(w, d)?;
     }
     w.attr_str("/controller", "name", cfg.controller.name())?;
     w.attr_str("/", "compensation", cfg.compensation.name())?;
@@ -96,7 +155,6 @@ pub fn write_run(path: &Path, cfg: &RunConfig, o: &RunOutcome) -> LabResult<()> 
             w.attr_str("/drive", "file", &path.display().to_string())?;
         }
     }
-    w.commit()?;
     Ok(())
 }
 

@@ -7,8 +7,8 @@ use crate::cli::exit::BadInput;
 use crate::cli::progress::RunProgress;
 use crate::lab::{
     AttcSettings, Both, Compensation, ControllerChoice, DfcsSettings, Drive, Fidelity, PidParams,
-    RunConfig, RunOutcome, RunStatus, StorePolicy, check_output, execute_observed, partial_out,
-    record_name, write_run,
+    RunConfig, RunOutcome, RunStatus, StorePolicy, check_output, execute_and_write, partial_out,
+    record_name,
 };
 use crate::records::{ConditionParams, resolve_record};
 
@@ -202,11 +202,14 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
     };
     let mut viewer = super::live::Viewer::new(live);
     let mut progress = RunProgress::new(cfg.controller.name(), a.json);
-    let mut o = execute_observed(&cfg, None, &mut Both(&mut progress, &mut viewer))?;
-    cfg.out = partial_out(&cfg.out, &o.data.status);
-    let tw = std::time::Instant::now();
-    write_run(&cfg.out, &cfg, &o)?;
-    o.phases.write_s = tw.elapsed().as_secs_f64();
+    let out = cfg.out.clone();
+    let (o, written) = execute_and_write(
+        &cfg,
+        None,
+        &mut Both(&mut progress, &mut viewer),
+        |status| partial_out(&out, status),
+    )?;
+    cfg.out = written;
     if matches!(o.data.status, RunStatus::Completed) && crate::cli::signals::raised(&cfg.interrupt)
     {
         return Err(crate::cli::exit::Interrupted(format!(
