@@ -238,8 +238,7 @@ pub fn envelope_check(
         let within = |needed: f64, limit: f64| needed <= limit;
         within(s * d_peak, p.soft_stroke_m())
             && within(s * v_peak, q_max / area)
-            && p
-                .rated_velocity_m_per_s
+            && p.rated_velocity_m_per_s
                 .is_none_or(|r| within(s * v_peak, r))
     };
     let linear = limits
