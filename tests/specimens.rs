@@ -1,4 +1,5 @@
-//! Specimens beyond the linear shear building: Bouc–Wen yielding stories.
+//! Specimens beyond the linear shear building: Bouc–Wen yielding stories, and rigid blocks
+//! standing free on the table (rapier contact).
 
 use crate::common::{bench, records_available, scene};
 use shakebench::plant::{Fidelity, TrueState, Twin, TwinInit};
@@ -111,4 +112,78 @@ fn yielding_run_dissipates_what_its_loops_enclose() {
             e
         );
     }
+}
+
+/// The table's acceleration under a 3 Hz, ±1.5 V valve sine (nonlinear twin, no controller
+/// beyond the command) on `p`, and the block's largest slip and rotation.
+fn shaken(p: &shakebench::scene::SceneParams) -> (Vec<f64>, f64, f64) {
+    let mut t = Twin::new(
+        p,
+        &TwinInit {
+            fidelity: Fidelity::Nonlinear,
+            seed: 1,
+            fixed_leading: 0,
+        },
+    )
+    .expect("twin");
+    let mut s = TrueState::default();
+    let (mut acc, mut slip, mut rot) = (Vec::new(), 0.0f64, 0.0f64);
+    let fs = p.control_rate_hz;
+    for k in 0..(2.0 * fs) as usize {
+        t.truth(&mut s);
+        acc.push(s.table_acceleration_m_per_s2);
+        if let Some(b) = s.block {
+            slip = slip.max(b.slip_m.abs());
+            rot = rot.max(b.rotation_rad.abs());
+        }
+        let u = 1.5 * (std::f64::consts::TAU * 3.0 * k as f64 / fs).sin();
+        t.apply_command(u);
+        t.advance();
+    }
+    (acc, slip, rot)
+}
+
+/// Why: a block that can neither slide nor rock must load the table as the same mass fixed
+/// to it (what identification assumes of it): the table acceleration under the same
+/// command agrees with the held block's to 1 % of its peak; a block on a slippery table
+/// slides and then does not.
+#[test]
+fn a_block_that_sticks_loads_the_table_as_a_rigid_mass() {
+    let wide = [
+        ("block_half_width_m", "2.0"),
+        ("block_half_height_m", "0.1"),
+        ("block_friction", "3.0"),
+    ];
+    let p = scene("block", &wide);
+    let (free, slip, rot) = shaken(&p);
+    let (held, _, _) = shaken(&p.with_block_held());
+    let peak = held.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let diff = free
+        .iter()
+        .zip(&held)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(peak > 1.0, "the table moves ({peak} m/s²)");
+    assert!(
+        diff < 0.01 * peak,
+        "sticking block vs held: {diff} of {peak} m/s²"
+    );
+    assert!(
+        slip < 1e-4 && rot < 1e-3,
+        "it sticks: slip {slip} m, rotation {rot} rad"
+    );
+    let slippery = [
+        ("block_half_width_m", "2.0"),
+        ("block_half_height_m", "0.1"),
+        ("block_friction", "0.02"),
+    ];
+    let (sliding, slip, _) = shaken(&scene("block", &slippery));
+    let diff = sliding
+        .iter()
+        .zip(&held)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(slip > 1e-3, "a block at μ = 0.02 slides ({slip} m)");
+    assert!(
+        diff > 0.02 * peak,
+        "and loads the table differently ({diff} of {peak})"
+    );
 }

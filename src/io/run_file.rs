@@ -106,6 +106,15 @@ pub fn read_run(path: &Path) -> Result<(RunData, RunFileInfo), H5Error> {
             col.resize(n, 0.0);
         }
     }
+    let has_block = f.link_exists("/specimen") && f.link_exists("/specimen/block");
+    for (ds, _, col) in data.block_columns_mut() {
+        if has_block && f.link_exists(ds) {
+            *col = f
+                .dataset(ds)
+                .and_then(|d| d.read_raw())
+                .map_err(|e| hdf(&format!("{name}:{ds}"), e))?;
+        }
+    }
     if data.story_force.is_empty() {
         data.story_force = vec![vec![0.0; n]; floors];
     }

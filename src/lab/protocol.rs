@@ -191,8 +191,12 @@ pub fn identify(
     };
     let r = periodic_random(&exc);
     let ticks = r.len() as u64;
+    // A free-standing block is identified held to the table (a rigid added mass), as
+    // identification at an amplitude below its sliding and rocking thresholds sees it: the
+    // protocol's excitation would rock it (≈ 0.5 g RMS at the table).
+    let held = p.with_block_held();
     let twin = Twin::new(
-        p,
+        &held,
         &TwinInit {
             fidelity,
             seed,

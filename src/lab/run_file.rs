@@ -88,6 +88,16 @@ fn write_series(
         // those compressed while the twin ran.
         StorePolicy::Compact => w.compact_with(&compact_series(d), ahead)?,
     }
+    // A block's series, when the specimen is one.
+    for (path, units, col) in d.block_columns() {
+        if col.is_empty() {
+            continue;
+        }
+        match store {
+            StorePolicy::Full => w.vector(path, col, units)?,
+            StorePolicy::Compact => w.vector_compact(path, col, units)?,
+        }
+    }
     // /time_s is the time axis of every series (dimension 1 of the floors × samples ones).
     let mut axes: Vec<(&str, u32)> = d.columns().iter().map(|(p, _, _)| (*p, 0)).collect();
     if !d.is_empty() {

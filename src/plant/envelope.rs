@@ -144,7 +144,7 @@ pub fn envelope_check(
             .zip(&fs_shear)
             .zip(vel)
             .map(|((a, fsh), v)| {
-                s * (p.table_mass_kg * a + fsh)
+                s * ((p.table_mass_kg + p.block_mass_kg) * a + fsh)
                     + friction * crate::signal::smooth_sign(v * s / 1e-3)
             })
             .collect();
@@ -192,7 +192,7 @@ pub fn envelope_check(
     let inertial: Vec<f64> = acc
         .iter()
         .zip(&fs_shear)
-        .map(|(a, fsh)| p.table_mass_kg * a + fsh)
+        .map(|(a, fsh)| (p.table_mass_kg + p.block_mass_kg) * a + fsh)
         .collect();
     let d_peak = argmax_abs(disp).1;
     let v_peak = argmax_abs(vel).1;

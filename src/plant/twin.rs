@@ -21,10 +21,14 @@ use super::hydraulics::{
     ActuatorParams, DeadTime, HydraulicState, LinearActuator, NonlinearActuator, ValveParams,
 };
 use super::hysteresis::{BoucWen, BoucWenParams};
-use super::mechanics::{Chain, ChainParams};
+use super::mechanics::{Block, BlockParams, BlockState, Chain, ChainParams};
 use super::sensors::{Measurement, SensorParams, Sensors};
 use crate::scene::SceneParams;
 use thiserror::Error;
+
+/// Time constant of the lag through which a free-standing block's contact force reaches
+/// the table, s.
+pub const BLOCK_CONTACT_LAG_S: f64 = 2e-3;
 
 /// Plant fidelity (`--plant`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -82,6 +86,8 @@ pub struct TrueState {
     pub story_force_n: Vec<f64>,
     /// Energy dissipated by each story's hysteresis so far, J (0 for linear stories).
     pub hysteretic_energy_j: Vec<f64>,
+    /// A free-standing block's state, if the specimen is one.
+    pub block: Option<BlockState>,
 }
 
 enum Hydraulics {
@@ -119,6 +125,11 @@ pub struct Twin {
     story_c: Vec<f64>,
     /// Bouc–Wen stories (empty: linear springs k·δ).
     story_bw: Vec<(BoucWenParams, BoucWen)>,
+    /// A free-standing block in rapier's contact pipeline, stepped once per tick (its mass
+    /// rides on the table's), and its force on the table beyond the rigid one (held over
+    /// the next tick), N.
+    block: Option<Block>,
+    block_force_n: f64,
     /// Drifts at the start of a substep (Bouc–Wen stories only).
     bw_drift: Vec<f64>,
     coulomb_n: f64,
@@ -145,7 +156,9 @@ impl Twin {
     pub fn new(p: &SceneParams, init: &TwinInit) -> Result<Self, PlantError> {
         let nl = init.fidelity == Fidelity::Nonlinear;
         let n = 2 + p.stories();
-        let mut masses = vec![p.base_mass_kg, p.table_mass_kg];
+        // A block's mass rides on the table's: the contact world passes only the force
+        // beyond a rigid block's.
+        let mut masses = vec![p.base_mass_kg, p.table_mass_kg + p.block_mass_kg];
         masses.extend_from_slice(&p.story_mass_kg);
         let mut heights = vec![0.0, 0.3];
         for i in 0..p.stories() {
@@ -231,6 +244,20 @@ impl Twin {
                 })
                 .collect(),
             bw_drift: vec![0.0; p.story_yield_drift_m.len()],
+            block: p.has_block().then(|| {
+                Block::new(
+                    &BlockParams {
+                        mass_kg: p.block_mass_kg,
+                        half_width_m: p.block_half_width_m,
+                        half_height_m: p.block_half_height_m,
+                        friction: p.block_friction,
+                        restitution: p.block_restitution,
+                    },
+                    0.0,
+                    p.dt(),
+                )
+            }),
+            block_force_n: 0.0,
             coulomb_n: if nl {
                 p.guide_friction_coefficient * weight
             } else {
@@ -327,7 +354,7 @@ impl Twin {
         } else {
             0.0
         };
-        self.f[1] += fa + fric;
+        self.f[1] += fa + fric + self.block_force_n;
         self.f[0] -= fa + fric;
         // Stories: spring-damper between floor i (body i+2) and the floor below.
         for s in 0..self.story_k.len() {
@@ -372,6 +399,7 @@ impl Twin {
             out.story_force_n[s] = f;
             out.hysteretic_energy_j[s] = e;
         }
+        out.block = self.block.as_ref().map(Block::state);
     }
 
     /// Read the transducers for the true state of this tick.
@@ -415,6 +443,16 @@ impl Twin {
                 Hydraulics::Linear(a) => a.step(self.h, self.u_held, v_pis),
                 Hydraulics::Nonlinear(a) => a.step(self.h, self.u_held, x_start, v_pis),
             }
+        }
+        // The block follows the table over the tick; its reaction loads the next one.
+        if let Some(b) = &mut self.block {
+            // Through the compliance of the block's base and the table top (a first-order
+            // lag of BLOCK_CONTACT_LAG_S): rapier's contact is rigid, so an impact (a
+            // block falling flat) is one step's impulse that no real contact delivers.
+            let f = b.step(self.x[1]).excess_force_n;
+            let tick = self.h * self.substeps as f64;
+            let k = tick / (BLOCK_CONTACT_LAG_S + tick);
+            self.block_force_n += k * (f - self.block_force_n);
         }
     }
 

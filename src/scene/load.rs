@@ -37,6 +37,11 @@ pub const EMBEDDED_SPECIMENS: &[(&str, &str, &str)] = &[
         "scenes/specimens/3story-bw.toml",
         include_str!("../../scenes/specimens/3story-bw.toml"),
     ),
+    (
+        "block",
+        "scenes/specimens/block.toml",
+        include_str!("../../scenes/specimens/block.toml"),
+    ),
 ];
 
 #[derive(Deserialize)]
@@ -306,6 +311,11 @@ pub fn load_scene_text(
         bouc_wen_n: sp.bouc_wen_n,
         bouc_wen_beta: sp.bouc_wen_beta,
         bouc_wen_gamma: sp.bouc_wen_gamma,
+        block_mass_kg: sp.block_mass_kg,
+        block_half_width_m: sp.block_half_width_m,
+        block_half_height_m: sp.block_half_height_m,
+        block_friction: sp.block_friction,
+        block_restitution: sp.block_restitution,
     };
     for (k, v) in sets {
         apply_set(&mut p, k, v)?;

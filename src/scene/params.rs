@@ -53,6 +53,32 @@ pub struct SpecimenParams {
     pub bouc_wen_beta: f64,
     #[serde(default = "default_bw_half")]
     pub bouc_wen_gamma: f64,
+    /// A rigid block standing free on the table (rapier contact), kg; 0: none. The other
+    /// `block_*` keys give its half-width b and half-height h (m), the friction
+    /// coefficient μ and the restitution of its contact with the table.
+    #[serde(default)]
+    pub block_mass_kg: f64,
+    #[serde(default = "default_block_half_width")]
+    pub block_half_width_m: f64,
+    #[serde(default = "default_block_half_height")]
+    pub block_half_height_m: f64,
+    #[serde(default = "default_block_friction")]
+    pub block_friction: f64,
+    #[serde(default)]
+    pub block_restitution: f64,
+}
+
+/// Block defaults: 0.25 × 0.5 m half-sizes (b/h = 0.5), μ = 0.5.
+pub fn default_block_half_width() -> f64 {
+    0.25
+}
+
+pub fn default_block_half_height() -> f64 {
+    0.5
+}
+
+pub fn default_block_friction() -> f64 {
+    0.5
 }
 
 /// Bouc–Wen defaults: 5 % post-yield stiffness, n = 2, β = γ = ½ (z saturates at δ_y).
@@ -144,6 +170,17 @@ pub struct SceneParams {
     pub bouc_wen_beta: f64,
     #[serde(default = "default_bw_half")]
     pub bouc_wen_gamma: f64,
+    /// A free-standing rigid block (see `plant::mechanics::Block`): mass (0: none), kg.
+    #[serde(default)]
+    pub block_mass_kg: f64,
+    #[serde(default = "default_block_half_width")]
+    pub block_half_width_m: f64,
+    #[serde(default = "default_block_half_height")]
+    pub block_half_height_m: f64,
+    #[serde(default = "default_block_friction")]
+    pub block_friction: f64,
+    #[serde(default)]
+    pub block_restitution: f64,
 }
 
 /// The interlock's soft stroke limit as a fraction of the stroke: the pre-test check
@@ -179,7 +216,21 @@ impl SceneParams {
 
     /// Total specimen mass, kg.
     pub fn specimen_mass_kg(&self) -> f64 {
-        self.story_mass_kg.iter().sum()
+        self.story_mass_kg.iter().sum::<f64>() + self.block_mass_kg
+    }
+
+    /// Whether a free-standing block stands on the table.
+    pub fn has_block(&self) -> bool {
+        self.block_mass_kg > 0.0
+    }
+
+    /// The same table with its block (if any) fixed to it: a rigid mass added to the
+    /// table's, the total weight unchanged.
+    pub fn with_block_held(&self) -> SceneParams {
+        let mut p = self.clone();
+        p.table_mass_kg += p.block_mass_kg;
+        p.block_mass_kg = 0.0;
+        p
     }
 
     /// Physics substeps per control tick (validated ≥ 1).
@@ -251,6 +302,11 @@ impl SceneParams {
             "bouc_wen_n",
             "bouc_wen_beta",
             "bouc_wen_gamma",
+            "block_mass_kg",
+            "block_half_width_m",
+            "block_half_height_m",
+            "block_friction",
+            "block_restitution",
         ]
     }
 }

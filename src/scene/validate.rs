@@ -313,6 +313,24 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
             "β + γ must be > 0 (else the hysteretic force does not saturate)",
         );
     }
+    for (k, v, lo, hi) in [
+        ("block_mass_kg", p.block_mass_kg, 0.0, 1e5),
+        ("block_half_width_m", p.block_half_width_m, 1e-3, 10.0),
+        ("block_half_height_m", p.block_half_height_m, 1e-3, 10.0),
+        ("block_friction", p.block_friction, 0.0, 5.0),
+        ("block_restitution", p.block_restitution, 0.0, 1.0),
+    ] {
+        if !(v.is_finite() && v >= lo && v <= hi) {
+            return fail(k, format!("{v}"), &format!("must be within {lo} … {hi}"));
+        }
+    }
+    if p.has_block() && n > 0 {
+        return fail(
+            "block_mass_kg",
+            format!("{} with {n} stories", p.block_mass_kg),
+            "a block stands on the bare table: give no stories (story_mass_kg = [])",
+        );
+    }
     stiffness_within_step(p, &fail)?;
     Ok(())
 }

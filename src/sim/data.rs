@@ -53,6 +53,14 @@ pub const MATRICES: [(&str, &str); 4] = [
     ("/specimen/story_force", "N"),
 ];
 
+/// Run-file dataset path and units of a free-standing block's series (recorded only when
+/// the specimen is a block).
+pub const BLOCK_COLUMNS: [(&str, &str); 3] = [
+    ("/specimen/block/slip_m", "m"),
+    ("/specimen/block/rotation_rad", "rad"),
+    ("/specimen/block/uplift", "1"),
+];
+
 /// Everything a run records, sampled at the control rate. Tick k holds the state at
 /// t = k/fs (before `u[k]` acts) and the command `u[k]` computed from it.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -90,6 +98,11 @@ pub struct RunData {
     pub story_force: Vec<Vec<f64>>,
     /// Energy dissipated by each story's hysteresis over the run, J.
     pub hysteretic_energy_j: Vec<f64>,
+    /// A block's slip relative to the table (m), rotation (rad) and uplift (0/1); empty
+    /// without a block.
+    pub block_slip: Vec<f64>,
+    pub block_rotation: Vec<f64>,
+    pub block_uplift: Vec<f64>,
 }
 
 impl RunData {
@@ -123,6 +136,9 @@ impl RunData {
             floor_displacement: (0..floors).map(|_| v()).collect(),
             story_force: (0..floors).map(|_| v()).collect(),
             hysteretic_energy_j: vec![0.0; floors],
+            block_slip: Vec::new(),
+            block_rotation: Vec::new(),
+            block_uplift: Vec::new(),
         }
     }
 
@@ -145,6 +161,29 @@ impl RunData {
                 r.truncate(n);
             }
         }
+        for (_, _, c) in self.block_columns_mut() {
+            c.truncate(n);
+        }
+    }
+
+    /// A block's series with their dataset path and units (empty vectors without a block).
+    pub fn block_columns(&self) -> [(&'static str, &'static str, &Vec<f64>); 3] {
+        let [a, b, c] = BLOCK_COLUMNS;
+        [
+            (a.0, a.1, &self.block_slip),
+            (b.0, b.1, &self.block_rotation),
+            (c.0, c.1, &self.block_uplift),
+        ]
+    }
+
+    /// As [`RunData::block_columns`], mutable.
+    pub fn block_columns_mut(&mut self) -> [(&'static str, &'static str, &mut Vec<f64>); 3] {
+        let [a, b, c] = BLOCK_COLUMNS;
+        [
+            (a.0, a.1, &mut self.block_slip),
+            (b.0, b.1, &mut self.block_rotation),
+            (c.0, c.1, &mut self.block_uplift),
+        ]
     }
 
     /// The per-tick columns with their run-file dataset path and units (one table shared

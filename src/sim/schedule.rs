@@ -359,6 +359,11 @@ fn record_system(
         r.story_force[i].push(t.story_force_n[i]);
     }
     r.hysteretic_energy_j.clone_from(&t.hysteretic_energy_j);
+    if let Some(b) = &t.block {
+        r.block_slip.push(b.slip_m);
+        r.block_rotation.push(b.rotation_rad);
+        r.block_uplift.push(b.uplift);
+    }
     prof.lap(5);
 }
 

@@ -45,6 +45,11 @@ pub struct BlockState {
     pub uplift: f64,
     /// Horizontal force the block puts on the table, N.
     pub force_on_table_n: f64,
+    /// That force beyond what a block fixed to the table would put on it,
+    /// m·(a_table − a_block), N: zero while it sticks. The twin carries the block's mass
+    /// on the table and adds this, so the explicit coupling only passes what sliding and
+    /// rocking change.
+    pub excess_force_n: f64,
 }
 
 /// Half-depth of the block and table boxes out of the plane, m (any: the motion is planar).
@@ -65,6 +70,8 @@ pub struct Block {
     x0: f64,
     table_x: f64,
     vx_prev: f64,
+    /// The table's velocity over the last step as rapier moved it, m/s.
+    table_v: f64,
     state: BlockState,
 }
 
@@ -121,6 +128,7 @@ impl Block {
             x0: table_x_m,
             table_x: table_x_m,
             vx_prev: 0.0,
+            table_v: 0.0,
             state: BlockState::default(),
         }
     }
@@ -133,6 +141,9 @@ impl Block {
     /// block's state after it (its force on the table is its momentum change over the step:
     /// contact is the only horizontal force on it).
     pub fn step(&mut self, table_x_m: f64) -> BlockState {
+        let table_v = (table_x_m - self.table_x) / self.dt;
+        let table_a = (table_v - self.table_v) / self.dt;
+        self.table_v = table_v;
         self.table_x = table_x_m;
         if let Some(t) = self.world.bodies.get_mut(self.table) {
             t.set_next_kinematic_translation(Vector::new(table_x_m, -TABLE_PLATE_M, 0.0));
@@ -151,13 +162,15 @@ impl Block {
         let (s, c) = theta.sin_cos();
         let highest = y + b * s.abs() - h * c;
         let lifted = if highest > UPLIFT_M { 1.0 } else { 0.0 };
-        let force = -self.params.mass_kg * (vx - self.vx_prev) / self.dt;
+        let block_a = (vx - self.vx_prev) / self.dt;
+        let force = -self.params.mass_kg * block_a;
         self.vx_prev = vx;
         self.state = BlockState {
             slip_m: (x - self.x0) - (table_x_m - self.x0),
             rotation_rad: theta,
             uplift: lifted,
             force_on_table_n: force,
+            excess_force_n: self.params.mass_kg * (table_a - block_a),
         };
         self.state
     }
