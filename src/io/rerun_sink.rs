@@ -17,6 +17,7 @@
 
 use crate::sim::RunData;
 use rerun::{RecordingStream, TimeColumn};
+use std::f64::consts::FRAC_PI_2;
 use std::path::PathBuf;
 use thiserror::Error;
 
@@ -83,6 +84,8 @@ pub struct Lane {
     pub floor_heights_m: Vec<f64>,
     /// Table side, m (drawing).
     pub table_size_m: f64,
+    /// A free-standing block's half-width and half-height, m (drawn to scale).
+    pub block_half_m: Option<(f64, f64)>,
     /// Colour of the lane's series, RGB.
     pub color: [u8; 3],
 }
@@ -328,6 +331,9 @@ impl RerunSink {
             for n in &floor_names {
                 bodies.push((n.as_str(), [0.35 * s, 0.35 * s, 0.04], 1.2));
             }
+            if let Some((b, h)) = l.block_half_m {
+                bodies.push(("block", [b as f32, 0.25, h as f32], 1.4));
+            }
             for (i, (name, half, f)) in bodies.iter().enumerate() {
                 let label = if i == 0 {
                     format!("{} (x ×{x})", l.name)
@@ -528,6 +534,33 @@ impl RerunSink {
                     .unwrap_or(0.6 * (i + 1) as f64) as f32;
             let xs = ks.iter().map(|&k| (x * row[k]) as f32).collect();
             send(format!("floor_{}", i + 1), z, xs)?;
+        }
+        if let (Some((b, h)), false) = (ls.lane.block_half_m, data.block_slip.len() < to) {
+            // On the table top (z = 0.3), at the table's exaggerated position plus its
+            // exaggerated slip, rotated by its exaggerated angle (clamped to ±90°) about the
+            // out-of-plane axis, standing on its lower corner.
+            let poses: Vec<([f32; 3], [f32; 4])> = ks
+                .iter()
+                .map(|&k| {
+                    let th = (x * data.block_rotation[k]).clamp(-FRAC_PI_2, FRAC_PI_2);
+                    let xc = x * (data.table_displacement_true[k] + data.block_slip[k]);
+                    let zc = 0.3 + b * th.sin().abs() + h * th.cos();
+                    // Twin +θ turns x towards up: about the scene's y axis that is −θ.
+                    let half = -0.5 * th;
+                    (
+                        [x0 + xc as f32, 0.0, zc as f32],
+                        [0.0, half.sin() as f32, 0.0, half.cos() as f32],
+                    )
+                })
+                .collect();
+            let cols = rerun::Transform3D::default()
+                .with_many_translation(poses.iter().map(|(t, _)| *t))
+                .with_many_quaternion(poses.iter().map(|(_, q)| rerun::Quaternion::from_xyzw(*q)))
+                .columns_of_unit_batches()
+                .map_err(stream_err)?;
+            self.rec
+                .send_columns(format!("{p}/scene/block"), [t()], cols)
+                .map_err(stream_err)?;
         }
         Ok(())
     }

@@ -15,6 +15,8 @@ pub struct LaneSpec {
     pub floors: usize,
     pub floor_heights_m: Vec<f64>,
     pub table_size_m: f64,
+    /// A free-standing block's half-width and half-height, m.
+    pub block_half_m: Option<(f64, f64)>,
 }
 
 impl LaneSpec {
@@ -26,6 +28,9 @@ impl LaneSpec {
                 .map(|i| p.story_height_m * i as f64)
                 .collect(),
             table_size_m: p.table_size_m,
+            block_half_m: p
+                .has_block()
+                .then_some((p.block_half_width_m, p.block_half_height_m)),
         }
     }
 }
@@ -148,6 +153,7 @@ mod imp {
                     floors: l.floors,
                     floor_heights_m: l.floor_heights_m.clone(),
                     table_size_m: l.table_size_m,
+                    block_half_m: l.block_half_m,
                     color: PALETTE[i % PALETTE.len()],
                 })
                 .collect();
