@@ -86,6 +86,8 @@ pub struct Lane {
     pub table_size_m: f64,
     /// A free-standing block's half-width and half-height, m (drawn to scale).
     pub block_half_m: Option<(f64, f64)>,
+    /// Hysteretic stories: their force–drift loops get a 2D plot at the end of the run.
+    pub hysteretic: bool,
     /// Colour of the lane's series, RGB.
     pub color: [u8; 3],
 }
@@ -358,7 +360,7 @@ impl RerunSink {
         use rerun::blueprint::components::PanelState;
         use rerun::blueprint::{
             Blueprint, BlueprintActivation, BlueprintPanel, Horizontal, SelectionPanel,
-            Spatial3DView, TimePanel, TimeSeriesView, Vertical,
+            Spatial2DView, Spatial3DView, TimePanel, TimeSeriesView, Vertical,
         };
         let per_lane = |sub: &str| -> Vec<String> {
             self.lanes
@@ -396,6 +398,13 @@ impl RerunSink {
             right.push(
                 TimeSeriesView::new("story drifts [m]")
                     .with_contents(drifts)
+                    .into(),
+            );
+        }
+        if self.lanes.iter().any(|l| l.lane.hysteretic) {
+            right.push(
+                Spatial2DView::new("story hysteresis: force [×100 N, up] vs drift [mm]")
+                    .with_contents(per_lane("hysteresis"))
                     .into(),
             );
         }
@@ -560,6 +569,41 @@ impl RerunSink {
                 .map_err(stream_err)?;
             self.rec
                 .send_columns(format!("{p}/scene/block"), [t()], cols)
+                .map_err(stream_err)?;
+        }
+        Ok(())
+    }
+
+    /// Each hysteretic story's loop over the whole run — restoring force (viscous part
+    /// excluded) against drift, at 1024 Hz — as a 2D line strip (drift in mm to the right,
+    /// force in units of 100 N up; the view's y axis points down, so it is negated), logged
+    /// once the run is complete.
+    pub fn loops(&self, lane: usize, data: &RunData) -> Result<(), RerunError> {
+        let Some(ls) = self.lanes.get(lane) else {
+            return Ok(());
+        };
+        if !ls.lane.hysteretic {
+            return Ok(());
+        }
+        let p = format!("/{}", ls.lane.name);
+        let stride = (data.fs_hz / 1024.0).round().max(1.0) as usize;
+        let n = data.story_force.len().max(1);
+        for (i, (f, d)) in data.story_force.iter().zip(&data.story_drift).enumerate() {
+            let pts: Vec<[f32; 2]> = f
+                .iter()
+                .zip(d)
+                .step_by(stride)
+                .map(|(f, d)| [(1e3 * d) as f32, (-1e-2 * f) as f32])
+                .collect();
+            let c = shade(ls.lane.color, 0.55 + 0.9 * (i as f32 + 0.5) / n as f32);
+            self.rec
+                .log_static(
+                    format!("{p}/hysteresis/story_{}", i + 1),
+                    &rerun::LineStrips2D::new([pts])
+                        .with_colors([c])
+                        .with_radii([rerun::Radius::new_ui_points(1.0)])
+                        .with_labels([format!("{} story {}", ls.lane.name, i + 1)]),
+                )
                 .map_err(stream_err)?;
         }
         Ok(())

@@ -17,6 +17,8 @@ pub struct LaneSpec {
     pub table_size_m: f64,
     /// A free-standing block's half-width and half-height, m.
     pub block_half_m: Option<(f64, f64)>,
+    /// Whether its stories are hysteretic (their loops get a plot).
+    pub hysteretic: bool,
 }
 
 impl LaneSpec {
@@ -31,6 +33,7 @@ impl LaneSpec {
             block_half_m: p
                 .has_block()
                 .then_some((p.block_half_width_m, p.block_half_height_m)),
+            hysteretic: !p.story_yield_drift_m.is_empty(),
         }
     }
 }
@@ -154,6 +157,7 @@ mod imp {
                     floor_heights_m: l.floor_heights_m.clone(),
                     table_size_m: l.table_size_m,
                     block_half_m: l.block_half_m,
+                    hysteretic: l.hysteretic,
                     color: PALETTE[i % PALETTE.len()],
                 })
                 .collect();
@@ -183,6 +187,9 @@ mod imp {
             if self.error.is_none() && (last || self.sink.pending(lane, data) >= batch) {
                 let t0 = std::time::Instant::now();
                 if let Err(e) = self.sink.push(lane, data) {
+                    self.error = Some(e.to_string());
+                }
+                if last && let Err(e) = self.sink.loops(lane, data) {
                     self.error = Some(e.to_string());
                 }
                 self.busy += t0.elapsed();
