@@ -126,6 +126,9 @@ pub fn format_report(name: &str, rep: &EnvelopeReport) -> String {
             l.at_s
         ));
     }
+    for a in &rep.assumes {
+        s.push_str(&format!("  assumes {a}\n"));
+    }
     s.push_str(&format!(
         "  largest scale that passes: {:.3} (--scale fit uses {:.3} = × {FIT_SAFETY_FACTOR})",
         rep.max_scale,

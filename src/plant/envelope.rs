@@ -35,6 +35,37 @@ pub struct EnvelopeReport {
     pub pass: bool,
     /// Largest scale (relative to this reference's) that passes every limit.
     pub max_scale: f64,
+    /// What the check assumes of the specimen where it is not linear (yielding stories,
+    /// a free-standing block), one sentence each.
+    pub assumes: Vec<String>,
+}
+
+/// What the check assumes of `p`'s specimen, given the reference's peak acceleration
+/// `a_peak` (m/s², at the checked scale).
+fn assumptions(p: &SceneParams, a_peak: f64) -> Vec<String> {
+    let g = 9.81;
+    let mut out = Vec::new();
+    if !p.story_yield_drift_m.is_empty() {
+        out.push(
+            "yielding stories bounded by their elastic base shear (a story past yield carries less force at a given drift)"
+                .to_string(),
+        );
+    }
+    if p.has_block() {
+        let rock = g * p.block_half_width_m / p.block_half_height_m;
+        let slide = p.block_friction * g;
+        let mut s = format!(
+            "the block bounded as a rigid mass (m·a; it would slide at μg = {slide:.2} m/s², rock at g·b/h = {rock:.2} m/s²)"
+        );
+        if a_peak > rock.min(slide) {
+            s.push_str(&format!(
+                "; the reference peaks at {a_peak:.2} m/s², so the block will {}: the impacts of rocking are not bounded by this check",
+                if rock < slide { "rock" } else { "slide" }
+            ));
+        }
+        out.push(s);
+    }
+    out
 }
 
 /// Specimen base shear on the table for table acceleration `a` (exact ZOH response of the
@@ -280,11 +311,13 @@ pub fn envelope_check(
             hi = mid;
         }
     }
+    let a_peak = scale * argmax_abs(acc).1;
     EnvelopeReport {
         scale,
         limits,
         pass,
         max_scale: lo,
+        assumes: assumptions(p, a_peak),
     }
 }
 
