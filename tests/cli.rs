@@ -444,6 +444,34 @@ fn bad_input_exits_2_with_a_clear_message_and_no_file() {
             ],
             "at most 100 stories",
         ),
+        // A block stands on the bare table, with finite, positive sizes.
+        (
+            vec![
+                "--specimen".into(),
+                "3story".into(),
+                "--set".into(),
+                "block_mass_kg=100".into(),
+            ],
+            "block_mass_kg",
+        ),
+        (
+            vec![
+                "--specimen".into(),
+                "block".into(),
+                "--set".into(),
+                "block_friction=nan".into(),
+            ],
+            "block_friction",
+        ),
+        (
+            vec![
+                "--specimen".into(),
+                "block".into(),
+                "--set".into(),
+                "block_half_height_m=0".into(),
+            ],
+            "block_half_height_m",
+        ),
     ];
     // Exit 2 naming `needle`, nothing written under `out`.
     let refused = |args: Vec<std::ffi::OsString>, needle: &str| {
