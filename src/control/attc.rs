@@ -16,7 +16,7 @@
 //!   loop only prevents drift; ė by backward difference through a first-order low-pass.
 //! * u = u_ff + u_fb (eq 3.9) at the control rate.
 
-use super::kalman::{KalmanParams, KalmanState};
+use super::kalman::{KalmanParams, KalmanResponder, KalmanState};
 use super::lti::filter_offline;
 use super::traits::{ControlInput, ControlOutput, Controller};
 use crate::ident::RationalModel;
@@ -186,7 +186,18 @@ impl AttcParams {
     /// Loop transfer of the displacement loop, L = C(z)·(K_u(z) + K_y(z)·H(f)) (the
     /// denominator of eq 3.10), with H the plant's command → LVDT response.
     pub fn loop_gain(&self, h: impl Fn(f64) -> Complex64, f: f64) -> Complex64 {
-        let (ku, ky) = self.kalman.responses(f, self.dt_s);
+        self.loop_gain_with(&self.kalman.responder(self.dt_s), h, f)
+    }
+
+    /// [`AttcParams::loop_gain`] with the Kalman filter's responder made beforehand (for
+    /// evaluation on a grid).
+    fn loop_gain_with(
+        &self,
+        k: &KalmanResponder,
+        h: impl Fn(f64) -> Complex64,
+        f: f64,
+    ) -> Complex64 {
+        let (ku, ky) = k.at(f);
         self.pd_response(f) * (ku + ky * h(f))
     }
 
@@ -195,11 +206,7 @@ impl AttcParams {
     /// filter's own model of the plant.
     pub fn margins(&self) -> super::margins::LoopMargins {
         let k = self.kalman.responder(self.dt_s);
-        // As `loop_gain`, with the filter's constant matrices made once.
-        let l = |f: f64| {
-            let (ku, ky) = k.at(f);
-            self.pd_response(f) * (ku + ky * self.h_xu.eval(jw(f)))
-        };
+        let l = |f: f64| self.loop_gain_with(&k, |f| self.h_xu.eval(jw(f)), f);
         let mut m = super::margins::loop_margins(l, 0.01, 0.49 / self.dt_s, 4000);
         m.closed_loop_spectral_radius = self.closed_loop_spectral_radius();
         m

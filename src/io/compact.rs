@@ -94,8 +94,8 @@ fn same_chunk(made_from: &[u8], row: &[f64], start: usize, len: usize) -> bool {
 pub struct BackgroundCompressor {
     tx: Option<mpsc::Sender<(ChunkKey, Vec<f64>)>>,
     worker: Option<std::thread::JoinHandle<Precompressed>>,
-    /// Next chunk to offer per (path, row).
-    next: HashMap<(String, usize), usize>,
+    /// Next chunk to offer, per series (in the order offered) and row.
+    next: Vec<Vec<usize>>,
 }
 
 impl BackgroundCompressor {
@@ -116,7 +116,7 @@ impl BackgroundCompressor {
         Self {
             tx: Some(tx),
             worker: Some(worker),
-            next: HashMap::new(),
+            next: Vec::new(),
         }
     }
 
@@ -125,9 +125,12 @@ impl BackgroundCompressor {
     /// thread.
     pub fn offer(&mut self, series: &[CompactSeries]) {
         let Some(tx) = &self.tx else { return };
-        for x in series {
-            for (r, row) in x.rows.iter().enumerate() {
-                let next = self.next.entry((x.path.to_string(), r)).or_insert(0);
+        // The series come in the same order at every offer (one run's columns).
+        self.next
+            .resize(self.next.len().max(series.len()), Vec::new());
+        for (x, nexts) in series.iter().zip(self.next.iter_mut()) {
+            nexts.resize(nexts.len().max(x.rows.len()), 0);
+            for (r, (row, next)) in x.rows.iter().zip(nexts.iter_mut()).enumerate() {
                 while row.len() >= (*next + 1) * CHUNK_SAMPLES {
                     let start = *next * CHUNK_SAMPLES;
                     let samples = row[start..start + CHUNK_SAMPLES].to_vec();
