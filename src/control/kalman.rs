@@ -234,25 +234,77 @@ impl KalmanResponder {
 pub struct KalmanState {
     x: DVector<f64>,
     pred: DVector<f64>,
-    /// Φ's non-zero entries by row (start offsets, columns, values), from the parameters
-    /// the state was made for: the shift register of the delay leaves most of Φ zero.
+    /// Φ's non-zero entries, from the parameters the state was made for: the shift
+    /// register of the delay leaves most of Φ zero, its rows with one entry each. Rows of
+    /// two or more entries by row (row, start offsets, columns, values); rows of one
+    /// entry as (row, column, value); rows without any are zero.
+    rows: Vec<usize>,
     row_start: Vec<usize>,
     cols: Vec<usize>,
     vals: Vec<f64>,
+    singles: Vec<(usize, usize, f64)>,
+    /// c's non-zero entries, for [`sparse_dot`].
+    c_nz: SparseDot,
+}
+
+/// A dot product c·x over c's non-zero entries that sums in nalgebra's `dot` order: eight
+/// accumulators over the whole blocks of eight (entry i into accumulator i mod 8), combined
+/// as (a0+a4), (a1+a5), (a2+a6), (a3+a7), then the tail one by one. Left-out terms are
+/// exact zeros (c_i·x_i = ±0 for finite x), which change no accumulator, so the result is
+/// the dense dot's to the bit.
+#[derive(Clone, Debug)]
+struct SparseDot {
+    /// (index, value) with index < the blocks' end, in index order.
+    blocked: Vec<(usize, f64)>,
+    /// The rest, in index order.
+    tail: Vec<(usize, f64)>,
+}
+
+impl SparseDot {
+    fn new(c: &DVector<f64>) -> Self {
+        let end = c.len() / 8 * 8;
+        let nz = c.iter().copied().enumerate().filter(|(_, v)| *v != 0.0);
+        let (blocked, tail) = nz.partition(|(i, _)| *i < end);
+        Self { blocked, tail }
+    }
+
+    fn dot(&self, x: &[f64]) -> f64 {
+        let mut acc = [0.0f64; 8];
+        for &(i, v) in &self.blocked {
+            acc[i % 8] += v * x[i];
+        }
+        let mut res = 0.0;
+        res += acc[0] + acc[4];
+        res += acc[1] + acc[5];
+        res += acc[2] + acc[6];
+        res += acc[3] + acc[7];
+        for &(i, v) in &self.tail {
+            res += v * x[i];
+        }
+        res
+    }
 }
 
 impl KalmanState {
     pub fn new(p: &KalmanParams) -> Self {
         let n = p.phi.nrows();
-        let mut row_start = Vec::with_capacity(n + 1);
-        let (mut cols, mut vals) = (Vec::new(), Vec::new());
+        let (mut rows, mut row_start) = (Vec::new(), Vec::new());
+        let (mut cols, mut vals, mut singles) = (Vec::new(), Vec::new(), Vec::new());
         for i in 0..n {
-            row_start.push(cols.len());
-            for j in 0..p.phi.ncols() {
-                let v = p.phi[(i, j)];
-                if v != 0.0 {
-                    cols.push(j);
-                    vals.push(v);
+            let nz: Vec<(usize, f64)> = (0..p.phi.ncols())
+                .map(|j| (j, p.phi[(i, j)]))
+                .filter(|(_, v)| *v != 0.0)
+                .collect();
+            match nz.as_slice() {
+                [] => {}
+                &[(j, v)] => singles.push((i, j, v)),
+                more => {
+                    rows.push(i);
+                    row_start.push(cols.len());
+                    for &(j, v) in more {
+                        cols.push(j);
+                        vals.push(v);
+                    }
                 }
             }
         }
@@ -260,9 +312,12 @@ impl KalmanState {
         Self {
             x: DVector::zeros(n),
             pred: DVector::zeros(n),
+            rows,
             row_start,
             cols,
             vals,
+            singles,
+            c_nz: SparseDot::new(&p.c),
         }
     }
 
@@ -273,20 +328,30 @@ impl KalmanState {
         // product sums it (the left-out terms are exact zeros), so the estimate is the
         // dense product's to the bit.
         let x = self.x.as_slice();
-        for (i, out) in self.pred.iter_mut().enumerate() {
-            let (a, b) = (self.row_start[i], self.row_start[i + 1]);
+        let pred = self.pred.as_mut_slice();
+        pred.fill(0.0);
+        for &(i, j, v) in &self.singles {
+            pred[i] = v * x[j];
+        }
+        for (&i, w) in self.rows.iter().zip(self.row_start.windows(2)) {
+            let (cols, vals) = (&self.cols[w[0]..w[1]], &self.vals[w[0]..w[1]]);
             let mut acc = 0.0;
-            for (k, (&j, &v)) in self.cols[a..b].iter().zip(&self.vals[a..b]).enumerate() {
+            for (k, (&j, &v)) in cols.iter().zip(vals).enumerate() {
                 let t = v * x[j];
                 acc = if k == 0 { t } else { t + acc };
             }
-            *out = acc;
+            pred[i] = acc;
         }
-        self.pred.axpy(u_prev, &p.gamma, 1.0);
-        let innov = y - p.c.dot(&self.pred);
-        self.x.copy_from(&self.pred);
-        self.x.axpy(innov, &p.gain, 1.0);
-        p.c.dot(&self.x)
+        // pred += u·γ and x = pred + innov·L, each entry as nalgebra's axpy forms it.
+        for (o, g) in pred.iter_mut().zip(p.gamma.as_slice()) {
+            *o += u_prev * g;
+        }
+        let innov = y - self.c_nz.dot(pred);
+        let x = self.x.as_mut_slice();
+        for ((o, pr), l) in x.iter_mut().zip(pred.iter()).zip(p.gain.as_slice()) {
+            *o = innov * l + pr;
+        }
+        self.c_nz.dot(x)
     }
 }
 
@@ -334,6 +399,68 @@ mod tests {
                 (hy - ky).norm() <= 1e-9 * ky.norm().max(1e-12),
                 "K_y at {f} Hz: {hy} vs {ky}"
             );
+        }
+    }
+
+    /// Why: the tick's sparse step must be the dense filter x⁺ = Φx + γu, x = x⁺ + L(y − c'x⁺)
+    /// (nalgebra's products) to the bit, or every run's numbers would move.
+    #[test]
+    fn sparse_step_is_the_dense_step_to_the_bit() {
+        let dt = 1.0 / 4096.0;
+        // Four modes and five zeros, as the 3-story fit has: c fills all eight
+        // accumulators, and the delay's states make a tail.
+        let modes = [(19.0, 0.02), (60.0, 0.05), (160.0, 0.2), (400.0, 0.5)];
+        let zeros = [(25.0, 0.03), (90.0, 0.1)];
+        let conv = |a: &[f64], b: &[f64]| {
+            let mut c = vec![0.0; a.len() + b.len() - 1];
+            for (i, x) in a.iter().enumerate() {
+                for (j, y) in b.iter().enumerate() {
+                    c[i + j] += x * y;
+                }
+            }
+            c
+        };
+        let poly = |pairs: &[(f64, f64)], extra: &[f64]| {
+            let mut c = vec![1.0];
+            for &(w, z) in pairs {
+                c = conv(&c, &[1.0, 2.0 * z * w, w * w]);
+            }
+            for &r in extra {
+                c = conv(&c, &[1.0, r]);
+            }
+            c
+        };
+        let mut num = poly(&zeros, &[300.0]);
+        let den = poly(&modes, &[]);
+        let k = 0.083 * den[den.len() - 1] / num[num.len() - 1];
+        num.iter_mut().for_each(|v| *v *= k);
+        let m = RationalModel {
+            num,
+            den,
+            integrators: 1,
+            delay_s: 0.0052,
+            fit_error: 0.0,
+        };
+        let kp = KalmanParams::design(&m, dt, 16e-6, 0.05).expect("design");
+        assert!(kp.phi.nrows() > 16, "a tail beyond the blocks of eight");
+        let nz = kp.c.iter().take(8).filter(|v| **v != 0.0).count();
+        assert!(nz >= 6, "c fills the accumulators ({nz})");
+        let mut ks = KalmanState::new(&kp);
+        let mut x = DVector::<f64>::zeros(kp.phi.nrows());
+        let mut rng = NoiseRng::new(3);
+        let mut u_prev = 0.0;
+        for k in 0..5000 {
+            let u = (0.01 * k as f64).sin() + 0.1 * rng.normal();
+            let y = 1e-3 * (0.003 * k as f64).cos() + 16e-6 * rng.normal();
+            let est = ks.step(&kp, u_prev, y);
+            let mut pred = &kp.phi * &x;
+            pred.axpy(u_prev, &kp.gamma, 1.0);
+            let innov = y - kp.c.dot(&pred);
+            x.copy_from(&pred);
+            x.axpy(innov, &kp.gain, 1.0);
+            let dense = kp.c.dot(&x);
+            assert_eq!(est.to_bits(), dense.to_bits(), "tick {k}: {est} vs {dense}");
+            u_prev = u;
         }
     }
 

@@ -34,30 +34,34 @@ enum Stage {
     Record,
 }
 
-#[derive(Resource)]
-struct Clock {
-    tick: u64,
-    fs_hz: f64,
-}
-
+/// The reference to play and the clock: the reference stage issues tick `next_tick`'s
+/// sample and advances the clock (integer ticks; time is tick / fs).
 #[derive(Resource)]
 struct ReferenceStream {
+    next_tick: u64,
     acceleration: Vec<f64>,
     velocity: Vec<f64>,
     displacement: Vec<f64>,
 }
 
+/// This tick's number and reference sample.
 #[derive(Resource, Default)]
-struct CurrentReference(ReferenceSample);
+struct CurrentReference {
+    tick: u64,
+    sample: ReferenceSample,
+}
 
 #[derive(Resource)]
 struct Plant(Twin);
 
+/// What the sense stage publishes: the twin's true state, what the transducers read, and
+/// the first non-finite quantity of the state, if any.
 #[derive(Resource, Default)]
-struct Truth(TrueState);
-
-#[derive(Resource, Default)]
-struct Reading(Measurement);
+struct Sample {
+    truth: TrueState,
+    reading: Measurement,
+    fault: Option<&'static str>,
+}
 
 #[derive(Resource)]
 struct Ctrl(Box<dyn Controller>);
@@ -67,9 +71,6 @@ struct Command(ControlOutput);
 
 #[derive(Resource)]
 struct Recorder(RunData);
-
-#[derive(Resource, Default)]
-struct Fault(Option<&'static str>);
 
 /// Interlock limits: the safety layer of a table controller. Trips on the LVDT reading
 /// beyond the soft stroke limit, actuator velocity beyond the valve's no-load velocity,
@@ -153,54 +154,42 @@ pub struct StageTimes {
     pub ticks: u64,
 }
 
-fn reference_system(
-    clock: Res<Clock>,
-    stream: Res<ReferenceStream>,
-    mut cur: ResMut<CurrentReference>,
-    mut prof: ResMut<Profile>,
-) {
-    let k = clock.tick as usize;
-    let at = |v: &Vec<f64>| v.get(k).copied().unwrap_or(0.0);
-    cur.0 = ReferenceSample {
+fn reference_system(mut stream: ResMut<ReferenceStream>, mut cur: ResMut<CurrentReference>) {
+    let k = stream.next_tick;
+    let at = |v: &Vec<f64>| v.get(k as usize).copied().unwrap_or(0.0);
+    cur.tick = k;
+    cur.sample = ReferenceSample {
         acceleration: at(&stream.acceleration),
         velocity: at(&stream.velocity),
         displacement: at(&stream.displacement),
     };
-    prof.lap(0);
+    stream.next_tick = k + 1;
 }
 
-fn sense_system(
-    mut plant: ResMut<Plant>,
-    mut truth: ResMut<Truth>,
-    mut reading: ResMut<Reading>,
-    mut fault: ResMut<Fault>,
-    mut prof: ResMut<Profile>,
-) {
-    plant.0.truth(&mut truth.0);
-    let t = &truth.0;
+fn sense_system(mut plant: ResMut<Plant>, mut sample: ResMut<Sample>) {
+    let sample = &mut *sample;
+    plant.0.truth(&mut sample.truth);
+    let t = &sample.truth;
     if !t.actuator_displacement_m.is_finite() {
-        fault.0 = Some("actuator displacement");
+        sample.fault = Some("actuator displacement");
     } else if !t.table_acceleration_m_per_s2.is_finite() {
-        fault.0 = Some("table acceleration");
+        sample.fault = Some("table acceleration");
     } else if !t.hydraulics.force_n.is_finite() {
-        fault.0 = Some("actuator force");
+        sample.fault = Some("actuator force");
     }
-    reading.0 = plant.0.sense(&truth.0);
-    prof.lap(1);
+    sample.reading = plant.0.sense(&sample.truth);
 }
 
 fn control_system(
-    clock: Res<Clock>,
     cur: Res<CurrentReference>,
-    reading: Res<Reading>,
+    sample: Res<Sample>,
     mut ctrl: ResMut<Ctrl>,
     mut cmd: ResMut<Command>,
-    mut prof: ResMut<Profile>,
 ) {
-    let m = reading.0;
+    let m = sample.reading;
     let input = ControlInput {
-        tick: clock.tick,
-        reference: cur.0,
+        tick: cur.tick,
+        reference: cur.sample,
         sensed: Sensed {
             actuator_displacement_m: m.actuator_displacement_m,
             table_acceleration_m_per_s2: m.table_acceleration_m_per_s2,
@@ -212,20 +201,18 @@ fn control_system(
         },
     };
     cmd.0 = ctrl.0.update(&input);
-    prof.lap(2);
 }
 
 fn interlock_system(
-    clock: Res<Clock>,
-    truth: Res<Truth>,
-    reading: Res<Reading>,
-    fault: Res<Fault>,
+    cur: Res<CurrentReference>,
+    sample: Res<Sample>,
     mut cmd: ResMut<Command>,
     mut safety: ResMut<Safety>,
 ) {
-    let k = clock.tick;
+    let k = cur.tick;
+    let fault = sample.fault;
     if safety.trip.is_none() {
-        let t = &truth.0;
+        let t = &sample.truth;
         let signalled = safety
             .interrupt
             .as_ref()
@@ -235,10 +222,10 @@ fn interlock_system(
         }
         let reason = if signalled {
             Some("interrupted by a signal".to_string())
-        } else if let Some(what) = fault.0 {
+        } else if let Some(what) = fault {
             Some(format!("divergence: {what} is not finite"))
         } else if let Some(l) = &safety.limits {
-            let x = reading.0.actuator_displacement_m;
+            let x = sample.reading.actuator_displacement_m;
             let e = x - cmd.0.displacement_reference_m;
             let (p1, p2) = (t.hydraulics.p1_pa, t.hydraulics.p2_pa);
             if x.abs() > l.stroke_m {
@@ -283,7 +270,7 @@ fn interlock_system(
                 .as_ref()
                 .map_or((0.0, 0.0), |l| (l.ramp_s, l.settle_s));
             let fs = safety.fs_hz;
-            let stop = if fault.0.is_some() {
+            let stop = if fault.is_some() {
                 k
             } else {
                 k + ((ramp + settle) * fs).ceil() as u64
@@ -306,31 +293,27 @@ fn interlock_system(
     }
 }
 
-fn hydraulics_system(cmd: Res<Command>, mut plant: ResMut<Plant>, mut prof: ResMut<Profile>) {
+fn hydraulics_system(cmd: Res<Command>, mut plant: ResMut<Plant>) {
     plant.0.apply_command(cmd.0.command_v);
-    prof.lap(3);
 }
 
-fn physics_system(mut plant: ResMut<Plant>, mut prof: ResMut<Profile>) {
+fn physics_system(mut plant: ResMut<Plant>) {
     plant.0.advance();
-    prof.lap(4);
 }
 
 fn record_system(
     cur: Res<CurrentReference>,
-    truth: Res<Truth>,
-    reading: Res<Reading>,
+    sample: Res<Sample>,
     cmd: Res<Command>,
     plant: Res<Plant>,
     mut rec: ResMut<Recorder>,
-    mut prof: ResMut<Profile>,
 ) {
     let r = &mut rec.0;
-    let t = &truth.0;
-    let m = &reading.0;
+    let t = &sample.truth;
+    let m = &sample.reading;
     let c = &cmd.0;
-    r.reference_acceleration.push(cur.0.acceleration);
-    r.reference_displacement.push(cur.0.displacement);
+    r.reference_acceleration.push(cur.sample.acceleration);
+    r.reference_displacement.push(cur.sample.displacement);
     r.table_acceleration.push(m.table_acceleration_m_per_s2);
     r.table_acceleration_true
         .push(t.table_acceleration_m_per_s2);
@@ -364,11 +347,6 @@ fn record_system(
         r.block_rotation.push(b.rotation_rad);
         r.block_uplift.push(b.uplift);
     }
-    prof.lap(5);
-}
-
-fn advance_clock(mut clock: ResMut<Clock>) {
-    clock.tick += 1;
 }
 
 /// Inputs of a run.
@@ -388,9 +366,18 @@ pub struct RunInputs {
     pub interrupt: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
-fn build_schedule() -> Schedule {
+/// The end of stage `S` when profiling: the wall time since the previous lap.
+fn lap<const S: usize>(mut prof: ResMut<Profile>) {
+    prof.lap(S);
+}
+
+/// The tick's schedule; with `profile`, a lap system closes each stage (only then, so an
+/// ordinary run pays nothing for the profiler).
+fn build_schedule(profile: bool) -> Schedule {
     let mut s = Schedule::default();
     s.set_executor(SingleThreadedExecutor::new());
+    // No system defers commands: nothing to apply after each tick.
+    s.set_apply_final_deferred(false);
     s.set_build_settings(ScheduleBuildSettings {
         ambiguity_detection: LogLevel::Error,
         ..Default::default()
@@ -414,8 +401,18 @@ fn build_schedule() -> Schedule {
             .in_set(Stage::Control),
         hydraulics_system.in_set(Stage::Hydraulics),
         physics_system.in_set(Stage::Physics),
-        (record_system, advance_clock).chain().in_set(Stage::Record),
+        record_system.in_set(Stage::Record),
     ));
+    if profile {
+        s.add_systems((
+            lap::<0>.in_set(Stage::Reference).after(reference_system),
+            lap::<1>.in_set(Stage::Sense).after(sense_system),
+            lap::<2>.in_set(Stage::Control).after(interlock_system),
+            lap::<3>.in_set(Stage::Hydraulics).after(hydraulics_system),
+            lap::<4>.in_set(Stage::Physics).after(physics_system),
+            lap::<5>.in_set(Stage::Record).after(record_system),
+        ));
+    }
     s
 }
 
@@ -444,19 +441,15 @@ pub fn run_profiled(
     }
     let floors = inputs.twin.stories();
     let mut world = World::new();
-    world.insert_resource(Clock {
-        tick: 0,
-        fs_hz: inputs.fs_hz,
-    });
     world.insert_resource(ReferenceStream {
+        next_tick: 0,
         acceleration: inputs.reference_acceleration,
         velocity: inputs.reference_velocity,
         displacement: inputs.reference_displacement,
     });
     world.insert_resource(CurrentReference::default());
     world.insert_resource(Plant(inputs.twin));
-    world.insert_resource(Truth::default());
-    world.insert_resource(Reading::default());
+    world.insert_resource(Sample::default());
     world.insert_resource(Ctrl(inputs.controller));
     world.insert_resource(Command::default());
     world.insert_resource(Recorder(RunData::with_capacity(
@@ -464,7 +457,6 @@ pub fn run_profiled(
         floors,
         inputs.fs_hz,
     )));
-    world.insert_resource(Fault::default());
     world.insert_resource(Profile {
         enabled: inputs.profile,
         ..Default::default()
@@ -478,24 +470,23 @@ pub fn run_profiled(
         stop_tick: None,
         fs_hz: inputs.fs_hz,
     });
-    let mut schedule = build_schedule();
+    let mut schedule = build_schedule(inputs.profile);
     schedule
         .initialize(&mut world)
         .map_err(|e| SimError::Schedule(format!("{e:?}")))?;
     let report_every = ((inputs.fs_hz / 8.0) as u64).max(1);
     for k in 0..inputs.ticks {
-        if let Some(mut p) = world.get_resource_mut::<Profile>()
-            && p.enabled
+        if inputs.profile
+            && let Some(mut p) = world.get_resource_mut::<Profile>()
         {
             p.last = Some(std::time::Instant::now());
         }
         schedule.run(&mut world);
-        if let Some(what) = world.resource::<Fault>().0 {
+        if let Some(what) = world.resource::<Sample>().fault {
             if inputs.interlocks.is_none() {
-                let fs = world.resource::<Clock>().fs_hz;
                 return Err(SimError::Diverged {
                     tick: k,
-                    time_s: k as f64 / fs,
+                    time_s: k as f64 / inputs.fs_hz,
                     what,
                 });
             }
@@ -581,7 +572,9 @@ mod tests {
     #[test]
     fn schedule_has_no_ambiguities() {
         let mut world = World::new();
-        let mut s = build_schedule();
-        assert!(s.initialize(&mut world).is_ok());
+        for profile in [false, true] {
+            let mut s = build_schedule(profile);
+            assert!(s.initialize(&mut world).is_ok());
+        }
     }
 }
