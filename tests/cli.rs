@@ -634,6 +634,38 @@ fn headline_command_runs_as_typed_and_states_its_scale() {
     assert!(why.as_str().contains("largest scale"), "{}", why.as_str());
 }
 
+/// Why: `bench perf --seconds N` must time any window a user asks for; a 5 s window of the
+/// synthetic motion needs more stroke than the table has at scale 1 (its baseline
+/// correction), and perf used to stop there with the pre-test report.
+#[test]
+fn perf_times_any_window_length() {
+    let o = bench()
+        .args([
+            "perf",
+            "--specimens",
+            "bare",
+            "--controller",
+            "pid",
+            "--seconds",
+            "5",
+            "--repeat",
+            "1",
+            "--json",
+        ])
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    let row = &v.as_array().expect("rows")[0];
+    let rt = row["real_time_factor"].as_f64().expect("rt");
+    let sim = row["simulated_s"].as_f64().expect("simulated");
+    assert!(rt > 1.0, "{row}");
+    assert!(
+        (sim - 7.0).abs() < 0.01,
+        "5 s and 1 s of padding each side: {sim}"
+    );
+}
+
 /// A record beyond the table's envelope is refused before the run: exit code 3, the
 /// report names the failing limit, no file is written; `--scale fit` runs it at the
 /// largest passing scale × 0.9.

@@ -4,9 +4,10 @@
 use crate::cli::args::PerfArgs;
 use crate::cli::exit::BadInput;
 use crate::lab::{
-    ControllerChoice, Fidelity, RunConfig, STAGES, execute_with, median, prepare, write_run,
+    ControllerChoice, Fidelity, RunConfig, STAGES, check_reference, execute_with, fit_reference,
+    median, prepare, write_run,
 };
-use crate::records::{ConditionParams, RecordSpec, SyntheticParams};
+use crate::records::{ConditionParams, RecordSpec, SyntheticParams, load_record};
 use crate::scene::load_scene;
 use serde::Serialize;
 
@@ -62,14 +63,26 @@ pub fn command(a: PerfArgs) -> anyhow::Result<()> {
         } else {
             None
         };
+        let record = RecordSpec::Synthetic(SyntheticParams::default().seed);
+        let condition = ConditionParams {
+            duration_s: Some(a.seconds),
+            pad_s: 1.0,
+            ..Default::default()
+        };
+        // The synthetic motion as it is, unless the window asks more than the table has
+        // (a short window's baseline correction can): then scaled to fit, and said so.
+        let (as_is, _) = fit_reference(&load_record(&record)?, &p, &condition, false)?;
+        let fit_scale = !check_reference(&p, &as_is).pass;
+        if fit_scale && !a.json {
+            eprintln!(
+                "perf: the synthetic motion's first {} s exceed the {spec} table's envelope: scaled to fit",
+                a.seconds
+            );
+        }
         let cfg = RunConfig {
-            record: RecordSpec::Synthetic(SyntheticParams::default().seed),
+            record,
             record_name: "synthetic".into(),
-            condition: ConditionParams {
-                duration_s: Some(a.seconds),
-                pad_s: 1.0,
-                ..Default::default()
-            },
+            condition,
             scene: p.clone(),
             source,
             fidelity: Fidelity::Nonlinear,
@@ -78,7 +91,7 @@ pub fn command(a: PerfArgs) -> anyhow::Result<()> {
             out: dir.join(format!("perf-{spec}.h5")),
             ident: None,
             profile: true,
-            fit_scale: false,
+            fit_scale,
             force: false,
             interrupt: None,
             store: Default::default(),
