@@ -13,7 +13,9 @@ use crate::io::BackgroundCompressor;
 use crate::plant::{Twin, TwinInit};
 use crate::records::{Reference, load_record};
 
-use crate::signal::{TrackingMetrics, j2_nrmse_pct, lowpass_zero_phase, tracking_metrics};
+use crate::signal::{
+    ReferenceAnalysis, TrackingMetrics, j2_nrmse_pct, lowpass_zero_phase, tracking_metrics_with,
+};
 use crate::sim::{InterlockParams, RunData, RunInputs, RunStatus, StageTimes, run_profiled};
 use serde::Serialize;
 
@@ -152,18 +154,26 @@ pub(crate) type Finish<'a, T> = &'a mut dyn FnMut(
     &RunData,
     f64,
     &mut PhaseTimes,
-    &mut Option<BackgroundCompressor>,
+    &mut Ahead,
 ) -> LabResult<(RunMetrics, RunPeaks, T)>;
+
+/// What was made beside the twin while it ran, for the run's end: the compact run file's
+/// chunks, and the reference's part of the metrics.
+#[derive(Default)]
+pub(crate) struct Ahead {
+    pub chunks: Option<BackgroundCompressor>,
+    pub reference: Option<ReferenceAnalysis>,
+}
 
 /// The plain ending: the metrics alone.
 fn measure_only(
     data: &RunData,
     fs_hz: f64,
     phases: &mut PhaseTimes,
-    _: &mut Option<BackgroundCompressor>,
+    ahead: &mut Ahead,
 ) -> LabResult<(RunMetrics, RunPeaks, ())> {
     let t = std::time::Instant::now();
-    let (m, p) = measure(data, fs_hz)?;
+    let (m, p) = measure_with(data, fs_hz, ahead.reference.as_ref())?;
     phases.metrics_s = t.elapsed().as_secs_f64();
     Ok((m, p, ()))
 }
@@ -177,7 +187,7 @@ pub(crate) fn execute_observed_then<T>(
         &RunData,
         f64,
         &mut PhaseTimes,
-        &mut Option<BackgroundCompressor>,
+        &mut Ahead,
     ) -> LabResult<(RunMetrics, RunPeaks, T)>,
 ) -> LabResult<(RunOutcome, T)> {
     let clock = std::time::Instant::now();
@@ -293,28 +303,35 @@ fn execute_reference_then<T>(
         fs_hz: reference.fs_hz,
     });
     // The tick loop takes one core: the other compresses the run file's chunks as they
-    // fill.
-    let mut ahead = matches!(cfg.store, StorePolicy::Compact).then(BackgroundCompressor::start);
-    let (mut data, ctrl, stage_times) = run_profiled(
-        RunInputs {
-            twin,
-            controller,
-            fs_hz: reference.fs_hz,
-            reference_acceleration: given.acceleration.clone(),
-            reference_velocity: given.velocity.clone(),
-            reference_displacement: given.displacement.clone(),
-            ticks: reference.len() as u64,
-            profile: cfg.profile,
-            interlocks: Some(InterlockParams::from_scene(&cfg.scene)),
-            interrupt: cfg.interrupt.clone(),
-        },
-        |d, done, total| {
-            if let Some(b) = ahead.as_mut() {
+    // fill, and analyses the reference for the metrics.
+    let mut chunks = matches!(cfg.store, StorePolicy::Compact).then(BackgroundCompressor::start);
+    let inputs = RunInputs {
+        twin,
+        controller,
+        fs_hz: reference.fs_hz,
+        reference_acceleration: given.acceleration.clone(),
+        reference_velocity: given.velocity.clone(),
+        reference_displacement: given.displacement.clone(),
+        ticks: reference.len() as u64,
+        profile: cfg.profile,
+        interlocks: Some(InterlockParams::from_scene(&cfg.scene)),
+        interrupt: cfg.interrupt.clone(),
+    };
+    let (run, analysis) = std::thread::scope(|s| {
+        let analysis = s.spawn(|| ReferenceAnalysis::new(&reference.acceleration, reference.fs_hz));
+        let run = run_profiled(inputs, |d, done, total| {
+            if let Some(b) = chunks.as_mut() {
                 b.offer(&compact_series(d));
             }
             observer.progress(d, done, total)
-        },
-    )?;
+        });
+        (run, analysis.join().ok())
+    });
+    let (mut data, ctrl, stage_times) = run?;
+    let mut ahead = Ahead {
+        chunks,
+        reference: analysis,
+    };
     observer.phase(&Phase::RunDone);
     if drive.is_some() {
         // The run file's reference is the record's: what tracking is measured against.
@@ -338,7 +355,7 @@ fn execute_reference_then<T>(
         design_time_s,
         stage_times,
         phases,
-        chunks_ahead: std::sync::Mutex::new(ahead),
+        chunks_ahead: std::sync::Mutex::new(ahead.chunks),
     };
     Ok((outcome, made))
 }
@@ -347,8 +364,18 @@ fn execute_reference_then<T>(
 /// the measured acceleration through a zero-phase low-pass, as labs filter accelerometer
 /// data before comparing. A completed run whose metrics are not finite is an error.
 pub fn measure(data: &RunData, fs_hz: f64) -> LabResult<(RunMetrics, RunPeaks)> {
+    measure_with(data, fs_hz, None)
+}
+
+/// [`measure`], with the reference's part of the metrics made ahead when `pre` is for the
+/// run's reference (the numbers are the same either way).
+pub(crate) fn measure_with(
+    data: &RunData,
+    fs_hz: f64,
+    pre: Option<&ReferenceAnalysis>,
+) -> LabResult<(RunMetrics, RunPeaks)> {
     let measured = lowpass_zero_phase(&data.table_acceleration, fs_hz, ANALYSIS_LOWPASS_HZ, 4);
-    let tracking = tracking_metrics(&data.reference_acceleration, &measured, fs_hz);
+    let tracking = tracking_metrics_with(&data.reference_acceleration, &measured, fs_hz, pre);
     let truth_j2 = j2_nrmse_pct(&data.reference_acceleration, &data.table_acceleration_true);
     if matches!(data.status, RunStatus::Completed)
         && let Some((name, v)) = non_finite_metric(&tracking)

@@ -4,7 +4,7 @@
 use super::LabResult;
 use super::config::{RunConfig, StorePolicy};
 use super::design_inputs::{DesignInputs, write_design_inputs};
-use super::execute::{ANALYSIS_LOWPASS_HZ, RunOutcome, execute_observed_then, measure};
+use super::execute::{ANALYSIS_LOWPASS_HZ, RunOutcome, execute_observed_then, measure_with};
 use super::observer::Observer;
 use crate::io::{CompactSeries, H5Writer, Precompressed};
 use crate::sim::{RunData, RunStatus};
@@ -42,15 +42,16 @@ pub fn execute_and_write(
         execute_observed_then(cfg, design, observer, |d, fs, phases, ahead| {
             let path = out(&d.status);
             let t = Instant::now();
-            let ahead = ahead.take();
+            let chunks = ahead.chunks.take();
+            let pre = ahead.reference.as_ref();
             let (measured, written) = rayon::join(
                 || {
                     let t = Instant::now();
-                    measure(d, fs).map(|m| (m, t.elapsed().as_secs_f64()))
+                    measure_with(d, fs, pre).map(|m| (m, t.elapsed().as_secs_f64()))
                 },
                 || -> LabResult<H5Writer> {
                     let w = H5Writer::create(&path)?;
-                    write_series(&w, store, d, ahead.map(|a| a.finish()))?;
+                    write_series(&w, store, d, chunks.map(|a| a.finish()))?;
                     Ok(w)
                 },
             );

@@ -125,25 +125,62 @@ pub fn band_rms(e: &[f64], fs: f64) -> [f64; 5] {
 /// acceleration `a` at frequencies `f_hz`; exact discrete SDOF transition with the input
 /// held over each sample.
 pub fn response_spectrum(a: &[f64], fs: f64, f_hz: &[f64], zeta: f64) -> Vec<f64> {
-    let dt = 1.0 / fs;
-    // One oscillator per frequency, each on its own: every core, same numbers.
-    f_hz.par_iter()
-        .map(|&f| {
+    // Oscillators in groups of OSC_GROUP, each group in one pass over the record: their
+    // recursions are independent, so the core overlaps them (one alone waits on its own
+    // multiply-add chain). Each oscillator computes exactly what it did alone.
+    f_hz.par_chunks(OSC_GROUP)
+        .flat_map_iter(|group| oscillator_peaks(a, 1.0 / fs, group, zeta))
+        .collect()
+}
+
+/// Oscillators a response spectrum runs side by side in one pass.
+const OSC_GROUP: usize = 4;
+
+/// Discrete oscillator x⁺ = Φx + Γa (ZOH) at `f` Hz: (Φ, Γ).
+fn oscillator(f: f64, dt: f64, zeta: f64) -> (Matrix2<f64>, Vector2<f64>) {
+    let w = std::f64::consts::TAU * f;
+    let am = Matrix2::new(0.0, 1.0, -w * w, -2.0 * zeta * w);
+    let phi = (am * dt).exp();
+    // Γ = A⁻¹(Φ − I)B with B = (0, −1).
+    let gamma = am
+        .try_inverse()
+        .map(|ai| ai * (phi - Matrix2::identity()) * Vector2::new(0.0, -1.0))
+        .unwrap_or_else(|| Vector2::new(0.0, -dt));
+    (phi, gamma)
+}
+
+/// Peak pseudo-acceleration ω²·max|x| of each oscillator of `group` (at most
+/// [`OSC_GROUP`]) under ground acceleration `a`; x⁺ = Φx + Γa entry by entry as
+/// nalgebra's `phi * x + gamma * a` forms it.
+fn oscillator_peaks(a: &[f64], dt: f64, group: &[f64], zeta: f64) -> Vec<f64> {
+    let mut p = [[0.0f64; 6]; OSC_GROUP];
+    for (pk, &f) in p.iter_mut().zip(group) {
+        let (phi, g) = oscillator(f, dt, zeta);
+        *pk = [
+            phi[(0, 0)],
+            phi[(0, 1)],
+            phi[(1, 0)],
+            phi[(1, 1)],
+            g[0],
+            g[1],
+        ];
+    }
+    let mut x = [[0.0f64; 2]; OSC_GROUP];
+    let mut peak = [0.0f64; OSC_GROUP];
+    for &ag in a {
+        for k in 0..OSC_GROUP {
+            let [p00, p01, p10, p11, g0, g1] = p[k];
+            let [x0, x1] = x[k];
+            x[k] = [p00 * x0 + p01 * x1 + g0 * ag, p10 * x0 + p11 * x1 + g1 * ag];
+            peak[k] = peak[k].max(x[k][0].abs());
+        }
+    }
+    group
+        .iter()
+        .zip(peak)
+        .map(|(&f, pk)| {
             let w = std::f64::consts::TAU * f;
-            let am = Matrix2::new(0.0, 1.0, -w * w, -2.0 * zeta * w);
-            let phi = (am * dt).exp();
-            // Γ = A⁻¹(Φ − I)B with B = (0, −1).
-            let gamma = am
-                .try_inverse()
-                .map(|ai| ai * (phi - Matrix2::identity()) * Vector2::new(0.0, -1.0))
-                .unwrap_or_else(|| Vector2::new(0.0, -dt));
-            let mut x = Vector2::zeros();
-            let mut peak: f64 = 0.0;
-            for &ag in a {
-                x = phi * x + gamma * ag;
-                peak = peak.max(x[0].abs());
-            }
-            w * w * peak
+            w * w * pk
         })
         .collect()
 }
@@ -172,12 +209,21 @@ pub fn xcorr_lag(x: &[f64], y: &[f64], max_lag: usize) -> f64 {
     if n < 3 {
         return 0.0;
     }
+    xcorr_lag_from(&padded_spectrum(&x[..n]), y, n, max_lag)
+}
+
+/// The spectrum of `x` zero-padded to the cross-correlation's length for its own length.
+fn padded_spectrum(x: &[f64]) -> Vec<num_complex::Complex64> {
+    let mut xp = x.to_vec();
+    xp.resize(next_fast_len(2 * x.len()), 0.0);
+    rfft(&xp)
+}
+
+/// [`xcorr_lag`] of `x` (through its [`padded_spectrum`] `xf`, n samples) and `y`.
+fn xcorr_lag_from(xf: &[num_complex::Complex64], y: &[f64], n: usize, max_lag: usize) -> f64 {
     let len = next_fast_len(2 * n);
-    let mut xp = x[..n].to_vec();
-    xp.resize(len, 0.0);
     let mut yp = y[..n].to_vec();
     yp.resize(len, 0.0);
-    let xf = rfft(&xp);
     let yf = rfft(&yp);
     let prod: Vec<_> = xf.iter().zip(&yf).map(|(a, b)| a.conj() * b).collect();
     let r = irfft(&prod, len); // r[k] = Σ x[i] y[i+k]
@@ -222,6 +268,67 @@ pub fn j2_nrmse_pct(reference: &[f64], achieved: &[f64]) -> f64 {
 }
 
 pub fn tracking_metrics(reference: &[f64], achieved: &[f64], fs: f64) -> TrackingMetrics {
+    tracking_metrics_with(reference, achieved, fs, None)
+}
+
+/// What the tracking metrics compute from the reference alone (its response spectrum and
+/// padded spectrum), made before the run ends, e.g. on a spare core while the twin runs.
+/// [`tracking_metrics_with`] uses it only for the very reference (same samples, bit for
+/// bit, and rate) and otherwise computes afresh, so the metrics are the same either way.
+#[derive(Clone, Debug)]
+pub struct ReferenceAnalysis {
+    reference: Vec<f64>,
+    fs: f64,
+    rs: Vec<f64>,
+    spectrum: Vec<num_complex::Complex64>,
+}
+
+/// Response spectrum frequencies of the tracking metrics, Hz.
+fn rs_frequencies() -> Vec<f64> {
+    log_space(1.3, 33.0, 40)
+}
+
+/// Response-spectrum damping of the tracking metrics.
+const RS_ZETA: f64 = 0.05;
+
+impl ReferenceAnalysis {
+    /// The analysis of `reference` at `fs` Hz, on the calling thread alone.
+    pub fn new(reference: &[f64], fs: f64) -> Self {
+        let rs = rs_frequencies()
+            .chunks(OSC_GROUP)
+            .flat_map(|g| oscillator_peaks(reference, 1.0 / fs, g, RS_ZETA))
+            .collect();
+        let spectrum = if reference.len() >= 3 {
+            padded_spectrum(reference)
+        } else {
+            Vec::new()
+        };
+        Self {
+            reference: reference.to_vec(),
+            fs,
+            rs,
+            spectrum,
+        }
+    }
+
+    fn is_for(&self, reference: &[f64], fs: f64) -> bool {
+        self.fs.to_bits() == fs.to_bits()
+            && self.reference.len() == reference.len()
+            && self
+                .reference
+                .iter()
+                .zip(reference)
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+    }
+}
+
+/// [`tracking_metrics`], taking what `pre` holds when it was made for this reference.
+pub fn tracking_metrics_with(
+    reference: &[f64],
+    achieved: &[f64],
+    fs: f64,
+    pre: Option<&ReferenceAnalysis>,
+) -> TrackingMetrics {
     let n = reference.len().min(achieved.len());
     let r = &reference[..n];
     let a = &achieved[..n];
@@ -239,15 +346,28 @@ pub fn tracking_metrics(reference: &[f64], achieved: &[f64], fs: f64) -> Trackin
         .sum::<f64>()
         / n.max(1) as f64;
     // The independent parts side by side (each computes what it did alone).
-    let fr = log_space(1.3, 33.0, 40);
+    let fr = rs_frequencies();
+    let pre = pre.filter(|p| p.is_for(r, fs));
+    let max_lag = (0.5 * fs) as usize;
     let ((lag, bands), ((rs_r, rs_a), spectra)) = rayon::join(
-        || rayon::join(|| xcorr_lag(r, a, (0.5 * fs) as usize), || band_rms(&e, fs)),
+        || {
+            rayon::join(
+                || match pre {
+                    Some(p) if n >= 3 => xcorr_lag_from(&p.spectrum, a, n, max_lag),
+                    _ => xcorr_lag(r, a, max_lag),
+                },
+                || band_rms(&e, fs),
+            )
+        },
         || {
             rayon::join(
                 || {
                     (
-                        response_spectrum(r, fs, &fr, 0.05),
-                        response_spectrum(a, fs, &fr, 0.05),
+                        pre.map_or_else(
+                            || response_spectrum(r, fs, &fr, RS_ZETA),
+                            |p| p.rs.clone(),
+                        ),
+                        response_spectrum(a, fs, &fr, RS_ZETA),
                     )
                 },
                 || psds(r, a, fs),
@@ -318,6 +438,51 @@ mod tests {
         d[7..].copy_from_slice(&r[..4000 - 7]);
         let m = tracking_metrics(&r, &d, 1000.0);
         assert!((m.j1_delay_ms - 7.0).abs() < 0.05, "{}", m.j1_delay_ms);
+    }
+
+    /// Why: the response spectrum runs its oscillators side by side; each must still be
+    /// nalgebra's lone recursion x ← Φx + Γa, or every run's spectra would move.
+    #[test]
+    fn grouped_oscillators_are_the_lone_oscillator_to_the_bit() {
+        let fs = 4096.0;
+        let mut rng = crate::signal::NoiseRng::new(5);
+        let a: Vec<f64> = (0..20_000).map(|_| rng.normal()).collect();
+        let f = log_space(1.3, 33.0, 11);
+        let grouped = response_spectrum(&a, fs, &f, 0.05);
+        for (&fi, g) in f.iter().zip(&grouped) {
+            let (phi, gamma) = oscillator(fi, 1.0 / fs, 0.05);
+            let mut x = Vector2::zeros();
+            let mut peak: f64 = 0.0;
+            for &ag in &a {
+                x = phi * x + gamma * ag;
+                peak = peak.max(x[0].abs());
+            }
+            let w = std::f64::consts::TAU * fi;
+            assert_eq!((w * w * peak).to_bits(), g.to_bits(), "{fi} Hz");
+        }
+    }
+
+    /// Why: the metrics of a run are the same whether its reference was analysed ahead
+    /// (beside the twin) or not, and an analysis made for another reference is not used.
+    #[test]
+    fn reference_analysis_ahead_gives_the_same_metrics() {
+        let fs = 1000.0;
+        let r = chirpish(30_000);
+        let a: Vec<f64> = r
+            .iter()
+            .enumerate()
+            .map(|(i, v)| 0.97 * v + 1e-3 * (i as f64).sin())
+            .collect();
+        let fresh = serde_json::to_string(&tracking_metrics(&r, &a, fs)).expect("json");
+        let pre = ReferenceAnalysis::new(&r, fs);
+        let ahead =
+            serde_json::to_string(&tracking_metrics_with(&r, &a, fs, Some(&pre))).expect("json");
+        assert_eq!(fresh, ahead);
+        let other = ReferenceAnalysis::new(&a, fs);
+        let wrong =
+            serde_json::to_string(&tracking_metrics_with(&r, &a, fs, Some(&other))).expect("json");
+        assert_eq!(fresh, wrong, "an analysis of another signal is ignored");
+        assert!(!other.is_for(&r, fs) && pre.is_for(&r, fs) && !pre.is_for(&r, 2.0 * fs));
     }
 
     /// A 5 %-damped SDOF driven at resonance by a long sine reaches the steady amplitude

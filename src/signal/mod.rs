@@ -13,8 +13,8 @@ pub use filters::{
     smooth_sign,
 };
 pub use metrics::{
-    CONTENT_FLOOR, J2_BANDS_HZ, TrackingMetrics, band_rms, j2_nrmse_pct, log_space, psd_error_db,
-    response_spectrum, tracking_metrics, xcorr_lag,
+    CONTENT_FLOOR, J2_BANDS_HZ, ReferenceAnalysis, TrackingMetrics, band_rms, j2_nrmse_pct,
+    log_space, psd_error_db, response_spectrum, tracking_metrics, tracking_metrics_with, xcorr_lag,
 };
 pub use rng::{NoiseRng, derive_seed};
 pub use welch::{CrossSpectra, Window, cross_spectra, hann, psd};
