@@ -5,7 +5,7 @@
 use super::{LabError, LabResult};
 use crate::plant::envelope::envelope_check;
 pub use crate::plant::envelope::{EnvelopeReport, LimitCheck};
-use crate::records::{ConditionParams, Record, Reference, condition};
+use crate::records::{ConditionParams, Conditioner, Record, Reference};
 use crate::scene::SceneParams;
 
 /// Safety factor applied to the largest passing scale by `--scale fit`.
@@ -48,7 +48,8 @@ pub fn fit_reference(
     c: &ConditionParams,
     fit: bool,
 ) -> LabResult<(Reference, String)> {
-    let reference = condition(rec, p.control_rate_hz, c)?;
+    let prepared = Conditioner::new(rec, p.control_rate_hz, c)?;
+    let reference = prepared.at(c.scale)?;
     if !fit {
         return Ok((reference, format!("--scale {} as given", c.scale)));
     }
@@ -59,11 +60,7 @@ pub fn fit_reference(
         first.max_scale,
         binding_limit(&first).unwrap_or("no limit")
     );
-    let cond = ConditionParams {
-        scale: s * c.scale,
-        ..c.clone()
-    };
-    Ok((condition(rec, p.control_rate_hz, &cond)?, why))
+    Ok((prepared.at(s * c.scale)?, why))
 }
 
 /// Refuse a reference beyond the envelope (unless `force`), with the whole report.

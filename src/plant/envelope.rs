@@ -75,6 +75,27 @@ fn base_shear(p: &SceneParams, a: &[f64], fs: f64) -> Vec<f64> {
     if n == 0 {
         return vec![0.0; a.len()];
     }
+    let (k, c) = (&p.story_stiffness_n_per_m, &p.story_damping_ns_per_m);
+    let (phi, gam) = shear_system(p, fs);
+    let mut x = DVector::<f64>::zeros(2 * n);
+    let mut next = DVector::<f64>::zeros(2 * n);
+    a.iter()
+        .map(|&ai| {
+            // Base shear the specimen exerts on the table: first story spring + damper.
+            let f = k[0] * x[0] + c[0] * x[n];
+            // x ← Φx + Γa in place, as `&phi * &x + &gam * ai` forms each entry.
+            next.gemv(1.0, &phi, &x, 0.0);
+            next.axpy(ai, &gam, 1.0);
+            std::mem::swap(&mut x, &mut next);
+            f
+        })
+        .collect()
+}
+
+/// The stories on a rigid table, discretised (ZOH) at `fs`: x⁺ = Φx + Γa with x = [z; ż],
+/// z_i = floor i relative to the table, a = the table's acceleration.
+fn shear_system(p: &SceneParams, fs: f64) -> (DMatrix<f64>, DVector<f64>) {
+    let n = p.stories();
     let m = &p.story_mass_kg;
     let k = &p.story_stiffness_n_per_m;
     let c = &p.story_damping_ns_per_m;
@@ -106,15 +127,7 @@ fn base_shear(p: &SceneParams, a: &[f64], fs: f64) -> Vec<f64> {
     let e = aug.exp();
     let phi = e.view((0, 0), (2 * n, 2 * n)).into_owned();
     let gam = e.view((0, 2 * n), (2 * n, 1)).column(0).into_owned();
-    let mut x = DVector::<f64>::zeros(2 * n);
-    a.iter()
-        .map(|&ai| {
-            // Base shear the specimen exerts on the table: first story spring + damper.
-            let f = k[0] * x[0] + c[0] * x[n];
-            x = &phi * &x + &gam * ai;
-            f
-        })
-        .collect()
+    (phi, gam)
 }
 
 fn check(name: &str, units: &str, needed: f64, limit: f64, at_s: f64) -> LimitCheck {
@@ -339,6 +352,25 @@ mod tests {
 
     /// A 1 Hz, 5 cm sine passes on the bare table; 10 cm exceeds the ±7.6 cm stroke, and
     /// the largest passing scale is the soft stroke limit / amplitude.
+    /// Why: the base shear is stepped in place; it must be the allocating
+    /// `x = &phi * &x + &gam * a` recursion to the bit, or `--scale fit` would move.
+    #[test]
+    fn base_shear_in_place_is_the_allocating_recursion_to_the_bit() {
+        let (p, _) = load_scene("jhu", "3story", &[]).expect("scene");
+        let fs = p.control_rate_hz;
+        let mut rng = crate::signal::NoiseRng::new(9);
+        let a: Vec<f64> = (0..20_000).map(|_| 3.0 * rng.normal()).collect();
+        let fast = base_shear(&p, &a, fs);
+        let (phi, gam) = shear_system(&p, fs);
+        let n = p.stories();
+        let mut x = DVector::<f64>::zeros(2 * n);
+        for (i, &ai) in a.iter().enumerate() {
+            let f = p.story_stiffness_n_per_m[0] * x[0] + p.story_damping_ns_per_m[0] * x[n];
+            assert_eq!(f.to_bits(), fast[i].to_bits(), "sample {i}");
+            x = &phi * &x + &gam * ai;
+        }
+    }
+
     #[test]
     fn stroke_limit_and_max_scale() {
         let (p, _) = load_scene("jhu", "bare", &[]).expect("scene");

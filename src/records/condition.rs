@@ -153,130 +153,194 @@ impl ConditionParams {
 
 /// Condition `rec` into a reference sampled at `fs_out` Hz.
 pub fn condition(rec: &Record, fs_out: f64, p: &ConditionParams) -> Result<Reference, RecordError> {
-    let err = |m: String| RecordError::Conditioning {
-        file: rec.source.clone(),
-        message: m,
-    };
-    p.validate().map_err(err)?;
-    if !(fs_out.is_finite() && fs_out > 0.0) {
-        return Err(err(format!("control rate {fs_out} Hz must be > 0")));
-    }
-    let fs_in = 1.0 / rec.dt_s;
-    let ratio = fs_out / fs_in;
-    let (num, den) = rational(ratio, 100_000);
-    if ((num as f64 / den as f64) - ratio).abs() > 1e-9 * ratio {
-        return Err(err(format!(
-            "cannot resample {fs_in} Hz to {fs_out} Hz exactly (rate ratio is not a simple fraction)"
-        )));
-    }
-    let n_all = rec.acceleration_m_per_s2.len();
-    let i0 = (p.start_s * fs_in).round().max(0.0) as usize;
-    if i0 >= n_all {
-        return Err(err(format!(
-            "window start {} s is beyond the record's {} s",
-            p.start_s,
-            n_all as f64 / fs_in
-        )));
-    }
-    let i1 = match p.duration_s {
-        Some(d) if d > 0.0 => (i0 + (d * fs_in).round() as usize).min(n_all),
-        Some(d) => return Err(err(format!("duration {d} s must be > 0"))),
-        None => n_all,
-    };
-    let window_s = (i1 - i0) as f64 / fs_in;
-    if window_s + 2.0 * p.pad_s > MAX_REFERENCE_S {
-        return Err(err(format!(
-            "the window ({window_s:.1} s) plus 2 × --pad {} s is {:.1} s, above the {MAX_REFERENCE_S} s a run may last (use --duration)",
-            p.pad_s,
-            window_s + 2.0 * p.pad_s
-        )));
-    }
-    let mut x: Vec<f64> = rec.acceleration_m_per_s2[i0..i1].to_vec();
-    if x.len() < 4 {
-        return Err(err("window holds fewer than 4 samples".into()));
-    }
-    let mean = x.iter().sum::<f64>() / x.len() as f64;
-    x.iter_mut().for_each(|v| *v -= mean);
-    if x.iter().all(|v| v.abs() < 1e-12) {
-        return Err(err(
-            "the window holds no motion (all samples equal): nothing to reproduce".into(),
-        ));
-    }
-    cosine_taper(&mut x, (p.taper_s * fs_in).round() as usize);
-    let pad = (p.pad_s * fs_in).round() as usize;
-    // The zero-phase high-pass has tails of several 1/f_c: filter inside at least 4/f_c of
-    // zeros on each side (a whole number of resampling blocks), then crop to `pad`, so a
-    // short padding does not wrap the tails around.
-    let tail = if p.highpass_hz > 0.0 {
-        (4.0 / p.highpass_hz * fs_in).ceil() as usize
-    } else {
-        0
-    };
-    let extra = tail.saturating_sub(pad).div_ceil(den as usize) * den as usize;
-    let lead = pad + extra;
-    let want = x.len() + 2 * lead;
-    let m = next_fast_len(want.div_ceil(den as usize));
-    let n_in = m * den as usize;
-    let n_out = m * num as usize;
-    let mut xin = vec![0.0; n_in];
-    xin[lead..lead + x.len()].copy_from_slice(&x);
-    let xf = rfft(&xin);
-    let nb_out = n_out / 2 + 1;
-    let kmax = (n_in / 2).min(n_out / 2);
-    let gain = n_out as f64 / n_in as f64;
-    let mut a = vec![Complex64::new(0.0, 0.0); nb_out];
-    for k in 0..=kmax {
-        let f = k as f64 * fs_out / n_out as f64;
-        let mut g = gain;
-        if p.highpass_hz > 0.0 {
-            g *= butterworth_highpass_gain(f, p.highpass_hz, p.highpass_order).powi(2);
+    Conditioner::new(rec, fs_out, p)?.at(p.scale)
+}
+
+/// A record prepared for conditioning at any scale: the window, tapered, padded and
+/// transformed, with each line's gain (resampling, filters). [`Conditioner::at`] is
+/// [`condition`] at that scale, bit for bit, without redoing the forward transform
+/// (`--scale fit` conditions twice: once to find the scale, once at it).
+pub struct Conditioner<'r> {
+    rec: &'r Record,
+    params: ConditionParams,
+    fs_out: f64,
+    fs_in: f64,
+    ratio: f64,
+    num: u64,
+    den: u64,
+    extra: usize,
+    pad: usize,
+    window_len: usize,
+    n_out: usize,
+    /// The padded window's spectrum, and each output line's gain (index ≤ kmax).
+    xf: Vec<Complex64>,
+    gains: Vec<f64>,
+}
+
+impl<'r> Conditioner<'r> {
+    /// Check `p` (at its own scale) and prepare `rec`.
+    pub fn new(rec: &'r Record, fs_out: f64, p: &ConditionParams) -> Result<Self, RecordError> {
+        let err = |m: String| RecordError::Conditioning {
+            file: rec.source.clone(),
+            message: m,
+        };
+        p.validate().map_err(err)?;
+        if !(fs_out.is_finite() && fs_out > 0.0) {
+            return Err(err(format!("control rate {fs_out} Hz must be > 0")));
         }
-        if let Some(lp) = p.lowpass_hz {
-            g *= butterworth_lowpass_gain(f, lp, p.highpass_order).powi(2);
+        let fs_in = 1.0 / rec.dt_s;
+        let ratio = fs_out / fs_in;
+        let (num, den) = rational(ratio, 100_000);
+        if ((num as f64 / den as f64) - ratio).abs() > 1e-9 * ratio {
+            return Err(err(format!(
+                "cannot resample {fs_in} Hz to {fs_out} Hz exactly (rate ratio is not a simple fraction)"
+            )));
         }
-        // Split a Nyquist bin of the shorter spectrum evenly between ±f.
-        if k == kmax && (kmax * 2 == n_in || kmax * 2 == n_out) && n_in != n_out {
-            g *= 0.5;
+        let n_all = rec.acceleration_m_per_s2.len();
+        let i0 = (p.start_s * fs_in).round().max(0.0) as usize;
+        if i0 >= n_all {
+            return Err(err(format!(
+                "window start {} s is beyond the record's {} s",
+                p.start_s,
+                n_all as f64 / fs_in
+            )));
         }
-        a[k] = xf[k] * g * p.scale;
+        let i1 = match p.duration_s {
+            Some(d) if d > 0.0 => (i0 + (d * fs_in).round() as usize).min(n_all),
+            Some(d) => return Err(err(format!("duration {d} s must be > 0"))),
+            None => n_all,
+        };
+        let window_s = (i1 - i0) as f64 / fs_in;
+        if window_s + 2.0 * p.pad_s > MAX_REFERENCE_S {
+            return Err(err(format!(
+                "the window ({window_s:.1} s) plus 2 × --pad {} s is {:.1} s, above the {MAX_REFERENCE_S} s a run may last (use --duration)",
+                p.pad_s,
+                window_s + 2.0 * p.pad_s
+            )));
+        }
+        let mut x: Vec<f64> = rec.acceleration_m_per_s2[i0..i1].to_vec();
+        if x.len() < 4 {
+            return Err(err("window holds fewer than 4 samples".into()));
+        }
+        let mean = x.iter().sum::<f64>() / x.len() as f64;
+        x.iter_mut().for_each(|v| *v -= mean);
+        if x.iter().all(|v| v.abs() < 1e-12) {
+            return Err(err(
+                "the window holds no motion (all samples equal): nothing to reproduce".into(),
+            ));
+        }
+        cosine_taper(&mut x, (p.taper_s * fs_in).round() as usize);
+        let pad = (p.pad_s * fs_in).round() as usize;
+        // The zero-phase high-pass has tails of several 1/f_c: filter inside at least 4/f_c of
+        // zeros on each side (a whole number of resampling blocks), then crop to `pad`, so a
+        // short padding does not wrap the tails around.
+        let tail = if p.highpass_hz > 0.0 {
+            (4.0 / p.highpass_hz * fs_in).ceil() as usize
+        } else {
+            0
+        };
+        let extra = tail.saturating_sub(pad).div_ceil(den as usize) * den as usize;
+        let lead = pad + extra;
+        let want = x.len() + 2 * lead;
+        let m = next_fast_len(want.div_ceil(den as usize));
+        let n_in = m * den as usize;
+        let n_out = m * num as usize;
+        let mut xin = vec![0.0; n_in];
+        xin[lead..lead + x.len()].copy_from_slice(&x);
+        let xf = rfft(&xin);
+        let kmax = (n_in / 2).min(n_out / 2);
+        let gain = n_out as f64 / n_in as f64;
+        let mut gains = vec![0.0; kmax + 1];
+        for (k, gk) in gains.iter_mut().enumerate() {
+            let f = k as f64 * fs_out / n_out as f64;
+            let mut g = gain;
+            if p.highpass_hz > 0.0 {
+                g *= butterworth_highpass_gain(f, p.highpass_hz, p.highpass_order).powi(2);
+            }
+            if let Some(lp) = p.lowpass_hz {
+                g *= butterworth_lowpass_gain(f, lp, p.highpass_order).powi(2);
+            }
+            // Split a Nyquist bin of the shorter spectrum evenly between ±f.
+            if k == kmax && (kmax * 2 == n_in || kmax * 2 == n_out) && n_in != n_out {
+                g *= 0.5;
+            }
+            *gk = g;
+        }
+        Ok(Self {
+            rec,
+            params: p.clone(),
+            fs_out,
+            fs_in,
+            ratio,
+            num,
+            den,
+            extra,
+            pad,
+            window_len: x.len(),
+            n_out,
+            xf,
+            gains,
+        })
     }
-    let mut v = vec![Complex64::new(0.0, 0.0); nb_out];
-    let mut d = vec![Complex64::new(0.0, 0.0); nb_out];
-    for k in 1..nb_out {
-        let w = std::f64::consts::TAU * k as f64 * fs_out / n_out as f64;
-        let jw = Complex64::new(0.0, w);
-        v[k] = a[k] / jw;
-        d[k] = a[k] / (jw * jw);
+
+    /// The reference at amplitude `scale` (its range checked as `--scale`'s).
+    pub fn at(&self, scale: f64) -> Result<Reference, RecordError> {
+        let rec = self.rec;
+        let err = |m: String| RecordError::Conditioning {
+            file: rec.source.clone(),
+            message: m,
+        };
+        let p = ConditionParams {
+            scale,
+            ..self.params.clone()
+        };
+        p.validate().map_err(err)?;
+        let (fs_out, n_out) = (self.fs_out, self.n_out);
+        let nb_out = n_out / 2 + 1;
+        let mut a = vec![Complex64::new(0.0, 0.0); nb_out];
+        for (k, g) in self.gains.iter().enumerate() {
+            a[k] = self.xf[k] * *g * p.scale;
+        }
+        let mut v = vec![Complex64::new(0.0, 0.0); nb_out];
+        let mut d = vec![Complex64::new(0.0, 0.0); nb_out];
+        for k in 1..nb_out {
+            let w = std::f64::consts::TAU * k as f64 * fs_out / n_out as f64;
+            let jw = Complex64::new(0.0, w);
+            v[k] = a[k] / jw;
+            d[k] = a[k] / (jw * jw);
+        }
+        let (extra, den, num, pad) = (self.extra, self.den, self.num, self.pad);
+        let o0 = extra / den as usize * num as usize;
+        let olen =
+            (((self.window_len + 2 * pad) as f64 * self.ratio).round() as usize).min(n_out - o0);
+        let crop = |c: &[Complex64]| irfft(c, n_out)[o0..o0 + olen].to_vec();
+        // Three independent inverse transforms, side by side.
+        let (mut acc, (mut vel, mut dis)) =
+            rayon::join(|| crop(&a), || rayon::join(|| crop(&v), || crop(&d)));
+        baseline_correct(&mut acc, &mut vel, &mut dis, 1.0 / fs_out);
+        if let Some(i) = acc
+            .iter()
+            .chain(&vel)
+            .chain(&dis)
+            .position(|v| !v.is_finite())
+        {
+            return Err(err(format!(
+                "the conditioned reference is not finite (sample {i}): the record × --scale {} overflows",
+                p.scale
+            )));
+        }
+        Ok(Reference {
+            name: rec.name.clone(),
+            source: rec.source.clone(),
+            description: rec.description.clone(),
+            fs_hz: fs_out,
+            scale: p.scale,
+            acceleration: acc,
+            velocity: vel,
+            displacement: dis,
+            pre_pad_s: pad as f64 / self.fs_in,
+        })
     }
-    let o0 = extra / den as usize * num as usize;
-    let olen = (((x.len() + 2 * pad) as f64 * ratio).round() as usize).min(n_out - o0);
-    let crop = |c: &[Complex64]| irfft(c, n_out)[o0..o0 + olen].to_vec();
-    // Three independent inverse transforms, side by side.
-    let (mut acc, (mut vel, mut dis)) =
-        rayon::join(|| crop(&a), || rayon::join(|| crop(&v), || crop(&d)));
-    baseline_correct(&mut acc, &mut vel, &mut dis, 1.0 / fs_out);
-    if let Some(i) = acc
-        .iter()
-        .chain(&vel)
-        .chain(&dis)
-        .position(|v| !v.is_finite())
-    {
-        return Err(err(format!(
-            "the conditioned reference is not finite (sample {i}): the record × --scale {} overflows",
-            p.scale
-        )));
-    }
-    Ok(Reference {
-        name: rec.name.clone(),
-        source: rec.source.clone(),
-        description: rec.description.clone(),
-        fs_hz: fs_out,
-        scale: p.scale,
-        acceleration: acc,
-        velocity: vel,
-        displacement: dis,
-        pre_pad_s: pad as f64 / fs_in,
-    })
 }
 
 /// Spectral integration yields the zero-mean periodic solution, which in general starts

@@ -3,8 +3,8 @@
 use super::resolve_scene;
 use crate::cli::args::CheckArgs;
 use crate::cli::exit::{BadInput, EnvelopeExceeded};
-use crate::lab::{FIT_SAFETY_FACTOR, check_reference, format_report};
-use crate::records::{ConditionParams, condition, load_record, resolve_record};
+use crate::lab::{check_reference, fit_reference, format_report};
+use crate::records::{ConditionParams, load_record, resolve_record};
 
 /// Parse `--scale`: a number > 0 or `fit`.
 pub fn parse_scale(s: &str) -> Result<Option<f64>, BadInput> {
@@ -35,14 +35,12 @@ pub fn command(a: CheckArgs) -> anyhow::Result<()> {
         pad_s: a.pad,
         ..Default::default()
     };
-    let scale = match parse_scale(&a.scale)? {
-        Some(s) => s,
-        None => {
-            let r1 = condition(&rec, p.control_rate_hz, &base)?;
-            FIT_SAFETY_FACTOR * check_reference(&p, &r1).max_scale
-        }
+    let scale = parse_scale(&a.scale)?;
+    let base = ConditionParams {
+        scale: scale.unwrap_or(1.0),
+        ..base
     };
-    let r = condition(&rec, p.control_rate_hz, &ConditionParams { scale, ..base })?;
+    let (r, _) = fit_reference(&rec, &p, &base, scale.is_none())?;
     let rep = check_reference(&p, &r);
     if a.json {
         println!("{}", serde_json::to_string(&rep)?);
@@ -53,8 +51,8 @@ pub fn command(a: CheckArgs) -> anyhow::Result<()> {
         Ok(())
     } else {
         Err(EnvelopeExceeded(format!(
-            "{} × {scale:.3} exceeds the table's envelope",
-            rec.name
+            "{} × {:.3} exceeds the table's envelope",
+            rec.name, rep.scale
         ))
         .into())
     }
