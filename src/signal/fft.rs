@@ -2,22 +2,28 @@
 
 use num_complex::Complex64;
 use realfft::{ComplexToReal, RealFftPlanner, RealToComplex};
-use std::cell::RefCell;
-use std::sync::Arc;
+use std::sync::{Arc, Mutex, OnceLock};
 
-thread_local! {
-    /// One planner per thread: it keeps each length's plan (twiddle factors, whose `sincos`
-    /// showed in the whole command's profile when every call planned afresh). A cached
-    /// plan is the same algorithm, so results do not change by a bit.
-    static PLANNER: RefCell<RealFftPlanner<f64>> = RefCell::new(RealFftPlanner::new());
+/// One planner for the whole process: it keeps each length's plan (twiddle factors, whose
+/// `sincos` showed in the whole command's profile when every call planned afresh), and a
+/// plan made on one thread serves every other (the conditioning's, the design's and the
+/// metrics' transforms run side by side, and the reference is analysed on a spare core
+/// while the twin runs). A cached plan is the same algorithm, so no result changes by a
+/// bit.
+fn planner() -> &'static Mutex<RealFftPlanner<f64>> {
+    static PLANNER: OnceLock<Mutex<RealFftPlanner<f64>>> = OnceLock::new();
+    PLANNER.get_or_init(|| Mutex::new(RealFftPlanner::new()))
 }
 
 fn forward_plan(n: usize) -> Arc<dyn RealToComplex<f64>> {
-    PLANNER.with(|p| p.borrow_mut().plan_fft_forward(n))
+    // A planner poisoned by a panic elsewhere still holds valid plans.
+    let mut p = planner().lock().unwrap_or_else(|e| e.into_inner());
+    p.plan_fft_forward(n)
 }
 
 fn inverse_plan(n: usize) -> Arc<dyn ComplexToReal<f64>> {
-    PLANNER.with(|p| p.borrow_mut().plan_fft_inverse(n))
+    let mut p = planner().lock().unwrap_or_else(|e| e.into_inner());
+    p.plan_fft_inverse(n)
 }
 
 /// Smallest length ≥ n whose only prime factors are 2, 3 and 5.
