@@ -289,7 +289,7 @@ fn execute_reference_then<T>(
     let controller = build_controller(&cfg.controller, design_inputs.as_ref(), given)?;
     phases.design_s = lap();
     let design_time_s = td.elapsed().as_secs_f64();
-    let twin = Twin::new(
+    let mut twin = Twin::new(
         &cfg.scene,
         &TwinInit {
             fidelity: cfg.fidelity,
@@ -297,6 +297,7 @@ fn execute_reference_then<T>(
             fixed_leading: 0,
         },
     )?;
+    twin.draw_noise_ahead();
     let t0 = std::time::Instant::now();
     observer.phase(&Phase::Running {
         ticks: reference.len() as u64,

@@ -195,7 +195,7 @@ pub fn identify(
     // identification at an amplitude below its sliding and rocking thresholds sees it: the
     // protocol's excitation would rock it (≈ 0.5 g RMS at the table).
     let held = p.with_block_held();
-    let twin = Twin::new(
+    let mut twin = Twin::new(
         &held,
         &TwinInit {
             fidelity,
@@ -203,6 +203,7 @@ pub fn identify(
             fixed_leading: 0,
         },
     )?;
+    twin.draw_noise_ahead();
     let ctrl = compensated(
         Box::new(ExcitationLoop::new(
             ExcitationLoopParams {

@@ -199,7 +199,7 @@ pub fn closed_loop_tf_designed(
     let periods = periods.max(3);
     let reference = white_reference(fs, period, periods, band, rms, seed.wrapping_add(77));
     let ctrl = build_controller(choice, d, &reference)?;
-    let twin = Twin::new(
+    let mut twin = Twin::new(
         p,
         &TwinInit {
             fidelity,
@@ -207,6 +207,7 @@ pub fn closed_loop_tf_designed(
             fixed_leading: 0,
         },
     )?;
+    twin.draw_noise_ahead();
     let (data, _) = run(
         RunInputs {
             twin,

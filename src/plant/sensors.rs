@@ -5,6 +5,8 @@
 
 use crate::signal::{NoiseRng, derive_seed};
 use std::collections::VecDeque;
+use std::sync::Mutex;
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 
 /// Transducer parameters; zero noise, zero LSB and zero delay make an ideal sensor.
 #[derive(Clone, Debug, PartialEq)]
@@ -57,15 +59,105 @@ pub struct Measurement {
     pub return_pressure_pa: f64,
 }
 
-/// Sensor state: noise streams and delay line.
+/// The transducers' noise streams: LVDT, accelerometer, load cell, then the pressure
+/// transducers (chamber 1, chamber 2, supply, return), one seeded stream each.
 #[derive(Clone, Debug)]
+struct NoiseStreams([NoiseRng; 7]);
+
+impl NoiseStreams {
+    fn new(seed: u64) -> Self {
+        Self(
+            [
+                "lvdt",
+                "accelerometer",
+                "load-cell",
+                "pressure-1",
+                "pressure-2",
+                "supply-pressure",
+                "return-pressure",
+            ]
+            .map(|n| NoiseRng::new(derive_seed(seed, n))),
+        )
+    }
+
+    /// The next standard normal of every stream.
+    fn draw(&mut self) -> [f64; 7] {
+        let s = &mut self.0;
+        [
+            s[0].normal(),
+            s[1].normal(),
+            s[2].normal(),
+            s[3].normal(),
+            s[4].normal(),
+            s[5].normal(),
+            s[6].normal(),
+        ]
+    }
+}
+
+/// Ticks of noise a block drawn ahead holds.
+const AHEAD_BLOCK: usize = 4096;
+/// Blocks drawn ahead at most (≈ 2 s of noise at 4096 Hz).
+const AHEAD_BLOCKS: usize = 2;
+
+/// Noise drawn ahead on a thread of its own: the same streams, drawn in the same order,
+/// so the numbers are those drawn in place, tick for tick.
+#[derive(Debug)]
+struct NoiseAhead {
+    /// In a mutex only so the sensors are `Sync` (the twin is an ECS resource); locked
+    /// once a block.
+    rx: Mutex<Receiver<Vec<[f64; 7]>>>,
+    block: Vec<[f64; 7]>,
+    pos: usize,
+}
+
+impl NoiseAhead {
+    fn start(mut streams: NoiseStreams) -> Self {
+        let (tx, rx): (SyncSender<Vec<[f64; 7]>>, _) = sync_channel(AHEAD_BLOCKS);
+        // Ends when the sensors are dropped (the send fails).
+        std::thread::spawn(move || {
+            loop {
+                let block: Vec<[f64; 7]> = (0..AHEAD_BLOCK).map(|_| streams.draw()).collect();
+                if tx.send(block).is_err() {
+                    break;
+                }
+            }
+        });
+        Self {
+            rx: Mutex::new(rx),
+            block: Vec::new(),
+            pos: 0,
+        }
+    }
+
+    /// The next tick's normals; NaN if the drawing thread is gone (it ends only with a
+    /// panic, and the NaN then stops the run as a divergence).
+    fn draw(&mut self) -> [f64; 7] {
+        if self.pos == self.block.len() {
+            let next = match self.rx.get_mut() {
+                Ok(rx) => rx.recv().ok(),
+                Err(_) => None,
+            };
+            self.block = next.unwrap_or_else(|| vec![[f64::NAN; 7]]);
+            self.pos = 0;
+        }
+        self.pos += 1;
+        self.block[self.pos - 1]
+    }
+}
+
+/// Where the noise comes from: drawn in place, or ahead on another thread.
+#[derive(Debug)]
+enum Noise {
+    InPlace(NoiseStreams),
+    Ahead(NoiseAhead),
+}
+
+/// Sensor state: noise streams and delay line.
+#[derive(Debug)]
 pub struct Sensors {
     params: SensorParams,
-    lvdt: NoiseRng,
-    accel: NoiseRng,
-    force: NoiseRng,
-    /// Chamber 1, chamber 2, supply, return.
-    pressure: [NoiseRng; 4],
+    noise: Noise,
     line: VecDeque<Measurement>,
 }
 
@@ -81,19 +173,20 @@ impl Sensors {
     pub fn new(params: SensorParams, seed: u64) -> Self {
         let line = std::iter::repeat_n(Measurement::default(), params.delay_samples).collect();
         Self {
-            lvdt: NoiseRng::new(derive_seed(seed, "lvdt")),
-            accel: NoiseRng::new(derive_seed(seed, "accelerometer")),
-            force: NoiseRng::new(derive_seed(seed, "load-cell")),
-            pressure: [
-                "pressure-1",
-                "pressure-2",
-                "supply-pressure",
-                "return-pressure",
-            ]
-            .map(|n| NoiseRng::new(derive_seed(seed, n))),
+            noise: Noise::InPlace(NoiseStreams::new(seed)),
             params,
             line,
         }
+    }
+
+    /// From now on, draw the noise ahead on a thread of its own (a spare core while the
+    /// tick loop runs): the same numbers, tick for tick, for a long run's sake.
+    pub fn draw_noise_ahead(&mut self) {
+        let placeholder = Noise::InPlace(NoiseStreams::new(0));
+        self.noise = match std::mem::replace(&mut self.noise, placeholder) {
+            Noise::InPlace(streams) => Noise::Ahead(NoiseAhead::start(streams)),
+            ahead => ahead,
+        };
     }
 
     pub fn params(&self) -> &SensorParams {
@@ -102,20 +195,24 @@ impl Sensors {
 
     /// Sample the true values of this tick; returns what the controller reads now.
     pub fn sample(&mut self, truth: Measurement) -> Measurement {
+        let z = match &mut self.noise {
+            Noise::InPlace(s) => s.draw(),
+            Noise::Ahead(a) => a.draw(),
+        };
         let p = &self.params;
         let noisy = Measurement {
             actuator_displacement_m: quantise(
-                truth.actuator_displacement_m + p.lvdt_noise_m * self.lvdt.normal(),
+                truth.actuator_displacement_m + p.lvdt_noise_m * z[0],
                 p.lvdt_range_m,
                 p.adc_bits,
             ),
             table_acceleration_m_per_s2: quantise(
-                truth.table_acceleration_m_per_s2 + p.accel_noise_m_per_s2 * self.accel.normal(),
+                truth.table_acceleration_m_per_s2 + p.accel_noise_m_per_s2 * z[1],
                 p.accel_range_m_per_s2,
                 p.adc_bits,
             ),
             actuator_force_n: quantise(
-                truth.actuator_force_n + p.force_noise_n * self.force.normal(),
+                truth.actuator_force_n + p.force_noise_n * z[2],
                 p.force_range_n,
                 p.adc_bits,
             ),
@@ -131,9 +228,9 @@ impl Sensors {
             truth.return_pressure_pa,
         ];
         let mut read = [0.0; 4];
-        for ((r, t), rng) in read.iter_mut().zip(truth_p).zip(self.pressure.iter_mut()) {
+        for ((r, t), zi) in read.iter_mut().zip(truth_p).zip(&z[3..]) {
             *r = quantise(
-                t + p.pressure_noise_pa * rng.normal(),
+                t + p.pressure_noise_pa * zi,
                 p.pressure_range_pa,
                 p.adc_bits,
             );
@@ -184,6 +281,39 @@ mod tests {
         }
         let sigma = (sum2 / n as f64).sqrt();
         assert!((sigma - 1.6e-5).abs() / 1.6e-5 < 0.02, "{sigma}");
+    }
+
+    /// Why: noise drawn ahead on another thread must be the noise drawn in place, tick for
+    /// tick across block boundaries, or a run's numbers would depend on how it was run.
+    #[test]
+    fn noise_drawn_ahead_is_the_noise_drawn_in_place() {
+        let p = SensorParams {
+            lvdt_noise_m: 1.6e-5,
+            accel_noise_m_per_s2: 0.02,
+            force_noise_n: 20.0,
+            pressure_noise_pa: 1.75e4,
+            adc_bits: 16,
+            delay_samples: 1,
+            ..Default::default()
+        };
+        let (mut here, mut ahead) = (Sensors::new(p.clone(), 7), Sensors::new(p, 7));
+        let truth = |k: usize| Measurement {
+            actuator_displacement_m: 1e-3 * (k as f64 * 0.01).sin(),
+            table_acceleration_m_per_s2: (k as f64 * 0.02).cos(),
+            actuator_force_n: 100.0,
+            pressure_1_pa: 1.1e7,
+            pressure_2_pa: 0.9e7,
+            supply_pressure_pa: 2.07e7,
+            return_pressure_pa: 3.4e5,
+        };
+        for k in 0..1000 {
+            assert_eq!(here.sample(truth(k)), ahead.sample(truth(k)), "tick {k}");
+        }
+        ahead.draw_noise_ahead();
+        ahead.draw_noise_ahead(); // a second call changes nothing
+        for k in 1000..1000 + 3 * AHEAD_BLOCK + 17 {
+            assert_eq!(here.sample(truth(k)), ahead.sample(truth(k)), "tick {k}");
+        }
     }
 
     /// Quantisation rounds to the LSB and clips at the range.

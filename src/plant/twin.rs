@@ -402,6 +402,12 @@ impl Twin {
         out.block = self.block.as_ref().map(Block::state);
     }
 
+    /// Draw the transducers' noise ahead on a thread of its own from now on (a spare core
+    /// while a long run's tick loop takes one): the same numbers, tick for tick.
+    pub fn draw_noise_ahead(&mut self) {
+        self.sensors.draw_noise_ahead();
+    }
+
     /// Read the transducers for the true state of this tick.
     pub fn sense(&mut self, truth: &TrueState) -> Measurement {
         self.sensors.sample(Measurement {
