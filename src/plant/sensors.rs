@@ -149,7 +149,7 @@ impl NoiseAhead {
 /// Where the noise comes from: drawn in place, or ahead on another thread.
 #[derive(Debug)]
 enum Noise {
-    InPlace(NoiseStreams),
+    InPlace(Box<NoiseStreams>),
     Ahead(NoiseAhead),
 }
 
@@ -173,7 +173,7 @@ impl Sensors {
     pub fn new(params: SensorParams, seed: u64) -> Self {
         let line = std::iter::repeat_n(Measurement::default(), params.delay_samples).collect();
         Self {
-            noise: Noise::InPlace(NoiseStreams::new(seed)),
+            noise: Noise::InPlace(Box::new(NoiseStreams::new(seed))),
             params,
             line,
         }
@@ -182,9 +182,9 @@ impl Sensors {
     /// From now on, draw the noise ahead on a thread of its own (a spare core while the
     /// tick loop runs): the same numbers, tick for tick, for a long run's sake.
     pub fn draw_noise_ahead(&mut self) {
-        let placeholder = Noise::InPlace(NoiseStreams::new(0));
+        let placeholder = Noise::InPlace(Box::new(NoiseStreams::new(0)));
         self.noise = match std::mem::replace(&mut self.noise, placeholder) {
-            Noise::InPlace(streams) => Noise::Ahead(NoiseAhead::start(streams)),
+            Noise::InPlace(streams) => Noise::Ahead(NoiseAhead::start(*streams)),
             ahead => ahead,
         };
     }
