@@ -10,7 +10,7 @@ use std::io::Write;
 use std::sync::mpsc;
 
 /// Samples per chunk (the last one is zero-padded, as HDF5 stores edge chunks).
-pub(crate) const CHUNK_SAMPLES: usize = 1 << 16;
+pub(crate) const CHUNK_SAMPLES: usize = 1 << 14;
 
 /// zlib level of compact datasets: 1 writes a whole Kobe 3story run (160 s) about as small
 /// as 4 does, in a fraction of the time (README, "Run files").
