@@ -634,6 +634,22 @@ fn headline_command_runs_as_typed_and_states_its_scale() {
     assert!(why.as_str().contains("largest scale"), "{}", why.as_str());
 }
 
+/// Why: the record folder option has one name on every command that reads a record
+/// (`run` and `check` also keep `--records`; `sweep`'s `--records` is its record list).
+#[test]
+fn record_folder_option_has_one_name_everywhere() {
+    for cmd in [
+        "run", "check", "iterate", "compare", "report", "sweep", "ensemble",
+    ] {
+        let o = bench().args([cmd, "--help"]).output().expect("runs");
+        let text = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            o.status.success() && text.contains("--record-dir"),
+            "{cmd}: {text}"
+        );
+    }
+}
+
 /// Why: `bench perf --seconds N` must time any window a user asks for; a 5 s window of the
 /// synthetic motion needs more stroke than the table has at scale 1 (its baseline
 /// correction), and perf used to stop there with the pre-test report.

@@ -121,7 +121,7 @@ pub struct RunArgs {
     #[arg(long, default_value_t = 5.0)]
     pub pad: f64,
     /// Record search folder (before $SHAKEBENCH_RECORDS, records/, ../shared/records).
-    #[arg(long)]
+    #[arg(long, visible_alias = "record-dir")]
     pub records: Option<PathBuf>,
     /// PID proportional gain, V/m.
     #[arg(long)]

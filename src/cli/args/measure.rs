@@ -137,7 +137,7 @@ pub struct CheckArgs {
     /// Zero padding before and after, s (as for `bench run`).
     #[arg(long, default_value_t = 5.0)]
     pub pad: f64,
-    #[arg(long)]
+    #[arg(long, visible_alias = "record-dir")]
     pub records: Option<PathBuf>,
     #[arg(long)]
     pub json: bool,
