@@ -444,6 +444,8 @@ fn bad_input_exits_2_with_a_clear_message_and_no_file() {
             ],
             "at most 100 stories",
         ),
+        // A window that holds almost no motion: --scale fit would scale it × 76 000.
+        (vec!["--duration".into(), "0.05".into()], "almost no motion"),
         // A block stands on the bare table, with finite, positive sizes.
         (
             vec![

@@ -5,7 +5,7 @@
 use super::{LabError, LabResult};
 use crate::plant::envelope::envelope_check;
 pub use crate::plant::envelope::{EnvelopeReport, LimitCheck};
-use crate::records::{ConditionParams, Conditioner, Record, Reference};
+use crate::records::{ConditionParams, Conditioner, MAX_SCALE, Record, Reference};
 use crate::scene::SceneParams;
 
 /// Safety factor applied to the largest passing scale by `--scale fit`.
@@ -60,6 +60,18 @@ pub fn fit_reference(
         first.max_scale,
         binding_limit(&first).unwrap_or("no limit")
     );
+    if !(s * c.scale <= MAX_SCALE) {
+        let peak = reference
+            .acceleration
+            .iter()
+            .fold(0.0f64, |m, a| m.max(a.abs()));
+        return Err(LabError::InvalidInput(format!(
+            "{}: --scale fit would scale this window × {:.0}, beyond the {MAX_SCALE} a record may be scaled: it holds almost no motion (its peak is {:.2e} m/s²); choose a longer --duration or another --start",
+            rec.source,
+            s * c.scale,
+            peak / c.scale,
+        )));
+    }
     Ok((prepared.at(s * c.scale)?, why))
 }
 

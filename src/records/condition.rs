@@ -103,6 +103,8 @@ fn rational(x: f64, qmax: u64) -> (u64, u64) {
 /// Longest conditioned reference (window + padding), s: 20 minutes at the control rate
 /// (≈ 5 M ticks at 4096 Hz, ≈ 1 GB of run data with a 3-story specimen).
 pub const MAX_REFERENCE_S: f64 = 1200.0;
+/// Largest amplitude scale of a record (`--scale`, and what `--scale fit` may choose).
+pub const MAX_SCALE: f64 = 1e3;
 /// Range of the high-pass corner, Hz (0 disables it): below 0.01 Hz its 4/f_c tails
 /// would ask for hours of padding; above 20 Hz it removes the earthquake itself.
 pub const HIGHPASS_RANGE_HZ: (f64, f64) = (0.01, 20.0);
@@ -120,9 +122,9 @@ impl ConditionParams {
                 self.highpass_hz
             ));
         }
-        if !(self.scale.is_finite() && self.scale > 0.0 && self.scale <= 1e3) {
+        if !(self.scale.is_finite() && self.scale > 0.0 && self.scale <= MAX_SCALE) {
             return Err(format!(
-                "--scale {}: must be a finite number > 0 and ≤ 1000",
+                "--scale {}: must be a finite number > 0 and ≤ {MAX_SCALE}",
                 self.scale
             ));
         }

@@ -10,7 +10,9 @@ mod synthetic;
 mod twocol;
 
 pub use at2::parse_at2;
-pub use condition::{ConditionParams, Conditioner, Reference, baseline_correct, condition};
+pub use condition::{
+    ConditionParams, Conditioner, MAX_SCALE, Reference, baseline_correct, condition,
+};
 pub use error::RecordError;
 pub use lookup::{ALIASES, Alias, RecordSpec, load_record, resolve_record};
 pub use synthetic::{SyntheticParams, synthetic_motion};
