@@ -637,11 +637,11 @@ fn headline_command_runs_as_typed_and_states_its_scale() {
 }
 
 /// Why: the record folder option has one name on every command that reads a record
-/// (`run` and `check` also keep `--records`; `sweep`'s `--records` is its record list).
+/// (`run`, `check` and `perf` also take `--records`; `sweep`'s `--records` is its record list).
 #[test]
 fn record_folder_option_has_one_name_everywhere() {
     for cmd in [
-        "run", "check", "iterate", "compare", "report", "sweep", "ensemble",
+        "run", "check", "iterate", "compare", "report", "sweep", "ensemble", "perf",
     ] {
         let o = bench().args([cmd, "--help"]).output().expect("runs");
         let text = String::from_utf8_lossy(&o.stdout);

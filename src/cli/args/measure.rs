@@ -113,6 +113,10 @@ pub struct PerfArgs {
     /// Window of `--all-in`'s record, s (0: the whole record).
     #[arg(long, default_value_t = 40.0)]
     pub duration: f64,
+    /// Record search folder of `--all-in` (before $SHAKEBENCH_RECORDS, records/,
+    /// ../shared/records).
+    #[arg(long = "record-dir", visible_alias = "records")]
+    pub record_dir: Option<PathBuf>,
     #[arg(long)]
     pub json: bool,
 }

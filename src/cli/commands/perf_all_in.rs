@@ -24,7 +24,7 @@ pub fn command(a: &PerfArgs) -> anyhow::Result<()> {
         duration: (a.duration > 0.0).then_some(a.duration),
         start: 0.0,
         pad: 5.0,
-        record_dir: None,
+        record_dir: a.record_dir.clone(),
         no_cache: true,
         compensation: "none".into(),
     };
