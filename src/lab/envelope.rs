@@ -60,7 +60,8 @@ pub fn fit_reference(
         first.max_scale,
         binding_limit(&first).unwrap_or("no limit")
     );
-    if !(s * c.scale <= MAX_SCALE) {
+    let wanted = s * c.scale;
+    if !wanted.is_finite() || wanted > MAX_SCALE {
         let peak = reference
             .acceleration
             .iter()
@@ -68,11 +69,11 @@ pub fn fit_reference(
         return Err(LabError::InvalidInput(format!(
             "{}: --scale fit would scale this window × {:.0}, beyond the {MAX_SCALE} a record may be scaled: it holds almost no motion (its peak is {:.2e} m/s²); choose a longer --duration or another --start",
             rec.source,
-            s * c.scale,
+            wanted,
             peak / c.scale,
         )));
     }
-    Ok((prepared.at(s * c.scale)?, why))
+    Ok((prepared.at(wanted)?, why))
 }
 
 /// Refuse a reference beyond the envelope (unless `force`), with the whole report.
