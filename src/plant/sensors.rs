@@ -112,26 +112,32 @@ struct NoiseAhead {
 }
 
 impl NoiseAhead {
-    fn start(mut streams: NoiseStreams) -> Self {
+    /// Start drawing `streams` on a thread of its own; `None` if the system gives no
+    /// thread (the caller then goes on drawing in place).
+    fn start(streams: &NoiseStreams) -> Option<Self> {
         let (tx, rx): (SyncSender<Vec<[f64; 7]>>, _) = sync_channel(AHEAD_BLOCKS);
+        let mut streams = streams.clone();
         // Ends when the sensors are dropped (the send fails).
-        std::thread::spawn(move || {
-            loop {
-                let block: Vec<[f64; 7]> = (0..AHEAD_BLOCK).map(|_| streams.draw()).collect();
-                if tx.send(block).is_err() {
-                    break;
+        std::thread::Builder::new()
+            .name("sensor-noise".into())
+            .spawn(move || {
+                loop {
+                    let block: Vec<[f64; 7]> = (0..AHEAD_BLOCK).map(|_| streams.draw()).collect();
+                    if tx.send(block).is_err() {
+                        break;
+                    }
                 }
-            }
-        });
-        Self {
+            })
+            .ok()?;
+        Some(Self {
             rx: Mutex::new(rx),
             block: Vec::new(),
             pos: 0,
-        }
+        })
     }
 
-    /// The next tick's normals; NaN if the drawing thread is gone (it ends only with a
-    /// panic, and the NaN then stops the run as a divergence).
+    /// The next tick's normals; NaN if the drawing thread is gone (only a panic ends it
+    /// early): the readings then come out NaN and the run's metrics refuse to be written.
     fn draw(&mut self) -> [f64; 7] {
         if self.pos == self.block.len() {
             let next = match self.rx.get_mut() {
@@ -182,11 +188,11 @@ impl Sensors {
     /// From now on, draw the noise ahead on a thread of its own (a spare core while the
     /// tick loop runs): the same numbers, tick for tick, for a long run's sake.
     pub fn draw_noise_ahead(&mut self) {
-        let placeholder = Noise::InPlace(Box::new(NoiseStreams::new(0)));
-        self.noise = match std::mem::replace(&mut self.noise, placeholder) {
-            Noise::InPlace(streams) => Noise::Ahead(NoiseAhead::start(*streams)),
-            ahead => ahead,
-        };
+        if let Noise::InPlace(streams) = &self.noise
+            && let Some(ahead) = NoiseAhead::start(streams)
+        {
+            self.noise = Noise::Ahead(ahead);
+        }
     }
 
     pub fn params(&self) -> &SensorParams {
