@@ -102,20 +102,26 @@ impl BackgroundCompressor {
     /// Start the compressing thread.
     pub fn start() -> Self {
         let (tx, rx) = mpsc::channel::<(ChunkKey, Vec<f64>)>();
-        let worker = std::thread::spawn(move || {
-            let mut done = Precompressed::default();
-            for (key, samples) in rx {
-                let input = shuffled_chunk(&samples, 0, samples.len());
-                // A chunk that fails here is compressed again at the write, which reports.
-                if let Ok(out) = deflate(&input) {
-                    done.chunks.insert(key, (input, out));
+        // Without a thread (the system gives none) nothing is compressed ahead: the write
+        // compresses every chunk itself.
+        let worker = std::thread::Builder::new()
+            .name("chunk-compressor".into())
+            .spawn(move || {
+                let mut done = Precompressed::default();
+                for (key, samples) in rx {
+                    let input = shuffled_chunk(&samples, 0, samples.len());
+                    // A chunk that fails here is compressed again at the write, which
+                    // reports.
+                    if let Ok(out) = deflate(&input) {
+                        done.chunks.insert(key, (input, out));
+                    }
                 }
-            }
-            done
-        });
+                done
+            })
+            .ok();
         Self {
-            tx: Some(tx),
-            worker: Some(worker),
+            tx: worker.is_some().then_some(tx),
+            worker,
             next: Vec::new(),
         }
     }

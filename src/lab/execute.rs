@@ -319,14 +319,21 @@ fn execute_reference_then<T>(
         interrupt: cfg.interrupt.clone(),
     };
     let (run, analysis) = std::thread::scope(|s| {
-        let analysis = s.spawn(|| ReferenceAnalysis::new(&reference.acceleration, reference.fs_hz));
+        // Without a thread (the system gives none) the metrics analyse the reference at
+        // the end, as they would anyway.
+        let analysis = std::thread::Builder::new()
+            .name("reference-analysis".into())
+            .spawn_scoped(s, || {
+                ReferenceAnalysis::new(&reference.acceleration, reference.fs_hz)
+            })
+            .ok();
         let run = run_profiled(inputs, |d, done, total| {
             if let Some(b) = chunks.as_mut() {
                 b.offer(&compact_series(d));
             }
             observer.progress(d, done, total)
         });
-        (run, analysis.join().ok())
+        (run, analysis.and_then(|a| a.join().ok()))
     });
     let (mut data, ctrl, stage_times) = run?;
     let mut ahead = Ahead {
