@@ -49,3 +49,50 @@ fn missing_record_error_names_the_peer_record() {
     let e = resolve_record("no-such-record", Some(dir.path())).expect_err("unknown");
     assert!(e.to_string().contains("aliases"));
 }
+
+/// A record on the search path is found by its name without the extension and in any
+/// case, and names itself by its stem whichever way it was asked for.
+#[test]
+fn record_is_found_by_its_stem_in_any_case() {
+    let dir = tempfile::tempdir().expect("tmp");
+    std::fs::copy(
+        "../shared/records/KOBE_NIS090.AT2",
+        dir.path().join("KOBE_NIS090.AT2"),
+    )
+    .expect("copy to a temp folder");
+    for arg in [
+        "KOBE_NIS090",
+        "kobe_nis090",
+        "KOBE_NIS090.AT2",
+        "kobe_nis090.at2",
+    ] {
+        match resolve_record(arg, Some(dir.path())).expect(arg) {
+            shakebench::records::RecordSpec::File { path, name } => {
+                assert_eq!(path, dir.path().join("KOBE_NIS090.AT2"), "{arg}");
+                assert_eq!(name, "KOBE_NIS090", "{arg}");
+            }
+            other => panic!("{arg}: {other:?}"),
+        }
+    }
+}
+
+/// Two files that the same stem could mean are refused by name, and an unknown record's
+/// error lists the records the folders do hold.
+#[test]
+fn ambiguous_stem_is_refused_and_unknown_lists_what_is_there() {
+    let dir = tempfile::tempdir().expect("tmp");
+    std::fs::write(dir.path().join("quake.at2"), "x").expect("write");
+    std::fs::write(dir.path().join("quake.txt"), "0 0\n").expect("write");
+    let e = resolve_record("quake", Some(dir.path())).expect_err("two files");
+    let m = e.to_string();
+    assert!(
+        m.contains("ambiguous") && m.contains("quake.at2") && m.contains("quake.txt"),
+        "{m}"
+    );
+    let e = resolve_record("no-such-record", Some(dir.path())).expect_err("unknown");
+    let m = e.to_string();
+    assert!(
+        m.contains("Records there: ") && m.contains("quake.at2") && m.contains("quake.txt"),
+        "{m}"
+    );
+}

@@ -83,12 +83,25 @@ pub fn resolve_record(arg: &str, records_dir: Option<&Path>) -> Result<RecordSpe
     }
     let dirs = search_path(records_dir);
     for d in &dirs {
-        let p = d.join(file_name);
-        if p.is_file() {
-            return Ok(RecordSpec::File {
-                path: p,
-                name: alias.map_or_else(|| arg.to_string(), |a| a.alias.to_string()),
-            });
+        let found = match find_in(d, file_name) {
+            Found::One(p) => Some(p),
+            Found::None => None,
+            Found::Several(names) => {
+                return Err(RecordError::NotFound(format!(
+                    "record `{arg}` is ambiguous in {}: {}. Give the whole file name.",
+                    d.display(),
+                    names.join(", ")
+                )));
+            }
+        };
+        if let Some(p) = found {
+            let name = match alias {
+                Some(a) => a.alias.to_string(),
+                None => p
+                    .file_stem()
+                    .map_or(arg.to_string(), |s| s.to_string_lossy().into_owned()),
+            };
+            return Ok(RecordSpec::File { path: p, name });
         }
     }
     let looked = dirs
@@ -96,6 +109,12 @@ pub fn resolve_record(arg: &str, records_dir: Option<&Path>) -> Result<RecordSpe
         .map(|d| d.display().to_string())
         .collect::<Vec<_>>()
         .join(", ");
+    let there = record_files(&dirs);
+    let there = if there.is_empty() {
+        String::new()
+    } else {
+        format!(" Records there: {}.", there.join(", "))
+    };
     Err(RecordError::NotFound(match alias {
         Some(a) => format!(
             "record `{}` not found: it is {} ({}). Looked in: {looked}. Download it from the PEER \
@@ -103,7 +122,7 @@ pub fn resolve_record(arg: &str, records_dir: Option<&Path>) -> Result<RecordSpe
             a.alias, a.file, a.what, a.file
         ),
         None => format!(
-            "record `{arg}` not found (not a file, not an alias; aliases: {}, synthetic). Looked in: {looked}.",
+            "record `{arg}` not found (not a file, not an alias; aliases: {}, synthetic). Looked in: {looked}.{there}",
             ALIASES
                 .iter()
                 .map(|a| a.alias)
@@ -111,6 +130,79 @@ pub fn resolve_record(arg: &str, records_dir: Option<&Path>) -> Result<RecordSpe
                 .join(", ")
         ),
     }))
+}
+
+/// File extensions a record name may leave out (`RSN1106_KOBE_KJM000` for
+/// `RSN1106_KOBE_KJM000.AT2`).
+const RECORD_EXTENSIONS: &[&str] = &["at2", "txt", "dat", "csv"];
+
+enum Found {
+    None,
+    One(PathBuf),
+    Several(Vec<String>),
+}
+
+/// `name` in folder `dir`: the file itself, else (ignoring case) the one file whose name
+/// or whose stem with a record extension is `name`.
+fn find_in(dir: &Path, name: &str) -> Found {
+    let exact = dir.join(name);
+    if exact.is_file() {
+        return Found::One(exact);
+    }
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Found::None;
+    };
+    let mut hits: Vec<PathBuf> = entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.is_file())
+        .filter(|p| {
+            let whole = p
+                .file_name()
+                .is_some_and(|f| f.to_string_lossy().eq_ignore_ascii_case(name));
+            let stem = p
+                .file_stem()
+                .is_some_and(|f| f.to_string_lossy().eq_ignore_ascii_case(name))
+                && is_record_file(p);
+            whole || stem
+        })
+        .collect();
+    hits.sort();
+    match hits.len() {
+        0 => Found::None,
+        1 => Found::One(hits.remove(0)),
+        _ => Found::Several(
+            hits.iter()
+                .filter_map(|p| p.file_name().map(|f| f.to_string_lossy().into_owned()))
+                .collect(),
+        ),
+    }
+}
+
+fn is_record_file(p: &Path) -> bool {
+    p.extension().is_some_and(|e| {
+        RECORD_EXTENSIONS
+            .iter()
+            .any(|x| e.to_string_lossy().eq_ignore_ascii_case(x))
+    })
+}
+
+/// Record files (by extension) in the search folders, sorted, each once, at most 12.
+fn record_files(dirs: &[PathBuf]) -> Vec<String> {
+    let mut names: Vec<String> = dirs
+        .iter()
+        .filter_map(|d| std::fs::read_dir(d).ok())
+        .flat_map(|rd| rd.filter_map(|e| e.ok().map(|e| e.path())))
+        .filter(|p| p.is_file() && is_record_file(p))
+        .filter_map(|p| p.file_name().map(|f| f.to_string_lossy().into_owned()))
+        .collect();
+    names.sort();
+    names.dedup();
+    if names.len() > 12 {
+        let more = names.len() - 12;
+        names.truncate(12);
+        names.push(format!("… {more} more"));
+    }
+    names
 }
 
 /// Read a resolved record.
