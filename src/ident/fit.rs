@@ -289,6 +289,56 @@ mod tests {
         }
     }
 
+    /// A pole a decade or more below the lowest line is not supported by the data: the fit
+    /// drops it with the zero it pairs with (a dipole that would set the model's DC gain
+    /// where nothing was measured), and still fits the band. A pole inside the band's
+    /// reach is kept.
+    #[test]
+    fn pole_below_the_band_is_dropped_and_one_in_reach_is_kept() {
+        let f: Vec<f64> = (1..400).map(|i| i as f64 * 0.25).collect();
+        let fit = |p: f64, z: f64| {
+            let h: Vec<Complex64> = f
+                .iter()
+                .map(|&x| {
+                    let s = Complex64::new(0.0, std::f64::consts::TAU * x);
+                    10.0 * (s + z) / ((s + p) * s * (s / 200.0 + 1.0))
+                })
+                .collect();
+            let o = FitOptions {
+                num_order: 1,
+                den_order: 2,
+                integrators: 1,
+                delay_max_s: 0.0,
+                ..Default::default()
+            };
+            let m = fit_rational(&f, &h, &vec![0.99; f.len()], &o).expect("fit");
+            let err = f
+                .iter()
+                .zip(&h)
+                .map(|(&x, hk)| (model_at(&m, x) / hk - 1.0).norm())
+                .fold(0.0, f64::max);
+            (m, err)
+        };
+        // Dipole at 0.01 / 0.02 rad/s, lines from 1.57 rad/s.
+        let (m, err) = fit(0.01, 0.02);
+        let low = m
+            .poles()
+            .iter()
+            .filter(|p| p.norm() > 0.0 && p.norm() < 0.157)
+            .count();
+        assert_eq!(low, 0, "poles {:?}", m.poles());
+        assert_eq!(m.den.len(), 2, "one pole left besides the integrator");
+        assert!(err < 0.01, "in-band error {err}");
+        // A real pair at 0.5 / 1.0 rad/s shapes the lowest lines: kept and fitted.
+        let (m, err) = fit(0.5, 1.0);
+        assert!(
+            m.poles().iter().any(|p| (p.norm() - 0.5).abs() < 1e-3),
+            "poles {:?}",
+            m.poles()
+        );
+        assert!(err < 1e-6, "in-band error {err}");
+    }
+
     /// Integrators are imposed: the fitted model keeps its pole at the origin.
     #[test]
     fn imposed_integrator_is_kept() {

@@ -107,6 +107,10 @@ pub(super) fn to_s(c: &[f64], w0: f64) -> Vec<f64> {
         .rev()
         .collect()
 }
+/// A pole below `BELOW_BAND` × the lowest fitted line's frequency is not supported by
+/// the data (a decade below the band: its effect on the lines is a fraction of a degree).
+pub(super) const BELOW_BAND: f64 = 0.1;
+
 /// SK iterations over several channels sharing a monic denominator (ascending powers in
 /// x). Returns the numerators, the denominator and each channel's weighted relative RMS
 /// error.
@@ -166,10 +170,19 @@ pub(super) fn sk_joint(
             dprev[k] = asc_eval(&den, x[k]);
         }
     }
-    // Reflect unstable poles, then refit each numerator with the denominator fixed.
+    // Reflect unstable poles and drop the poles far below the lowest line, then
+    // refit each numerator with the denominator fixed. A spare pole of the structure can
+    // settle below the band with a zero beside it (a dipole): in the band it is nearly
+    // nothing, but it sets the model's gain and phase where no line was measured, and a
+    // zero of the pair in the right half-plane makes the inverse's tail last minutes.
+    // Each dropped pole takes one order off every numerator (the zero it paired with).
     let den_hi: Vec<f64> = den.iter().rev().copied().collect();
     let mut r = roots(&den_hi);
-    if r.iter().any(|p| p.re > 0.0) {
+    let x_lo = x.iter().map(|v| v.norm()).fold(f64::INFINITY, f64::min);
+    let below = |p: &Complex64| p.norm() < BELOW_BAND * x_lo;
+    let dropped = r.iter().filter(|p| below(p)).count();
+    if r.iter().any(|p| p.re > 0.0) || dropped > 0 {
+        r.retain(|p| !below(p));
         for p in r.iter_mut() {
             if p.re > 0.0 {
                 p.re = -p.re;
@@ -177,18 +190,19 @@ pub(super) fn sk_joint(
         }
         den = poly_from_roots(&r, 1.0).into_iter().rev().collect();
         for c in 0..nch {
-            let mut a = DMatrix::<f64>::zeros(2 * n, nbs[c] + 1);
+            let nb = nbs[c].saturating_sub(dropped);
+            let mut a = DMatrix::<f64>::zeros(2 * n, nb + 1);
             let mut b = DVector::<f64>::zeros(2 * n);
             for k in 0..n {
                 let dk = asc_eval(&den, x[k]);
                 let sc = w[c][k].sqrt() / (g[c][k] * dk).norm().max(1e-300);
-                fill_powers(&mut a, k, 0, nbs[c] + 1, x[k], sc);
+                fill_powers(&mut a, k, 0, nb + 1, x[k], sc);
                 let rhs = g[c][k] * dk * sc;
                 b[2 * k] = rhs.re;
                 b[2 * k + 1] = rhs.im;
             }
             if let Ok(sol) = a.svd(true, true).solve(&b, 1e-14) {
-                nums[c].copy_from_slice(sol.as_slice());
+                nums[c] = sol.as_slice().to_vec();
             }
         }
     }

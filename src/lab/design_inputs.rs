@@ -282,7 +282,7 @@ pub(super) fn prepare_from(
 
 /// Version of the fitting procedure: stored fits are reused only when they were made by
 /// this version from the same FRFs (bump it whenever `fit_models` changes).
-pub const FIT_VERSION: u64 = 1;
+pub const FIT_VERSION: u64 = 2;
 
 /// FNV-1a over the bits of the FRFs, their coherences and the resolution the fits were
 /// made with, and [`FIT_VERSION`]: the key under which stored fits are reused.
