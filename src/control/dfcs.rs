@@ -3,13 +3,16 @@
 //!
 //! * reference actuator displacement = double integral of the high-passed reference
 //!   acceleration (the conditioned reference displacement);
-//! * PI displacement feedback tuned by the gain-margin rule: K_p gives 6 dB gain margin on
-//!   the fitted open loop Ĥ_xu (with its delay); integral corner a decade below crossover;
+//! * PI displacement feedback tuned by the gain-margin rule: K_p gives the whole PI loop
+//!   C·Ĥ_xu (the fit with its delay) 6 dB of gain margin; integral corner a decade below
+//!   crossover;
 //! * command shaping by the inverse of the closed-loop displacement transfer function
 //!   T = CĤ_xu/(1 + CĤ_xu) predicted from the fit (Twitchell & Symans 2003), realised
 //!   offline by FFT through the same zero-phase low-pass G_ff as ATTC.
 
+use super::kalman::DelayedPlant;
 use super::lti::filter_offline;
+use super::margins::{LoopMargins, loop_margins};
 use super::pid::{Pid, PidParams};
 use super::traits::{ControlInput, ControlOutput, Controller};
 use crate::ident::RationalModel;
@@ -77,10 +80,23 @@ impl DfcsParams {
         }
         let f180 = f180?;
         let gm = 10f64.powf(s.gain_margin_db / 20.0);
-        let kp = 1.0 / (gm * h_xu.eval(jw(f180)).norm());
         let g = (jw(1e-4) * h_xu.eval(jw(1e-4))).norm();
-        let wc = kp * g;
-        let ki = kp * wc * s.integral_fraction;
+        let ki_of = |kp: f64| kp * (kp * g) * s.integral_fraction;
+        // First guess from Ĥ_xu alone at its phase crossover; then K_p is corrected until
+        // the whole loop (the PI's lag moves the crossover down) has the stated margin.
+        let mut kp = 1.0 / (gm * h_xu.eval(jw(f180)).norm());
+        for _ in 0..MARGIN_ITERATIONS {
+            let m = pi_loop_margins(h_xu, kp, ki_of(kp), 1.0 / fs);
+            let miss_db = m.gain_margin_db - s.gain_margin_db;
+            if !miss_db.is_finite() || miss_db.abs() < MARGIN_TOLERANCE_DB {
+                break;
+            }
+            kp *= 10f64.powf(miss_db / 20.0);
+        }
+        let ki = ki_of(kp);
+        // Where the margin is taken: the whole loop's phase crossover.
+        let at = pi_loop_margins(h_xu, kp, ki, 1.0 / fs).phase_crossover_hz;
+        let f180 = if at.is_finite() { at } else { f180 };
         let pid = PidParams {
             kp_v_per_m: kp,
             ki_v_per_m_s: ki,
@@ -107,16 +123,54 @@ impl DfcsParams {
     }
 }
 
+/// K_p corrections at most, and the gain margin's tolerance, dB.
+const MARGIN_ITERATIONS: usize = 30;
+const MARGIN_TOLERANCE_DB: f64 = 0.01;
+
+/// Margins of the PI loop (K_p + K_i/s)·Ĥ_xu (with its delay), 0.01 Hz to Nyquist.
+fn pi_loop_margins(h_xu: &RationalModel, kp: f64, ki: f64, dt: f64) -> LoopMargins {
+    loop_margins(
+        |f| (Complex64::new(kp, 0.0) + ki / jw(f)) * h_xu.eval(jw(f)),
+        0.01,
+        0.49 / dt,
+        4000,
+    )
+}
+
 impl DfcsParams {
-    /// Margins of the PI displacement loop C·Ĥ_xu on the fitted model (with its delay).
-    pub fn margins(&self) -> super::margins::LoopMargins {
+    /// Margins of the PI displacement loop C·Ĥ_xu on the fitted model (with its delay),
+    /// and the spectral radius of the discrete closed loop: the fitted plant with its
+    /// delay (ZOH, as the Kalman filter of ATTC has it) under the PI as the controller
+    /// steps it.
+    pub fn margins(&self) -> LoopMargins {
         let (kp, ki) = (self.pid.kp_v_per_m, self.pid.ki_v_per_m_s);
-        super::margins::loop_margins(
-            |f| (Complex64::new(kp, 0.0) + ki / jw(f)) * self.h_xu.eval(jw(f)),
-            0.01,
-            0.49 / self.pid.dt_s,
-            4000,
-        )
+        let mut m = pi_loop_margins(&self.h_xu, kp, ki, self.pid.dt_s);
+        m.closed_loop_spectral_radius = self.closed_loop_spectral_radius();
+        m
+    }
+
+    /// Largest |eigenvalue| of the discrete closed loop, state (plant p, integral I):
+    /// e_k = −c'p_k, I_{k+1} = I_k + dt·e_k, u_k = K_p e_k + K_i I_{k+1},
+    /// p_{k+1} = Φp_k + Γu_k (the PID's step with K_d = 0). NaN if the fit cannot be
+    /// realised.
+    pub fn closed_loop_spectral_radius(&self) -> f64 {
+        use nalgebra::DMatrix;
+        let Some(pl) = DelayedPlant::of(&self.h_xu, self.pid.dt_s) else {
+            return f64::NAN;
+        };
+        let (kp, ki, dt) = (self.pid.kp_v_per_m, self.pid.ki_v_per_m_s, self.pid.dt_s);
+        let n = pl.phi.nrows();
+        let mut m = DMatrix::<f64>::zeros(n + 1, n + 1);
+        let top = &pl.phi - &pl.gamma * pl.c.transpose() * (kp + ki * dt);
+        m.view_mut((0, 0), (n, n)).copy_from(&top);
+        m.view_mut((0, n), (n, 1)).copy_from(&(&pl.gamma * ki));
+        m.view_mut((n, 0), (1, n))
+            .copy_from(&(pl.c.transpose() * -dt));
+        m[(n, n)] = 1.0;
+        m.complex_eigenvalues()
+            .iter()
+            .map(|z| z.norm())
+            .fold(0.0, f64::max)
     }
 }
 
@@ -169,5 +223,66 @@ impl Controller for Dfcs {
             "phase_crossover_hz": p.phase_crossover_hz,
             "h_xu": p.h_xu,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ident::poly_from_roots;
+
+    /// A table-like u → x model: integrator, valve lag τ_v, a 26 Hz oil column (ζ 5 %) and
+    /// a delay.
+    fn table(tau_v: f64, delay_s: f64) -> RationalModel {
+        let w = std::f64::consts::TAU * 26.0;
+        let poles = [
+            Complex64::new(-1.0 / tau_v, 0.0),
+            Complex64::new(-0.05 * w, w),
+            Complex64::new(-0.05 * w, -w),
+        ];
+        RationalModel {
+            num: vec![0.083 / tau_v * w * w],
+            den: poly_from_roots(&poles, 1.0),
+            integrators: 1,
+            delay_s,
+            fit_error: 0.0,
+        }
+    }
+
+    /// The gain-margin rule holds for the whole PI loop, not only for Ĥ_xu: with a slow
+    /// valve the PI's lag cost the old rule 0.27 dB and the design failed its own gate.
+    #[test]
+    fn designed_loop_has_the_stated_gain_margin() {
+        let fs = 4096.0;
+        let r = vec![0.0; 4096];
+        for (tau_v, delay) in [(0.005, 0.00537), (0.01, 0.00837), (0.02, 0.015)] {
+            let h = table(tau_v, delay);
+            let p = DfcsParams::design(&h, &r, fs, &DfcsSettings::default()).expect("design");
+            let m = p.margins();
+            assert!(
+                (m.gain_margin_db - 6.0).abs() < 0.02,
+                "τ_v {tau_v}: {} dB",
+                m.gain_margin_db
+            );
+            assert!(m.closed_loop_spectral_radius < 1.0, "{m:?}");
+            assert!((m.phase_crossover_hz - p.phase_crossover_hz).abs() < 1e-9);
+        }
+    }
+
+    /// The discrete closed loop's spectral radius tells a stable loop from an unstable one:
+    /// K_p × 2.5 (+8 dB, past the 6 dB margin) is unstable.
+    #[test]
+    fn spectral_radius_flags_a_loop_past_its_margin() {
+        let fs = 4096.0;
+        let h = table(0.01, 0.00837);
+        let mut p =
+            DfcsParams::design(&h, &[0.0; 64], fs, &DfcsSettings::default()).expect("design");
+        assert!(p.closed_loop_spectral_radius() < 1.0);
+        p.pid.kp_v_per_m *= 2.5;
+        assert!(
+            p.closed_loop_spectral_radius() > 1.0,
+            "{}",
+            p.closed_loop_spectral_radius()
+        );
     }
 }

@@ -69,14 +69,23 @@ fn prior_covariance(
     None
 }
 
-impl KalmanParams {
-    /// Design from the fitted u → x model; `None` if it cannot be realised.
-    pub fn design(
-        model: &RationalModel,
-        dt: f64,
-        measurement_sigma_m: f64,
-        process_sigma_v: f64,
-    ) -> Option<Self> {
+/// A fitted u → x model ZOH-discretised with its delay as an input shift register: the
+/// plant model of the Kalman filter and of the designed loops' closed-loop checks.
+#[derive(Clone, Debug)]
+pub struct DelayedPlant {
+    /// x_{k+1} = Φ x_k + Γ u_k, y_k = c'x_k; the last `delay_samples` states hold past u.
+    pub phi: DMatrix<f64>,
+    pub gamma: DVector<f64>,
+    pub c: DVector<f64>,
+    /// Γ of the delay-free plant (the rows of its own states).
+    pub plant_gamma: DVector<f64>,
+    pub delay_samples: usize,
+}
+
+impl DelayedPlant {
+    /// `model` at period `dt`; the delay rounds to d = round(τ/dt − ½) samples (the ZOH's
+    /// half sample is in τ). `None` if the model cannot be realised.
+    pub fn of(model: &RationalModel, dt: f64) -> Option<Self> {
         let ss = zoh_discretise(model, dt)?;
         let n0 = ss.phi.nrows();
         let d = (model.delay_s / dt - 0.5).round().max(0.0) as usize;
@@ -98,15 +107,37 @@ impl KalmanParams {
         }
         let mut c = DVector::<f64>::zeros(n);
         c.rows_mut(0, n0).copy_from(&ss.c);
+        Some(Self {
+            phi,
+            gamma,
+            c,
+            plant_gamma: ss.gamma,
+            delay_samples: d,
+        })
+    }
+}
+
+impl KalmanParams {
+    /// Design from the fitted u → x model; `None` if it cannot be realised.
+    pub fn design(
+        model: &RationalModel,
+        dt: f64,
+        measurement_sigma_m: f64,
+        process_sigma_v: f64,
+    ) -> Option<Self> {
+        let DelayedPlant {
+            phi,
+            gamma,
+            c,
+            plant_gamma,
+            delay_samples: d,
+        } = DelayedPlant::of(model, dt)?;
+        let n = phi.nrows();
+        let n0 = n - d;
+        let ss_gamma = plant_gamma;
         // Process noise enters with the command into the plant.
         let mut g_noise = DVector::<f64>::zeros(n);
-        if d == 0 {
-            g_noise.rows_mut(0, n0).copy_from(&ss.gamma);
-        } else {
-            for i in 0..n0 {
-                g_noise[i] = ss.gamma[i];
-            }
-        }
+        g_noise.rows_mut(0, n0).copy_from(&ss_gamma);
         let q = &g_noise * g_noise.transpose() * process_sigma_v.powi(2);
         let r = measurement_sigma_m.powi(2).max(1e-18);
         let pm = prior_covariance(&phi, &c, &q, r)?;

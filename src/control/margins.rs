@@ -10,12 +10,14 @@ use serde::Serialize;
 /// Margins of one loop.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct LoopMargins {
-    /// Smallest 1/|L| at a phase crossover (−180°), dB; +∞ if none.
+    /// Smallest 1/|L| at a phase crossover (−180°) where |L| < 1, dB; +∞ if none.
     pub gain_margin_db: f64,
     /// 180° + ∠L at the first gain crossover (|L| = 1), degrees; +∞ if none.
     pub phase_margin_deg: f64,
     /// Frequency of the first gain crossover, Hz.
     pub gain_crossover_hz: f64,
+    /// Frequency of the phase crossover that sets the gain margin, Hz; NaN if none.
+    pub phase_crossover_hz: f64,
     /// Largest |eigenvalue| of the discrete closed loop on the fitted model (< 1: stable);
     /// NaN where not computed.
     pub closed_loop_spectral_radius: f64,
@@ -56,6 +58,7 @@ pub fn loop_margins(
     let mut gm = f64::INFINITY;
     let mut pm = f64::INFINITY;
     let mut fc = f64::NAN;
+    let mut f180 = f64::NAN;
     for i in 1..n {
         let (m0, m1) = (v[i - 1].norm(), v[i].norm());
         // Phase crossings of −180° + k·360°.
@@ -66,8 +69,12 @@ pub fn loop_margins(
             let target = -180.0 + 360.0 * k0.max(k1);
             let t = ((target - p0) / (p1 - p0)).clamp(0.0, 1.0);
             let m = m0 + t * (m1 - m0);
-            if m > 0.0 {
-                gm = gm.min(-20.0 * m.log10());
+            // A crossing with |L| > 1 is a gain-reduction bound (a conditionally stable
+            // loop's, or the near −180° of a double integrator at the lowest lines), not a
+            // gain margin: stability itself is the closed loop's eigenvalues.
+            if m > 0.0 && m < 1.0 && -20.0 * m.log10() < gm {
+                gm = -20.0 * m.log10();
+                f180 = f[i - 1] + t * (f[i] - f[i - 1]);
             }
         }
         if fc.is_nan() && (m0 - 1.0) * (m1 - 1.0) <= 0.0 && m0 != m1 {
@@ -83,6 +90,7 @@ pub fn loop_margins(
         gain_margin_db: gm,
         phase_margin_deg: pm,
         gain_crossover_hz: fc,
+        phase_crossover_hz: f180,
         closed_loop_spectral_radius: f64::NAN,
     }
 }
@@ -115,5 +123,11 @@ mod tests {
             m.gain_margin_db
         );
         assert!((m.gain_crossover_hz - 2.0).abs() < 1e-3);
+        let f180 = 1.0 / (4.0 * t);
+        assert!(
+            (m.phase_crossover_hz - f180).abs() < 0.01,
+            "{}",
+            m.phase_crossover_hz
+        );
     }
 }

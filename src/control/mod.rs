@@ -15,7 +15,7 @@ mod traits;
 pub use attc::{Attc, AttcParams, AttcSettings, DesignError};
 pub use compensation::{Compensated, Compensation, DpParams, FlowParams};
 pub use dfcs::{Dfcs, DfcsParams, DfcsSettings};
-pub use kalman::{KalmanParams, KalmanState, KalmanSummary};
+pub use kalman::{DelayedPlant, KalmanParams, KalmanState, KalmanSummary};
 pub use lti::{DiscreteSs, filter_offline, zoh_discretise};
 pub use margins::{LoopMargins, loop_margins};
 pub use pid::{Pid, PidParams};
