@@ -3,9 +3,9 @@
 //!
 //! * reference actuator displacement = double integral of the high-passed reference
 //!   acceleration (the conditioned reference displacement);
-//! * PI displacement feedback tuned by the gain-margin rule: K_p gives the whole PI loop
-//!   C·Ĥ_xu (the fit with its delay) 6 dB of gain margin; integral corner a decade below
-//!   crossover;
+//! * PI displacement feedback tuned by the gain-margin rule: K_p gives 6 dB gain margin on
+//!   the fitted open loop Ĥ_xu (with its delay), lowered where the whole PI loop would
+//!   then have less; integral corner a decade below crossover;
 //! * command shaping by the inverse of the closed-loop displacement transfer function
 //!   T = CĤ_xu/(1 + CĤ_xu) predicted from the fit (Twitchell & Symans 2003), realised
 //!   offline by FFT through the same zero-phase low-pass G_ff as ATTC.
@@ -49,6 +49,9 @@ pub struct DfcsParams {
     pub pid: PidParams,
     pub x_command: Vec<f64>,
     pub phase_crossover_hz: f64,
+    /// K_p of the plain rule (6 dB on Ĥ_xu alone), V/m; `pid.kp_v_per_m` is lower where
+    /// the whole loop needed it.
+    pub rule_kp_v_per_m: f64,
     pub h_xu: RationalModel,
 }
 
@@ -82,16 +85,37 @@ impl DfcsParams {
         let gm = 10f64.powf(s.gain_margin_db / 20.0);
         let g = (jw(1e-4) * h_xu.eval(jw(1e-4))).norm();
         let ki_of = |kp: f64| kp * (kp * g) * s.integral_fraction;
-        // First guess from Ĥ_xu alone at its phase crossover; then K_p is corrected until
-        // the whole loop (the PI's lag moves the crossover down) has the stated margin.
-        let mut kp = 1.0 / (gm * h_xu.eval(jw(f180)).norm());
-        for _ in 0..MARGIN_ITERATIONS {
-            let m = pi_loop_margins(h_xu, kp, ki_of(kp), 1.0 / fs);
-            let miss_db = m.gain_margin_db - s.gain_margin_db;
-            if !miss_db.is_finite() || miss_db.abs() < MARGIN_TOLERANCE_DB {
-                break;
+        // The rule: K_p from Ĥ_xu alone at its phase crossover. Where the whole loop then
+        // has less than the stated margin (the PI's lag moves the crossover down: a slow
+        // valve), K_p is lowered until it has it.
+        let rule_kp = 1.0 / (gm * h_xu.eval(jw(f180)).norm());
+        let meets = |kp: f64| {
+            pi_loop_margins(h_xu, kp, ki_of(kp), 1.0 / fs).gain_margin_db
+                >= s.gain_margin_db - MARGIN_TOLERANCE_DB
+        };
+        let mut kp = rule_kp;
+        if !meets(kp) {
+            // Bracket [lo, hi] with lo meeting the margin, then bisect (in log K_p).
+            let (mut lo, mut hi) = (kp * 0.9, kp);
+            for _ in 0..MARGIN_ITERATIONS {
+                if meets(lo) {
+                    break;
+                }
+                hi = lo;
+                lo *= 0.7;
             }
-            kp *= 10f64.powf(miss_db / 20.0);
+            for _ in 0..MARGIN_ITERATIONS {
+                if hi / lo < 1.0 + 1e-4 {
+                    break;
+                }
+                let mid = (lo * hi).sqrt();
+                if meets(mid) {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            kp = lo;
         }
         let ki = ki_of(kp);
         // Where the margin is taken: the whole loop's phase crossover.
@@ -118,12 +142,13 @@ impl DfcsParams {
             pid,
             x_command,
             phase_crossover_hz: f180,
+            rule_kp_v_per_m: rule_kp,
             h_xu: h_xu.clone(),
         })
     }
 }
 
-/// K_p corrections at most, and the gain margin's tolerance, dB.
+/// Bracketing and bisection steps at most, and the gain margin's tolerance, dB.
 const MARGIN_ITERATIONS: usize = 30;
 const MARGIN_TOLERANCE_DB: f64 = 0.01;
 
@@ -221,6 +246,8 @@ impl Controller for Dfcs {
             "settings": p.settings,
             "pid": p.pid,
             "phase_crossover_hz": p.phase_crossover_hz,
+            "rule_kp_v_per_m": p.rule_kp_v_per_m,
+            "gain_margin_db": pi_loop_margins(&p.h_xu, p.pid.kp_v_per_m, p.pid.ki_v_per_m_s, p.pid.dt_s).gain_margin_db,
             "h_xu": p.h_xu,
         })
     }
@@ -250,7 +277,8 @@ mod tests {
     }
 
     /// The gain-margin rule holds for the whole PI loop, not only for Ĥ_xu: with a slow
-    /// valve the PI's lag cost the old rule 0.27 dB and the design failed its own gate.
+    /// valve the PI's lag cost the plain rule 0.27 dB and the design failed its own gate;
+    /// now it has at least the stated margin and, where it was lowered, the margin itself.
     #[test]
     fn designed_loop_has_the_stated_gain_margin() {
         let fs = 4096.0;
@@ -259,9 +287,15 @@ mod tests {
             let h = table(tau_v, delay);
             let p = DfcsParams::design(&h, &r, fs, &DfcsSettings::default()).expect("design");
             let m = p.margins();
+            let lowered = p.pid.kp_v_per_m < p.rule_kp_v_per_m;
+            assert_eq!(
+                lowered,
+                tau_v > 0.005,
+                "τ_v {tau_v}: the slow valves need it"
+            );
             assert!(
-                (m.gain_margin_db - 6.0).abs() < 0.02,
-                "τ_v {tau_v}: {} dB",
+                m.gain_margin_db > 6.0 - 0.02 && (!lowered || m.gain_margin_db < 6.02),
+                "τ_v {tau_v}: {} dB (K_p lowered: {lowered})",
                 m.gain_margin_db
             );
             assert!(m.closed_loop_spectral_radius < 1.0, "{m:?}");

@@ -164,9 +164,10 @@ fn print_design(o: &RunOutcome) {
             g["kalman"]["states"]
         ),
         Some("dfcs") => println!(
-            "  DFCS: PI K_p {:.1} V/m, K_i {:.1} V/(m·s) (6 dB gain margin at {:.1} Hz), shaping by 1/T(s), G_ff {} Hz",
+            "  DFCS: PI K_p {:.1} V/m, K_i {:.1} V/(m·s) ({:.2} dB gain margin at {:.1} Hz), shaping by 1/T(s), G_ff {} Hz",
             g["pid"]["kp_v_per_m"].as_f64().unwrap_or(0.0),
             g["pid"]["ki_v_per_m_s"].as_f64().unwrap_or(0.0),
+            g["gain_margin_db"].as_f64().unwrap_or(f64::NAN),
             g["phase_crossover_hz"].as_f64().unwrap_or(0.0),
             g["settings"]["gff_corner_hz"]
         ),
