@@ -278,3 +278,69 @@ fn a_users_controller_runs_through_the_same_pipeline() {
         .expect("controller");
     assert_eq!(name.as_str(), "hold");
 }
+
+/// Why: the chain must design on tables nobody tuned it for, not only on the shipped one:
+/// a 10 ms valve (DFCS's plain gain-margin rule left its PI loop 5.7 dB and the baseline
+/// refused to design) and a second-order valve (the fit's spare pole settled at 0.003 Hz
+/// beside a zero, DFCS's gate read −59 dB). Both designs must pass their gates, DFCS's
+/// loop must have its 6 dB, and ATTC must still beat DFCS on Kobe's first 20 s.
+#[test]
+fn both_designs_pass_their_gates_on_tables_nobody_tuned() {
+    if !crate::common::records_available("both_designs_pass_their_gates_on_tables_nobody_tuned") {
+        return;
+    }
+    let tables: [&[(&str, &str)]; 2] = [
+        &[
+            ("valve_time_constant_s", "0.01"),
+            ("valve_dead_time_s", "0.008"),
+        ],
+        &[("valve_model", "second_order")],
+    ];
+    for sets in tables {
+        for spec in ["bare", "3story"] {
+            let p = scene(spec, sets);
+            let d = prepare(&p, Fidelity::Nonlinear, 1, None).expect("identification passes");
+            assert!(
+                d.h_xu
+                    .poles()
+                    .iter()
+                    .all(|z| z.norm() == 0.0 || z.norm() > 0.1),
+                "{sets:?} {spec}: a pole below the band: {:?}",
+                d.h_xu.poles()
+            );
+            let mut j2 = Vec::new();
+            for choice in [
+                ControllerChoice::Attc(AttcSettings::default()),
+                ControllerChoice::Dfcs(DfcsSettings::default()),
+            ] {
+                let mut cfg = RunConfig::new("RSN1106_KOBE_KJM000.AT2", spec, choice, "unused.h5")
+                    .expect("config");
+                cfg.scene = p.clone();
+                cfg.condition.duration_s = Some(20.0);
+                let o = execute_with(&cfg, Some(d.clone()))
+                    .unwrap_or_else(|e| panic!("{sets:?} {spec}: {e}"));
+                j2.push(o.metrics.tracking.j2_nrmse_pct);
+            }
+            let r = vec![0.0; 64];
+            let dfcs = shakebench::control::DfcsParams::design(
+                &d.h_xu,
+                &r,
+                4096.0,
+                &DfcsSettings::default(),
+            )
+            .expect("DFCS design");
+            let m = dfcs.margins();
+            println!(
+                "{sets:?} {spec}: ATTC {:.2} %, DFCS {:.2} %, DFCS {m:?}",
+                j2[0], j2[1]
+            );
+            assert!(m.gain_margin_db >= 5.99, "{sets:?} {spec}: {m:?}");
+            assert!(
+                j2[0] < j2[1],
+                "{sets:?} {spec}: ATTC {:.2} % vs DFCS {:.2} %",
+                j2[0],
+                j2[1]
+            );
+        }
+    }
+}

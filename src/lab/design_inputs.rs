@@ -94,6 +94,18 @@ pub fn fit_models(
         },
     ];
     let ms = fit_joint_auto(&frf.frequency_hz, &chans, &o, 3).ok_or_else(few)?;
+    // A valve with second-order spool dynamics: one pole more, no zero more.
+    let o2 = FitOptions {
+        den_order: 6,
+        ..o.clone()
+    };
+    let err_of = |ms: &[RationalModel]| {
+        (ms.iter().map(|m| m.fit_error * m.fit_error).sum::<f64>() / ms.len() as f64).sqrt()
+    };
+    let ms = match fit_joint_auto(&frf.frequency_hz, &chans, &o2, 3) {
+        Some(m2) if err_of(&m2) < 0.9 * err_of(&ms) => m2,
+        _ => ms,
+    };
     let (h_au, h_xu) = (ms[0].clone(), ms[1].clone());
     Ok((h_au, h_xu))
 }
@@ -282,7 +294,7 @@ pub(super) fn prepare_from(
 
 /// Version of the fitting procedure: stored fits are reused only when they were made by
 /// this version from the same FRFs (bump it whenever `fit_models` changes).
-pub const FIT_VERSION: u64 = 2;
+pub const FIT_VERSION: u64 = 3;
 
 /// FNV-1a over the bits of the FRFs, their coherences and the resolution the fits were
 /// made with, and [`FIT_VERSION`]: the key under which stored fits are reused.
