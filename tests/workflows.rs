@@ -344,3 +344,32 @@ fn both_designs_pass_their_gates_on_tables_nobody_tuned() {
         }
     }
 }
+
+/// Why: a design inverts the table the identification saw; a file identified on the bare
+/// table used for a run with a specimen on it designed silently for the wrong plant. It is
+/// refused with exit 2, naming both specimens and the command that identifies the right one.
+#[test]
+fn ident_file_of_another_specimen_is_refused() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let id = dir.path().join("id.h5");
+    let o = bench()
+        .args(["identify", "--out"])
+        .arg(&id)
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = bench()
+        .args(["run", "--specimen", "1story", "--duration", "3", "--ident"])
+        .arg(&id)
+        .arg("--out")
+        .arg(dir.path().join("r.h5"))
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("bare specimen") && err.contains("bench identify --specimen 1story"),
+        "{err}"
+    );
+    assert!(!dir.path().join("r.h5").exists(), "nothing written");
+}

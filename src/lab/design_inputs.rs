@@ -228,6 +228,18 @@ pub(super) fn prepare_from(
     let t0 = std::time::Instant::now();
     let (frf, lvdt, resolution_hz, source, dp) = match ident {
         Some(path) => {
+            // A design inverts the table the identification saw: with another specimen
+            // on it (or none) the fitted modes are not the run's.
+            if let Ok(theirs) = crate::io::read_attr_string(path, "/", "specimen")
+                && theirs != p.specimen
+            {
+                return Err(LabError::InvalidInput(format!(
+                    "--ident {}: identified with the {theirs} specimen, but this run has the {} specimen; the design would invert a table without this run's specimen modes. Identify with it on: `bench identify --specimen {} --out FILE`",
+                    path.display(),
+                    p.specimen,
+                    p.specimen
+                )));
+            }
             let (made_with, file_dp) = read_compensation(path)?;
             if made_with != compensation {
                 return Err(LabError::InvalidInput(format!(
