@@ -11,6 +11,7 @@ use super::fit::{FitOptions, delay_search, initial_den, model_at, resolved};
 use super::model::{RationalModel, roots};
 use super::sk::{grid, select_lines, sk_joint, to_s, weights};
 use num_complex::Complex64;
+use rayon::prelude::*;
 
 /// One channel of a joint fit.
 #[derive(Clone, Copy, Debug)]
@@ -139,27 +140,30 @@ pub fn fit_joint_auto(
                 ..*c
             })
             .collect();
-        let mut cands: Vec<Vec<RationalModel>> = Vec::new();
-        for &fw in &seeds {
-            let wr = std::f64::consts::TAU * fw.max(1e-3);
-            let mut seed = roots(&best[0].den);
-            seed.push(Complex64::new(-0.02 * wr, wr));
-            seed.push(Complex64::new(-0.02 * wr, -wr));
-            for &c in &centres {
+        // Every (seed, delay window) candidate is a fit of its own: made side by side,
+        // gathered in the sequential order, so the choice below is the same.
+        let jobs: Vec<(f64, f64)> = seeds
+            .iter()
+            .flat_map(|&fw| centres.iter().map(move |&c| (fw, c)))
+            .collect();
+        let base_roots = roots(&best[0].den);
+        let cands: Vec<Vec<RationalModel>> = jobs
+            .par_iter()
+            .filter_map(|&(fw, c)| {
+                let wr = std::f64::consts::TAU * fw.max(1e-3);
+                let mut seed = base_roots.clone();
+                seed.push(Complex64::new(-0.02 * wr, wr));
+                seed.push(Complex64::new(-0.02 * wr, -wr));
                 let oo = FitOptions {
                     den_order: o.den_order + 2 * extra,
                     delay_min_s: (c - 2.0 * o.delay_step_s).max(0.0),
                     delay_max_s: c + 2.0 * o.delay_step_s,
-                    initial_poles: seed.clone(),
+                    initial_poles: seed,
                     ..o.clone()
                 };
-                if let Some(ms) = fit_joint(f_hz, &ext, &oo)
-                    && ms.iter().all(|m| resolved(m, o))
-                {
-                    cands.push(ms);
-                }
-            }
-        }
+                fit_joint(f_hz, &ext, &oo).filter(|ms| ms.iter().all(|m| resolved(m, o)))
+            })
+            .collect();
         if let Some(ms) = cands
             .into_iter()
             .min_by(|a, b| err_of(a).total_cmp(&err_of(b)))

@@ -93,16 +93,21 @@ pub fn fit_models(
             integrators: 1,
         },
     ];
-    let ms = fit_joint_auto(&frf.frequency_hz, &chans, &o, 3).ok_or_else(few)?;
-    // A valve with second-order spool dynamics: one pole more, no zero more.
+    // The paper's structure, and beside it (on another core) the one of a valve with
+    // second-order spool dynamics: one pole more, no zero more.
     let o2 = FitOptions {
         den_order: 6,
         ..o.clone()
     };
+    let (ms, ms2) = rayon::join(
+        || fit_joint_auto(&frf.frequency_hz, &chans, &o, 3),
+        || fit_joint_auto(&frf.frequency_hz, &chans, &o2, 3),
+    );
+    let ms = ms.ok_or_else(few)?;
     let err_of = |ms: &[RationalModel]| {
         (ms.iter().map(|m| m.fit_error * m.fit_error).sum::<f64>() / ms.len() as f64).sqrt()
     };
-    let ms = match fit_joint_auto(&frf.frequency_hz, &chans, &o2, 3) {
+    let ms = match ms2 {
         Some(m2) if err_of(&m2) < 0.9 * err_of(&ms) => m2,
         _ => ms,
     };
