@@ -330,3 +330,43 @@ fn compare_puts_each_compensation_in_its_own_lane() {
         "designed from a flow,dp identification"
     );
 }
+
+/// Why: one random-phase realisation's closed-loop TF also holds the nonlinear distortion
+/// that realisation puts on each line (periodic, so fully coherent: the coherence cannot
+/// show it); the best linear approximation averages realisations. Measured on the 3story
+/// with flow,dp: one realisation ±3.11 dB / ±16.9° (a single line at 30.25 Hz), the mean
+/// of 16 ±0.93 dB / ±9.3° with a standard error ≤ 4.9 % per line. Limits: that + 0.2 dB /
+/// 1°, and the single realisation must stay well outside them (the average is what
+/// shrank it, not the measurement).
+#[test]
+fn averaged_realisations_give_the_best_linear_tf() {
+    use shakebench::lab::{TfOptions, closed_loop_tf, worst_deviation};
+    let p = shakebench::scene::load_scene("jhu", "3story", &[])
+        .expect("scene")
+        .0;
+    let attc = ControllerChoice::from_name("attc", p.dt()).expect("attc");
+    let comp = Compensation::parse("flow,dp").expect("list");
+    let tf = |m: usize| {
+        let o = TfOptions {
+            realizations: m,
+            ..Default::default()
+        };
+        closed_loop_tf(&p, Fidelity::Nonlinear, &attc, &o, None, comp).expect("tf")
+    };
+    let (one, many) = (tf(1), tf(16));
+    let (db1, deg1) = worst_deviation(&one, 0.5, 50.0);
+    let (db, deg) = worst_deviation(&many, 0.5, 50.0);
+    println!("one ±{db1:.2} dB ±{deg1:.1}°, 16: ±{db:.2} dB ±{deg:.1}°");
+    assert_eq!(many.realizations, 16);
+    assert!(db <= 1.15 && deg <= 10.3, "±{db:.2} dB ±{deg:.1}°");
+    assert!(db1 > 2.0, "one realisation ±{db1:.2} dB");
+    let se = many
+        .frequency_hz
+        .iter()
+        .zip(&many.acceleration_spread)
+        .filter(|(f, _)| (0.5..=50.0).contains(*f))
+        .map(|(_, s)| *s)
+        .fold(0.0, f64::max);
+    assert!(se > 0.0 && se < 0.07, "standard error {se}");
+    assert!(one.acceleration_spread.is_empty());
+}

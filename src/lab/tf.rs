@@ -25,6 +25,12 @@ pub struct ClosedLoopTf {
     pub displacement: Vec<Complex64>,
     pub coherence_acceleration: Vec<f64>,
     pub coherence_displacement: Vec<f64>,
+    /// Realisations averaged into `acceleration` and `displacement`.
+    pub realizations: usize,
+    /// With more than one: per line, the standard error of the mean acceleration FRF
+    /// relative to its magnitude, σ(H_r)/(√M·|H|) (the distortion and noise left in the
+    /// average); empty with one.
+    pub acceleration_spread: Vec<f64>,
 }
 
 /// The periodic random reference: `periods` periods, the first faded in.
@@ -97,6 +103,13 @@ pub struct TfOptions {
     pub periods: usize,
     /// Sensor-noise seed (the reference's seed is derived from it).
     pub seed: u64,
+    /// Random-phase realisations of the reference, each run on its own and their FRFs
+    /// averaged (the best linear approximation of the robust method, Pintelon & Schoukens):
+    /// at one realisation a line also carries the nonlinear distortion that realisation
+    /// puts there, which is periodic and so coherent with the reference — the coherence
+    /// cannot show it; averaging M realisations shrinks it as 1/√M. Realisation r uses
+    /// the reference seed and noise seed of the first plus r.
+    pub realizations: usize,
 }
 
 impl Default for TfOptions {
@@ -107,6 +120,7 @@ impl Default for TfOptions {
             period_s: 4.0,
             periods: 6,
             seed: 1,
+            realizations: 1,
         }
     }
 }
@@ -139,6 +153,14 @@ impl TfOptions {
             return bad(format!(
                 "--periods {}: must be from 3 to 200 and --period × --periods ≤ 1200 s",
                 self.periods
+            ));
+        }
+        if !(1..=64).contains(&self.realizations)
+            || self.period_s * (self.periods * self.realizations) as f64 > 7200.0
+        {
+            return bad(format!(
+                "--realizations {}: must be from 1 to 64 and --period × --periods × --realizations ≤ 7200 s",
+                self.realizations
             ));
         }
         Ok(())
@@ -192,8 +214,60 @@ pub fn closed_loop_tf_designed(
     d: Option<&DesignInputs>,
 ) -> LabResult<ClosedLoopTf> {
     o.validate(p.control_rate_hz)?;
-    let (seed, band, rms, period_s, periods) =
-        (o.seed, o.band_hz, o.rms_m_per_s2, o.period_s, o.periods);
+    use rayon::prelude::*;
+    let runs: Vec<LabResult<ClosedLoopTf>> = (0..o.realizations as u64)
+        .into_par_iter()
+        .map(|r| one_realization(p, fidelity, choice, o, d, o.seed.wrapping_add(r)))
+        .collect();
+    let mut runs = runs.into_iter().collect::<LabResult<Vec<_>>>()?;
+    if runs.len() == 1 {
+        return Ok(runs.remove(0));
+    }
+    // The mean FRF (the best linear approximation); coherence: the realisations' mean.
+    let m = runs.len() as f64;
+    let n = runs[0].frequency_hz.len();
+    let mean_c = |f: &dyn Fn(&ClosedLoopTf) -> Complex64| -> Complex64 {
+        runs.iter().map(f).sum::<Complex64>() / m
+    };
+    let mean_r = |f: &dyn Fn(&ClosedLoopTf) -> f64| -> f64 { runs.iter().map(f).sum::<f64>() / m };
+    let acceleration: Vec<Complex64> = (0..n).map(|k| mean_c(&|r| r.acceleration[k])).collect();
+    let displacement: Vec<Complex64> = (0..n).map(|k| mean_c(&|r| r.displacement[k])).collect();
+    let acceleration_spread = (0..n)
+        .map(|k| {
+            let ss: f64 = runs
+                .iter()
+                .map(|r| (r.acceleration[k] - acceleration[k]).norm_sqr())
+                .sum();
+            (ss / (m - 1.0)).sqrt() / (m.sqrt() * acceleration[k].norm().max(1e-300))
+        })
+        .collect();
+    Ok(ClosedLoopTf {
+        controller: runs[0].controller.clone(),
+        frequency_hz: runs[0].frequency_hz.clone(),
+        coherence_acceleration: (0..n)
+            .map(|k| mean_r(&|r| r.coherence_acceleration[k]))
+            .collect(),
+        coherence_displacement: (0..n)
+            .map(|k| mean_r(&|r| r.coherence_displacement[k]))
+            .collect(),
+        acceleration,
+        displacement,
+        realizations: runs.len(),
+        acceleration_spread,
+    })
+}
+
+/// One realisation of the reference (phases and sensor noise from `seed`), run and
+/// estimated.
+fn one_realization(
+    p: &SceneParams,
+    fidelity: Fidelity,
+    choice: &ControllerChoice,
+    o: &TfOptions,
+    d: Option<&DesignInputs>,
+    seed: u64,
+) -> LabResult<ClosedLoopTf> {
+    let (band, rms, period_s, periods) = (o.band_hz, o.rms_m_per_s2, o.period_s, o.periods);
     let fs = p.control_rate_hz;
     let period = next_fast_len((period_s * fs).round() as usize);
     let periods = periods.max(3);
@@ -249,6 +323,8 @@ pub fn closed_loop_tf_designed(
         displacement: Vec::new(),
         coherence_acceleration: Vec::new(),
         coherence_displacement: Vec::new(),
+        realizations: 1,
+        acceleration_spread: Vec::new(),
     };
     for (k, &f) in sp.frequency_hz.iter().enumerate() {
         if f >= band.0 && f <= band.1 {
@@ -309,6 +385,10 @@ pub fn write_tf(
         &first.coherence_displacement,
         "1",
     )?;
+    w.attr_u64("/tf", "realizations", first.realizations as u64)?;
+    if !first.acceleration_spread.is_empty() {
+        w.vector("/tf/acceleration_spread", &first.acceleration_spread, "1")?;
+    }
     for r in &results[1..] {
         let g = format!("/tf/{}", r.controller);
         w.vector(&format!("{g}/frequency_hz"), &r.frequency_hz, "Hz")?;

@@ -64,6 +64,11 @@ pub struct TfArgs {
     /// Number of periods (first and last discarded).
     #[arg(long, default_value_t = 6)]
     pub periods: usize,
+    /// Random-phase realisations of the reference, each run and their FRFs averaged (the
+    /// best linear approximation: one realisation's TF also holds the nonlinear distortion
+    /// it puts on each line, which the coherence cannot show).
+    #[arg(long, default_value_t = 1)]
+    pub realizations: usize,
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Reuse an identification file.

@@ -18,6 +18,7 @@ pub fn command(a: TfArgs) -> anyhow::Result<()> {
         period_s: a.period,
         periods: a.periods,
         seed: a.seed,
+        realizations: a.realizations,
     };
     opts.validate(p.control_rate_hz)?;
     let compensation =
@@ -61,10 +62,32 @@ pub fn command(a: TfArgs) -> anyhow::Result<()> {
     let mut summary = Vec::new();
     for r in &results {
         let (db, deg) = worst_deviation(r, 0.5, 50.0);
-        summary.push(serde_json::json!({ "controller": r.controller, "worst_db_0p5_50hz": db, "worst_deg_0p5_50hz": deg }));
+        // The largest standard error of the averaged FRF over 0.5–50 Hz, % of |H|.
+        let spread = r
+            .frequency_hz
+            .iter()
+            .zip(&r.acceleration_spread)
+            .filter(|(f, _)| (0.5..=50.0).contains(*f))
+            .map(|(_, s)| 100.0 * s)
+            .fold(f64::NAN, f64::max);
+        summary.push(serde_json::json!({
+            "controller": r.controller,
+            "worst_db_0p5_50hz": db,
+            "worst_deg_0p5_50hz": deg,
+            "realizations": r.realizations,
+            "max_standard_error_pct_0p5_50hz": if spread.is_finite() { Some(spread) } else { None },
+        }));
         if !a.json {
+            let of = if r.realizations > 1 {
+                format!(
+                    " (mean of {} realisations; its standard error ≤ {spread:.1} % per line)",
+                    r.realizations
+                )
+            } else {
+                String::new()
+            };
             println!(
-                "{}: acceleration TF within ±{db:.2} dB and ±{deg:.1}° from 0.5 to 50 Hz",
+                "{}: acceleration TF within ±{db:.2} dB and ±{deg:.1}° from 0.5 to 50 Hz{of}",
                 r.controller.to_uppercase()
             );
         }
