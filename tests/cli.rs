@@ -1075,3 +1075,38 @@ fn killed_runs_leave_no_partial_file() {
     }
     assert!(during_write >= 1, "never caught a write in progress");
 }
+
+/// Why: a specimen or record given as a path must name the run files by its stem; compare
+/// joined the raw argument and wrote `kobe_attc_/tmp/…/5story.toml.h5`, a tree of folders.
+#[test]
+fn compare_names_files_by_the_specimen_stem_not_its_path() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let spec = dir.path().join("my-1story.toml");
+    std::fs::copy("scenes/specimens/1story.toml", &spec).expect("copy specimen");
+    let out = dir.path().join("cmp");
+    let o = bench()
+        .args([
+            "compare",
+            "synthetic",
+            "--controllers",
+            "attc,dfcs",
+            "--duration",
+            "2",
+        ])
+        .arg("--specimen")
+        .arg(&spec)
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut names: Vec<String> = std::fs::read_dir(&out)
+        .expect("out dir")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        ["synthetic_attc_my-1story.h5", "synthetic_dfcs_my-1story.h5"]
+    );
+}

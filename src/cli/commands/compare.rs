@@ -76,7 +76,12 @@ pub fn command(a: CompareArgs) -> anyhow::Result<()> {
         } else {
             format!("-{}", file_label(&cv.replace(',', "+")))
         };
-        let file = a.out.join(format!("{}_{c}{variant}_{spec}.h5", a.record));
+        // Labels, not raw arguments: a record or specimen given as a path names its stem.
+        let file = a.out.join(format!(
+            "{}_{c}{variant}_{}.h5",
+            file_label(&a.record),
+            file_label(spec)
+        ));
         let mut rec_args = a.run.clone();
         rec_args.compensation = cv.clone();
         let ra = run_args(

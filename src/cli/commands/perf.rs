@@ -88,7 +88,7 @@ pub fn command(a: PerfArgs) -> anyhow::Result<()> {
             fidelity: Fidelity::Nonlinear,
             controller,
             seed: 1,
-            out: dir.join(format!("perf-{spec}.h5")),
+            out: dir.join(format!("perf-{}.h5", crate::lab::file_label(spec))),
             ident: None,
             profile: true,
             fit_scale,

@@ -37,7 +37,11 @@ pub fn command(a: ReportArgs) -> anyhow::Result<()> {
     for rec in &a.records {
         let mut v = Vec::new();
         for c in ["attc", "dfcs"] {
-            let file = a.out.join(format!("{rec}_{c}_{}.h5", p.specimen));
+            let file = a.out.join(format!(
+                "{}_{c}_{}.h5",
+                crate::lab::file_label(rec),
+                crate::lab::file_label(&p.specimen)
+            ));
             let ra = run_args(
                 rec,
                 controller_arg(c)?,
@@ -161,9 +165,10 @@ pub fn command(a: ReportArgs) -> anyhow::Result<()> {
             .first()
             .map(|c| c.record_name.clone())
             .unwrap_or_else(|| rec.clone());
-        let f6 = a.out.join(format!("fig6_{rec}.png"));
+        let label = crate::lab::file_label(rec);
+        let f6 = a.out.join(format!("fig6_{label}.png"));
         fig6(&f6, &name, &runs)?;
-        let rs = a.out.join(format!("spectra_{rec}.png"));
+        let rs = a.out.join(format!("spectra_{label}.png"));
         spectra(&rs, &name, &runs)?;
         files.push(f6);
         files.push(rs);
