@@ -347,15 +347,32 @@ fn stiffness_within_step(
     let h = 1.0 / (p.control_rate_hz * p.physics_substeps);
     let oil = (p.oil_stiffness_n_per_m() / p.table_mass_kg).sqrt();
     let base = (p.base_stiffness_n_per_m / p.base_mass_kg).sqrt();
-    let mut worst = ("bulk_modulus_pa", oil, p.bulk_modulus_pa);
+    // (key, ω, value, the mass it acts on: the mode is stiffness over mass, and either may
+    // be what was set).
+    let mut worst = (
+        "bulk_modulus_pa",
+        oil,
+        p.bulk_modulus_pa,
+        format!("table_mass_kg = {}", p.table_mass_kg),
+    );
     if base > worst.1 {
-        worst = ("base_stiffness_n_per_m", base, p.base_stiffness_n_per_m);
+        worst = (
+            "base_stiffness_n_per_m",
+            base,
+            p.base_stiffness_n_per_m,
+            format!("base_mass_kg = {}", p.base_mass_kg),
+        );
     }
     for (&k, &m) in p.story_stiffness_n_per_m.iter().zip(&p.story_mass_kg) {
         // A story between two floors: its spring acts on both, ω ≤ 2·sqrt(k/m).
         let w = 2.0 * (k / m).sqrt();
         if w > worst.1 {
-            worst = ("story_stiffness_n_per_m", w, k);
+            worst = (
+                "story_stiffness_n_per_m",
+                w,
+                k,
+                format!("story_mass_kg = {m}"),
+            );
         }
     }
     if worst.1 * h > 1.0 {
@@ -363,7 +380,8 @@ fn stiffness_within_step(
             worst.0,
             format!("{}", worst.2),
             &format!(
-                "gives a {:.0} Hz mode, too stiff for the physics step ({:.0} Hz × {} substeps): ω·h = {:.2} > 1; raise physics_substeps or control_rate_hz",
+                "with {} gives a {:.0} Hz mode, too stiff for the physics step ({:.0} Hz × {} substeps): ω·h = {:.2} > 1; raise physics_substeps or control_rate_hz",
+                worst.3,
                 worst.1 / std::f64::consts::TAU,
                 p.control_rate_hz,
                 p.physics_substeps,
