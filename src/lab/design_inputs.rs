@@ -52,10 +52,29 @@ pub fn fit_models(
     frf: &Frf,
     resolution_hz: f64,
 ) -> Result<(RationalModel, RationalModel), LabError> {
+    let in_band = frf
+        .frequency_hz
+        .iter()
+        .filter(|f| (FIT_BAND_HZ.0..=FIT_BAND_HZ.1).contains(*f))
+        .count();
+    let usable = (0..frf.frequency_hz.len())
+        .filter(|&k| (FIT_BAND_HZ.0..=FIT_BAND_HZ.1).contains(&frf.frequency_hz[k]))
+        .filter(|&k| {
+            [frf.valve_to_acceleration[k], frf.valve_to_displacement[k]]
+                .iter()
+                .all(|h| h.is_finite() && h.norm() > 0.0)
+        })
+        .count();
     let few = || {
-        LabError::InvalidInput(format!(
-            "cannot fit the FRFs: too few lines in {FIT_BAND_HZ:?} Hz (identify over a band that covers it)"
-        ))
+        LabError::InvalidInput(if usable * 2 < in_band {
+            format!(
+                "cannot fit the FRFs: of their {in_band} lines in {FIT_BAND_HZ:?} Hz only {usable} are finite and non-zero in both channels; the transducers gave no usable response (check the sensors' range and ADC resolution, and the excitation)"
+            )
+        } else {
+            format!(
+                "cannot fit the FRFs: too few lines in {FIT_BAND_HZ:?} Hz ({usable}; identify over a band that covers it)"
+            )
+        })
     };
     // The acceleration channel alone (coherence ≈ 1 up to the band's edge) pins the
     // acquisition delay best: its delay is the hint for the joint extensions.
