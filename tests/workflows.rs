@@ -373,3 +373,44 @@ fn ident_file_of_another_specimen_is_refused() {
     );
     assert!(!dir.path().join("r.h5").exists(), "nothing written");
 }
+
+/// Why: an identification of another table (here one `--set` apart) still designs, as a
+/// lab's old identification does, but the user must be told which keys differ; the same
+/// table says nothing.
+#[test]
+fn ident_file_of_another_table_is_named_in_a_note() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let id = dir.path().join("id.h5");
+    let o = bench()
+        .args([
+            "identify",
+            "--set",
+            "guide_friction_coefficient=0.004",
+            "--out",
+        ])
+        .arg(&id)
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run = |sets: &[&str]| {
+        let mut c = bench();
+        c.args(["run", "--duration", "2", "--overwrite", "--ident"])
+            .arg(&id)
+            .arg("--out")
+            .arg(dir.path().join("r.h5"));
+        for s in sets {
+            c.args(["--set", s]);
+        }
+        let o = c.output().expect("runs");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    let err = run(&[]);
+    assert!(
+        err.contains("note: --ident")
+            && err.contains("guide_friction_coefficient (file: 0.004, this run: 0.003)"),
+        "{err}"
+    );
+    let err = run(&["guide_friction_coefficient=0.004"]);
+    assert!(!err.contains("note:"), "{err}");
+}

@@ -36,6 +36,9 @@ pub struct DesignInputs {
     pub compensation: Compensation,
     /// The pressure-feedback design (with `compensation.dp`).
     pub dp: Option<DpParams>,
+    /// What a user should know about these inputs: an identification file made on a table
+    /// whose scene differs from the run's names the differing keys here.
+    pub notes: Vec<String>,
 }
 
 /// Fit band, Hz.
@@ -325,7 +328,42 @@ pub(super) fn prepare_from(
         fit_s: t0.elapsed().as_secs_f64() - acquire_s,
         compensation,
         dp,
+        notes: ident
+            .map(|path| scene_differences(path, p))
+            .unwrap_or_default(),
     })
+}
+
+/// The scene keys (other than the specimen's name) on which the table an identification
+/// file was made on differs from `p`, as one note; none if the file holds no scene.
+fn scene_differences(path: &Path, p: &SceneParams) -> Vec<String> {
+    let Ok(theirs) = crate::io::read_attr_string(path, "/", "scene_json") else {
+        return Vec::new();
+    };
+    let (Ok(serde_json::Value::Object(theirs)), Ok(serde_json::Value::Object(ours))) = (
+        serde_json::from_str::<serde_json::Value>(&theirs),
+        serde_json::to_value(p),
+    ) else {
+        return Vec::new();
+    };
+    let diffs: Vec<String> = ours
+        .iter()
+        .filter(|(k, _)| k.as_str() != "specimen")
+        .filter_map(|(k, v)| match theirs.get(k) {
+            Some(t) if t == v => None,
+            Some(t) => Some(format!("{k} (file: {t}, this run: {v})")),
+            None => Some(format!("{k} (not in the file, this run: {v})")),
+        })
+        .collect();
+    if diffs.is_empty() {
+        Vec::new()
+    } else {
+        vec![format!(
+            "--ident {} was identified on a table that differs from this run's in {}: the design inverts the file's table, not this one",
+            path.display(),
+            diffs.join(", ")
+        )]
+    }
 }
 
 /// Version of the fitting procedure: stored fits are reused only when they were made by

@@ -150,6 +150,9 @@ fn print_design(o: &RunOutcome) {
         1e6 * d.lvdt_noise_m,
         d.quality.gates.len()
     );
+    for n in &d.notes {
+        eprintln!("note: {n}");
+    }
     show("u→a", &d.h_au);
     show("u→x", &d.h_xu);
     let g = &o.design;
@@ -244,6 +247,7 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
             "status": o.data.status.name(),
             "phases_s": o.phases,
             "design_source": o.design_inputs.as_ref().map(|d| d.source.clone()),
+            "design_notes": o.design_inputs.as_ref().map(|d| d.notes.clone()).unwrap_or_default(),
         });
         println!("{v}");
         return tripped(&o, &cfg);
