@@ -22,6 +22,11 @@ pub struct SyntheticParams {
     pub decay_per_s: f64,
     /// Peak ground acceleration, m/s².
     pub pga_m_per_s2: f64,
+    /// High-frequency diminution κ, s: the Fourier amplitude falls as e^{−πκf} (Anderson &
+    /// Hough 1984), as recorded motions and stochastic ground-motion models have it. Without
+    /// it the Kanai–Tajimi spectrum falls only as f⁻², and the motion carries 20–50 Hz
+    /// content real records lack. 0 gives the plain filtered noise.
+    pub kappa_s: f64,
 }
 
 impl Default for SyntheticParams {
@@ -38,6 +43,7 @@ impl Default for SyntheticParams {
             strong_end_s: 8.0,
             decay_per_s: 0.4,
             pga_m_per_s2: 0.25 * super::G,
+            kappa_s: 0.04,
         }
     }
 }
@@ -57,7 +63,8 @@ pub fn synthetic_motion(p: &SyntheticParams) -> Record {
         let kt = (g2 * g2 + 4.0 * p.ground_zeta.powi(2) * g2 * o2)
             / ((g2 - o2).powi(2) + 4.0 * p.ground_zeta.powi(2) * g2 * o2);
         let cp = o2 * o2 / ((f2 - o2).powi(2) + 4.0 * p.cp_zeta.powi(2) * f2 * o2);
-        *c *= (kt * cp).sqrt();
+        let kappa = (-0.5 * p.kappa_s * om).exp(); // e^{−πκf}, ω = 2πf
+        *c *= (kt * cp).sqrt() * kappa;
     }
     let x = irfft(&spec, nf);
     let mut a: Vec<f64> = (0..n)
@@ -82,7 +89,8 @@ pub fn synthetic_motion(p: &SyntheticParams) -> Record {
         name: "synthetic".into(),
         source: "embedded".into(),
         description: format!(
-            "synthetic Kanai–Tajimi/Clough–Penzien motion, seed {}, PGA {:.3} g",
+            "synthetic Kanai–Tajimi/Clough–Penzien motion, κ = {} s, seed {}, PGA {:.3} g",
+            p.kappa_s,
             p.seed,
             p.pga_m_per_s2 / super::G
         ),
@@ -109,5 +117,38 @@ mod tests {
         assert!((pga - p.pga_m_per_s2).abs() < 1e-12);
         let c = synthetic_motion(&SyntheticParams { seed: 2, ..p });
         assert_ne!(a.acceleration_m_per_s2, c.acceleration_m_per_s2);
+    }
+
+    /// The κ filter is the analytic e^{−πκf}: the smoothed Fourier amplitude of the motion
+    /// with κ over the same seed's without it follows it at 5, 10, 20 and 40 Hz (normalised
+    /// at 1 Hz, since each is scaled to its PGA).
+    #[test]
+    fn kappa_diminishes_high_frequencies_as_exp_minus_pi_kappa_f() {
+        let long = SyntheticParams {
+            duration_s: 200.0,
+            strong_end_s: 190.0,
+            ..Default::default()
+        };
+        let amp = |kappa: f64| {
+            let r = synthetic_motion(&SyntheticParams { kappa_s: kappa, ..long.clone() });
+            let a = &r.acceleration_m_per_s2;
+            let spec = rfft(a);
+            let df = long.fs_hz / a.len() as f64;
+            move |f: f64| {
+                // Mean |A| over ±5 % of f.
+                let (lo, hi) = ((0.95 * f / df) as usize, (1.05 * f / df) as usize);
+                spec[lo..=hi].iter().map(|c| c.norm()).sum::<f64>() / (hi - lo + 1) as f64
+            }
+        };
+        let (with, without) = (amp(0.04), amp(0.0));
+        let norm = with(1.0) / without(1.0);
+        for f in [5.0, 10.0, 20.0, 40.0] {
+            let ratio = with(f) / without(f) / norm;
+            let expect = (-std::f64::consts::PI * 0.04 * (f - 1.0)).exp();
+            assert!(
+                (ratio / expect - 1.0).abs() < 0.05,
+                "{f} Hz: ratio {ratio:.4}, e^(-πκΔf) {expect:.4}"
+            );
+        }
     }
 }
