@@ -130,7 +130,10 @@ mod tests {
             ..Default::default()
         };
         let amp = |kappa: f64| {
-            let r = synthetic_motion(&SyntheticParams { kappa_s: kappa, ..long.clone() });
+            let r = synthetic_motion(&SyntheticParams {
+                kappa_s: kappa,
+                ..long.clone()
+            });
             let a = &r.acceleration_m_per_s2;
             let spec = rfft(a);
             let df = long.fs_hz / a.len() as f64;
