@@ -30,6 +30,12 @@ fn combined(errs: &[f64]) -> f64 {
     (errs.iter().map(|e| e * e).sum::<f64>() / errs.len().max(1) as f64).sqrt()
 }
 
+/// [`combined`] over the fit errors of a joint fit's models: how two joint fits of the
+/// same channels compare.
+pub fn combined_fit_error(ms: &[RationalModel]) -> f64 {
+    combined(&ms.iter().map(|m| m.fit_error).collect::<Vec<_>>())
+}
+
 /// Fit all `chans` with one denominator of order `o.den_order` (plus each channel's
 /// imposed integrators) and one delay, searched coarse-to-fine in `o`'s range. Each
 /// returned model carries its own channel's fit error.
@@ -105,8 +111,7 @@ pub fn fit_joint_auto(
     max_extra: usize,
 ) -> Option<Vec<RationalModel>> {
     let mut best = fit_joint(f_hz, chans, o)?;
-    let err_of =
-        |ms: &[RationalModel]| combined(&ms.iter().map(|m| m.fit_error).collect::<Vec<_>>());
+    let err_of = combined_fit_error;
     let base_delay = best[0].delay_s;
     // Delay windows: around the base fit's, and around the hint when it differs (a base
     // structure too poor for the data can trade delay for phase).

@@ -15,7 +15,7 @@ mod sk;
 pub use excitation::{ExcitationParams, periodic_random};
 pub use fit::{FitOptions, fit_rational, fit_rational_auto, model_at};
 pub use frf::{Frf, estimate_frf};
-pub use joint::{JointChannel, fit_joint, fit_joint_auto};
+pub use joint::{JointChannel, combined_fit_error, fit_joint, fit_joint_auto};
 pub use loop_ctrl::{ExcitationLoop, ExcitationLoopParams};
 pub use model::{RationalModel, poly_from_roots, polyval, roots};
 pub use quality::{

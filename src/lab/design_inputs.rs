@@ -8,8 +8,8 @@ use super::dp_design::{DpDesign, DpDesignLimits, design_dp};
 use super::protocol::{ALIGNMENT, Identification, IdentifyOptions, identify, measure_lvdt_noise};
 use crate::control::{Compensation, DpParams};
 use crate::ident::{
-    FitOptions, Frf, JointChannel, QualityLimits, QualityReport, RationalModel, fit_joint_auto,
-    fit_rational, identification_gates,
+    FitOptions, Frf, JointChannel, QualityLimits, QualityReport, RationalModel, combined_fit_error,
+    fit_joint_auto, fit_rational, identification_gates,
 };
 use crate::io::{H5Writer, read_attr_f64, read_attr_u64, read_complex, read_vector};
 use crate::plant::Fidelity;
@@ -48,27 +48,29 @@ pub const FIT_BAND_HZ: (f64, f64) = (0.3, 100.0);
 /// analytic model has them (eqs 2.8–2.10): valve → acceleration 3/5 with the zero at s = 0
 /// imposed, valve → displacement 2/6 with the pole at s = 0 imposed; extended by a pole
 /// pair in the shared denominator and a zero pair in each numerator while the data demand
-/// it (specimen modes).
+/// it (specimen modes). The same with one pole more and no zero more (a valve with
+/// second-order spool dynamics) is fitted beside it and kept when it cuts the combined
+/// error by more than 10 %.
 /// `resolution_hz` (the FRF line spacing) bounds how lightly damped a fitted pole or zero
 /// may be: an extension that needs one the lines cannot resolve is not taken.
 pub fn fit_models(
     frf: &Frf,
     resolution_hz: f64,
 ) -> Result<(RationalModel, RationalModel), LabError> {
-    let in_band = frf
-        .frequency_hz
-        .iter()
-        .filter(|f| (FIT_BAND_HZ.0..=FIT_BAND_HZ.1).contains(*f))
-        .count();
-    let usable = (0..frf.frequency_hz.len())
-        .filter(|&k| (FIT_BAND_HZ.0..=FIT_BAND_HZ.1).contains(&frf.frequency_hz[k]))
-        .filter(|&k| {
-            [frf.valve_to_acceleration[k], frf.valve_to_displacement[k]]
-                .iter()
-                .all(|h| h.is_finite() && h.norm() > 0.0)
-        })
-        .count();
+    // Refused for want of lines: say whether the band has none or they hold nothing.
     let few = || {
+        let in_band: Vec<usize> = (0..frf.frequency_hz.len())
+            .filter(|&k| (FIT_BAND_HZ.0..=FIT_BAND_HZ.1).contains(&frf.frequency_hz[k]))
+            .collect();
+        let usable = in_band
+            .iter()
+            .filter(|&&k| {
+                [frf.valve_to_acceleration[k], frf.valve_to_displacement[k]]
+                    .iter()
+                    .all(|h| h.is_finite() && h.norm() > 0.0)
+            })
+            .count();
+        let in_band = in_band.len();
         LabError::InvalidInput(if usable * 2 < in_band {
             format!(
                 "cannot fit the FRFs: of their {in_band} lines in {FIT_BAND_HZ:?} Hz only {usable} are finite and non-zero in both channels; the transducers gave no usable response (check the sensors' range and ADC resolution, and the excitation)"
@@ -126,11 +128,8 @@ pub fn fit_models(
         || fit_joint_auto(&frf.frequency_hz, &chans, &o2, 3),
     );
     let ms = ms.ok_or_else(few)?;
-    let err_of = |ms: &[RationalModel]| {
-        (ms.iter().map(|m| m.fit_error * m.fit_error).sum::<f64>() / ms.len() as f64).sqrt()
-    };
     let ms = match ms2 {
-        Some(m2) if err_of(&m2) < 0.9 * err_of(&ms) => m2,
+        Some(m2) if combined_fit_error(&m2) < 0.9 * combined_fit_error(&ms) => m2,
         _ => ms,
     };
     let (h_au, h_xu) = (ms[0].clone(), ms[1].clone());
