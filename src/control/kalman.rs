@@ -133,11 +133,10 @@ impl KalmanParams {
             delay_samples: d,
         } = DelayedPlant::of(model, dt)?;
         let n = phi.nrows();
-        let n0 = n - d;
-        let ss_gamma = plant_gamma;
-        // Process noise enters with the command into the plant.
+        // Process noise enters with the command into the plant (its own states, not the
+        // delay register).
         let mut g_noise = DVector::<f64>::zeros(n);
-        g_noise.rows_mut(0, n0).copy_from(&ss_gamma);
+        g_noise.rows_mut(0, n - d).copy_from(&plant_gamma);
         let q = &g_noise * g_noise.transpose() * process_sigma_v.powi(2);
         let r = measurement_sigma_m.powi(2).max(1e-18);
         let pm = prior_covariance(&phi, &c, &q, r)?;
