@@ -253,6 +253,7 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
         return tripped(&o, &cfg);
     }
     let m = &o.metrics.tracking;
+    let j2_true = o.metrics.j2_nrmse_true_pct;
     let g = crate::records::G;
     print_design(&o);
     println!(
@@ -286,9 +287,19 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
         o.peaks.valve_command_v
     );
     println!(
-        "  tracking: J1 delay {:.2} ms, J2 NRMSE {:.1} %, J3 peak error {:.1} %, PGA error {:+.1} %, correlation {:.3}",
-        m.j1_delay_ms, m.j2_nrmse_pct, m.j3_peak_error_pct, m.pga_error_pct, m.correlation
+        "  tracking: J1 delay {:.2} ms, J2 NRMSE {:.1} % (noise-free {:.1} %), J3 peak error {:.1} %, PGA error {:+.1} %, correlation {:.3}",
+        m.j1_delay_ms, m.j2_nrmse_pct, j2_true, m.j3_peak_error_pct, m.pga_error_pct, m.correlation
     );
+    // Where the accelerometer's noise, not the table, makes most of the measured error
+    // (a weak record scaled to the stroke), say so: a user would otherwise tune the
+    // controller against the sensor.
+    if m.j2_nrmse_pct > 1.5 * j2_true && m.j2_nrmse_pct > 2.0 {
+        let noise = (m.j2_nrmse_pct.powi(2) - j2_true.powi(2)).max(0.0).sqrt();
+        println!(
+            "  note: the accelerometer's noise is {noise:.1} % of the reference's σ here (peak {:.3} g): it, not the table, makes most of the measured J2",
+            o.peaks.reference_acceleration_m_per_s2 / g
+        );
+    }
     println!(
         "  J2 by error band (<2 | 2–10 | 10–20 | 20–35 | >35 Hz): {} %; out-of-band energy {:.1} %",
         m.j2_band_pct
