@@ -2,7 +2,7 @@
 //! NGA-West2 `NPTS=   7500, DT=   .0200 SEC,` (also `NPTS =   7500 , DT =   .020 SEC ,`)
 //! and older PEER-NGA `4096    0.0100    NPTS, DT`.
 
-use super::{G, Record, RecordError};
+use super::{G, Record, RecordError, parse_value};
 
 fn number_after(line: &str, key: &str) -> Option<f64> {
     let up = line.to_ascii_uppercase();
@@ -92,16 +92,18 @@ pub fn parse_at2(text: &str, file: &str, name: &str) -> Result<Record, RecordErr
     let mut acc = Vec::with_capacity(npts.min(text.len() / 2 + 1));
     for (i, line) in lines.iter().enumerate().skip(4) {
         for tok in line.split_whitespace() {
-            let v: f64 = tok.parse().map_err(|_| RecordError::BadValue {
+            let v = parse_value(tok).ok_or_else(|| RecordError::BadValue {
                 file: file.to_string(),
                 line: i + 1,
                 value: tok.to_string(),
             })?;
-            if !v.is_finite() || v.abs() > 20.0 {
-                return Err(RecordError::BadValue {
+            if v.abs() > 20.0 {
+                return Err(RecordError::Format {
                     file: file.to_string(),
                     line: i + 1,
-                    value: tok.to_string(),
+                    message: format!(
+                        "value {tok} g is beyond ±20 g, more than any ground motion (is the file in g?)"
+                    ),
                 });
             }
             acc.push(v * G);
@@ -141,6 +143,31 @@ mod tests {
     use super::*;
 
     const WEST2: &str = "PEER NGA STRONG MOTION DATABASE RECORD\r\nKobe Japan, 1/16/1995, KJMA, 0\r\nACCELERATION TIME SERIES IN UNITS OF G\r\nNPTS=      6, DT=   .0200 SEC,\r\n  .1E-01  .2E-01 -.3E-01\r\n  .4E-01  .5E-01  .6E-01\r\n";
+
+    /// Older processing codes write Fortran double exponents (`.1D-01`): the same numbers.
+    #[test]
+    fn fortran_double_exponents_read_as_the_same_values() {
+        let e = parse_at2(WEST2, "e", "e").expect("E exponents");
+        let d = parse_at2(&WEST2.replace("E-01", "D-01"), "d", "d").expect("D exponents");
+        assert_eq!(e.acceleration_m_per_s2, d.acceleration_m_per_s2);
+    }
+
+    /// A value beyond ±20 g is named with its line and the limit (a file in cm/s² by mistake).
+    #[test]
+    fn a_value_beyond_twenty_g_names_its_line_and_the_limit() {
+        let big = WEST2.replace(".5E-01", "981.0");
+        match parse_at2(&big, "f", "f") {
+            Err(RecordError::Format {
+                line: 6, message, ..
+            }) => {
+                assert!(
+                    message.contains("981.0 g") && message.contains("±20 g"),
+                    "{message}"
+                )
+            }
+            other => panic!("{other:?}"),
+        }
+    }
 
     /// Both header variants and the KJMA edit parse to the same numbers.
     #[test]

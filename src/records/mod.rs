@@ -33,5 +33,16 @@ pub struct Record {
     pub acceleration_m_per_s2: Vec<f64>,
 }
 
+/// A number as record files write it: Rust's float syntax, and also the Fortran double
+/// exponent (`.4088733D-03`) that older processing codes print. `None` when it is not
+/// a finite number.
+pub(crate) fn parse_value(tok: &str) -> Option<f64> {
+    let v: f64 = match tok.parse() {
+        Ok(v) => v,
+        Err(_) => tok.replace(['D', 'd'], "E").parse().ok()?,
+    };
+    v.is_finite().then_some(v)
+}
+
 /// Standard gravity, m/s² (PEER records are in g).
 pub const G: f64 = 9.80665;

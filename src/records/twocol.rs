@@ -46,15 +46,11 @@ pub fn parse_two_column(text: &str, file: &str, name: &str) -> Result<Record, Re
         }
         let mut vals = [0.0; 2];
         for (k, c) in cols.iter().enumerate() {
-            vals[k] = c
-                .parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| RecordError::BadValue {
-                    file: file.into(),
-                    line: i + 1,
-                    value: c.to_string(),
-                })?;
+            vals[k] = super::parse_value(c).ok_or_else(|| RecordError::BadValue {
+                file: file.into(),
+                line: i + 1,
+                value: c.to_string(),
+            })?;
         }
         t.push((vals[0], i + 1));
         a.push(vals[1] * scale);
