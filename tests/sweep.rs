@@ -89,3 +89,54 @@ fn sweep_rejects_unknown_names_up_front() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("fuzzy"));
     assert!(!root.path().join("summary.csv").exists());
 }
+
+/// Why: a lab sweeps its own folder of records without listing them: `--records all`
+/// runs every record file of the given folder (and nothing from the folders after it),
+/// and a mistyped folder is refused (exit 2) instead of falling through to other records.
+#[test]
+fn records_all_sweeps_every_file_of_the_given_folder() {
+    let root = tempfile::tempdir().expect("tmp");
+    let recs = root.path().join("recs");
+    std::fs::create_dir(&recs).expect("dir");
+    for (name, f) in [("north.txt", 1.3), ("east.dat", 2.1)] {
+        let text: String = (0..300)
+            .map(|i| {
+                let t = i as f64 * 0.01;
+                format!(
+                    "{t} {}\n",
+                    0.02 * (2.0 * std::f64::consts::PI * f * t).sin()
+                )
+            })
+            .collect();
+        std::fs::write(recs.join(name), text).expect("record");
+    }
+    std::fs::write(recs.join("notes.md"), "not a record").expect("notes");
+    let out = root.path().join("sw");
+    let run = |dir: &std::path::Path| {
+        bench()
+            .args(["sweep", "--records", "all", "--record-dir"])
+            .arg(dir)
+            .args([
+                "--controllers",
+                "pid",
+                "--specimens",
+                "bare",
+                "--seeds",
+                "1",
+            ])
+            .args(["--scale", "1", "--pad", "1", "--out"])
+            .arg(&out)
+            .output()
+            .expect("runs")
+    };
+    let o = run(&recs);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("summary.csv")).expect("summary");
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(rows.len(), 2, "{csv}");
+    assert!(rows.iter().any(|r| r.starts_with("east,")), "{csv}");
+    assert!(rows.iter().any(|r| r.starts_with("north,")), "{csv}");
+    let o = run(&root.path().join("recz"));
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("recz"));
+}

@@ -61,6 +61,7 @@ pub fn search_path(records_dir: Option<&Path>) -> Vec<PathBuf> {
 /// Resolve a record argument (`synthetic[:SEED]`, an alias, a file name on the search
 /// path, or a path).
 pub fn resolve_record(arg: &str, records_dir: Option<&Path>) -> Result<RecordSpec, RecordError> {
+    given_folder_exists(records_dir)?;
     if arg == "synthetic" {
         return Ok(RecordSpec::Synthetic(SyntheticParams::default().seed));
     }
@@ -203,6 +204,39 @@ fn record_files(dirs: &[PathBuf]) -> Vec<String> {
         names.push(format!("… {more} more"));
     }
     names
+}
+
+/// Every record file (by extension) in the first search folder that holds any, sorted by
+/// name, as paths: what `bench sweep --records all` runs. Empty when no folder holds one;
+/// an error when the given folder does not exist.
+pub fn all_records(records_dir: Option<&Path>) -> Result<Vec<PathBuf>, RecordError> {
+    given_folder_exists(records_dir)?;
+    for d in search_path(records_dir) {
+        let Ok(rd) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        let mut files: Vec<PathBuf> = rd
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.is_file() && is_record_file(p))
+            .collect();
+        if !files.is_empty() {
+            files.sort();
+            return Ok(files);
+        }
+    }
+    Ok(Vec::new())
+}
+
+/// A record folder given on the command line must exist: a mistyped one would otherwise
+/// fall through to the next folder on the search path and run another record silently.
+fn given_folder_exists(records_dir: Option<&Path>) -> Result<(), RecordError> {
+    match records_dir {
+        Some(d) if !d.is_dir() => Err(RecordError::NotFound(format!(
+            "record folder {} (--records / --record-dir) is not a folder",
+            d.display()
+        ))),
+        _ => Ok(()),
+    }
 }
 
 /// Read a resolved record.

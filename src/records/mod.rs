@@ -14,7 +14,9 @@ pub use condition::{
     ConditionParams, Conditioner, MAX_SCALE, Reference, baseline_correct, condition,
 };
 pub use error::RecordError;
-pub use lookup::{ALIASES, Alias, RecordSpec, load_record, resolve_record};
+pub use lookup::{
+    ALIASES, Alias, RecordSpec, all_records, load_record, resolve_record, search_path,
+};
 pub use synthetic::{SyntheticParams, synthetic_motion};
 pub use twocol::parse_two_column;
 

@@ -6,7 +6,8 @@ use std::path::PathBuf;
 
 #[derive(Args, Debug)]
 pub struct SweepArgs {
-    /// Records, comma separated.
+    /// Records, comma separated, or `all`: every record file in the first search folder
+    /// that holds any (--record-dir, $SHAKEBENCH_RECORDS, records/, ../shared/records).
     #[arg(long, default_value = "kobe,loma-prieta")]
     pub records: String,
     /// Controllers, comma separated.

@@ -75,7 +75,23 @@ impl SweepObserver for Bars {
 
 /// `bench sweep`.
 pub fn command(a: SweepArgs) -> anyhow::Result<()> {
-    let records = super::split_list(&a.records);
+    let mut records = super::split_list(&a.records);
+    if records.len() == 1 && records[0].eq_ignore_ascii_case("all") {
+        let files = crate::records::all_records(a.run.record_dir.as_deref())
+            .map_err(|e| BadInput(e.to_string()))?;
+        if files.is_empty() {
+            let looked = crate::records::search_path(a.run.record_dir.as_deref())
+                .iter()
+                .map(|d| d.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ");
+            return Err(BadInput(format!(
+                "--records all: no record file (.AT2, .txt, .dat, .csv) in any of {looked}"
+            ))
+            .into());
+        }
+        records = files.iter().map(|p| p.display().to_string()).collect();
+    }
     let controllers = super::split_list(&a.controllers);
     let specimens = super::split_list(&a.specimens);
     if records.is_empty() || controllers.is_empty() || specimens.is_empty() || a.seeds == 0 {
