@@ -228,6 +228,64 @@ fn drive_iteration_converges_and_replays() {
     }
 }
 
+/// Why: a rejected iteration is a table test spent, so once a correction needed half the
+/// gain, the next iteration starts from that half instead of overshooting again; and the
+/// accepted J2 still never rises. Measured (Loma Prieta SLC360, 20 s, 3story, --gain 1):
+/// 6.35 → 3.08, the full-gain 2nd iteration 3.74 (rejected), at 0.5 2.71, then 2.62 at 0.5.
+#[test]
+fn an_iteration_starts_from_the_gain_last_accepted() {
+    if !records_available("an_iteration_starts_from_the_gain_last_accepted") {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tmp");
+    let o = bench()
+        .args([
+            "iterate",
+            "RSN787_LOMAP_SLC360",
+            "--specimen",
+            "3story",
+            "--duration",
+            "20",
+            "--iterations",
+            "3",
+            "--gain",
+            "1",
+            "--json",
+            "--out",
+        ])
+        .arg(dir.path())
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    let rows = v["iterations"].as_array().expect("iterations");
+    let field = |r: &serde_json::Value, k: &str| r[k].as_f64().expect(k);
+    assert!(
+        rows.iter().any(|r| r["accepted"].as_bool() == Some(false)),
+        "this case is chosen for a rejected full-gain iteration: {rows:?}"
+    );
+    let mut last_gain = 1.0;
+    let mut last_j2 = f64::INFINITY;
+    let mut first_of_iteration = 0;
+    for r in rows.iter().filter(|r| field(r, "iteration") >= 1.0) {
+        let i = field(r, "iteration") as usize;
+        if i != first_of_iteration {
+            first_of_iteration = i;
+            assert!(
+                field(r, "gain") <= last_gain + 1e-12,
+                "iteration {i} started at gain {} after {last_gain} was accepted: {rows:?}",
+                field(r, "gain")
+            );
+        }
+        if r["accepted"].as_bool() == Some(true) {
+            assert!(field(r, "j2_nrmse_pct") <= last_j2, "{rows:?}");
+            last_gain = field(r, "gain");
+            last_j2 = field(r, "j2_nrmse_pct");
+        }
+    }
+    assert!(last_gain < 1.0, "a reduced gain was accepted: {rows:?}");
+}
+
 /// Why: an identification made with one compensation must not silently design a
 /// controller for another (the feed-forward would invert the wrong plant).
 #[test]

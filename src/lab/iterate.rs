@@ -13,7 +13,8 @@
 //! Iterating at a reduced level L (`--level`) corrects against L·R and then runs the drive
 //! scaled back by 1/L at full level, as a lab protects its specimen. An iteration whose J2
 //! comes out above the last accepted one is rejected and retried from the last accepted
-//! drive with half the gain, so the accepted drives never track worse. Each run has its own
+//! drive with half the gain, so the accepted drives never track worse; the next iteration
+//! starts from the gain last accepted (a rejected run is a table test spent). Each run has its own
 //! sensor noise (the run seed plus the run's number), as a lab's repeated runs do.
 
 use super::cache::prepare_for;
@@ -377,13 +378,17 @@ pub fn iterate(
     let noise = noise_floor(&first, target.fs_hz, target.pre_pad_s, nfft);
     rows.push(best.clone());
     each(&best, total);
+    // The gain the last accepted correction used: an iteration starts from it, so a
+    // table that needed half the gain once is not driven again with the full gain (on a
+    // real table every rejected run is a test spent).
+    let mut start_gain = o.gain;
     for i in 1..=o.iterations {
         if interrupted() {
             return Err(LabError::Interrupted(format!(
                 "bench iterate: interrupted before iteration {i}"
             )));
         }
-        let mut gain = o.gain;
+        let mut gain = start_gain;
         let mut tries = 0;
         let mut improved = false;
         loop {
@@ -401,6 +406,7 @@ pub fn iterate(
                 rows.push(r.clone());
                 each(&r, total);
                 if !worse {
+                    start_gain = gain;
                     drive = next;
                     error = error_of(&target, &out);
                     best = r;
