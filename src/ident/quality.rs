@@ -31,6 +31,13 @@ pub struct QualityLimits {
     /// floor (16 µm) hides the ∝ f⁻³ displacement response, and the design leaves the
     /// displacement loop and Kalman filter nothing to do there.
     pub displacement_band_hz: (f64, f64),
+    /// The displacement band also ends at this multiple of the table's dominant
+    /// resonance (the frequency of the largest |H_au| in `band_hz`, the oil column):
+    /// above the oil column the displacement falls as f⁻³, and a larger table, whose oil
+    /// column sits lower (17 Hz for a 4 t table on a 0.01 m² piston against 27 Hz here),
+    /// has its LVDT reach the noise floor sooner. Every loop the designs close crosses
+    /// below the oil column.
+    pub displacement_band_resonance_factor: f64,
     /// Lowest acceptable mean coherence γ² over the band, per channel.
     pub min_mean_coherence: f64,
     /// Lowest acceptable share of band lines with γ² ≥ 0.8.
@@ -52,6 +59,7 @@ impl Default for QualityLimits {
         Self {
             band_hz: (0.3, 100.0),
             displacement_band_hz: (0.3, 50.0),
+            displacement_band_resonance_factor: 2.0,
             min_gain_margin_db: 6.0,
             min_phase_margin_deg: 30.0,
             min_mean_coherence: 0.9,
@@ -201,6 +209,27 @@ pub fn worst_resolution(
     worst
 }
 
+/// The band the displacement coherence is judged over: `displacement_band_hz`, ending no
+/// later than `displacement_band_resonance_factor` × the frequency of the largest |H_au|
+/// in `band_hz`.
+pub fn displacement_band(frf: &Frf, lim: &QualityLimits) -> (f64, f64) {
+    let peak = frf
+        .frequency_hz
+        .iter()
+        .zip(&frf.valve_to_acceleration)
+        .filter(|(f, _)| **f >= lim.band_hz.0 && **f <= lim.band_hz.1)
+        .max_by(|a, b| a.1.norm().total_cmp(&b.1.norm()))
+        .map(|(f, _)| *f);
+    let (lo, hi) = lim.displacement_band_hz;
+    match peak {
+        Some(p) => (
+            lo,
+            hi.min((lim.displacement_band_resonance_factor * p).max(lo)),
+        ),
+        None => (lo, hi),
+    }
+}
+
 /// Gates of an identification and its two fits.
 pub fn identification_gates(
     frf: &Frf,
@@ -213,7 +242,7 @@ pub fn identification_gates(
     let (mx, gx) = coherence_stats(
         &frf.frequency_hz,
         &frf.coherence_displacement,
-        lim.displacement_band_hz,
+        displacement_band(frf, lim),
     );
     let (ma, ga) = coherence_stats(&frf.frequency_hz, &frf.coherence_acceleration, lim.band_hz);
     let mut gates = vec![
@@ -333,6 +362,33 @@ mod tests {
     }
 
     /// Failing gates name themselves with value, limit and advice; passing ones do not.
+    /// A table whose oil column sits at 17 Hz (a 4 t table) has its displacement coherence
+    /// judged to 34 Hz, where its LVDT still reads the table; at 27 Hz (the shipped table)
+    /// the band keeps its 50 Hz end, so no shipped gate moves.
+    #[test]
+    fn displacement_band_ends_at_twice_the_dominant_resonance() {
+        let frf_with_peak = |f0: f64| {
+            let f: Vec<f64> = (1..=200).map(|k| 0.5 * k as f64).collect();
+            let h = f
+                .iter()
+                .map(|&fk| {
+                    let r = fk / f0;
+                    Complex64::new(0.0, fk) / Complex64::new(1.0 - r * r, 0.1 * r)
+                })
+                .collect();
+            Frf {
+                frequency_hz: f,
+                valve_to_acceleration: h,
+                ..Default::default()
+            }
+        };
+        let lim = QualityLimits::default();
+        assert_eq!(displacement_band(&frf_with_peak(17.0), &lim), (0.3, 34.0));
+        assert_eq!(displacement_band(&frf_with_peak(27.0), &lim), (0.3, 50.0));
+        // No acceleration FRF: the fixed band.
+        assert_eq!(displacement_band(&Frf::default(), &lim), (0.3, 50.0));
+    }
+
     #[test]
     fn failure_message_names_gate_value_and_limit() {
         let frf = Frf {
