@@ -282,19 +282,40 @@ fn a_users_controller_runs_through_the_same_pipeline() {
 /// Why: the chain must design on tables nobody tuned it for, not only on the shipped one:
 /// a 10 ms valve (DFCS's plain gain-margin rule left its PI loop 5.7 dB and the baseline
 /// refused to design) and a second-order valve (the fit's spare pole settled at 0.003 Hz
-/// beside a zero, DFCS's gate read −59 dB). Both designs must pass their gates, DFCS's
-/// loop must have its 6 dB, and ATTC must still beat DFCS on Kobe's first 20 s.
+/// beside a zero, DFCS's gate read −59 dB), and a whole other table — 4 t on a 0.01 m²
+/// piston, oil column at 17 Hz, 50 µm LVDT — whose identification the LVDT coherence gate
+/// refused over a fixed 0.3–50 Hz (0.86). Both designs must pass their gates, DFCS's
+/// loop must have its 6 dB, and ATTC must still beat DFCS on Kobe's first 20 s
+/// (measured on the 4 t table: bare 8.3 against 9.5 %, 3story 9.8 against 11.1 %).
 #[test]
 fn both_designs_pass_their_gates_on_tables_nobody_tuned() {
     if !crate::common::records_available("both_designs_pass_their_gates_on_tables_nobody_tuned") {
         return;
     }
-    let tables: [&[(&str, &str)]; 2] = [
+    let tables: [&[(&str, &str)]; 3] = [
         &[
             ("valve_time_constant_s", "0.01"),
             ("valve_dead_time_s", "0.008"),
         ],
         &[("valve_model", "second_order")],
+        &[
+            ("table_mass_kg", "4000"),
+            ("table_size_m", "3"),
+            ("stroke_m", "0.25"),
+            ("rated_velocity_m_per_s", "1.0"),
+            ("base_mass_kg", "40000"),
+            ("base_stiffness_n_per_m", "4e9"),
+            ("base_damping_ns_per_m", "1.26e6"),
+            ("piston_area_m2", "1e-2"),
+            ("chamber_volume_m3", "6e-3"),
+            ("leakage_m3_per_s_per_n", "2.5e-9"),
+            ("valve_gain_m3_per_s_per_v", "1e-3"),
+            ("valve_time_constant_s", "0.008"),
+            ("lvdt_noise_m", "5e-5"),
+            ("lvdt_range_m", "0.3"),
+            ("force_noise_n", "200"),
+            ("force_range_n", "250000"),
+        ],
     ];
     for sets in tables {
         for spec in ["bare", "3story"] {
