@@ -286,6 +286,94 @@ fn an_iteration_starts_from_the_gain_last_accepted() {
     assert!(last_gain < 1.0, "a reduced gain was accepted: {rows:?}");
 }
 
+/// Why: a correction can ask for more than the table has (the record at --scale fit sits
+/// at 90 % of a limit and the correction adds to it). That drive must not be run, nor end
+/// the iteration with nothing written: it counts as a rejected try, the smaller correction
+/// is tried, and the drive file is written. Measured (the 4 t table of
+/// `both_designs_pass_their_gates_on_tables_nobody_tuned` with two 2 t stories, Kobe
+/// 20 s): iteration 2 at gains 0.8 and 0.4 needs 120 % and 105 % of the valve's flow at
+/// load; at 0.2 it runs, 15.2 → 13.8 %.
+#[test]
+fn a_correction_beyond_the_envelope_is_not_run_and_the_iteration_goes_on() {
+    if !records_available("a_correction_beyond_the_envelope_is_not_run_and_the_iteration_goes_on") {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tmp");
+    let spec = dir.path().join("heavy2.toml");
+    std::fs::write(
+        &spec,
+        "name = \"heavy2\"\nstory_mass_kg = [2000.0, 2000.0]\n\
+         story_stiffness_n_per_m = [1.85e6, 1.85e6]\nstory_damping_ns_per_m = [3000.0, 3000.0]\n\
+         story_height_m = 1.0\n",
+    )
+    .expect("specimen");
+    let mut c = bench();
+    c.args([
+        "iterate",
+        "kobe",
+        "--duration",
+        "20",
+        "--iterations",
+        "2",
+        "--json",
+    ])
+    .arg("--specimen")
+    .arg(&spec)
+    .arg("--out")
+    .arg(dir.path().join("it"));
+    for kv in [
+        "table_mass_kg=4000",
+        "table_size_m=3",
+        "stroke_m=0.25",
+        "rated_velocity_m_per_s=1.0",
+        "base_mass_kg=40000",
+        "base_stiffness_n_per_m=4e9",
+        "base_damping_ns_per_m=1.26e6",
+        "piston_area_m2=1e-2",
+        "chamber_volume_m3=6e-3",
+        "leakage_m3_per_s_per_n=2.5e-9",
+        "valve_gain_m3_per_s_per_v=1e-3",
+        "valve_time_constant_s=0.008",
+        "lvdt_noise_m=5e-5",
+        "lvdt_range_m=0.3",
+        "force_noise_n=200",
+        "force_range_n=250000",
+    ] {
+        c.args(["--set", kv]);
+    }
+    let o = c.output().expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    let rows = v["iterations"].as_array().expect("iterations");
+    let refused: Vec<&serde_json::Value> = rows
+        .iter()
+        .filter(|r| {
+            r["status"]
+                .as_str()
+                .is_some_and(|s| s.starts_with("beyond envelope"))
+        })
+        .collect();
+    assert!(
+        !refused.is_empty(),
+        "this case is chosen for a refused drive: {rows:?}"
+    );
+    for r in &refused {
+        assert_eq!(r["accepted"].as_bool(), Some(false));
+        assert!(
+            r["j2_nrmse_pct"].is_null() && r["out"].as_str() == Some(""),
+            "{r:?}"
+        );
+    }
+    let accepted: Vec<f64> = rows
+        .iter()
+        .filter(|r| r["accepted"].as_bool() == Some(true))
+        .map(|r| r["j2_nrmse_pct"].as_f64().expect("j2"))
+        .collect();
+    assert_eq!(accepted.len(), 3, "{rows:?}");
+    assert!(accepted.windows(2).all(|w| w[1] <= w[0]), "{accepted:?}");
+    assert!(dir.path().join("it").join("drive.h5").is_file());
+}
+
 /// Why: an identification made with one compensation must not silently design a
 /// controller for another (the feed-forward would invert the wrong plant).
 #[test]

@@ -14,14 +14,15 @@
 //! scaled back by 1/L at full level, as a lab protects its specimen. An iteration whose J2
 //! comes out above the last accepted one is rejected and retried from the last accepted
 //! drive with half the gain, so the accepted drives never track worse; the next iteration
-//! starts from the gain last accepted (a rejected run is a table test spent). Each run has its own
+//! starts from the gain last accepted (a rejected run is a table test spent). A corrected
+//! drive beyond the table's envelope is not run and counts as a rejected try. Each run has its own
 //! sensor noise (the run seed plus the run's number), as a lab's repeated runs do.
 
 use super::cache::prepare_for;
 use super::config::RunConfig;
 use super::design_inputs::DesignInputs;
 use super::drive::Drive;
-use super::envelope::{fit_reference, require_envelope};
+use super::envelope::{check_reference, fit_reference, require_envelope};
 use super::execute::{PhaseTimes, RunOutcome, execute_reference};
 use super::observer::NoObserver;
 use super::run_file::write_run;
@@ -398,6 +399,32 @@ pub fn iterate(
             } else {
                 format!("iteration-{i:02}-retry{tries}")
             };
+            // A correction can ask for more than the table has (a record at --scale fit
+            // sits at 90 % of a limit; the correction adds to it): that drive is not run,
+            // and counts as a rejected try, so the smaller correction is tried next.
+            let envelope = check_reference(&cfg.scene, &next);
+            if !envelope.pass && !cfg.force {
+                let r = IterationRow {
+                    iteration: i,
+                    level: o.level,
+                    gain,
+                    accepted: false,
+                    j2_nrmse_pct: f64::NAN,
+                    j2_nrmse_true_pct: f64::NAN,
+                    j3_peak_error_pct: f64::NAN,
+                    j1_delay_ms: f64::NAN,
+                    status: format!("beyond envelope: {}", binding_limits(&envelope)),
+                    out: PathBuf::new(),
+                };
+                rows.push(r.clone());
+                each(&r, total);
+                if tries >= o.max_retries {
+                    break;
+                }
+                gain *= 0.5;
+                tries += 1;
+                continue;
+            }
             let (out, path) = run_one(&next, &target, label, &next_cfg())?;
             let mut r = row(i, o.level, gain, &out, path);
             let worse = r.j2_nrmse_pct > best.j2_nrmse_pct || r.status != "completed";
@@ -465,6 +492,16 @@ pub fn iterate(
         tf,
         corrected_lines,
     })
+}
+
+/// The limits a drive exceeds, each with its margin ("oil flow at load −19.1 %").
+fn binding_limits(rep: &super::envelope::EnvelopeReport) -> String {
+    rep.limits
+        .iter()
+        .filter(|l| !l.pass)
+        .map(|l| format!("{} {:+.1} %", l.name, l.margin_pct))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// R − A with the measured (transducer) acceleration: what a lab has.

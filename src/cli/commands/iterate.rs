@@ -95,6 +95,14 @@ pub fn command(a: IterateArgs) -> anyhow::Result<()> {
     );
     println!("|---|---|---|---|---|---|---|---|---|");
     for r in &out.rows {
+        if r.out.as_os_str().is_empty() {
+            // A drive the table could not take: not run.
+            println!(
+                "| {} | {} | {} | — | — | — | — | no, not run: {} | |",
+                r.iteration, r.level, r.gain, r.status
+            );
+            continue;
+        }
         println!(
             "| {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} |",
             r.iteration,
