@@ -79,11 +79,27 @@ pub fn fig4(
         .map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))
 }
 
-/// One controller's closed-loop TFs for Fig 5: (name, f, acceleration TF, displacement TF).
-pub type TfSeries = (String, Vec<f64>, Vec<Complex64>, Vec<Complex64>);
+/// One controller's closed-loop TFs for Fig 5: (name, f, acceleration TF, displacement
+/// TF, displacement coherence).
+pub type TfSeries = (String, Vec<f64>, Vec<Complex64>, Vec<Complex64>, Vec<f64>);
+
+/// Lowest displacement coherence Fig 5 draws: above the oil column the LVDT reads noise,
+/// and its phase, unwrapped through noise, runs off by hundreds of degrees.
+const FIG5_MIN_DISPLACEMENT_COHERENCE: f64 = 0.5;
 
 /// Fig 5: closed-loop TFs of one or more controllers.
 pub fn fig5(path: &Path, title: &str, tfs: &[TfSeries]) -> anyhow::Result<()> {
+    let kept: Vec<(Vec<f64>, Vec<Complex64>)> = tfs
+        .iter()
+        .map(|(_, f, _, d, coh)| {
+            f.iter()
+                .zip(d)
+                .zip(coh.iter().chain(std::iter::repeat(&1.0)))
+                .filter(|(_, c)| **c >= FIG5_MIN_DISPLACEMENT_COHERENCE)
+                .map(|((f, d), _)| (*f, *d))
+                .unzip()
+        })
+        .collect();
     let colors = [
         RGBColor(214, 39, 40),
         RGBColor(31, 119, 180),
@@ -92,7 +108,7 @@ pub fn fig5(path: &Path, title: &str, tfs: &[TfSeries]) -> anyhow::Result<()> {
     ];
     let mut acc = Vec::new();
     let mut disp = Vec::new();
-    for (i, (name, f, a, d)) in tfs.iter().enumerate() {
+    for (i, ((name, f, a, _, _), (fd, d))) in tfs.iter().zip(&kept).enumerate() {
         let c = colors[i % colors.len()];
         acc.push(Curve {
             label: name.to_uppercase(),
@@ -103,7 +119,7 @@ pub fn fig5(path: &Path, title: &str, tfs: &[TfSeries]) -> anyhow::Result<()> {
         });
         disp.push(Curve {
             label: name.to_uppercase(),
-            f_hz: f,
+            f_hz: fd,
             h: d,
             color: c,
             points: false,
@@ -116,7 +132,7 @@ pub fn fig5(path: &Path, title: &str, tfs: &[TfSeries]) -> anyhow::Result<()> {
             curves: acc,
         },
         BodeColumn {
-            title: "reference → measured actuator displacement".into(),
+            title: "reference → measured actuator displacement (lines with γ² ≥ 0.5)".into(),
             units: "".into(),
             curves: disp,
         },

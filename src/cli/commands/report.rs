@@ -114,6 +114,7 @@ pub fn command(a: ReportArgs) -> anyhow::Result<()> {
                     r.frequency_hz.clone(),
                     r.acceleration.clone(),
                     r.displacement.clone(),
+                    r.coherence_displacement.clone(),
                 )
             })
             .collect::<Vec<_>>(),

@@ -47,6 +47,7 @@ pub fn command(a: TfArgs) -> anyhow::Result<()> {
                 r.frequency_hz.clone(),
                 r.acceleration.clone(),
                 r.displacement.clone(),
+                r.coherence_displacement.clone(),
             )
         })
         .collect();
