@@ -1,11 +1,36 @@
-//! Two-column text records: `time_s acceleration` per line, `#` comments. Acceleration is
-//! in g unless a comment line says `# units: m/s2`.
+//! Two-column text records: `time_s acceleration` per line (spaces, tabs or commas), `#`
+//! comments. Acceleration is in g unless a comment line says `# units: m/s2` (or `cm/s2`,
+//! `gal`), or a header line before the first sample names the unit in its second column
+//! (`time_s,accel_m/s2`; a header without a unit keeps g).
+
+/// Metres per second² per unit of a unit name, for the names records use.
+fn unit_scale(u: &str) -> Option<f64> {
+    match u {
+        "g" => Some(G),
+        "m/s2" | "m/s^2" | "m/s/s" | "m/s²" | "mps2" => Some(1.0),
+        "cm/s2" | "cm/s^2" | "cm/s/s" | "cm/s²" | "gal" => Some(0.01),
+        _ => None,
+    }
+}
+
+/// The unit a header line names, if any (`accel_m/s2`, `acc (gal)`, `a [cm/s^2]`).
+fn unit_in_header(name: &str) -> Option<f64> {
+    let n = name.to_ascii_lowercase();
+    if n.contains("cm/s") || n.contains("gal") {
+        Some(0.01)
+    } else if n.contains("m/s") || n.contains("mps2") {
+        Some(1.0)
+    } else {
+        None
+    }
+}
 
 use super::{G, Record, RecordError};
 
 /// Parse a two-column (t, a) record.
 pub fn parse_two_column(text: &str, file: &str, name: &str) -> Result<Record, RecordError> {
     let mut scale = G;
+    let mut units_given = false;
     let mut t = Vec::new();
     let mut a = Vec::new();
     for (i, raw) in text.lines().enumerate() {
@@ -13,17 +38,12 @@ pub fn parse_two_column(text: &str, file: &str, name: &str) -> Result<Record, Re
         if let Some(c) = line.strip_prefix('#') {
             let c = c.trim().to_ascii_lowercase().replace(' ', "");
             if let Some(u) = c.strip_prefix("units:") {
-                scale = match u {
-                    "g" => G,
-                    "m/s2" | "m/s^2" | "m/s/s" => 1.0,
-                    other => {
-                        return Err(RecordError::Format {
-                            file: file.into(),
-                            line: i + 1,
-                            message: format!("unknown units `{other}` (use g or m/s2)"),
-                        });
-                    }
-                };
+                scale = unit_scale(u).ok_or_else(|| RecordError::Format {
+                    file: file.into(),
+                    line: i + 1,
+                    message: format!("unknown units `{u}` (use g, m/s2 or cm/s2)"),
+                })?;
+                units_given = true;
             }
             continue;
         }
@@ -34,6 +54,13 @@ pub fn parse_two_column(text: &str, file: &str, name: &str) -> Result<Record, Re
             .split(|c: char| c.is_whitespace() || c == ',')
             .filter(|s| !s.is_empty())
             .collect();
+        // A header line before the first sample: no field is a number.
+        if t.is_empty() && cols.iter().all(|c| super::parse_value(c).is_none()) {
+            if !units_given && let Some(k) = unit_in_header(line) {
+                scale = k;
+            }
+            continue;
+        }
         if cols.len() != 2 {
             return Err(RecordError::Format {
                 file: file.into(),
@@ -114,6 +141,26 @@ pub fn parse_two_column(text: &str, file: &str, name: &str) -> Result<Record, Re
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A spreadsheet's export starts with a header line: it is skipped, and the unit its
+    /// acceleration column names is used (a stated `# units:` wins).
+    #[test]
+    fn a_header_line_is_skipped_and_its_unit_read() {
+        let r = parse_two_column("time_s,accel_g\n0,0.1\n0.01,0.2\n", "f", "f").expect("g");
+        assert_eq!(r.acceleration_m_per_s2, vec![0.1 * G, 0.2 * G]);
+        let r = parse_two_column("t (s), a (m/s2)\n0,1\n0.01,2\n", "f", "f").expect("m/s2");
+        assert_eq!(r.acceleration_m_per_s2, vec![1.0, 2.0]);
+        let r = parse_two_column("time acc_gal\n0 100\n0.01 200\n", "f", "f").expect("gal");
+        assert_eq!(r.acceleration_m_per_s2, vec![1.0, 2.0]);
+        // A stated unit wins over the header's.
+        let r = parse_two_column("# units: g\nt a_m/s2\n0 1\n0.01 2\n", "f", "f").expect("g");
+        assert_eq!(r.acceleration_m_per_s2, vec![G, 2.0 * G]);
+        // A word after the first sample is bad data, not a header.
+        assert!(matches!(
+            parse_two_column("0 1\ntime acc\n0.01 2\n", "f", "f"),
+            Err(RecordError::BadValue { line: 2, .. })
+        ));
+    }
 
     /// Units default to g; `# units: m/s2` switches; uneven time steps are rejected.
     #[test]
