@@ -31,6 +31,7 @@ use super::{G, Record, RecordError};
 pub fn parse_two_column(text: &str, file: &str, name: &str) -> Result<Record, RecordError> {
     let mut scale = G;
     let mut units_given = false;
+    let mut seen_line = false;
     let mut t = Vec::new();
     let mut a = Vec::new();
     for (i, raw) in text.lines().enumerate() {
@@ -54,8 +55,10 @@ pub fn parse_two_column(text: &str, file: &str, name: &str) -> Result<Record, Re
             .split(|c: char| c.is_whitespace() || c == ',')
             .filter(|s| !s.is_empty())
             .collect();
-        // A header line before the first sample: no field is a number.
-        if t.is_empty() && cols.iter().all(|c| super::parse_value(c).is_none()) {
+        // A header: the first line that is not a comment, with no field a number.
+        let first = !seen_line;
+        seen_line = true;
+        if first && cols.iter().all(|c| super::parse_value(c).is_none()) {
             if !units_given && let Some(k) = unit_in_header(line) {
                 scale = k;
             }
@@ -155,9 +158,13 @@ mod tests {
         // A stated unit wins over the header's.
         let r = parse_two_column("# units: g\nt a_m/s2\n0 1\n0.01 2\n", "f", "f").expect("g");
         assert_eq!(r.acceleration_m_per_s2, vec![G, 2.0 * G]);
-        // A word after the first sample is bad data, not a header.
+        // A word after the first sample is bad data, not a header; so is a second header.
         assert!(matches!(
             parse_two_column("0 1\ntime acc\n0.01 2\n", "f", "f"),
+            Err(RecordError::BadValue { line: 2, .. })
+        ));
+        assert!(matches!(
+            parse_two_column("time acc\nmore words\n0 1\n0.01 2\n", "f", "f"),
             Err(RecordError::BadValue { line: 2, .. })
         ));
     }
