@@ -239,10 +239,11 @@ pub fn identification_gates(
     lim: &QualityLimits,
 ) -> QualityReport {
     let more = "raise the excitation (--amplitude-v) or average more periods (--duration)";
-    let (mx, gx) = coherence_stats(
-        &frf.frequency_hz,
-        &frf.coherence_displacement,
-        displacement_band(frf, lim),
+    let xband = displacement_band(frf, lim);
+    let (mx, gx) = coherence_stats(&frf.frequency_hz, &frf.coherence_displacement, xband);
+    let more_x = format!(
+        "{more} (the LVDT's coherence is judged over {:.1}–{:.1} Hz)",
+        xband.0, xband.1
     );
     let (ma, ga) = coherence_stats(&frf.frequency_hz, &frf.coherence_acceleration, lim.band_hz);
     let mut gates = vec![
@@ -251,7 +252,7 @@ pub fn identification_gates(
             mx,
             lim.min_mean_coherence,
             "",
-            more,
+            &more_x,
         ),
         Gate::min(
             "coherence u→a (mean γ²)",
@@ -265,7 +266,7 @@ pub fn identification_gates(
             gx,
             lim.min_coherent_fraction,
             "",
-            more,
+            &more_x,
         ),
         Gate::min(
             "coherence u→a (share γ² ≥ 0.8)",

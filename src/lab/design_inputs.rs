@@ -310,8 +310,17 @@ pub(super) fn prepare_from(
     };
     let quality = identification_quality(&frf, &h_au, &h_xu, resolution_hz);
     if !quality.pass() {
+        // The options the advice names belong to `bench identify`: a design made inside
+        // run/tf/compare/… uses the protocol, so say how to change it.
+        let how = if ident.is_none() {
+            "\nThe design used the protocol's identification: identify with other settings \
+             (`bench identify --specimen S [--set …] --amplitude-v A --period P --out id.h5`) \
+             and pass `--ident id.h5`."
+        } else {
+            ""
+        };
         return Err(LabError::QualityGate(format!(
-            "the identification ({source}) does not support a design; failing gates:\n{}",
+            "the identification ({source}) does not support a design; failing gates:\n{}{how}",
             quality.failure_message()
         )));
     }
