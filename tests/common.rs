@@ -90,3 +90,25 @@ pub fn records_available(test: &str) -> bool {
     eprintln!("skipping {msg}");
     false
 }
+
+/// A whole other table, every key changed from `jhu`: 4 t on a 0.01 m² piston (204 kN),
+/// ±0.25 m, 1 m/s, a 600 L/min valve with an 8 ms spool, a 40 t base at 50 Hz, a 50 µm
+/// LVDT; its oil column sits at 17 Hz (README, "A whole other table").
+pub const FOUR_TONNE_TABLE: &[(&str, &str)] = &[
+    ("table_mass_kg", "4000"),
+    ("table_size_m", "3"),
+    ("stroke_m", "0.25"),
+    ("rated_velocity_m_per_s", "1.0"),
+    ("base_mass_kg", "40000"),
+    ("base_stiffness_n_per_m", "4e9"),
+    ("base_damping_ns_per_m", "1.26e6"),
+    ("piston_area_m2", "1e-2"),
+    ("chamber_volume_m3", "6e-3"),
+    ("leakage_m3_per_s_per_n", "2.5e-9"),
+    ("valve_gain_m3_per_s_per_v", "1e-3"),
+    ("valve_time_constant_s", "0.008"),
+    ("lvdt_noise_m", "5e-5"),
+    ("lvdt_range_m", "0.3"),
+    ("force_noise_n", "200"),
+    ("force_range_n", "250000"),
+];

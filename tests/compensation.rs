@@ -130,20 +130,24 @@ fn dp_feedback_damps_the_oil_column_as_designed() {
     assert!(dp.modulus_margin >= lim.min_modulus_margin);
 }
 
-fn iterate_json(dir: &std::path::Path, extra: &[&str]) -> serde_json::Value {
+/// `bench iterate RECORD --specimen SPEC --duration 20 --json --out DIR EXTRA…`, its JSON.
+fn iterate_json(
+    dir: &std::path::Path,
+    record: &str,
+    spec: &std::ffi::OsStr,
+    extra: &[&str],
+) -> serde_json::Value {
     let o = bench()
         .args([
             "iterate",
-            "kobe",
-            "--specimen",
-            "3story",
+            record,
             "--duration",
             "20",
-            "--iterations",
-            "3",
             "--json",
-            "--out",
+            "--specimen",
         ])
+        .arg(spec)
+        .arg("--out")
         .arg(dir)
         .args(extra)
         .output()
@@ -162,7 +166,12 @@ fn drive_iteration_converges_and_replays() {
         return;
     }
     let dir = tempfile::tempdir().expect("tmp");
-    let v = iterate_json(dir.path(), &[]);
+    let v = iterate_json(
+        dir.path(),
+        "kobe",
+        "3story".as_ref(),
+        &["--iterations", "3"],
+    );
     let rows = v["iterations"].as_array().expect("iterations");
     let accepted: Vec<f64> = rows
         .iter()
@@ -238,26 +247,12 @@ fn an_iteration_starts_from_the_gain_last_accepted() {
         return;
     }
     let dir = tempfile::tempdir().expect("tmp");
-    let o = bench()
-        .args([
-            "iterate",
-            "RSN787_LOMAP_SLC360",
-            "--specimen",
-            "3story",
-            "--duration",
-            "20",
-            "--iterations",
-            "3",
-            "--gain",
-            "1",
-            "--json",
-            "--out",
-        ])
-        .arg(dir.path())
-        .output()
-        .expect("runs");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    let v = iterate_json(
+        dir.path(),
+        "RSN787_LOMAP_SLC360",
+        "3story".as_ref(),
+        &["--iterations", "3", "--gain", "1"],
+    );
     let rows = v["iterations"].as_array().expect("iterations");
     let field = |r: &serde_json::Value, k: &str| r[k].as_f64().expect(k);
     assert!(
@@ -307,43 +302,15 @@ fn a_correction_beyond_the_envelope_is_not_run_and_the_iteration_goes_on() {
          story_height_m = 1.0\n",
     )
     .expect("specimen");
-    let mut c = bench();
-    c.args([
-        "iterate",
-        "kobe",
-        "--duration",
-        "20",
-        "--iterations",
-        "2",
-        "--json",
-    ])
-    .arg("--specimen")
-    .arg(&spec)
-    .arg("--out")
-    .arg(dir.path().join("it"));
-    for kv in [
-        "table_mass_kg=4000",
-        "table_size_m=3",
-        "stroke_m=0.25",
-        "rated_velocity_m_per_s=1.0",
-        "base_mass_kg=40000",
-        "base_stiffness_n_per_m=4e9",
-        "base_damping_ns_per_m=1.26e6",
-        "piston_area_m2=1e-2",
-        "chamber_volume_m3=6e-3",
-        "leakage_m3_per_s_per_n=2.5e-9",
-        "valve_gain_m3_per_s_per_v=1e-3",
-        "valve_time_constant_s=0.008",
-        "lvdt_noise_m=5e-5",
-        "lvdt_range_m=0.3",
-        "force_noise_n=200",
-        "force_range_n=250000",
-    ] {
-        c.args(["--set", kv]);
+    let sets: Vec<String> = crate::common::FOUR_TONNE_TABLE
+        .iter()
+        .map(|(k, v)| format!("{k}={v}"))
+        .collect();
+    let mut extra = vec!["--iterations", "2"];
+    for kv in &sets {
+        extra.extend(["--set", kv.as_str()]);
     }
-    let o = c.output().expect("runs");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    let v = iterate_json(&dir.path().join("it"), "kobe", spec.as_os_str(), &extra);
     let rows = v["iterations"].as_array().expect("iterations");
     let refused: Vec<&serde_json::Value> = rows
         .iter()

@@ -298,24 +298,7 @@ fn both_designs_pass_their_gates_on_tables_nobody_tuned() {
             ("valve_dead_time_s", "0.008"),
         ],
         &[("valve_model", "second_order")],
-        &[
-            ("table_mass_kg", "4000"),
-            ("table_size_m", "3"),
-            ("stroke_m", "0.25"),
-            ("rated_velocity_m_per_s", "1.0"),
-            ("base_mass_kg", "40000"),
-            ("base_stiffness_n_per_m", "4e9"),
-            ("base_damping_ns_per_m", "1.26e6"),
-            ("piston_area_m2", "1e-2"),
-            ("chamber_volume_m3", "6e-3"),
-            ("leakage_m3_per_s_per_n", "2.5e-9"),
-            ("valve_gain_m3_per_s_per_v", "1e-3"),
-            ("valve_time_constant_s", "0.008"),
-            ("lvdt_noise_m", "5e-5"),
-            ("lvdt_range_m", "0.3"),
-            ("force_noise_n", "200"),
-            ("force_range_n", "250000"),
-        ],
+        crate::common::FOUR_TONNE_TABLE,
     ];
     for sets in tables {
         for spec in ["bare", "3story"] {
