@@ -362,7 +362,6 @@ mod tests {
         assert!((g - 2.0 / 3.0).abs() < 1e-12);
     }
 
-    /// Failing gates name themselves with value, limit and advice; passing ones do not.
     /// A table whose oil column sits at 17 Hz (a 4 t table) has its displacement coherence
     /// judged to 34 Hz, where its LVDT still reads the table; at 27 Hz (the shipped table)
     /// the band keeps its 50 Hz end, so no shipped gate moves.
@@ -390,6 +389,7 @@ mod tests {
         assert_eq!(displacement_band(&Frf::default(), &lim), (0.3, 50.0));
     }
 
+    /// Failing gates name themselves with value, limit and advice; passing ones do not.
     #[test]
     fn failure_message_names_gate_value_and_limit() {
         let frf = Frf {

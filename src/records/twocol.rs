@@ -13,16 +13,12 @@ fn unit_scale(u: &str) -> Option<f64> {
     }
 }
 
-/// The unit a header line names, if any (`accel_m/s2`, `acc (gal)`, `a [cm/s^2]`).
-fn unit_in_header(name: &str) -> Option<f64> {
-    let n = name.to_ascii_lowercase();
-    if n.contains("cm/s") || n.contains("gal") {
-        Some(0.01)
-    } else if n.contains("m/s") || n.contains("mps2") {
-        Some(1.0)
-    } else {
-        None
-    }
+/// The unit a header line names as a word of its own, if any (`accel_m/s2`, `acc (gal)`,
+/// `a [cm/s^2]`, `accel_g`); `signal` or `gauge` name none.
+fn unit_in_header(line: &str) -> Option<f64> {
+    line.to_ascii_lowercase()
+        .split(|c: char| c.is_whitespace() || ",;:()[]{}_".contains(c))
+        .find_map(unit_scale)
 }
 
 use super::{G, Record, RecordError};
@@ -155,6 +151,8 @@ mod tests {
         assert_eq!(r.acceleration_m_per_s2, vec![1.0, 2.0]);
         let r = parse_two_column("time acc_gal\n0 100\n0.01 200\n", "f", "f").expect("gal");
         assert_eq!(r.acceleration_m_per_s2, vec![1.0, 2.0]);
+        let r = parse_two_column("time,signal\n0,0.1\n0.01,0.2\n", "f", "f").expect("word");
+        assert_eq!(r.acceleration_m_per_s2, vec![0.1 * G, 0.2 * G]);
         // A stated unit wins over the header's.
         let r = parse_two_column("# units: g\nt a_m/s2\n0 1\n0.01 2\n", "f", "f").expect("g");
         assert_eq!(r.acceleration_m_per_s2, vec![G, 2.0 * G]);
