@@ -311,8 +311,10 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
     );
     println!("  wrote {}", cfg.out.display());
     println!(
-        "  look at it: bench view {} (Rerun viewer), or add --rerun to stream live; bench report {} --specimen {} for the paper's figures",
+        "  look at it: bench view {} (Rerun viewer), or add --rerun to stream live; bench report {} --specimen {} for the paper's figures; bench compare {} --controllers attc,dfcs --specimen {} for ATTC against the conventional DFCS",
         cfg.out.display(),
+        cfg.record_name,
+        cfg.scene.specimen,
         cfg.record_name,
         cfg.scene.specimen
     );
