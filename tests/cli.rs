@@ -1110,3 +1110,27 @@ fn compare_names_files_by_the_specimen_stem_not_its_path() {
         ["synthetic_attc_my-1story.h5", "synthetic_dfcs_my-1story.h5"]
     );
 }
+
+/// Why: on a weak record the accelerometer's noise, not the table, makes most of the
+/// measured J2, and a user would tune the controller against the sensor; `bench run`
+/// prints the noise-free J2 and says so there, and only there. Measured (synthetic, 10 s):
+/// × 0.02 J2 42.4 % against 12.7 % noise-free (note printed); at fit 2.9 against 2.6 %.
+#[test]
+fn a_weak_record_says_the_accelerometer_makes_its_measured_j2() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let run = |scale: &str| {
+        let o = bench()
+            .args(["run", "--duration", "10", "--scale", scale, "--out"])
+            .arg(dir.path().join(format!("r{scale}.h5")))
+            .output()
+            .expect("runs");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let weak = run("0.02");
+    assert!(weak.contains("noise-free"), "{weak}");
+    assert!(weak.contains("note: the accelerometer's noise"), "{weak}");
+    let fit = run("fit");
+    assert!(fit.contains("noise-free"), "{fit}");
+    assert!(!fit.contains("note: the accelerometer's noise"), "{fit}");
+}
