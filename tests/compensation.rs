@@ -156,6 +156,14 @@ fn iterate_json(
     serde_json::from_slice(&o.stdout).expect("json")
 }
 
+/// The measured J2 of the accepted iterations, in order.
+fn accepted_j2(rows: &[serde_json::Value]) -> Vec<f64> {
+    rows.iter()
+        .filter(|r| r["accepted"].as_bool() == Some(true))
+        .map(|r| r["j2_nrmse_pct"].as_f64().expect("j2"))
+        .collect()
+}
+
 /// Why: drive-file iteration must converge and never hand back a drive that tracks worse;
 /// the drive file must replay through `bench run --drive` and be refused for another
 /// record or scale. Measured (Kobe KJM000, 20 s, 3story, ATTC): J2 6.83 → 2.0 → 1.4 →
@@ -173,11 +181,7 @@ fn drive_iteration_converges_and_replays() {
         &["--iterations", "3"],
     );
     let rows = v["iterations"].as_array().expect("iterations");
-    let accepted: Vec<f64> = rows
-        .iter()
-        .filter(|r| r["accepted"].as_bool() == Some(true))
-        .map(|r| r["j2_nrmse_pct"].as_f64().expect("j2"))
-        .collect();
+    let accepted = accepted_j2(rows);
     assert!(accepted.len() >= 3, "{rows:?}");
     assert!(
         accepted.windows(2).all(|w| w[1] <= w[0]),
@@ -331,11 +335,7 @@ fn a_correction_beyond_the_envelope_is_not_run_and_the_iteration_goes_on() {
             "{r:?}"
         );
     }
-    let accepted: Vec<f64> = rows
-        .iter()
-        .filter(|r| r["accepted"].as_bool() == Some(true))
-        .map(|r| r["j2_nrmse_pct"].as_f64().expect("j2"))
-        .collect();
+    let accepted = accepted_j2(rows);
     assert_eq!(accepted.len(), 3, "{rows:?}");
     assert!(accepted.windows(2).all(|w| w[1] <= w[0]), "{accepted:?}");
     assert!(dir.path().join("it").join("drive.h5").is_file());
