@@ -55,8 +55,9 @@ fn attc_j2(record: &str, spec: &str, comp: &str) -> f64 {
 }
 
 /// Why: each compensation must keep earning its place. Measured J2 (40 s of KJM000 at
-/// --scale fit): bare 3.35 % plain → 2.45 % with flow (0.73×); 3story 6.34 % → 5.90 % with
-/// dp (0.93×) and 4.44 % with flow,dp (0.70×). Limits: 0.85×, 0.98× and 0.80×.
+/// --scale fit): bare 3.35 % plain → 2.45 % with flow (0.73×); 3story 6.34 % → 3.83 % with
+/// flow (0.60×; 6.71 %, 1.06×, when the fit dropped the specimen's 3 Hz pair), 5.90 % with
+/// dp (0.93×) and 4.44 % with flow,dp (0.70×). Limits: 0.85×, 0.75×, 0.98× and 0.80×.
 #[test]
 fn each_compensation_beats_plain_attc_on_the_same_run() {
     if !records_available("each_compensation_beats_plain_attc_on_the_same_run") {
@@ -70,6 +71,11 @@ fn each_compensation_beats_plain_attc_on_the_same_run() {
         "flow: {bare_flow:.2} % vs plain {bare:.2} % (bare)"
     );
     let s3 = attc_j2(rec, "3story", "none");
+    let s3_flow = attc_j2(rec, "3story", "flow");
+    assert!(
+        s3_flow < 0.75 * s3,
+        "flow: {s3_flow:.2} % vs plain {s3:.2} % (3story)"
+    );
     let s3_dp = attc_j2(rec, "3story", "dp");
     let s3_both = attc_j2(rec, "3story", "flow,dp");
     assert!(

@@ -97,12 +97,89 @@ pub fn fit_joint(
     )
 }
 
+/// An extension's fit and the frequency it was seeded at, Hz.
+type Candidate = (f64, Vec<RationalModel>);
+
+/// Half-width of the window around an extension's seed over which [`local_error`] is
+/// taken, as a fraction of the seed frequency.
+const LOCAL_WINDOW: f64 = 0.15;
+/// An extension that does not raise the combined error is also kept when it cuts the
+/// error around its seed by a third or more: a lightly damped specimen mode spans a
+/// few lines, so fitting it moves a band-wide RMS little when the rest of the band holds
+/// a larger misfit, yet the inverse built from a fit without it is wrong at that mode.
+const LOCAL_GAIN: f64 = 2.0 / 3.0;
+
+/// How many of a channel's largest misses seed extensions.
+const SEEDS_PER_CHANNEL: usize = 3;
+/// Seeds closer than this frequency ratio are one miss.
+const SEED_SEPARATION: f64 = 1.25;
+
+/// The frequencies of the [`SEEDS_PER_CHANNEL`] largest local maxima of |model/H − 1| on
+/// the coherent lines (γ² > 0.9) in the band, largest first, each at least
+/// [`SEED_SEPARATION`] apart: the worst miss, and the misses a narrow mode makes where a
+/// broad misfit elsewhere is larger.
+fn misfit_peaks(f_hz: &[f64], c: &JointChannel, m: &RationalModel, band: (f64, f64)) -> Vec<f64> {
+    let r: Vec<(f64, f64)> = f_hz
+        .iter()
+        .enumerate()
+        .filter(|&(k, &f)| f >= band.0 && f <= band.1 && c.coh[k] > 0.9 && c.h[k].norm() > 0.0)
+        .map(|(k, &f)| ((model_at(m, f) / c.h[k] - 1.0).norm(), f))
+        .collect();
+    let mut peaks: Vec<(f64, f64)> = (0..r.len())
+        .filter(|&i| (i == 0 || r[i].0 >= r[i - 1].0) && (i + 1 == r.len() || r[i].0 >= r[i + 1].0))
+        .map(|i| r[i])
+        .collect();
+    peaks.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut out: Vec<f64> = Vec::new();
+    for (_, f) in peaks {
+        if out.len() == SEEDS_PER_CHANNEL {
+            break;
+        }
+        if out.iter().all(|&g| f.max(g) / f.min(g) >= SEED_SEPARATION) {
+            out.push(f);
+        }
+    }
+    out
+}
+
+/// Largest over channels of the RMS relative error |model/H − 1| on the coherent lines
+/// (γ² > 0.9) within ±[`LOCAL_WINDOW`] of `f0`, in the band.
+fn local_error(
+    f_hz: &[f64],
+    chans: &[JointChannel],
+    ms: &[RationalModel],
+    f0: f64,
+    band: (f64, f64),
+) -> f64 {
+    let (lo, hi) = (f0 * (1.0 - LOCAL_WINDOW), f0 * (1.0 + LOCAL_WINDOW));
+    chans
+        .iter()
+        .zip(ms)
+        .map(|(c, m)| {
+            let (mut sum, mut n) = (0.0, 0usize);
+            for (k, &f) in f_hz.iter().enumerate() {
+                if f >= lo.max(band.0)
+                    && f <= hi.min(band.1)
+                    && c.coh[k] > 0.9
+                    && c.h[k].norm() > 0.0
+                {
+                    sum += (model_at(m, f) / c.h[k] - 1.0).norm_sqr();
+                    n += 1;
+                }
+            }
+            if n == 0 { 0.0 } else { (sum / n as f64).sqrt() }
+        })
+        .fold(0.0, f64::max)
+}
+
 /// Joint fit with the base orders, then with 1..=`max_extra` added pole pairs (two zeros
 /// more in every numerator: a specimen mode adds a pair of poles to the shared
 /// denominator and a pair of zeros to each channel, eqs 2.7–2.10). An extension is kept
-/// when it cuts the combined error by more than 5 % against the best so far and every
-/// pole and zero it has in the band is resolved by the lines. Each extension is seeded
-/// where each channel misses its data most, and its delay searched within ±2 steps of the
+/// when every pole and zero it has in the band is resolved by the lines and it does not
+/// raise the combined error and cuts the error around its seed by a third
+/// ([`LOCAL_GAIN`]), or else cuts the combined error by more than 5 % against the best so
+/// far. Extensions are seeded at each
+/// channel's largest misses ([`misfit_peaks`]), and their delay searched within ±2 steps of the
 /// base fit's and of `o.delay_hint_s`.
 pub fn fit_joint_auto(
     f_hz: &[f64],
@@ -122,20 +199,13 @@ pub fn fit_joint_auto(
         centres.push(hint);
     }
     for extra in 1..=max_extra {
-        // Seeds: a lightly damped pair where each channel's fit misses its data most.
+        // Seeds: a lightly damped pair at each of the largest misses of each channel's fit.
         let mut seeds: Vec<f64> = Vec::new();
         for (c, m) in chans.iter().zip(&best) {
-            let mut worst = (0.0, 0.0);
-            for (k, &f) in f_hz.iter().enumerate() {
-                if f >= o.band_hz.0 && f <= o.band_hz.1 && c.coh[k] > 0.9 && c.h[k].norm() > 0.0 {
-                    let r = (model_at(m, f) / c.h[k] - 1.0).norm();
-                    if r > worst.0 {
-                        worst = (r, f);
-                    }
+            for f in misfit_peaks(f_hz, c, m, o.band_hz) {
+                if !seeds.iter().any(|s| (s - f).abs() < 1e-9) {
+                    seeds.push(f);
                 }
-            }
-            if !seeds.iter().any(|s| (s - worst.1).abs() < 1e-9) {
-                seeds.push(worst.1);
             }
         }
         let ext: Vec<JointChannel> = chans
@@ -152,7 +222,7 @@ pub fn fit_joint_auto(
             .flat_map(|&fw| centres.iter().map(move |&c| (fw, c)))
             .collect();
         let base_roots = roots(&best[0].den);
-        let cands: Vec<Vec<RationalModel>> = jobs
+        let cands: Vec<Candidate> = jobs
             .par_iter()
             .filter_map(|&(fw, c)| {
                 let wr = std::f64::consts::TAU * fw.max(1e-3);
@@ -166,13 +236,29 @@ pub fn fit_joint_auto(
                     initial_poles: seed,
                     ..o.clone()
                 };
-                fit_joint(f_hz, &ext, &oo).filter(|ms| ms.iter().all(|m| resolved(m, o)))
+                fit_joint(f_hz, &ext, &oo)
+                    .filter(|ms| ms.iter().all(|m| resolved(m, o)))
+                    .map(|ms| (fw, ms))
             })
             .collect();
-        if let Some(ms) = cands
-            .into_iter()
-            .min_by(|a, b| err_of(a).total_cmp(&err_of(b)))
-            && err_of(&ms) < 0.95 * err_of(&best)
+        // Kept: the candidate of least combined error among those that do not raise it
+        // and cut the error around their own seed by a third, or else among those that
+        // cut the combined error by 5 % (a candidate can lower the combined error by
+        // bending the fit elsewhere while missing what it was seeded for).
+        let (e0, base) = (err_of(&best), best.clone());
+        let pick = |ok: &dyn Fn(&Candidate) -> bool| {
+            cands
+                .iter()
+                .filter(|c| ok(c))
+                .min_by(|a, b| err_of(&a.1).total_cmp(&err_of(&b.1)))
+                .map(|c| c.1.clone())
+        };
+        if let Some(ms) = pick(&|(fw, ms)| {
+            err_of(ms) <= e0
+                && local_error(f_hz, chans, ms, *fw, o.band_hz)
+                    < LOCAL_GAIN * local_error(f_hz, chans, &base, *fw, o.band_hz)
+        })
+        .or_else(|| pick(&|c| err_of(&c.1) < 0.95 * e0))
         {
             best = ms;
         }
@@ -184,6 +270,90 @@ pub fn fit_joint_auto(
 mod tests {
     use super::*;
     use crate::ident::model::poly_from_roots;
+
+    /// Why: a lightly damped specimen mode spans a few lines; where the fit misses more
+    /// elsewhere (distortion it cannot represent), the mode must still be seeded and kept,
+    /// or the inverse built from the fit is wrong at that mode.
+    #[test]
+    fn a_narrow_mode_is_fitted_beside_a_larger_misfit_elsewhere() {
+        let w1 = std::f64::consts::TAU * 28.0;
+        let wv = std::f64::consts::TAU * 30.0;
+        let (wp, wz) = (std::f64::consts::TAU * 3.0, std::f64::consts::TAU * 3.06);
+        let pair = |w: f64, z: f64| [Complex64::new(-z * w, w), Complex64::new(-z * w, -w)];
+        let mut poles = vec![Complex64::new(-wv, 0.0)];
+        poles.extend(pair(w1, 0.06));
+        poles.extend(pair(wp, 0.02));
+        let den = poly_from_roots(&poles, 1.0);
+        let t = |zeros: &[Complex64], k: f64, integrators: i32| RationalModel {
+            num: poly_from_roots(zeros, k),
+            den: den.clone(),
+            integrators,
+            delay_s: 0.005,
+            fit_error: 0.0,
+        };
+        let ta = t(&pair(wz, 0.02), 4e6, -1);
+        let mut zx = vec![Complex64::new(-300.0, 0.0)];
+        zx.extend(pair(wz, 0.02));
+        let tx = t(&zx, 3e4, 1);
+        // A distortion around 75 Hz, its phase turning with frequency, that no rational
+        // model of these orders follows: the fit's largest miss.
+        let ripple = |f: f64| {
+            Complex64::new(1.0, 0.0)
+                + 3.0 * (-((f - 75.0) / 6.0).powi(2)).exp() * Complex64::from_polar(1.0, f / 2.0)
+        };
+        let f: Vec<f64> = (1..1600).map(|i| i as f64 * 0.0625).collect();
+        let ha: Vec<Complex64> = f.iter().map(|&v| model_at(&ta, v) * ripple(v)).collect();
+        let hx: Vec<Complex64> = f.iter().map(|&v| model_at(&tx, v) * ripple(v)).collect();
+        let coh = vec![0.99; f.len()];
+        let o = FitOptions {
+            num_order: 0,
+            den_order: 3,
+            band_hz: (0.3, 90.0),
+            delay_step_s: 0.00025,
+            resolution_hz: 0.0625,
+            ..Default::default()
+        };
+        let chans = [
+            JointChannel {
+                h: &ha,
+                coh: &coh,
+                num_order: 0,
+                integrators: -1,
+            },
+            JointChannel {
+                h: &hx,
+                coh: &coh,
+                num_order: 1,
+                integrators: 1,
+            },
+        ];
+        let ms = fit_joint_auto(&f, &chans, &o, 2).expect("fit");
+        let near = roots(&ms[0].den)
+            .into_iter()
+            .filter(|p| p.im > 0.0)
+            .map(|p| p.norm() / std::f64::consts::TAU)
+            .fold(f64::INFINITY, |b, fp| {
+                if (fp - 3.0).abs() < (b - 3.0).abs() {
+                    fp
+                } else {
+                    b
+                }
+            });
+        assert!(
+            (near - 3.0).abs() < 0.05,
+            "no pole pair at the 3 Hz mode: nearest {near} Hz"
+        );
+        // Around the mode, against the base structure's miss there.
+        let base = fit_joint(&f, &chans, &o).expect("base fit");
+        let (e, e0) = (
+            local_error(&f, &chans, &ms, 3.0, o.band_hz),
+            local_error(&f, &chans, &base, 3.0, o.band_hz),
+        );
+        assert!(
+            e0 > 0.3 && e < 0.15,
+            "around 3 Hz: {e} (base structure {e0})"
+        );
+    }
 
     /// Two channels that share poles and delay (a valve→displacement-like and a
     /// valve→acceleration-like response) are recovered with one denominator.

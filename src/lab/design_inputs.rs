@@ -376,7 +376,7 @@ fn scene_differences(path: &Path, p: &SceneParams) -> Vec<String> {
 
 /// Version of the fitting procedure: stored fits are reused only when they were made by
 /// this version from the same FRFs (bump it whenever `fit_models` changes).
-pub const FIT_VERSION: u64 = 3;
+pub const FIT_VERSION: u64 = 4;
 
 /// FNV-1a over the bits of the FRFs, their coherences and the resolution the fits were
 /// made with, and [`FIT_VERSION`]: the key under which stored fits are reused.
