@@ -271,6 +271,21 @@ mod tests {
     use super::*;
     use crate::ident::model::poly_from_roots;
 
+    /// Two channels "measured" on 0.0625 Hz lines to 100 Hz with coherence 0.99, each the
+    /// model times `distortion(f)`.
+    #[allow(clippy::type_complexity)]
+    fn measured(
+        ta: &RationalModel,
+        tx: &RationalModel,
+        distortion: impl Fn(f64) -> Complex64,
+    ) -> (Vec<f64>, Vec<Complex64>, Vec<Complex64>, Vec<f64>) {
+        let f: Vec<f64> = (1..1600).map(|i| i as f64 * 0.0625).collect();
+        let ha = f.iter().map(|&v| model_at(ta, v) * distortion(v)).collect();
+        let hx = f.iter().map(|&v| model_at(tx, v) * distortion(v)).collect();
+        let coh = vec![0.99; f.len()];
+        (f, ha, hx, coh)
+    }
+
     /// Why: a lightly damped specimen mode spans a few lines; where the fit misses more
     /// elsewhere (distortion it cannot represent), the mode must still be seeded and kept,
     /// or the inverse built from the fit is wrong at that mode.
@@ -301,10 +316,7 @@ mod tests {
             Complex64::new(1.0, 0.0)
                 + 3.0 * (-((f - 75.0) / 6.0).powi(2)).exp() * Complex64::from_polar(1.0, f / 2.0)
         };
-        let f: Vec<f64> = (1..1600).map(|i| i as f64 * 0.0625).collect();
-        let ha: Vec<Complex64> = f.iter().map(|&v| model_at(&ta, v) * ripple(v)).collect();
-        let hx: Vec<Complex64> = f.iter().map(|&v| model_at(&tx, v) * ripple(v)).collect();
-        let coh = vec![0.99; f.len()];
+        let (f, ha, hx, coh) = measured(&ta, &tx, ripple);
         let o = FitOptions {
             num_order: 0,
             den_order: 3,
@@ -394,10 +406,7 @@ mod tests {
             delay_s: 0.005,
             fit_error: 0.0,
         };
-        let f: Vec<f64> = (1..1600).map(|i| i as f64 * 0.0625).collect();
-        let ha: Vec<Complex64> = f.iter().map(|&v| model_at(&ta, v)).collect();
-        let hx: Vec<Complex64> = f.iter().map(|&v| model_at(&tx, v)).collect();
-        let coh = vec![0.99; f.len()];
+        let (f, ha, hx, coh) = measured(&ta, &tx, |_| Complex64::new(1.0, 0.0));
         let o = FitOptions {
             num_order: 2,
             den_order: 5,
