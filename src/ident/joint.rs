@@ -119,12 +119,7 @@ const SEED_SEPARATION: f64 = 1.25;
 /// [`SEED_SEPARATION`] apart: the worst miss, and the misses a narrow mode makes where a
 /// broad misfit elsewhere is larger.
 fn misfit_peaks(f_hz: &[f64], c: &JointChannel, m: &RationalModel, band: (f64, f64)) -> Vec<f64> {
-    let r: Vec<(f64, f64)> = f_hz
-        .iter()
-        .enumerate()
-        .filter(|&(k, &f)| f >= band.0 && f <= band.1 && c.coh[k] > 0.9 && c.h[k].norm() > 0.0)
-        .map(|(k, &f)| ((model_at(m, f) / c.h[k] - 1.0).norm(), f))
-        .collect();
+    let r: Vec<(f64, f64)> = misses(f_hz, c, m, band).collect();
     let mut peaks: Vec<(f64, f64)> = (0..r.len())
         .filter(|&i| (i == 0 || r[i].0 >= r[i - 1].0) && (i + 1 == r.len() || r[i].0 >= r[i + 1].0))
         .map(|i| r[i])
@@ -142,6 +137,19 @@ fn misfit_peaks(f_hz: &[f64], c: &JointChannel, m: &RationalModel, band: (f64, f
     out
 }
 
+/// (|model/H − 1|, f) on the coherent lines (γ² > 0.9) of `c` in `band`.
+fn misses<'a>(
+    f_hz: &'a [f64],
+    c: &'a JointChannel,
+    m: &'a RationalModel,
+    band: (f64, f64),
+) -> impl Iterator<Item = (f64, f64)> + 'a {
+    f_hz.iter()
+        .enumerate()
+        .filter(move |&(k, &f)| f >= band.0 && f <= band.1 && c.coh[k] > 0.9 && c.h[k].norm() > 0.0)
+        .map(move |(k, &f)| ((model_at(m, f) / c.h[k] - 1.0).norm(), f))
+}
+
 /// Largest over channels of the RMS relative error |model/H − 1| on the coherent lines
 /// (γ² > 0.9) within ±[`LOCAL_WINDOW`] of `f0`, in the band.
 fn local_error(
@@ -151,22 +159,16 @@ fn local_error(
     f0: f64,
     band: (f64, f64),
 ) -> f64 {
-    let (lo, hi) = (f0 * (1.0 - LOCAL_WINDOW), f0 * (1.0 + LOCAL_WINDOW));
+    let window = (
+        band.0.max(f0 * (1.0 - LOCAL_WINDOW)),
+        band.1.min(f0 * (1.0 + LOCAL_WINDOW)),
+    );
     chans
         .iter()
         .zip(ms)
         .map(|(c, m)| {
-            let (mut sum, mut n) = (0.0, 0usize);
-            for (k, &f) in f_hz.iter().enumerate() {
-                if f >= lo.max(band.0)
-                    && f <= hi.min(band.1)
-                    && c.coh[k] > 0.9
-                    && c.h[k].norm() > 0.0
-                {
-                    sum += (model_at(m, f) / c.h[k] - 1.0).norm_sqr();
-                    n += 1;
-                }
-            }
+            let (sum, n) =
+                misses(f_hz, c, m, window).fold((0.0, 0usize), |(s, n), (r, _)| (s + r * r, n + 1));
             if n == 0 { 0.0 } else { (sum / n as f64).sqrt() }
         })
         .fold(0.0, f64::max)
@@ -178,9 +180,8 @@ fn local_error(
 /// when every pole and zero it has in the band is resolved by the lines and it does not
 /// raise the combined error and cuts the error around its seed by a third
 /// ([`LOCAL_GAIN`]), or else cuts the combined error by more than 5 % against the best so
-/// far. Extensions are seeded at each
-/// channel's largest misses ([`misfit_peaks`]), and their delay searched within ±2 steps of the
-/// base fit's and of `o.delay_hint_s`.
+/// far. Extensions are seeded at each channel's largest misses ([`misfit_peaks`]), and
+/// their delay searched within ±2 steps of the base fit's and of `o.delay_hint_s`.
 pub fn fit_joint_auto(
     f_hz: &[f64],
     chans: &[JointChannel],
