@@ -57,7 +57,9 @@ fn attc_j2(record: &str, spec: &str, comp: &str) -> f64 {
 /// Why: each compensation must keep earning its place. Measured J2 (40 s of KJM000 at
 /// --scale fit): bare 3.35 % plain → 2.45 % with flow (0.73×); 3story 6.34 % → 3.83 % with
 /// flow (0.60×; 6.71 %, 1.06×, when the fit dropped the specimen's 3 Hz pair), 5.90 % with
-/// dp (0.93×) and 4.44 % with flow,dp (0.70×). Limits: 0.85×, 0.75×, 0.98× and 0.80×.
+/// dp (0.93×) and 4.44 % with flow,dp (0.70×); the friction feed-forward: 6.01 % alone
+/// (0.95× plain) and 2.99 % with flow (0.78× flow alone). Limits: 0.85×, 0.75×, 0.98×,
+/// 0.80×, 0.98× and 0.88×.
 #[test]
 fn each_compensation_beats_plain_attc_on_the_same_run() {
     if !records_available("each_compensation_beats_plain_attc_on_the_same_run") {
@@ -85,6 +87,66 @@ fn each_compensation_beats_plain_attc_on_the_same_run() {
     assert!(
         s3_both < 0.80 * s3,
         "flow,dp: {s3_both:.2} % vs plain {s3:.2} % (3story)"
+    );
+    let s3_fr = attc_j2(rec, "3story", "friction");
+    assert!(
+        s3_fr < 0.98 * s3,
+        "friction: {s3_fr:.2} % vs plain {s3:.2} % (3story)"
+    );
+    let s3_flow_fr = attc_j2(rec, "3story", "flow,friction");
+    assert!(
+        s3_flow_fr < 0.88 * s3_flow,
+        "flow,friction: {s3_flow_fr:.2} % vs flow {s3_flow:.2} % (3story)"
+    );
+}
+
+/// Why: the friction feed-forward is designed from a friction test and the identified
+/// FRFs only; what it measures must be the twin's guides and oil (the test may read the
+/// scene, the design may not). Measured on the 3story: 18.2 kPa against 17.97 kPa, a
+/// 1.12 mm/s transition against 1 mm/s, C_h/k_v 1.048e-9 against 0.999e-9 V·s/Pa, lead
+/// 5.25 ms against the 4.88 ms dead time + 1.5 samples, area check 0.991.
+#[test]
+fn friction_design_measures_the_guides_and_the_oil() {
+    let p = scene("3story", &[]);
+    let o = IdentifyOptions {
+        compensation: Compensation::parse("flow,friction").expect("compensation"),
+        ..IdentifyOptions::for_seed(1)
+    };
+    let made = identify_compensated(&p, Fidelity::Nonlinear, &o).expect("identify");
+    let f = made.friction.expect("a friction design");
+    assert_eq!(made.id.options.friction.as_ref(), Some(&f.params));
+    let weight = (p.table_mass_kg + p.specimen_mass_kg()) * 9.81;
+    let want_pa = p.guide_friction_coefficient * weight / p.piston_area_m2;
+    let fp = &f.params;
+    assert!(
+        (fp.pressure_pa / want_pa - 1.0).abs() < 0.05,
+        "Coulomb {:.0} Pa vs {want_pa:.0} Pa",
+        fp.pressure_pa
+    );
+    let vt = fp.transition_m_per_s / p.guide_friction_transition_m_per_s;
+    assert!((0.7..1.5).contains(&vt), "transition {vt:.2}× the scene's");
+    let ch = p.chamber_volume_m3 / (4.0 * p.bulk_modulus_pa) / p.valve_gain_m3_per_s_per_v;
+    assert!(
+        (fp.compliance_v_s_per_pa / ch - 1.0).abs() < 0.10,
+        "C_h/k_v {:.3e} vs {ch:.3e}",
+        fp.compliance_v_s_per_pa
+    );
+    let dead = (p.valve_dead_time_s * p.control_rate_hz).round() / p.control_rate_hz
+        + 1.5 / p.control_rate_hz;
+    assert!(
+        (fp.lead_s - dead).abs() < 0.6e-3,
+        "lead {} s vs {dead} s",
+        fp.lead_s
+    );
+    assert!(
+        (fp.valve_lag_s / p.valve_time_constant_s - 1.0).abs() < 0.10,
+        "lag {} s",
+        fp.valve_lag_s
+    );
+    assert!(
+        (f.area_check - 1.0).abs() < 0.03,
+        "area check {}",
+        f.area_check
     );
 }
 
@@ -115,11 +177,12 @@ fn dp_feedback_damps_the_oil_column_as_designed() {
         compensation: Compensation {
             flow: false,
             dp: true,
+            friction: false,
         },
         ..IdentifyOptions::for_seed(1)
     };
-    let (id, dp) = identify_compensated(&p, Fidelity::Nonlinear, &o).expect("identify");
-    let dp = dp.expect("a dp design");
+    let made = identify_compensated(&p, Fidelity::Nonlinear, &o).expect("identify");
+    let (id, dp) = (made.id, made.dp.expect("a dp design"));
     let lim = DpDesignLimits::default();
     let measured = peak_ratio(&id.frf.frequency_hz, &id.frf.valve_to_acceleration, &lim);
     assert!(

@@ -13,9 +13,13 @@
 //!   K_dp·k_v/(2k₁ω_h), while the high-pass keeps the static stiffness. Its gain is
 //!   designed from the identified u → P_L and u → a FRFs (`lab::design_dp`).
 //!
-//! Both read only transducers (`Sensed`). The outer controller's command is the input;
+//! * **friction**: guide-friction feed-forward (`friction`): the flow that builds the
+//!   friction's load pressure ahead of each reversal, from the reference velocity.
+//!
+//! flow and dp read only transducers (`Sensed`); friction only the reference. The outer controller's command is the input;
 //! the wrapped controller keeps its name, with the compensation in its design.
 
+use super::friction::FrictionFeedforward;
 use super::traits::{ControlInput, ControlOutput, Controller};
 use serde::Serialize;
 
@@ -24,6 +28,7 @@ use serde::Serialize;
 pub struct Compensation {
     pub flow: bool,
     pub dp: bool,
+    pub friction: bool,
 }
 
 impl Compensation {
@@ -31,15 +36,17 @@ impl Compensation {
     pub const NONE: Compensation = Compensation {
         flow: false,
         dp: false,
+        friction: false,
     };
 
-    /// Parse a comma list of `flow`, `dp` (or `none`, or an empty list).
+    /// Parse a comma list of `flow`, `dp`, `friction` (or `none`, or an empty list).
     ///
     /// ```
     /// use shakebench::control::Compensation;
     /// let c = Compensation::parse("dp,flow")?;
     /// assert!(c.flow && c.dp);
     /// assert_eq!(c.name(), "flow,dp");
+    /// assert_eq!(Compensation::parse("friction,flow")?.name(), "flow,friction");
     /// assert!(Compensation::parse("lqr").is_err());
     /// # Ok::<(), String>(())
     /// ```
@@ -49,10 +56,11 @@ impl Compensation {
             match item {
                 "flow" => c.flow = true,
                 "dp" => c.dp = true,
+                "friction" => c.friction = true,
                 "none" => {}
                 other => {
                     return Err(format!(
-                        "--compensation {list}: unknown compensation '{other}' (expected a comma list of flow, dp, or none)"
+                        "--compensation {list}: unknown compensation '{other}' (expected a comma list of flow, dp, friction, or none)"
                     ));
                 }
             }
@@ -61,16 +69,20 @@ impl Compensation {
     }
 
     pub fn is_none(self) -> bool {
-        !self.flow && !self.dp
+        !self.flow && !self.dp && !self.friction
     }
 
-    /// `none`, `flow`, `dp` or `flow,dp`.
+    /// `none`, or the ones on in the order flow, dp, friction (`flow,dp`, …).
     pub fn name(self) -> &'static str {
-        match (self.flow, self.dp) {
-            (false, false) => "none",
-            (true, false) => "flow",
-            (false, true) => "dp",
-            (true, true) => "flow,dp",
+        match (self.flow, self.dp, self.friction) {
+            (false, false, false) => "none",
+            (true, false, false) => "flow",
+            (false, true, false) => "dp",
+            (true, true, false) => "flow,dp",
+            (false, false, true) => "friction",
+            (true, false, true) => "flow,friction",
+            (false, true, true) => "dp,friction",
+            (true, true, true) => "flow,dp,friction",
         }
     }
 }
@@ -117,6 +129,8 @@ pub struct Compensated {
     inner: Box<dyn Controller>,
     flow: Option<FlowParams>,
     dp: Option<DpParams>,
+    /// Friction feed-forward (empty: none).
+    friction: FrictionFeedforward,
     /// High-pass state: previous P_L and output.
     hp_in: f64,
     hp_out: f64,
@@ -129,10 +143,18 @@ impl Compensated {
             inner,
             flow,
             dp,
+            friction: FrictionFeedforward::default(),
             hp_in: 0.0,
             hp_out: 0.0,
             primed: false,
         }
+    }
+
+    /// With the friction feed-forward (from [`super::FrictionParams::feedforward`]): its
+    /// command is added after the pressure feedback, which ignores the pressure it builds.
+    pub fn with_friction(mut self, ff: FrictionFeedforward) -> Self {
+        self.friction = ff;
+        self
     }
 
     /// Which compensations this wrapper applies.
@@ -140,6 +162,7 @@ impl Compensated {
         Compensation {
             flow: self.flow.is_some(),
             dp: self.dp.is_some(),
+            friction: !self.friction.command_v.is_empty(),
         }
     }
 
@@ -172,10 +195,15 @@ impl Controller for Compensated {
         let s = &input.sensed;
         let p_l = s.load_pressure_pa();
         let mut u = out.command_v;
+        let k = input.tick as usize;
         if let Some(dp) = self.dp.clone() {
-            let hp = self.highpass(&dp, p_l);
+            // The friction's pressure is wanted: the feedback damps what is left.
+            let p_f = self.friction.pressure_pa.get(k).copied().unwrap_or(0.0);
+            let hp = self.highpass(&dp, p_l - p_f);
             u -= dp.gain_v_per_pa * hp;
         }
+        // The friction's flow goes through the flow linearisation like any demand.
+        u += self.friction.command_v.get(k).copied().unwrap_or(0.0);
         if let Some(f) = &self.flow {
             u = f.linearise(u, p_l, s.supply_pressure_pa - s.return_pressure_pa);
         }

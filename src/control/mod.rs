@@ -6,6 +6,7 @@
 mod attc;
 mod compensation;
 mod dfcs;
+mod friction;
 mod kalman;
 mod lti;
 mod margins;
@@ -15,6 +16,7 @@ mod traits;
 pub use attc::{Attc, AttcParams, AttcSettings, DesignError};
 pub use compensation::{Compensated, Compensation, DpParams, FlowParams};
 pub use dfcs::{Dfcs, DfcsParams, DfcsSettings};
+pub use friction::{FRICTION_LOWPASS_HZ, FrictionFeedforward, FrictionParams};
 pub use kalman::{DelayedPlant, KalmanParams, KalmanState, KalmanSummary};
 pub use lti::{DiscreteSs, filter_offline, zoh_discretise};
 pub use margins::{LoopMargins, loop_margins};

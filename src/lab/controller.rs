@@ -169,7 +169,14 @@ pub fn build_controller(
     };
     // The compensations the identification was made with close around the design.
     Ok(match d {
-        Some(d) => compensated(built, d.compensation, d.dp.clone()),
+        Some(d) => compensated(
+            built,
+            d.compensation,
+            d.dp.clone(),
+            d.friction
+                .as_ref()
+                .map(|f| f.feedforward(&reference.velocity, reference.fs_hz)),
+        ),
         None => built,
     })
 }

@@ -5,8 +5,9 @@
 
 use super::LabError;
 use super::dp_design::{DpDesign, DpDesignLimits, design_dp};
+use super::friction_design::{FrictionDesign, design_friction};
 use super::protocol::{ALIGNMENT, Identification, IdentifyOptions, identify, measure_lvdt_noise};
-use crate::control::{Compensation, DpParams};
+use crate::control::{Compensation, DpParams, FrictionParams};
 use crate::ident::{
     FitOptions, Frf, JointChannel, QualityLimits, QualityReport, RationalModel, combined_fit_error,
     fit_joint_auto, fit_rational, identification_gates,
@@ -36,6 +37,8 @@ pub struct DesignInputs {
     pub compensation: Compensation,
     /// The pressure-feedback design (with `compensation.dp`).
     pub dp: Option<DpParams>,
+    /// The friction feed-forward's design (with `compensation.friction`).
+    pub friction: Option<FrictionParams>,
     /// What a user should know about these inputs: an identification file made on a table
     /// whose scene differs from the run's names the differing keys here.
     pub notes: Vec<String>,
@@ -199,35 +202,67 @@ pub fn prepare_compensated(
     prepare_from(p, fidelity, seed, ident, compensation)
 }
 
+/// An identification with the compensations' designs made from it.
+pub struct CompensatedIdentification {
+    /// The identification the controller design inverts (with `dp`, made with it closed;
+    /// its options hold the designs).
+    pub id: Identification,
+    pub dp: Option<DpDesign>,
+    pub friction: Option<FrictionDesign>,
+}
+
 /// Identify with the compensations of `o`: with `dp` and no pressure feedback given, a
 /// first identification (flow linearisation only, if asked) designs it, and the second is
-/// made with it closed.
+/// made with it closed. With `friction`, its friction test runs and its flow path is
+/// fitted on the identification made without the pressure feedback.
 pub fn identify_compensated(
     p: &SceneParams,
     fidelity: Fidelity,
     o: &IdentifyOptions,
-) -> super::LabResult<(Identification, Option<DpDesign>)> {
+) -> super::LabResult<CompensatedIdentification> {
+    let friction = |id: &Identification| -> super::LabResult<Option<FrictionDesign>> {
+        o.compensation
+            .friction
+            .then(|| design_friction(p, fidelity, o.seed, id))
+            .transpose()
+    };
     if !o.compensation.dp || o.dp.is_some() {
-        return Ok((identify(p, fidelity, o)?, None));
+        let mut id = identify(p, fidelity, o)?;
+        let friction = friction(&id)?;
+        id.options.friction = friction.as_ref().map(|f| f.params.clone());
+        return Ok(CompensatedIdentification {
+            id,
+            dp: None,
+            friction,
+        });
     }
     let first = IdentifyOptions {
         compensation: Compensation {
-            flow: o.compensation.flow,
             dp: false,
+            ..o.compensation
         },
         ..o.clone()
     };
     let id0 = identify(p, fidelity, &first)?;
     let dp = design_dp(&id0, p.control_rate_hz, &DpDesignLimits::default())?;
+    let friction = friction(&id0)?;
     let o = IdentifyOptions {
         dp: Some(dp.params.clone()),
+        friction: friction.as_ref().map(|f| f.params.clone()),
         ..o.clone()
     };
-    Ok((identify(p, fidelity, &o)?, Some(dp)))
+    Ok(CompensatedIdentification {
+        id: identify(p, fidelity, &o)?,
+        dp: Some(dp),
+        friction,
+    })
 }
 
-/// The compensation an identification file was made with, and its pressure feedback.
-fn read_compensation(path: &Path) -> super::LabResult<(Compensation, Option<DpParams>)> {
+/// The compensation an identification file was made with, its pressure feedback and its
+/// friction feed-forward.
+type FileCompensation = (Compensation, Option<DpParams>, Option<FrictionParams>);
+
+fn read_compensation(path: &Path) -> super::LabResult<FileCompensation> {
     let name = crate::io::read_attr_string(path, "/identification", "compensation")
         .unwrap_or_else(|_| "none".to_string());
     let c = Compensation::parse(&name).map_err(LabError::InvalidInput)?;
@@ -241,7 +276,19 @@ fn read_compensation(path: &Path) -> super::LabResult<(Compensation, Option<DpPa
     } else {
         None
     };
-    Ok((c, dp))
+    let friction = if c.friction {
+        let g = "/identification/friction";
+        Some(FrictionParams {
+            pressure_pa: read_attr_f64(path, g, "pressure_pa")?,
+            transition_m_per_s: read_attr_f64(path, g, "transition_m_per_s")?,
+            compliance_v_s_per_pa: read_attr_f64(path, g, "compliance_v_s_per_pa")?,
+            valve_lag_s: read_attr_f64(path, g, "valve_lag_s")?,
+            lead_s: read_attr_f64(path, g, "lead_s")?,
+        })
+    } else {
+        None
+    };
+    Ok((c, dp, friction))
 }
 
 pub(super) fn prepare_from(
@@ -252,7 +299,7 @@ pub(super) fn prepare_from(
     compensation: Compensation,
 ) -> super::LabResult<DesignInputs> {
     let t0 = std::time::Instant::now();
-    let (frf, lvdt, resolution_hz, source, dp) = match ident {
+    let (frf, lvdt, resolution_hz, source, dp, friction) = match ident {
         Some(path) => {
             // A design inverts the table the identification saw: with another specimen
             // on it (or none) the fitted modes are not the run's.
@@ -266,7 +313,7 @@ pub(super) fn prepare_from(
                     p.specimen
                 )));
             }
-            let (made_with, file_dp) = read_compensation(path)?;
+            let (made_with, file_dp, file_friction) = read_compensation(path)?;
             if made_with != compensation {
                 return Err(LabError::InvalidInput(format!(
                     "--ident {}: identified with --compensation {}, but this design asks for --compensation {}; identify again with `bench identify --compensation {}`",
@@ -283,22 +330,30 @@ pub(super) fn prepare_from(
                 .ok()
                 .filter(|r| r.is_finite() && *r > 0.0)
                 .unwrap_or_else(|| spacing(&frf.frequency_hz));
-            (frf, lvdt, res, path.display().to_string(), file_dp)
+            (
+                frf,
+                lvdt,
+                res,
+                path.display().to_string(),
+                file_dp,
+                file_friction,
+            )
         }
         None => {
             let o = IdentifyOptions {
                 compensation,
                 ..IdentifyOptions::for_seed(seed)
             };
-            let (id, dp_design) = identify_compensated(p, fidelity, &o)?;
+            let made = identify_compensated(p, fidelity, &o)?;
             let lvdt = measure_lvdt_noise(p, fidelity, seed)?;
-            let res = id.resolution_hz(p.control_rate_hz);
+            let res = made.id.resolution_hz(p.control_rate_hz);
             (
-                id.frf,
+                made.id.frf,
                 lvdt,
                 res,
                 "identified before the run".to_string(),
-                dp_design.map(|d| d.params),
+                made.dp.map(|d| d.params),
+                made.friction.map(|f| f.params),
             )
         }
     };
@@ -336,6 +391,7 @@ pub(super) fn prepare_from(
         fit_s: t0.elapsed().as_secs_f64() - acquire_s,
         compensation,
         dp,
+        friction,
         notes: ident
             .map(|path| scene_differences(path, p))
             .unwrap_or_default(),
@@ -508,7 +564,7 @@ pub fn write_design_inputs(w: &H5Writer, d: &DesignInputs) -> super::LabResult<(
     write_frf(w, &d.frf)?;
     write_fits(w, &d.frf, d.resolution_hz, &d.h_au, &d.h_xu)?;
     write_quality(w, &d.quality)?;
-    write_compensation(w, d.compensation, d.dp.as_ref())?;
+    write_compensation(w, d.compensation, d.dp.as_ref(), d.friction.as_ref())?;
     Ok(())
 }
 
@@ -526,6 +582,7 @@ pub fn write_compensation(
     w: &H5Writer,
     c: Compensation,
     dp: Option<&DpParams>,
+    friction: Option<&FrictionParams>,
 ) -> super::LabResult<()> {
     w.attr_str("/identification", "compensation", c.name())?;
     if let Some(dp) = dp.filter(|_| c.dp) {
@@ -537,6 +594,19 @@ pub fn write_compensation(
             g,
             "law",
             "u ← u − gain_v_per_pa · HP(P₁ − P₂), HP a bilinear first-order high-pass at highpass_hz",
+        )?;
+    }
+    if let Some(f) = friction.filter(|_| c.friction) {
+        let g = "/identification/friction";
+        w.attr_f64(g, "pressure_pa", f.pressure_pa)?;
+        w.attr_f64(g, "transition_m_per_s", f.transition_m_per_s)?;
+        w.attr_f64(g, "compliance_v_s_per_pa", f.compliance_v_s_per_pa)?;
+        w.attr_f64(g, "valve_lag_s", f.valve_lag_s)?;
+        w.attr_f64(g, "lead_s", f.lead_s)?;
+        w.attr_str(
+            g,
+            "law",
+            "u ← u + (1 + valve_lag_s·s)·exp(lead_s·s)·compliance_v_s_per_pa·s·[pressure_pa·tanh(v_ref/transition_m_per_s)], low-passed; the pressure feedback reads P_L − pressure_pa·tanh(v_ref/transition_m_per_s)",
         )?;
     }
     Ok(())
@@ -585,7 +655,12 @@ pub fn write_identification(
         &models.1,
     )?;
     write_quality(&w, quality)?;
-    write_compensation(&w, id.options.compensation, id.options.dp.as_ref())?;
+    write_compensation(
+        &w,
+        id.options.compensation,
+        id.options.dp.as_ref(),
+        id.options.friction.as_ref(),
+    )?;
     w.attr_f64("/identification", "lvdt_noise_m", lvdt_noise_m)?;
     w.attr_str("/", "command", "identify")?;
     w.attr_str("/", "scene", &p.scene)?;

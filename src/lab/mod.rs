@@ -27,6 +27,7 @@ mod ensemble;
 mod envelope;
 mod error;
 mod execute;
+mod friction_design;
 mod iterate;
 mod observer;
 mod perf;
@@ -43,9 +44,10 @@ pub use compare::{CompareColumn, Designs, common_scale, compare, interrupted, ta
 pub use config::{RunConfig, StorePolicy, check_output, partial_out, record_name};
 pub use controller::{ControllerChoice, ControllerFactory, build_controller};
 pub use design_inputs::{
-    DesignInputs, FIT_BAND_HZ, FIT_VERSION, check_design_margins, fit_fingerprint, fit_models,
-    identification_quality, identify_compensated, prepare, prepare_compensated, read_design_inputs,
-    write_compensation, write_design_file, write_design_inputs, write_identification, write_model,
+    CompensatedIdentification, DesignInputs, FIT_BAND_HZ, FIT_VERSION, check_design_margins,
+    fit_fingerprint, fit_models, identification_quality, identify_compensated, prepare,
+    prepare_compensated, read_design_inputs, write_compensation, write_design_file,
+    write_design_inputs, write_identification, write_model,
 };
 pub use dp_design::{DpDesign, DpDesignLimits, design_dp};
 pub use drive::Drive;
@@ -63,6 +65,7 @@ pub use execute::{
     ANALYSIS_LOWPASS_HZ, PhaseTimes, RunMetrics, RunOutcome, RunPeaks, execute, execute_observed,
     execute_reference, execute_with, measure,
 };
+pub use friction_design::{FrictionDesign, FrictionTestParams, design_friction};
 pub use iterate::{DEFAULT_GAIN, IterateOptions, IterateOutcome, IterationRow, iterate};
 pub use observer::{Both, NoObserver, Observer, Phase};
 pub use perf::{AllInTiming, median, time_all_in};

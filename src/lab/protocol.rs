@@ -15,7 +15,10 @@
 //! * centring loop K_p = 20 V/m: crossover ≈ 0.26 Hz, below the fit band (0.3–100 Hz),
 //!   holds the open loop's integrator without shaping the measured lines.
 
-use crate::control::{Compensated, Compensation, Controller, DpParams, FlowParams};
+use crate::control::{
+    Compensated, Compensation, Controller, DpParams, FlowParams, FrictionFeedforward,
+    FrictionParams,
+};
 use crate::ident::{
     ExcitationLoop, ExcitationLoopParams, ExcitationParams, Frf, estimate_frf, periodic_random,
 };
@@ -53,6 +56,9 @@ pub struct IdentifyOptions {
     pub compensation: Compensation,
     /// The pressure-feedback design in effect (with `compensation.dp`).
     pub dp: Option<DpParams>,
+    /// The friction feed-forward's design (with `compensation.friction`; identification
+    /// itself runs without it: it needs a reference).
+    pub friction: Option<FrictionParams>,
 }
 
 impl Default for IdentifyOptions {
@@ -66,6 +72,7 @@ impl Default for IdentifyOptions {
             seed: 1,
             compensation: Compensation::NONE,
             dp: None,
+            friction: None,
         }
     }
 }
@@ -213,6 +220,7 @@ pub fn identify(
         )),
         o.compensation,
         o.dp.clone(),
+        None,
     );
     let zeros = vec![0.0; r.len()];
     let (data, _) = run(
@@ -321,16 +329,22 @@ pub fn measure_lvdt_noise(p: &SceneParams, fidelity: Fidelity, seed: u64) -> sup
 }
 
 /// `inner` with the compensations of `c` on its command (`dp` is the designed pressure
-/// feedback, used when `c.dp`); `inner` itself when none is on.
+/// feedback, used when `c.dp`; `friction` the feed-forward made for the run's reference,
+/// used when `c.friction`); `inner` itself when none is on.
 pub fn compensated(
     inner: Box<dyn Controller>,
     c: Compensation,
     dp: Option<DpParams>,
+    friction: Option<FrictionFeedforward>,
 ) -> Box<dyn Controller> {
     if c.is_none() {
         return inner;
     }
     let flow = c.flow.then(FlowParams::default);
     let dp = if c.dp { dp } else { None };
-    Box::new(Compensated::new(inner, flow, dp))
+    let mut w = Compensated::new(inner, flow, dp);
+    if let Some(ff) = friction.filter(|_| c.friction) {
+        w = w.with_friction(ff);
+    }
+    Box::new(w)
 }

@@ -135,10 +135,11 @@ pub struct RunArgs {
     /// Reuse an identification file (`bench identify --out FILE`) instead of identifying first.
     #[arg(long)]
     pub ident: Option<PathBuf>,
-    /// Pressure-based compensations on the command, comma list: flow (valve flow
-    /// linearisation from the measured load pressure), dp (high-passed ΔP feedback
-    /// damping the oil column, designed from identification); `none` is the paper's
-    /// method as it is. ATTC and DFCS.
+    /// Compensations on the command, comma list: flow (valve flow linearisation from the
+    /// measured load pressure), dp (high-passed ΔP feedback damping the oil column,
+    /// designed from identification), friction (guide-friction feed-forward from a
+    /// friction test and the identified flow path); `none` is the paper's method as it
+    /// is. ATTC and DFCS.
     #[arg(long, default_value = "none", value_name = "LIST")]
     pub compensation: String,
     /// Give the controller an iterated drive (`bench iterate … --out DIR` → DIR/drive.h5)

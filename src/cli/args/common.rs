@@ -102,10 +102,11 @@ pub struct RecordArgs {
     /// SHAKEBENCH_NO_CACHE=1).
     #[arg(long)]
     pub no_cache: bool,
-    /// Pressure-based compensations on the command, comma list: flow (valve flow
-    /// linearisation from the measured load pressure), dp (high-passed ΔP feedback
-    /// damping the oil column, designed from identification); `none` is the paper's
-    /// method as it is. ATTC and DFCS.
+    /// Compensations on the command, comma list: flow (valve flow linearisation from the
+    /// measured load pressure), dp (high-passed ΔP feedback damping the oil column,
+    /// designed from identification), friction (guide-friction feed-forward from a
+    /// friction test and the identified flow path); `none` is the paper's method as it
+    /// is. ATTC and DFCS.
     #[arg(long, default_value = "none", value_name = "LIST")]
     pub compensation: String,
 }

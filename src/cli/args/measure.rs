@@ -31,9 +31,10 @@ pub struct IdentifyArgs {
     /// as `bench identify --seed N` does.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Pressure-based compensations closed while identifying, comma list of flow, dp
-    /// (dp is designed from a first identification, then the table is identified again
-    /// with it closed); a run with the same --compensation designs from this file.
+    /// Compensations closed while identifying, comma list of flow, dp, friction (dp is
+    /// designed from a first identification, then the table is identified again with it
+    /// closed; friction runs its friction test and stores its design); a run with the
+    /// same --compensation designs from this file.
     #[arg(long, default_value = "none", value_name = "LIST")]
     pub compensation: String,
     /// Output HDF5 file.
@@ -74,10 +75,11 @@ pub struct TfArgs {
     /// Reuse an identification file.
     #[arg(long)]
     pub ident: Option<PathBuf>,
-    /// Pressure-based compensations on the command, comma list: flow (valve flow
-    /// linearisation from the measured load pressure), dp (high-passed ΔP feedback
-    /// damping the oil column, designed from identification); `none` is the paper's
-    /// method as it is. ATTC and DFCS.
+    /// Compensations on the command, comma list: flow (valve flow linearisation from the
+    /// measured load pressure), dp (high-passed ΔP feedback damping the oil column,
+    /// designed from identification), friction (guide-friction feed-forward from a
+    /// friction test and the identified flow path); `none` is the paper's method as it
+    /// is. ATTC and DFCS.
     #[arg(long, default_value = "none", value_name = "LIST")]
     pub compensation: String,
     #[arg(long, default_value = "runs/tf.h5")]

@@ -54,7 +54,7 @@ pub struct CompareArgs {
     #[arg(long)]
     pub specimens: Option<String>,
     /// Compensation variants, comma separated, each in its own lane (with --controller,
-    /// one --specimen): none, flow, dp, flow+dp.
+    /// one --specimen): none, flow, dp, friction, flow+dp, flow+friction, …
     #[arg(long)]
     pub compensations: Option<String>,
     #[command(flatten)]

@@ -46,6 +46,7 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
         seed: a.seed,
         compensation: crate::lab::Compensation::parse(&a.compensation).map_err(BadInput)?,
         dp: None,
+        friction: None,
     };
     let t0 = std::time::Instant::now();
     o.validate(p.control_rate_hz)?;
@@ -59,7 +60,7 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
     );
     let id = identify_compensated(&p, fidelity, &o);
     spin.finish_and_clear();
-    let (id, dp) = id?;
+    let crate::lab::CompensatedIdentification { id, dp, friction } = id?;
     crate::cli::signals::check(&sig, "during the identification")?;
     let lvdt = measure_lvdt_noise(&p, fidelity, a.seed)?;
     let res = id.resolution_hz(p.control_rate_hz);
@@ -102,6 +103,12 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
                 "gain_v_per_pa": d.params.gain_v_per_pa, "highpass_hz": d.params.highpass_hz,
                 "oil_column_hz": d.oil_column_hz, "peak_ratio_before": d.peak_ratio_before,
                 "peak_ratio_after": d.peak_ratio_after, "modulus_margin": d.modulus_margin,
+            })),
+            "friction": friction.as_ref().map(|f| serde_json::json!({
+                "params": f.params, "viscous_pa_s_per_m": f.viscous_pa_s_per_m,
+                "residual_pa": f.residual_pa, "residual_without_pa": f.residual_without_pa,
+                "test_peak_velocity_m_per_s": f.test_peak_velocity_m_per_s,
+                "area_check": f.area_check, "flow_fit_error": f.flow_fit_error,
             })),
         });
         println!("{v}");
@@ -149,6 +156,21 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
                 d.peak_ratio_before,
                 d.peak_ratio_after,
                 d.modulus_margin
+            );
+        }
+        if let Some(f) = &friction {
+            println!(
+                "friction design: {:.1} kPa Coulomb (as load pressure) with a {:.2} mm/s transition (test at {:.1} mm/s peak; residual {:.2} kPa, {:.2} kPa without it); flow path C_h/k_v {:.3e} V·s/Pa, valve lag {:.2} ms, lead {:.2} ms (fit error {:.3}, area check {:.3})",
+                1e-3 * f.params.pressure_pa,
+                1e3 * f.params.transition_m_per_s,
+                1e3 * f.test_peak_velocity_m_per_s,
+                1e-3 * f.residual_pa,
+                1e-3 * f.residual_without_pa,
+                f.params.compliance_v_s_per_pa,
+                1e3 * f.params.valve_lag_s,
+                1e3 * f.params.lead_s,
+                f.flow_fit_error,
+                f.area_check
             );
         }
         println!("quality gates:");
