@@ -454,6 +454,56 @@ fn ident_file_with_another_compensation_is_refused() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
+/// Why: the friction feed-forward's design (friction test, flow path) travels in the
+/// identification file, so `bench identify --compensation friction` then `--ident` runs
+/// exactly what the internal design runs: every metric bit for bit.
+#[test]
+fn friction_ident_file_gives_the_internal_design_bit_for_bit() {
+    if !records_available("friction_ident_file_gives_the_internal_design_bit_for_bit") {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tmp");
+    let id = dir.path().join("id.h5");
+    let o = bench()
+        .args([
+            "identify",
+            "--specimen",
+            "1story",
+            "--compensation",
+            "flow,friction",
+        ])
+        .args(["--json", "--out"])
+        .arg(&id)
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+    let pc = v["friction"]["params"]["pressure_pa"]
+        .as_f64()
+        .expect("pressure");
+    // 0.003 × (500 + 300) kg × g / 13.1 cm².
+    assert!((pc / 17_970.0 - 1.0).abs() < 0.05, "Coulomb {pc} Pa");
+    let run = |ident: bool| {
+        let mut c = bench();
+        c.args(["run", "kobe", "--specimen", "1story", "--duration", "15"])
+            .args(["--compensation", "flow,friction", "--no-cache", "--json"]);
+        if ident {
+            c.arg("--ident").arg(&id);
+        }
+        let o = c
+            .arg("--out")
+            .arg(dir.path().join(format!("r{ident}.h5")))
+            .output()
+            .expect("runs");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+        v["metrics"].clone()
+    };
+    let (file, inside) = (run(true), run(false));
+    assert!(file["j2_nrmse_pct"].as_f64().is_some(), "{file}");
+    assert_eq!(file, inside);
+}
+
 /// Why: `compare --compensations` puts each variant in its own lane and run file, each
 /// designed from an identification made with that compensation (not one shared design).
 #[test]

@@ -227,6 +227,7 @@ impl Controller for Compensated {
                     "name": self.compensation().name(),
                     "flow": self.flow,
                     "dp": self.dp,
+                    "friction": self.compensation().friction.then_some(&self.friction.params),
                 }),
             );
         }

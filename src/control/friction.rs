@@ -20,7 +20,7 @@ use num_complex::Complex64;
 use serde::Serialize;
 
 /// The measured friction and the valve's flow-to-pressure path.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct FrictionParams {
     /// Coulomb friction as load pressure, F_c/A, Pa.
     pub pressure_pa: f64,
@@ -64,6 +64,7 @@ impl FrictionParams {
                 * lp
         });
         FrictionFeedforward {
+            params: self.clone(),
             command_v,
             pressure_pa: p,
         }
@@ -73,6 +74,8 @@ impl FrictionParams {
 /// A friction feed-forward made for one reference, one value per control tick.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct FrictionFeedforward {
+    /// The design it was made from.
+    pub params: FrictionParams,
     /// Command added to the outer controller's, V.
     pub command_v: Vec<f64>,
     /// Load pressure the friction takes (the pressure feedback ignores it), Pa.
