@@ -577,7 +577,8 @@ pub fn write_design_file(path: &Path, d: &DesignInputs) -> super::LabResult<()> 
     Ok(())
 }
 
-/// Store the compensation an identification was made with (and its pressure feedback).
+/// Store the compensation an identification was made with (and its pressure feedback and
+/// friction feed-forward, each as the numbers of its law).
 pub fn write_compensation(
     w: &H5Writer,
     c: Compensation,
@@ -585,27 +586,33 @@ pub fn write_compensation(
     friction: Option<&FrictionParams>,
 ) -> super::LabResult<()> {
     w.attr_str("/identification", "compensation", c.name())?;
+    let group = |g: &str, values: &[(&str, f64)], law: &str| -> super::LabResult<()> {
+        for (k, v) in values {
+            w.attr_f64(g, k, *v)?;
+        }
+        Ok(w.attr_str(g, "law", law)?)
+    };
     if let Some(dp) = dp.filter(|_| c.dp) {
-        let g = "/identification/dp";
-        w.attr_f64(g, "gain_v_per_pa", dp.gain_v_per_pa)?;
-        w.attr_f64(g, "highpass_hz", dp.highpass_hz)?;
-        w.attr_f64(g, "dt_s", dp.dt_s)?;
-        w.attr_str(
-            g,
-            "law",
+        group(
+            "/identification/dp",
+            &[
+                ("gain_v_per_pa", dp.gain_v_per_pa),
+                ("highpass_hz", dp.highpass_hz),
+                ("dt_s", dp.dt_s),
+            ],
             "u ← u − gain_v_per_pa · HP(P₁ − P₂), HP a bilinear first-order high-pass at highpass_hz",
         )?;
     }
     if let Some(f) = friction.filter(|_| c.friction) {
-        let g = "/identification/friction";
-        w.attr_f64(g, "pressure_pa", f.pressure_pa)?;
-        w.attr_f64(g, "transition_m_per_s", f.transition_m_per_s)?;
-        w.attr_f64(g, "compliance_v_s_per_pa", f.compliance_v_s_per_pa)?;
-        w.attr_f64(g, "valve_lag_s", f.valve_lag_s)?;
-        w.attr_f64(g, "lead_s", f.lead_s)?;
-        w.attr_str(
-            g,
-            "law",
+        group(
+            "/identification/friction",
+            &[
+                ("pressure_pa", f.pressure_pa),
+                ("transition_m_per_s", f.transition_m_per_s),
+                ("compliance_v_s_per_pa", f.compliance_v_s_per_pa),
+                ("valve_lag_s", f.valve_lag_s),
+                ("lead_s", f.lead_s),
+            ],
             "u ← u + (1 + valve_lag_s·s)·exp(lead_s·s)·compliance_v_s_per_pa·s·[pressure_pa·tanh(v_ref/transition_m_per_s)], low-passed; the pressure feedback reads P_L − pressure_pa·tanh(v_ref/transition_m_per_s)",
         )?;
     }
