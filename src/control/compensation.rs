@@ -16,8 +16,9 @@
 //! * **friction**: guide-friction feed-forward (`friction`): the flow that builds the
 //!   friction's load pressure ahead of each reversal, from the reference velocity.
 //!
-//! flow and dp read only transducers (`Sensed`); friction only the reference. The outer controller's command is the input;
-//! the wrapped controller keeps its name, with the compensation in its design.
+//! flow and dp read only transducers (`Sensed`); friction only the reference. The outer
+//! controller's command is the input; the wrapped controller keeps its name, with the
+//! compensation in its design.
 
 use super::friction::FrictionFeedforward;
 use super::traits::{ControlInput, ControlOutput, Controller};

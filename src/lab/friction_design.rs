@@ -30,7 +30,8 @@ pub const FRICTION_SEED_OFFSET: u64 = 3000;
 pub struct FrictionTestParams {
     /// Frequency of the slow sine, Hz.
     pub frequency_hz: f64,
-    /// Wanted peak velocity (the command amplitude is set from the FRF's gain), m/s.
+    /// Wanted peak velocity (the command amplitude is set from the FRF's gain; at most what
+    /// keeps the motion within a quarter of the stroke), m/s.
     pub peak_velocity_m_per_s: f64,
     /// Periods averaged after one discarded.
     pub periods: usize,
@@ -100,7 +101,11 @@ fn friction_test(
     let fs = p.control_rate_hz;
     let n = (fs / t.frequency_hz).round() as usize;
     let w = ((t.half_window_s * fs).round() as usize).max(1);
-    let u0 = t.peak_velocity_m_per_s / gain_m_per_s_per_v;
+    // At most a quarter of the stroke each way (a short-stroke table still has room).
+    let v_peak = t
+        .peak_velocity_m_per_s
+        .min(0.25 * p.stroke_m * std::f64::consts::TAU * t.frequency_hz);
+    let u0 = v_peak / gain_m_per_s_per_v;
     if !(u0.is_finite() && u0 > 0.0 && n > 4 * w) {
         return Err(LabError::QualityGate(format!(
             "friction test: no usable command amplitude from the identified gain {gain_m_per_s_per_v:.3e} m/s per V"
