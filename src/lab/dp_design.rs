@@ -54,7 +54,8 @@ pub struct DpDesign {
     pub modulus_margin: f64,
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
+/// Upper median (the element at len/2 when sorted; NaN when empty).
+pub(super) fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     if v.is_empty() {
         f64::NAN

@@ -80,14 +80,13 @@ fn lstsq(x: &DMatrix<f64>, y: &DVector<f64>) -> Option<(DVector<f64>, f64)> {
 /// Low-frequency gain k_v/A ≈ |s·H_xu| over 0.5–2 Hz (median), m/s per V.
 fn velocity_gain(id: &Identification) -> f64 {
     let f = &id.frf.frequency_hz;
-    let mut g: Vec<f64> = f
-        .iter()
-        .zip(&id.frf.valve_to_displacement)
-        .filter(|(f, _)| (0.5..=2.0).contains(*f))
-        .map(|(f, h)| std::f64::consts::TAU * f * h.norm())
-        .collect();
-    g.sort_by(f64::total_cmp);
-    g.get(g.len() / 2).copied().unwrap_or(f64::NAN)
+    super::dp_design::median(
+        f.iter()
+            .zip(&id.frf.valve_to_displacement)
+            .filter(|(f, _)| (0.5..=2.0).contains(*f))
+            .map(|(f, h)| std::f64::consts::TAU * f * h.norm())
+            .collect(),
+    )
 }
 
 /// Run the friction test and regress the load pressure (step 1).
