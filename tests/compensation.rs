@@ -100,6 +100,66 @@ fn each_compensation_beats_plain_attc_on_the_same_run() {
     );
 }
 
+/// Why: the chamber-aware flow linearisation is designed from identifications only; the
+/// oil-column test must find the actuator's oil column, L = V_t/(2A), and the flow path
+/// the valve's lag and command-to-reading delay (the test may read the scene, the design
+/// may not). Measured on the 1story: L 0.1168 m against 0.1145 m (compliance at ±38 mm
+/// 0.894× mid stroke's, 0.890× by the geometry), lag 5.25 ms against 5 ms, horizon 5.0 ms
+/// against the 4.88 ms dead time + 1 sample of sensor delay.
+#[test]
+fn oil_column_test_finds_the_actuators_oil_column() {
+    use shakebench::lab::{design_flow, oil_column_test};
+    let p = scene("1story", &[]);
+    let o = IdentifyOptions {
+        compensation: Compensation::parse("flow").expect("compensation"),
+        ..IdentifyOptions::for_seed(1)
+    };
+    let made = identify_compensated(&p, Fidelity::Nonlinear, &o).expect("identify");
+    let oil = made
+        .id
+        .options
+        .oil_column
+        .clone()
+        .expect("an oil-column test");
+    let want = p.chamber_volume_m3 / (2.0 * p.piston_area_m2);
+    assert!(
+        (oil.half_length_m / want - 1.0).abs() < 0.05,
+        "L {:.4} m vs {want:.4} m ({oil:?})",
+        oil.half_length_m
+    );
+    let geometry = 1.0 - (oil.offset_m / want).powi(2);
+    let [c0, cp, cm] = oil.compliance_v_s_per_pa;
+    for c in [cp, cm] {
+        assert!(
+            (c / c0 / geometry - 1.0).abs() < 0.02,
+            "compliance {:.3}× mid stroke vs {geometry:.3}×",
+            c / c0
+        );
+    }
+    // The same test from the same identification gives the same number.
+    let again = oil_column_test(&p, Fidelity::Nonlinear, &o, &made.id).expect("again");
+    assert_eq!(again.half_length_m.to_bits(), oil.half_length_m.to_bits());
+    let f = design_flow(
+        &made.id.frf,
+        &made.id.load_pressure(),
+        p.dt(),
+        oil.half_length_m,
+    )
+    .expect("flow design");
+    assert!(
+        (f.valve_lag_s / p.valve_time_constant_s - 1.0).abs() < 0.10,
+        "lag {} s",
+        f.valve_lag_s
+    );
+    let dead = (p.valve_dead_time_s * p.control_rate_hz).round() / p.control_rate_hz
+        + p.sensor_delay_samples / p.control_rate_hz;
+    assert!(
+        (f.horizon_s - dead).abs() < 0.6e-3,
+        "horizon {} s vs {dead} s",
+        f.horizon_s
+    );
+}
+
 /// Why: the friction feed-forward is designed from a friction test and the identified
 /// FRFs only; what it measures must be the twin's guides and oil (the test may read the
 /// scene, the design may not). Measured on the 3story: 18.2 kPa against 17.97 kPa, a
@@ -565,11 +625,11 @@ fn compare_puts_each_compensation_in_its_own_lane() {
 
 /// Why: one random-phase realisation's closed-loop TF also holds the nonlinear distortion
 /// that realisation puts on each line (periodic, so fully coherent: the coherence cannot
-/// show it); the best linear approximation averages realisations. Measured on the 3story
-/// with flow,dp: one realisation ±3.11 dB / ±16.9° (a single line at 30.25 Hz), the mean
-/// of 16 ±0.93 dB / ±9.3° with a standard error ≤ 4.9 % per line. Limits: that + 0.2 dB /
-/// 1°, and the single realisation must stay well outside them (the average is what
-/// shrank it, not the measurement).
+/// show it); the best linear approximation averages realisations, and compensated ATTC's
+/// must be inside issue #15's ±1 dB / ±10° from 0.5 to 50 Hz. Measured on the 3story with
+/// flow,friction: one realisation ±0.69 dB / ±6.2°, the mean of 16 ±0.28 dB / ±2.3° with a
+/// standard error ≤ 1.8 % per line. Limits: ±0.5 dB / ±4°, and the single realisation must
+/// stay outside them (the average is what shrank it, not the measurement).
 #[test]
 fn averaged_realisations_give_the_best_linear_tf() {
     use shakebench::lab::{TfOptions, closed_loop_tf, worst_deviation};
@@ -577,7 +637,7 @@ fn averaged_realisations_give_the_best_linear_tf() {
         .expect("scene")
         .0;
     let attc = ControllerChoice::from_name("attc", p.dt()).expect("attc");
-    let comp = Compensation::parse("flow,dp").expect("list");
+    let comp = Compensation::parse("flow,friction").expect("list");
     let tf = |m: usize| {
         let o = TfOptions {
             realizations: m,
@@ -590,8 +650,8 @@ fn averaged_realisations_give_the_best_linear_tf() {
     let (db, deg) = worst_deviation(&many, 0.5, 50.0);
     println!("one ±{db1:.2} dB ±{deg1:.1}°, 16: ±{db:.2} dB ±{deg:.1}°");
     assert_eq!(many.realizations, 16);
-    assert!(db <= 1.15 && deg <= 10.3, "±{db:.2} dB ±{deg:.1}°");
-    assert!(db1 > 2.0, "one realisation ±{db1:.2} dB");
+    assert!(db <= 0.5 && deg <= 4.0, "±{db:.2} dB ±{deg:.1}°");
+    assert!(db1 > 0.5, "one realisation ±{db1:.2} dB");
     let se = many
         .frequency_hz
         .iter()
@@ -599,6 +659,6 @@ fn averaged_realisations_give_the_best_linear_tf() {
         .filter(|(f, _)| (0.5..=50.0).contains(*f))
         .map(|(_, s)| *s)
         .fold(0.0, f64::max);
-    assert!(se > 0.0 && se < 0.07, "standard error {se}");
+    assert!(se > 0.0 && se < 0.03, "standard error {se}");
     assert!(one.acceleration_spread.is_empty());
 }

@@ -6,7 +6,8 @@
 //!   by that root (measured P_L, P_s, P_r) makes the flow k_v·u again whatever the load:
 //!   the identified linear model holds under load. The root is held at or above
 //!   [`FlowParams::min_root`] near saturation (P_L → ±(P_s − P_r)), where the division
-//!   would ask for more opening than the valve has.
+//!   would ask for more opening than the valve has. In a run the root is taken where the
+//!   valve will act on the command, its lag inverted (`flow`, [`FlowParams::linearise_timed`]).
 //! * **dp**: differential-pressure (force) stabilisation, u ← u − K_dp·HP(P_L), a
 //!   high-passed load-pressure feedback. In the paper's linear model it adds K_dp·k_v to
 //!   the leakage coefficient k_e, so the oil-column mode's damping ratio grows by
@@ -20,6 +21,7 @@
 //! controller's command is the input; the wrapped controller keeps its name, with the
 //! compensation in its design.
 
+use super::flow::{FlowInputs, FlowParams, FlowState};
 use super::friction::FrictionFeedforward;
 use super::traits::{ControlInput, ControlOutput, Controller};
 use serde::Serialize;
@@ -88,32 +90,6 @@ impl Compensation {
     }
 }
 
-/// Flow linearisation settings.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct FlowParams {
-    /// Lower bound of √(1 − sgn(u)·P_L/ΔP): the command is amplified at most 1/min_root.
-    pub min_root: f64,
-}
-
-impl Default for FlowParams {
-    fn default() -> Self {
-        Self { min_root: 0.3 }
-    }
-}
-
-impl FlowParams {
-    /// The linearised command for command `u` (V), load pressure `p_l` and valve pressure
-    /// drop `dp_valve` = P_s − P_r (Pa). A non-positive pressure drop (a dead supply
-    /// transducer) leaves the command as it is.
-    pub fn linearise(&self, u: f64, p_l: f64, dp_valve: f64) -> f64 {
-        if !(dp_valve > 0.0 && p_l.is_finite()) {
-            return u;
-        }
-        let x = (1.0 - u.signum() * p_l / dp_valve).max(0.0);
-        u / x.sqrt().max(self.min_root)
-    }
-}
-
 /// Differential-pressure feedback settings (designed from identification).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct DpParams {
@@ -132,6 +108,9 @@ pub struct Compensated {
     dp: Option<DpParams>,
     /// Friction feed-forward (empty: none).
     friction: FrictionFeedforward,
+    /// Load pressure expected along the reference, Pa per tick (empty: none).
+    flow_preview: Vec<f64>,
+    flow_state: FlowState,
     /// High-pass state: previous P_L and output.
     hp_in: f64,
     hp_out: f64,
@@ -145,6 +124,8 @@ impl Compensated {
             flow,
             dp,
             friction: FrictionFeedforward::default(),
+            flow_preview: Vec::new(),
+            flow_state: FlowState::default(),
             hp_in: 0.0,
             hp_out: 0.0,
             primed: false,
@@ -155,6 +136,13 @@ impl Compensated {
     /// command is added after the pressure feedback, which ignores the pressure it builds.
     pub fn with_friction(mut self, ff: FrictionFeedforward) -> Self {
         self.friction = ff;
+        self
+    }
+
+    /// With the load pressure the run expects along its reference (one value per tick, Pa):
+    /// the timed flow linearisation takes the change it predicts over its horizon.
+    pub fn with_flow_preview(mut self, preview_pa: Vec<f64>) -> Self {
+        self.flow_preview = preview_pa;
         self
     }
 
@@ -206,7 +194,17 @@ impl Controller for Compensated {
         // The friction's flow goes through the flow linearisation like any demand.
         u += self.friction.command_v.get(k).copied().unwrap_or(0.0);
         if let Some(f) = &self.flow {
-            u = f.linearise(u, p_l, s.supply_pressure_pa - s.return_pressure_pa);
+            let inputs = FlowInputs {
+                command_v: u,
+                p1_pa: s.pressure_1_pa,
+                p2_pa: s.pressure_2_pa,
+                supply_pa: s.supply_pressure_pa,
+                return_pa: s.return_pressure_pa,
+                position_m: s.actuator_displacement_m,
+                velocity_m_per_s: input.reference.velocity,
+                acceleration_m_per_s2: input.reference.acceleration,
+            };
+            u = f.linearise_chambers(&mut self.flow_state, &inputs, &self.flow_preview, k);
         }
         out.command_v = u;
         out
@@ -217,6 +215,7 @@ impl Controller for Compensated {
         self.hp_in = 0.0;
         self.hp_out = 0.0;
         self.primed = false;
+        self.flow_state = FlowState::default();
     }
 
     fn design(&self) -> serde_json::Value {
@@ -239,17 +238,6 @@ impl Controller for Compensated {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    /// Why: near saturation the division is bounded, and a dead supply reading leaves the
-    /// command untouched rather than dividing by zero.
-    #[test]
-    fn flow_linearisation_is_bounded_and_safe() {
-        let f = FlowParams::default();
-        assert_eq!(f.linearise(1.0, 2e7, 2e7), 1.0 / f.min_root);
-        assert_eq!(f.linearise(1.0, 5e6, 0.0), 1.0);
-        assert_eq!(f.linearise(0.0, 5e6, 2e7), 0.0);
-        assert_eq!(f.linearise(1.0, f64::NAN, 2e7), 1.0);
-    }
 
     /// Why: the high-pass must pass the oil-column band and block a constant load (the
     /// static stiffness is kept): DC gain 0, gain ≈ 1 a decade above the corner.

@@ -6,6 +6,7 @@
 mod attc;
 mod compensation;
 mod dfcs;
+mod flow;
 mod friction;
 mod kalman;
 mod lti;
@@ -14,8 +15,9 @@ mod pid;
 mod traits;
 
 pub use attc::{Attc, AttcParams, AttcSettings, DesignError};
-pub use compensation::{Compensated, Compensation, DpParams, FlowParams};
+pub use compensation::{Compensated, Compensation, DpParams};
 pub use dfcs::{Dfcs, DfcsParams, DfcsSettings};
+pub use flow::{FlowInputs, FlowParams, FlowState};
 pub use friction::{FRICTION_LOWPASS_HZ, FrictionFeedforward, FrictionParams};
 pub use kalman::{DelayedPlant, KalmanParams, KalmanState, KalmanSummary};
 pub use lti::{DiscreteSs, filter_offline, zoh_discretise};

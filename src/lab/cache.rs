@@ -36,6 +36,9 @@ fn fnv(bytes: &[u8], mut h: u64) -> u64 {
     h
 }
 
+/// What a cache entry holds, versioned: 2 added the load-pressure FRF.
+const CACHE_FORMAT: u64 = 2;
+
 /// The cache key of an identification: FNV-1a of everything that shapes it.
 pub fn cache_key(
     p: &SceneParams,
@@ -54,6 +57,7 @@ pub fn cache_key(
         h = fnv(compensation.name().as_bytes(), h);
     }
     h = fnv(&FIT_VERSION.to_le_bytes(), h);
+    h = fnv(&CACHE_FORMAT.to_le_bytes(), h);
     h = fnv(crate::VERSION.as_bytes(), h);
     Ok(h)
 }

@@ -3,6 +3,7 @@
 //! own through [`ControllerFactory`].
 
 use super::design_inputs::{DesignInputs, check_design_margins};
+use super::flow_design::load_pressure_preview;
 use super::protocol::compensated;
 use super::{LabError, LabResult};
 use crate::control::{
@@ -176,6 +177,16 @@ pub fn build_controller(
             d.friction
                 .as_ref()
                 .map(|f| f.feedforward(&reference.velocity, reference.fs_hz)),
+            d.flow.clone().map(|f| {
+                let preview = d
+                    .load_pressure
+                    .as_ref()
+                    .map(|lp| {
+                        load_pressure_preview(&d.frf, lp, &reference.acceleration, reference.fs_hz)
+                    })
+                    .unwrap_or_default();
+                (f, preview)
+            }),
         ),
         None => built,
     })

@@ -5,9 +5,12 @@
 
 use super::LabError;
 use super::dp_design::{DpDesign, DpDesignLimits, design_dp};
+use super::flow_design::{
+    FlowIdentification, LoadPressureFrf, OilColumn, design_flow, oil_column_test,
+};
 use super::friction_design::{FrictionDesign, design_friction};
 use super::protocol::{ALIGNMENT, Identification, IdentifyOptions, identify, measure_lvdt_noise};
-use crate::control::{Compensation, DpParams, FrictionParams};
+use crate::control::{Compensation, DpParams, FlowParams, FrictionParams};
 use crate::ident::{
     FitOptions, Frf, JointChannel, QualityLimits, QualityReport, RationalModel, combined_fit_error,
     fit_joint_auto, fit_rational, identification_gates,
@@ -39,6 +42,13 @@ pub struct DesignInputs {
     pub dp: Option<DpParams>,
     /// The friction feed-forward's design (with `compensation.friction`).
     pub friction: Option<FrictionParams>,
+    /// The identified valve command → load pressure FRF (none from a file made before it
+    /// was stored).
+    pub load_pressure: Option<LoadPressureFrf>,
+    /// The timed flow linearisation's design (with `compensation.flow`).
+    pub flow: Option<FlowParams>,
+    /// The oil-column test it was designed with (with `compensation.flow`).
+    pub oil_column: Option<OilColumn>,
     /// What a user should know about these inputs: an identification file made on a table
     /// whose scene differs from the run's names the differing keys here.
     pub notes: Vec<String>,
@@ -157,6 +167,15 @@ fn spacing(f: &[f64]) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// Read the load-pressure FRF of an identification (or run) file, if it holds one.
+fn read_load_pressure(path: &Path) -> Option<LoadPressureFrf> {
+    Some(LoadPressureFrf {
+        valve_to_load_pressure: read_complex(path, "/identification/valve_to_load_pressure")
+            .ok()?,
+        coherence: read_vector(path, "/identification/coherence_load_pressure").ok()?,
+    })
+}
+
 /// Read the FRFs and LVDT noise of an identification (or run) file.
 pub fn read_design_inputs(path: &Path) -> super::LabResult<(Frf, f64)> {
     let frf = Frf {
@@ -226,7 +245,18 @@ pub fn identify_compensated(
             .then(|| design_friction(p, fidelity, o.seed, id))
             .transpose()
     };
-    if !o.compensation.dp || o.dp.is_some() {
+    // The flow linearisation's oil-column test and timed law, designed from a first
+    // (plain-division) identification at mid stroke; the design's identification then runs
+    // the timed law, as the run will.
+    let flow = |first: &Identification| -> super::LabResult<(OilColumn, FlowIdentification)> {
+        let oil = oil_column_test(p, fidelity, o, first)?;
+        let lp = first.load_pressure();
+        let params = design_flow(&first.frf, &lp, p.dt(), oil.half_length_m)?;
+        Ok((oil, FlowIdentification::new(params, &first.frf, &lp)))
+    };
+    let design_flow_first = o.compensation.flow && o.flow.is_none();
+    let design_dp_first = o.compensation.dp && o.dp.is_none();
+    if !(design_flow_first || design_dp_first) {
         let mut id = identify(p, fidelity, o)?;
         let friction = friction(&id)?;
         id.options.friction = friction.as_ref().map(|f| f.params.clone());
@@ -241,26 +271,63 @@ pub fn identify_compensated(
             dp: false,
             ..o.compensation
         },
+        dp: None,
+        flow: None,
         ..o.clone()
     };
     let id0 = identify(p, fidelity, &first)?;
-    let dp = design_dp(&id0, p.control_rate_hz, &DpDesignLimits::default())?;
     let friction = friction(&id0)?;
+    let (oil_column, flow) = if design_flow_first {
+        let (oil, f) = flow(&id0)?;
+        (Some(oil), Some(f))
+    } else {
+        (o.oil_column.clone(), o.flow.clone())
+    };
+    // The pressure feedback damps the oil column the timed law leaves: designed from an
+    // identification with that law on.
+    let dp = if design_dp_first {
+        let base = if design_flow_first {
+            let timed = IdentifyOptions {
+                flow: flow.clone(),
+                ..first.clone()
+            };
+            &identify(p, fidelity, &timed)?
+        } else {
+            &id0
+        };
+        Some(design_dp(
+            base,
+            p.control_rate_hz,
+            &DpDesignLimits::default(),
+        )?)
+    } else {
+        None
+    };
     let o = IdentifyOptions {
-        dp: Some(dp.params.clone()),
+        dp: dp
+            .as_ref()
+            .map(|d| d.params.clone())
+            .or_else(|| o.dp.clone()),
         friction: friction.as_ref().map(|f| f.params.clone()),
+        oil_column,
+        flow,
         ..o.clone()
     };
     Ok(CompensatedIdentification {
         id: identify(p, fidelity, &o)?,
-        dp: Some(dp),
+        dp,
         friction,
     })
 }
 
 /// The compensation an identification file was made with, its pressure feedback and its
 /// friction feed-forward.
-type FileCompensation = (Compensation, Option<DpParams>, Option<FrictionParams>);
+type FileCompensation = (
+    Compensation,
+    Option<DpParams>,
+    Option<FrictionParams>,
+    Option<OilColumn>,
+);
 
 fn read_compensation(path: &Path) -> super::LabResult<FileCompensation> {
     let name = crate::io::read_attr_string(path, "/identification", "compensation")
@@ -288,7 +355,28 @@ fn read_compensation(path: &Path) -> super::LabResult<FileCompensation> {
     } else {
         None
     };
-    Ok((c, dp, friction))
+    // Files made before the oil-column test hold none: the flow design then refuses them.
+    let oil = if c.flow {
+        let g = "/identification/flow";
+        let r = |k: &str| read_attr_f64(path, g, k);
+        match (
+            r("oil_half_length_m"),
+            r("offset_m"),
+            r("compliance_mid_v_s_per_pa"),
+            r("compliance_plus_v_s_per_pa"),
+            r("compliance_minus_v_s_per_pa"),
+        ) {
+            (Ok(l), Ok(d), Ok(c0), Ok(c1), Ok(c2)) => Some(OilColumn {
+                half_length_m: l,
+                offset_m: d,
+                compliance_v_s_per_pa: [c0, c1, c2],
+            }),
+            _ => None,
+        }
+    } else {
+        None
+    };
+    Ok((c, dp, friction, oil))
 }
 
 pub(super) fn prepare_from(
@@ -299,7 +387,7 @@ pub(super) fn prepare_from(
     compensation: Compensation,
 ) -> super::LabResult<DesignInputs> {
     let t0 = std::time::Instant::now();
-    let (frf, lvdt, resolution_hz, source, dp, friction) = match ident {
+    let (frf, lvdt, resolution_hz, source, dp, friction, load_pressure, oil_column) = match ident {
         Some(path) => {
             // A design inverts the table the identification saw: with another specimen
             // on it (or none) the fitted modes are not the run's.
@@ -313,7 +401,7 @@ pub(super) fn prepare_from(
                     p.specimen
                 )));
             }
-            let (made_with, file_dp, file_friction) = read_compensation(path)?;
+            let (made_with, file_dp, file_friction, file_oil) = read_compensation(path)?;
             if made_with != compensation {
                 return Err(LabError::InvalidInput(format!(
                     "--ident {}: identified with --compensation {}, but this design asks for --compensation {}; identify again with `bench identify --compensation {}`",
@@ -337,6 +425,8 @@ pub(super) fn prepare_from(
                 path.display().to_string(),
                 file_dp,
                 file_friction,
+                read_load_pressure(path),
+                file_oil,
             )
         }
         None => {
@@ -347,6 +437,8 @@ pub(super) fn prepare_from(
             let made = identify_compensated(p, fidelity, &o)?;
             let lvdt = measure_lvdt_noise(p, fidelity, seed)?;
             let res = made.id.resolution_hz(p.control_rate_hz);
+            let lp = made.id.load_pressure();
+            let oil = made.id.options.oil_column.clone();
             (
                 made.id.frf,
                 lvdt,
@@ -354,10 +446,34 @@ pub(super) fn prepare_from(
                 "identified before the run".to_string(),
                 made.dp.map(|d| d.params),
                 made.friction.map(|f| f.params),
+                Some(lp),
+                oil,
             )
         }
     };
     let acquire_s = t0.elapsed().as_secs_f64();
+    let flow = if compensation.flow {
+        let again = |what: &str| {
+            LabError::InvalidInput(format!(
+                "{source}: holds no {what}, which the flow linearisation is designed from (the file predates it); identify again with `bench identify --compensation {}`",
+                compensation.name()
+            ))
+        };
+        let lp = load_pressure.as_ref().ok_or_else(|| {
+            again("valve → load pressure FRF (/identification/valve_to_load_pressure)")
+        })?;
+        let oil = oil_column
+            .as_ref()
+            .ok_or_else(|| again("oil-column test (/identification/flow)"))?;
+        Some(design_flow(
+            &frf,
+            lp,
+            1.0 / p.control_rate_hz,
+            oil.half_length_m,
+        )?)
+    } else {
+        None
+    };
     let stored = ident.and_then(|path| read_stored_fits(path, &frf, resolution_hz));
     let (h_au, h_xu) = match stored {
         Some(m) => m,
@@ -392,6 +508,9 @@ pub(super) fn prepare_from(
         compensation,
         dp,
         friction,
+        load_pressure,
+        flow,
+        oil_column,
         notes: ident
             .map(|path| scene_differences(path, p))
             .unwrap_or_default(),
@@ -562,9 +681,18 @@ pub fn write_design_inputs(w: &H5Writer, d: &DesignInputs) -> super::LabResult<(
     w.attr_f64("/identification", "lvdt_noise_m", d.lvdt_noise_m)?;
     w.attr_f64("/identification", "resolution_hz", d.resolution_hz)?;
     write_frf(w, &d.frf)?;
+    if let Some(lp) = &d.load_pressure {
+        write_load_pressure(w, lp)?;
+    }
     write_fits(w, &d.frf, d.resolution_hz, &d.h_au, &d.h_xu)?;
     write_quality(w, &d.quality)?;
-    write_compensation(w, d.compensation, d.dp.as_ref(), d.friction.as_ref())?;
+    write_compensation(
+        w,
+        d.compensation,
+        d.dp.as_ref(),
+        d.friction.as_ref(),
+        d.oil_column.as_ref(),
+    )?;
     Ok(())
 }
 
@@ -584,6 +712,7 @@ pub fn write_compensation(
     c: Compensation,
     dp: Option<&DpParams>,
     friction: Option<&FrictionParams>,
+    oil: Option<&OilColumn>,
 ) -> super::LabResult<()> {
     w.attr_str("/identification", "compensation", c.name())?;
     let group = |g: &str, values: &[(&str, f64)], law: &str| -> super::LabResult<()> {
@@ -601,6 +730,19 @@ pub fn write_compensation(
                 ("dt_s", dp.dt_s),
             ],
             "u ← u − gain_v_per_pa · HP(P₁ − P₂), HP a bilinear first-order high-pass at highpass_hz",
+        )?;
+    }
+    if let Some(o) = oil.filter(|_| c.flow) {
+        group(
+            "/identification/flow",
+            &[
+                ("oil_half_length_m", o.half_length_m),
+                ("offset_m", o.offset_m),
+                ("compliance_mid_v_s_per_pa", o.compliance_v_s_per_pa[0]),
+                ("compliance_plus_v_s_per_pa", o.compliance_v_s_per_pa[1]),
+                ("compliance_minus_v_s_per_pa", o.compliance_v_s_per_pa[2]),
+            ],
+            "oil-column test: flow-path compliance C_h/k_v at mid stroke and at ±offset_m; oil_half_length_m = offset_m/sqrt(1 − mean(plus, minus)/mid) (0: no stiffening seen, chambers equal); the flow linearisation weighs the chambers by 1/V, V = A·(L ± x)",
         )?;
     }
     if let Some(f) = friction.filter(|_| c.friction) {
@@ -644,6 +786,20 @@ fn write_frf(w: &H5Writer, f: &Frf) -> super::LabResult<()> {
     Ok(())
 }
 
+fn write_load_pressure(w: &H5Writer, lp: &LoadPressureFrf) -> super::LabResult<()> {
+    w.complex(
+        "/identification/valve_to_load_pressure",
+        &lp.valve_to_load_pressure,
+        "Pa/V",
+    )?;
+    w.vector(
+        "/identification/coherence_load_pressure",
+        &lp.coherence,
+        "1",
+    )?;
+    Ok(())
+}
+
 /// Write an identification file (`bench identify`): FRFs, raw signals, fits and gates.
 pub fn write_identification(
     path: &Path,
@@ -667,6 +823,7 @@ pub fn write_identification(
         id.options.compensation,
         id.options.dp.as_ref(),
         id.options.friction.as_ref(),
+        id.options.oil_column.as_ref(),
     )?;
     w.attr_f64("/identification", "lvdt_noise_m", lvdt_noise_m)?;
     w.attr_str("/", "command", "identify")?;
@@ -689,6 +846,7 @@ pub fn write_identification(
     w.attr_f64(g, "excitation_rms_v", id.options.amplitude_v)?;
     w.attr_f64(g, "loop_kp_v_per_m", id.options.loop_kp_v_per_m)?;
     write_frf(&w, &id.frf)?;
+    write_load_pressure(&w, &id.load_pressure())?;
     w.vector("/identification/excitation", &id.excitation, "V")?;
     w.vector("/time_s", &id.data.time_s(), "s")?;
     w.vector("/valve/command", &id.data.valve_command, "V")?;

@@ -12,6 +12,7 @@
 //!    over the coherent lines 1–60 Hz, τ and τ_v searched on a grid. Its A/k_v is checked
 //!    against the FRF's velocity gain (`area_check` ≈ 1).
 
+use super::flow_design::{flow_path, lstsq};
 use super::protocol::Identification;
 use super::{LabError, LabResult};
 use crate::control::FrictionParams;
@@ -20,7 +21,6 @@ use crate::plant::{Fidelity, Twin, TwinInit};
 use crate::scene::SceneParams;
 use crate::sim::{RunInputs, run};
 use nalgebra::{DMatrix, DVector};
-use num_complex::Complex64;
 
 /// The friction test of a run with seed `s` uses the twin seeded `s + FRICTION_SEED_OFFSET`.
 pub const FRICTION_SEED_OFFSET: u64 = 3000;
@@ -66,15 +66,6 @@ pub struct FrictionDesign {
     pub area_check: f64,
     /// Relative RMS residual of the flow-path fit.
     pub flow_fit_error: f64,
-}
-
-/// Least squares of `y` on the columns of `x`: coefficients and RMS residual.
-fn lstsq(x: &DMatrix<f64>, y: &DVector<f64>) -> Option<(DVector<f64>, f64)> {
-    let xt = x.transpose();
-    let c = (&xt * x).lu().solve(&(&xt * y))?;
-    let r = y - x * &c;
-    let rms = (r.norm_squared() / y.len().max(1) as f64).sqrt();
-    rms.is_finite().then_some((c, rms))
 }
 
 /// Low-frequency gain k_v/A ≈ |s·H_xu| over 0.5–2 Hz (median), m/s per V.
@@ -189,54 +180,6 @@ fn friction_test(
     Ok((pc, vt, visc, rms, without, vpeak))
 }
 
-/// Fit the valve's flow-to-pressure path on the identified FRFs (step 2):
-/// (C_h/k_v, τ_v, τ, A/k_v, relative RMS residual).
-fn flow_path(id: &Identification) -> Option<(f64, f64, f64, f64, f64)> {
-    let f = &id.frf.frequency_hz;
-    let lines: Vec<usize> = (0..f.len())
-        .filter(|&i| {
-            (1.0..=60.0).contains(&f[i])
-                && id.frf.coherence_displacement[i] >= 0.9
-                && id.coherence_load_pressure.get(i).is_some_and(|c| *c >= 0.9)
-        })
-        .collect();
-    if lines.len() < 8 {
-        return None;
-    }
-    let mut best: Option<(f64, f64, f64, f64, f64)> = None;
-    let step = 0.25e-3;
-    for it in 0..=60 {
-        for iv in 0..=60 {
-            let (tau, lag) = (step * it as f64, step * iv as f64);
-            let mut x = DMatrix::zeros(2 * lines.len(), 3);
-            let y = DVector::from_fn(2 * lines.len(), |r, _| if r % 2 == 0 { 1.0 } else { 0.0 });
-            for (r, &i) in lines.iter().enumerate() {
-                let s = Complex64::new(0.0, std::f64::consts::TAU * f[i]);
-                let g_inv = (1.0 + s * lag) * (s * tau).exp();
-                let cx = s * id.frf.valve_to_displacement[i] * g_inv;
-                let cp = s * id.valve_to_load_pressure[i] * g_inv;
-                x[(2 * r, 0)] = cx.re;
-                x[(2 * r + 1, 0)] = cx.im;
-                x[(2 * r, 1)] = cp.re;
-                x[(2 * r + 1, 1)] = cp.im;
-                // Leakage: k_e/k_v · H_pu.
-                let cl = cp / s;
-                x[(2 * r, 2)] = cl.re;
-                x[(2 * r + 1, 2)] = cl.im;
-            }
-            if let Some((c, rms)) = lstsq(&x, &y)
-                && c[0] > 0.0
-                && c[1] > 0.0
-                && best.is_none_or(|b| rms < b.4)
-            {
-                best = Some((c[1], lag, tau, c[0], rms));
-            }
-        }
-    }
-    // y has unit modulus per line: rms·√2 is the relative error per line.
-    best.map(|(c1, lag, tau, a1, rms)| (c1, lag, tau, a1, rms * std::f64::consts::SQRT_2))
-}
-
 /// Design the friction feed-forward: the friction test on the twin (seed `seed`) and the
 /// flow-path fit on `id`.
 pub fn design_friction(
@@ -248,11 +191,12 @@ pub fn design_friction(
     let g = velocity_gain(id);
     let t = FrictionTestParams::default();
     let (pc, vt, visc, rms, without, vpeak) = friction_test(p, fidelity, seed, g, &t)?;
-    let (c1, lag, tau, a1, err) = flow_path(id).ok_or_else(|| {
+    let path = flow_path(&id.frf, &id.load_pressure()).ok_or_else(|| {
         LabError::QualityGate(
             "friction design: too few coherent lines (γ² ≥ 0.9 on the LVDT and the load pressure) in 1–60 Hz to fit the valve's flow path".into(),
         )
     })?;
+    let c1 = path.compliance_v_s_per_pa;
     if !(c1.is_finite() && c1 > 0.0 && pc.is_finite()) {
         return Err(LabError::QualityGate(format!(
             "friction design: the flow-path fit gave an oil compliance C_h/k_v = {c1:.3e} V·s/Pa (must be > 0): the identification's load-pressure FRF does not support it"
@@ -263,14 +207,14 @@ pub fn design_friction(
             pressure_pa: pc,
             transition_m_per_s: vt,
             compliance_v_s_per_pa: c1,
-            valve_lag_s: lag,
-            lead_s: tau,
+            valve_lag_s: path.valve_lag_s,
+            lead_s: path.delay_s,
         },
         viscous_pa_s_per_m: visc,
         residual_pa: rms,
         residual_without_pa: without,
         test_peak_velocity_m_per_s: vpeak,
-        area_check: a1 * g,
-        flow_fit_error: err,
+        area_check: path.area_v_s_per_m * g,
+        flow_fit_error: path.fit_error,
     })
 }

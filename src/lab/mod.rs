@@ -27,6 +27,7 @@ mod ensemble;
 mod envelope;
 mod error;
 mod execute;
+mod flow_design;
 mod friction_design;
 mod iterate;
 mod observer;
@@ -64,6 +65,11 @@ pub use error::{LabError, LabResult};
 pub use execute::{
     ANALYSIS_LOWPASS_HZ, PhaseTimes, RunMetrics, RunOutcome, RunPeaks, execute, execute_observed,
     execute_reference, execute_with, measure,
+};
+pub use flow_design::{
+    FlowIdentification, FlowPath, LoadPressureFrf, OIL_COLUMN_OFFSET_STROKE,
+    OIL_COLUMN_SEED_OFFSET, OilColumn, design_flow, flow_path, load_pressure_preview,
+    oil_column_test,
 };
 pub use friction_design::{FrictionDesign, FrictionTestParams, design_friction};
 pub use iterate::{DEFAULT_GAIN, IterateOptions, IterateOutcome, IterationRow, iterate};

@@ -29,6 +29,7 @@ use crate::sim::{RunData, RunInputs, run};
 use serde::Serialize;
 
 use super::LabError;
+use super::flow_design::{FlowIdentification, LoadPressureFrf, OilColumn};
 
 /// The identification of a run with seed `s` uses the twin seeded `s + IDENT_SEED_OFFSET`
 /// (sensor noise independent of the run's own).
@@ -59,6 +60,16 @@ pub struct IdentifyOptions {
     /// The friction feed-forward's design (with `compensation.friction`; identification
     /// itself runs without it: it needs a reference).
     pub friction: Option<FrictionParams>,
+    /// Where the centring loop holds the piston while identifying, m from mid stroke (the
+    /// oil-column test identifies off mid stroke).
+    pub offset_m: f64,
+    /// The oil-column test's result (with `compensation.flow`; made after this
+    /// identification, stored with it).
+    pub oil_column: Option<OilColumn>,
+    /// The timed flow law to identify with (with `compensation.flow`; none: the plain
+    /// division, as a first identification runs).
+    #[serde(skip)]
+    pub flow: Option<FlowIdentification>,
 }
 
 impl Default for IdentifyOptions {
@@ -73,6 +84,9 @@ impl Default for IdentifyOptions {
             compensation: Compensation::NONE,
             dp: None,
             friction: None,
+            offset_m: 0.0,
+            oil_column: None,
+            flow: None,
         }
     }
 }
@@ -150,6 +164,14 @@ pub struct Identification {
 }
 
 impl Identification {
+    /// The valve command → load pressure FRF, on the FRF's lines.
+    pub fn load_pressure(&self) -> LoadPressureFrf {
+        LoadPressureFrf {
+            valve_to_load_pressure: self.valve_to_load_pressure.clone(),
+            coherence: self.coherence_load_pressure.clone(),
+        }
+    }
+
     /// FRF line spacing, Hz.
     pub fn resolution_hz(&self, fs: f64) -> f64 {
         fs / self.period as f64
@@ -215,12 +237,18 @@ pub fn identify(
         Box::new(ExcitationLoop::new(
             ExcitationLoopParams {
                 kp_v_per_m: o.loop_kp_v_per_m,
+                offset_m: o.offset_m,
+                // Reached well inside the discarded start-up.
+                offset_ramp_ticks: (0.4 * SETTLE_S * fs) as u64,
             },
             r.clone(),
         )),
         o.compensation,
         o.dp.clone(),
         None,
+        o.flow
+            .as_ref()
+            .map(|f| (f.params.clone(), f.preview(&r, fs))),
     );
     let zeros = vec![0.0; r.len()];
     let (data, _) = run(
@@ -330,19 +358,25 @@ pub fn measure_lvdt_noise(p: &SceneParams, fidelity: Fidelity, seed: u64) -> sup
 
 /// `inner` with the compensations of `c` on its command (`dp` is the designed pressure
 /// feedback, used when `c.dp`; `friction` the feed-forward made for the run's reference,
-/// used when `c.friction`); `inner` itself when none is on.
+/// used when `c.friction`; `flow` the timed flow linearisation's design and the load
+/// pressure previewed along the run's reference, used when `c.flow`, untimed without);
+/// `inner` itself when none is on.
 pub fn compensated(
     inner: Box<dyn Controller>,
     c: Compensation,
     dp: Option<DpParams>,
     friction: Option<FrictionFeedforward>,
+    flow: Option<(FlowParams, Vec<f64>)>,
 ) -> Box<dyn Controller> {
     if c.is_none() {
         return inner;
     }
-    let flow = c.flow.then(FlowParams::default);
+    let (flow, preview) = match flow {
+        Some((f, preview)) if c.flow => (Some(f), preview),
+        _ => (c.flow.then(FlowParams::default), Vec::new()),
+    };
     let dp = if c.dp { dp } else { None };
-    let mut w = Compensated::new(inner, flow, dp);
+    let mut w = Compensated::new(inner, flow, dp).with_flow_preview(preview);
     if let Some(ff) = friction.filter(|_| c.friction) {
         w = w.with_friction(ff);
     }

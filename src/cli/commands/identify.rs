@@ -45,8 +45,7 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
         loop_kp_v_per_m: a.loop_kp.unwrap_or(d.loop_kp_v_per_m),
         seed: a.seed,
         compensation: crate::lab::Compensation::parse(&a.compensation).map_err(BadInput)?,
-        dp: None,
-        friction: None,
+        ..d
     };
     let t0 = std::time::Instant::now();
     o.validate(p.control_rate_hz)?;

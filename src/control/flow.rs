@@ -1,0 +1,359 @@
+//! Valve flow linearisation, timed to when the valve acts.
+//!
+//! A critically lapped 4-way valve passes q = k_v·s·g with s the spool opening and
+//! g = √(1 − sgn(s)·P_L/(P_s − P_r)), P_L = P₁ − P₂. Dividing the command by g (measured
+//! P_L, P_s, P_r) makes the flow k_v·u again whatever the load, so the identified linear
+//! model holds under load.
+//!
+//! The valve opens on a command after its dead time and lag, while the load pressure moves
+//! on: at a specimen mode near the oil column (P_L swinging at 15 Hz, the valve ≈ 10 ms
+//! behind) a root taken from the pressure now corrects a flow the valve passes 50° later.
+//! The timed law takes the root where the valve will be. The spool the linear model wants,
+//! s̄ = u_lin/(1 + τ_v s) (a model state, the opening this command leads to), must be
+//! ŝ = s̄/g with g at the time the valve acts; inverting the lag,
+//!
+//! u = u_lin/g + τ_v·|s̄|·Ṗ_L/(2·ΔP·g³),
+//!
+//! with sgn(s̄) in g, and P_L and Ṗ_L a horizon ahead: the measured P_L plus the change a
+//! preview of the load pressure along the reference predicts over the horizon (from the
+//! identified pressure-per-acceleration FRF, `lab::design_flow`). τ_v and the horizon are
+//! the identified valve lag and command-to-reading delay; with both zero and no preview
+//! the law is the plain division by the root of the pressure now.
+
+use serde::Serialize;
+
+/// Flow linearisation settings.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FlowParams {
+    /// Lower bound of the root g: the command is amplified at most 1/min_root.
+    pub min_root: f64,
+    /// Valve lag τ_v the law inverts, s (0: none).
+    pub valve_lag_s: f64,
+    /// How far ahead of a pressure reading the valve acts on the command sent with it, s
+    /// (the identified command-to-reading delay; 0: the pressure now).
+    pub horizon_s: f64,
+    /// Control period, s (0: untimed).
+    pub dt_s: f64,
+    /// Half the actuator's oil column as a length, L = V_t/(2A), m (0: chambers taken as
+    /// equal, the piston at mid stroke).
+    pub oil_half_length_m: f64,
+    /// Piston area over valve flow gain, A/k_v, V·s/m (the command that moves the piston
+    /// at 1 m/s without compressing oil).
+    pub area_v_s_per_m: f64,
+}
+
+/// What the chamber-aware law reads at a tick.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FlowInputs {
+    /// The outer controller's command, V.
+    pub command_v: f64,
+    /// Chamber pressures, supply and return, Pa.
+    pub p1_pa: f64,
+    pub p2_pa: f64,
+    pub supply_pa: f64,
+    pub return_pa: f64,
+    /// Piston position from mid stroke (LVDT), m.
+    pub position_m: f64,
+    /// Reference velocity (m/s) and acceleration (m/s²) at this tick.
+    pub velocity_m_per_s: f64,
+    pub acceleration_m_per_s2: f64,
+}
+
+impl Default for FlowParams {
+    fn default() -> Self {
+        Self {
+            min_root: 0.3,
+            valve_lag_s: 0.0,
+            horizon_s: 0.0,
+            dt_s: 0.0,
+            oil_half_length_m: 0.0,
+            area_v_s_per_m: 0.0,
+        }
+    }
+}
+
+/// The mutable part of the timed law: the model spool s̄, V.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FlowState {
+    pub spool_v: f64,
+}
+
+impl FlowParams {
+    /// The linearised command for command `u` (V), load pressure `p_l` and valve pressure
+    /// drop `dp_valve` = P_s − P_r (Pa), untimed. A non-positive pressure drop (a dead
+    /// supply transducer) leaves the command as it is.
+    pub fn linearise(&self, u: f64, p_l: f64, dp_valve: f64) -> f64 {
+        if !(dp_valve > 0.0 && p_l.is_finite()) {
+            return u;
+        }
+        let x = (1.0 - u.signum() * p_l / dp_valve).max(0.0);
+        u / x.sqrt().max(self.min_root)
+    }
+
+    /// The timed law at control tick `k`: command `u`, measured load
+    /// pressure `p_l`, valve drop `dp_valve`, and `preview` the load pressure expected
+    /// along the reference (one value per tick; empty: none).
+    pub fn linearise_timed(
+        &self,
+        state: &mut FlowState,
+        u: f64,
+        p_l: f64,
+        dp_valve: f64,
+        preview: &[f64],
+        k: usize,
+    ) -> f64 {
+        let dt_s = self.dt_s;
+        if !(dp_valve > 0.0 && p_l.is_finite() && u.is_finite()) {
+            return u;
+        }
+        state.spool_v = if self.valve_lag_s > 0.0 && dt_s > 0.0 {
+            let a = (-dt_s / self.valve_lag_s).exp();
+            a * state.spool_v + (1.0 - a) * u
+        } else {
+            u
+        };
+        let s = state.spool_v;
+        let (ahead, rate) = preview_ahead(preview, k, self.horizon_s, dt_s);
+        let p = p_l + ahead;
+        let sign = if s != 0.0 { s.signum() } else { u.signum() };
+        let x = 1.0 - sign * p / dp_valve;
+        let floor = self.min_root * self.min_root;
+        if x <= floor {
+            // Held at the bound the root does not move: no lag term.
+            return u / self.min_root;
+        }
+        let g = x.sqrt();
+        if self.valve_lag_s > 0.0 {
+            u / g + self.valve_lag_s * s.abs() * rate / (2.0 * dp_valve * g * g * g)
+        } else {
+            u / g
+        }
+    }
+}
+
+impl FlowParams {
+    /// The chamber-aware timed law: with the piston off mid stroke the chambers' volumes
+    /// differ, V₁,₂ = A·(L ± x), so the oil is stiffer (the compressibility flow a pressure
+    /// change takes falls to r = 1 − (x/L)² of mid stroke's) and each land's flow weighs on
+    /// the load pressure by its chamber's 1/V. The spool the linear model's flow needs is
+    /// then N/g with N = r·s̄ + (1 − r)·(A/k_v)·v (motion's flow is unchanged) and
+    /// g = w₁·h₁ + w₂·h₂ (w = (1 ∓ x/L)/2, h the lands' roots from P₁, P₂ a horizon ahead);
+    /// the valve lag is inverted as in [`FlowParams::linearise_timed`]. Without
+    /// `oil_half_length_m` it is that law.
+    pub fn linearise_chambers(
+        &self,
+        state: &mut FlowState,
+        i: &FlowInputs,
+        preview: &[f64],
+        k: usize,
+    ) -> f64 {
+        let u = i.command_v;
+        let dp_valve = i.supply_pa - i.return_pa;
+        if self.oil_half_length_m <= 0.0 || self.oil_half_length_m.is_nan() {
+            return self.linearise_timed(state, u, i.p1_pa - i.p2_pa, dp_valve, preview, k);
+        }
+        let finite = [u, i.p1_pa, i.p2_pa, i.position_m, i.velocity_m_per_s]
+            .iter()
+            .all(|v| v.is_finite());
+        if !(dp_valve > 0.0 && finite) {
+            return u;
+        }
+        let dt_s = self.dt_s;
+        let lag = if dt_s > 0.0 { self.valve_lag_s } else { 0.0 };
+        state.spool_v = if lag > 0.0 {
+            let a = (-dt_s / lag).exp();
+            a * state.spool_v + (1.0 - a) * u
+        } else {
+            u
+        };
+        let s = state.spool_v;
+        let (ahead, rate) = preview_ahead(preview, k, self.horizon_s, dt_s);
+        let xr = (i.position_m / self.oil_half_length_m).clamp(-0.95, 0.95);
+        let (w1, w2) = (0.5 * (1.0 - xr), 0.5 * (1.0 + xr));
+        let r = 1.0 - xr * xr;
+        // Each chamber takes the load pressure's change in proportion to its 1/V.
+        let p1 = i.p1_pa + w1 * ahead;
+        let p2 = i.p2_pa - w2 * ahead;
+        let half = 0.5 * dp_valve;
+        let v = i.velocity_m_per_s + i.acceleration_m_per_s2 * self.horizon_s;
+        let motion = self.area_v_s_per_m * v;
+        let n = r * s + (1.0 - r) * motion;
+        // The lands open the way the spool wanted goes.
+        let sign = if n != 0.0 { n.signum() } else { u.signum() };
+        let (d1, d2) = if sign > 0.0 {
+            (i.supply_pa - p1, p2 - i.return_pa)
+        } else {
+            (p1 - i.return_pa, i.supply_pa - p2)
+        };
+        let (h1, h2) = ((d1 / half).max(0.0).sqrt(), (d2 / half).max(0.0).sqrt());
+        let g = w1 * h1 + w2 * h2;
+        // N + τ_v·Ṅ, the rate of x/L left out (slow beside the flow's).
+        let lead =
+            r * u + (1.0 - r) * (motion + self.area_v_s_per_m * lag * i.acceleration_m_per_s2);
+        if g <= self.min_root || h1 <= 0.0 || h2 <= 0.0 {
+            return lead / self.min_root;
+        }
+        let g_rate = -sign * rate * (w1 * w1 / h1 + w2 * w2 / h2) / dp_valve;
+        lead / g - lag * n * g_rate / (g * g)
+    }
+}
+
+/// The change the preview predicts from tick `k` to `horizon_s` ahead, and its rate there
+/// (Pa, Pa/s); zeros without a preview. Past the preview's end it holds its last value.
+fn preview_ahead(preview: &[f64], k: usize, horizon_s: f64, dt_s: f64) -> (f64, f64) {
+    let n = preview.len();
+    if n < 3 || k >= n || dt_s <= 0.0 {
+        return (0.0, 0.0);
+    }
+    let h = (horizon_s / dt_s).round().max(0.0) as usize;
+    let at = |i: usize| preview[i.min(n - 1)];
+    let j = k + h;
+    let rate = (at(j + 1) - at(j.max(1) - 1)) / (2.0 * dt_s);
+    (at(j) - at(k), rate)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Why: near saturation the division is bounded, and a dead supply reading leaves the
+    /// command untouched rather than dividing by zero.
+    #[test]
+    fn flow_linearisation_is_bounded_and_safe() {
+        let f = FlowParams::default();
+        assert_eq!(f.linearise(1.0, 2e7, 2e7), 1.0 / f.min_root);
+        assert_eq!(f.linearise(1.0, 5e6, 0.0), 1.0);
+        assert_eq!(f.linearise(0.0, 5e6, 2e7), 0.0);
+        assert_eq!(f.linearise(1.0, f64::NAN, 2e7), 1.0);
+        let mut s = FlowState::default();
+        assert_eq!(
+            f.linearise_timed(&mut s, 1.0, 2e7, 2e7, &[], 0),
+            1.0 / f.min_root
+        );
+        assert_eq!(f.linearise_timed(&mut s, 1.0, 5e6, 0.0, &[], 0), 1.0);
+    }
+
+    /// Why: without lag, horizon or preview the timed law must be the plain one (the
+    /// identification runs it so), to the bit.
+    #[test]
+    fn untimed_law_is_the_plain_division() {
+        let f = FlowParams::default();
+        let mut s = FlowState::default();
+        for (k, (u, p)) in [
+            (2.0, 8e6),
+            (-2.0, 8e6),
+            (3.0, -5e6),
+            (-1.0, -1.2e7),
+            (0.0, 1e6),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let a = f.linearise(u, p, 2.036e7);
+            let b = f.linearise_timed(&mut s, u, p, 2.036e7, &[], k);
+            assert_eq!(a.to_bits(), b.to_bits(), "u {u} P_L {p}");
+        }
+    }
+
+    /// Why: the law's point is that the flow through a lagging valve under a moving load
+    /// is the linear model's flow k_v·s̄. A first-order spool driven by the timed command,
+    /// times the root of a 15 Hz load pressure known ahead, must give s̄ to within a small
+    /// part of what the untimed law leaves.
+    #[test]
+    fn timed_law_gives_the_linear_flow_through_a_lagging_valve() {
+        let dt = 1.0 / 4096.0;
+        let (lag, dead) = (0.005, 20usize); // 4.9 ms dead time
+        let dp = 2.036e7;
+        let n = 8192;
+        let w = std::f64::consts::TAU * 15.0;
+        let p_l: Vec<f64> = (0..n).map(|k| 4e6 * (w * k as f64 * dt).sin()).collect();
+        let u_lin: Vec<f64> = (0..n)
+            .map(|k| 2.0 * (w * k as f64 * dt + 0.7).sin() + 0.3)
+            .collect();
+        let run = |f: &FlowParams, preview: &[f64]| -> f64 {
+            let mut st = FlowState::default();
+            let mut spool = 0.0;
+            let mut model = 0.0;
+            let a = (-dt / lag).exp();
+            let mut cmds = vec![0.0; n];
+            let mut err2 = 0.0;
+            let mut ref2 = 0.0;
+            for k in 0..n {
+                // The controller reads P_L now; the valve acts `dead` ticks later.
+                cmds[k] = f.linearise_timed(&mut st, u_lin[k], p_l[k], dp, preview, k);
+                let c = if k >= dead { cmds[k - dead] } else { 0.0 };
+                spool = a * spool + (1.0 - a) * c;
+                let g = (1.0 - spool.signum() * p_l[k] / dp).sqrt();
+                let want = if k >= dead { u_lin[k - dead] } else { 0.0 };
+                model = a * model + (1.0 - a) * want;
+                if k > 2048 {
+                    err2 += (spool * g - model).powi(2);
+                    ref2 += model * model;
+                }
+            }
+            (err2 / ref2).sqrt()
+        };
+        let plain = run(&FlowParams::default(), &[]);
+        let timed = run(
+            &FlowParams {
+                valve_lag_s: lag,
+                horizon_s: dead as f64 * dt,
+                dt_s: dt,
+                ..Default::default()
+            },
+            &p_l,
+        );
+        assert!(plain > 0.02, "the test load must matter: {plain}");
+        assert!(timed < 0.2 * plain, "timed {timed} vs untimed {plain}");
+    }
+
+    /// Why: off mid stroke the chambers' volumes and pressures differ; the law must still
+    /// give the load-pressure rate the mid-stroke linear model predicts for the command
+    /// (the paper's flow equation with C_h = V_t/(4β)), exactly, whichever way the spool
+    /// has to open.
+    #[test]
+    fn chamber_law_gives_the_mid_stroke_pressure_rate_off_mid_stroke() {
+        let (ps, pr) = (2.07e7, 3.4e5);
+        let half = 0.5 * (ps - pr);
+        let (area, vt, beta, kv) = (1.31e-3, 3.0e-4, 6.9e8, 1.088e-4);
+        let f = FlowParams {
+            oil_half_length_m: vt / (2.0 * area),
+            area_v_s_per_m: area / kv,
+            ..Default::default()
+        };
+        // (x m, P1 Pa, P2 Pa, u_lin V, v m/s): loaded, reversed, and one whose spool must
+        // open against the linear command (the motion's flow outweighs it).
+        for (x, p1, p2, u_lin, v) in [
+            (0.066, 1.0e7, 1.3e7, 0.25, 0.05),
+            (-0.05, 1.2e7, 0.9e7, -1.5, -0.1),
+            (0.04, 1.05e7, 1.1e7, 2.0, -0.02),
+            (0.06, 1.0e7, 1.1e7, -0.3, 0.2),
+            (0.0, 1.15e7, 0.95e7, 1.0, 0.1),
+        ] {
+            let i = FlowInputs {
+                command_v: u_lin,
+                p1_pa: p1,
+                p2_pa: p2,
+                supply_pa: ps,
+                return_pa: pr,
+                position_m: x,
+                velocity_m_per_s: v,
+                acceleration_m_per_s2: 0.0,
+            };
+            let u = f.linearise_chambers(&mut FlowState::default(), &i, &[], 0);
+            let (q1, q2) = if u >= 0.0 {
+                (((ps - p1) / half).sqrt(), ((p2 - pr) / half).sqrt())
+            } else {
+                (((p1 - pr) / half).sqrt(), ((ps - p2) / half).sqrt())
+            };
+            let (q1, q2) = (kv * u * q1, kv * u * q2);
+            let (v1, v2) = (0.5 * vt + area * x, 0.5 * vt - area * x);
+            let rate = beta / v1 * (q1 - area * v) + beta / v2 * (q2 - area * v);
+            let want = 4.0 * beta / vt * (kv * u_lin - area * v);
+            assert!(
+                (rate - want).abs() < 1e-9 * want.abs(),
+                "x {x}: Ṗ_L {rate} vs {want} (u {u} V for {u_lin} V)"
+            );
+        }
+    }
+}

@@ -1,0 +1,405 @@
+//! Designing the timed flow linearisation from the identification, as a lab would:
+//!
+//! * **When the valve acts.** The flow equation normalised by the valve gain,
+//!   G_v = (A/k_v)·sH_xu + (C_h/k_v)·sH_pu + (k_e/k_v)·H_pu with the valve
+//!   G_v = e^{−sτ}/(1 + sτ_v), fitted by least squares on the coherent lines 1–60 Hz of the
+//!   identified FRFs (valve command → LVDT and → load pressure), τ and τ_v on a grid: τ_v is
+//!   the lag the law inverts, τ (command to reading) its horizon.
+//! * **Where the load pressure goes.** The identified pressure per acceleration,
+//!   H_pa = H_pu/H_au on the lines coherent in both, interpolated and applied to the
+//!   reference acceleration offline: the load pressure the table needs along the reference
+//!   (the table's and the specimen's inertia, the specimen's modes), whose change over the
+//!   horizon the law adds to the measured pressure.
+//!
+//! * **How the oil column stiffens off mid stroke.** The chambers hold V₁,₂ = A·(L ± x)
+//!   of oil, so the column's compliance falls as C_h(x) = C_h(0)·(1 − (x/L)²). The
+//!   oil-column test identifies again with the piston held at ±half the stroke and fits
+//!   the flow path there: L = d/√(1 − C_h(±d)/C_h(0)).
+//!
+//! Nothing here reads the scene's hydraulics (the stroke, the envelope a lab knows, only
+//! places the test).
+
+use super::protocol::{Identification, IdentifyOptions, identify};
+use super::{LabError, LabResult};
+use crate::control::{FlowParams, filter_offline};
+use crate::ident::Frf;
+use crate::plant::Fidelity;
+use crate::scene::SceneParams;
+use crate::signal::butterworth_lowpass_gain;
+use nalgebra::{DMatrix, DVector};
+use num_complex::Complex64;
+use serde::Serialize;
+
+/// The identified valve command → measured load pressure FRF, on an [`Frf`]'s lines.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LoadPressureFrf {
+    /// Valve command (V) → load pressure P₁ − P₂ (Pa).
+    pub valve_to_load_pressure: Vec<Complex64>,
+    /// Ordinary coherence u → P_L.
+    pub coherence: Vec<f64>,
+}
+
+/// The flow-path fit: the valve's lag and delay and the oil's compliance, in valve units.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlowPath {
+    /// Oil compliance over valve flow gain, C_h/k_v, V·s/Pa.
+    pub compliance_v_s_per_pa: f64,
+    /// Valve lag τ_v, s.
+    pub valve_lag_s: f64,
+    /// Command-to-reading delay τ, s.
+    pub delay_s: f64,
+    /// Piston area over valve flow gain, A/k_v, V·s/m.
+    pub area_v_s_per_m: f64,
+    /// Relative RMS residual per line.
+    pub fit_error: f64,
+}
+
+/// Coherence a line needs in each FRF it is used from.
+const MIN_COHERENCE: f64 = 0.9;
+
+/// Least squares of `y` on the columns of `x`: coefficients and RMS residual.
+pub(super) fn lstsq(x: &DMatrix<f64>, y: &DVector<f64>) -> Option<(DVector<f64>, f64)> {
+    let xt = x.transpose();
+    let c = (&xt * x).lu().solve(&(&xt * y))?;
+    let r = y - x * &c;
+    let rms = (r.norm_squared() / y.len().max(1) as f64).sqrt();
+    rms.is_finite().then_some((c, rms))
+}
+
+/// Fit the valve's flow-to-pressure path on the identified FRFs (none when fewer than 8
+/// lines in 1–60 Hz are coherent in both).
+pub fn flow_path(frf: &Frf, lp: &LoadPressureFrf) -> Option<FlowPath> {
+    let f = &frf.frequency_hz;
+    let lines: Vec<usize> = (0..f.len())
+        .filter(|&i| {
+            (1.0..=60.0).contains(&f[i])
+                && frf.coherence_displacement[i] >= MIN_COHERENCE
+                && lp.coherence.get(i).is_some_and(|c| *c >= MIN_COHERENCE)
+        })
+        .collect();
+    if lines.len() < 8 {
+        return None;
+    }
+    let mut best: Option<FlowPath> = None;
+    let step = 0.25e-3;
+    for it in 0..=60 {
+        for iv in 0..=60 {
+            let (tau, lag) = (step * it as f64, step * iv as f64);
+            let mut x = DMatrix::zeros(2 * lines.len(), 3);
+            let y = DVector::from_fn(2 * lines.len(), |r, _| if r % 2 == 0 { 1.0 } else { 0.0 });
+            for (r, &i) in lines.iter().enumerate() {
+                let s = Complex64::new(0.0, std::f64::consts::TAU * f[i]);
+                let g_inv = (1.0 + s * lag) * (s * tau).exp();
+                let cx = s * frf.valve_to_displacement[i] * g_inv;
+                let cp = s * lp.valve_to_load_pressure[i] * g_inv;
+                x[(2 * r, 0)] = cx.re;
+                x[(2 * r + 1, 0)] = cx.im;
+                x[(2 * r, 1)] = cp.re;
+                x[(2 * r + 1, 1)] = cp.im;
+                // Leakage: k_e/k_v · H_pu.
+                let cl = cp / s;
+                x[(2 * r, 2)] = cl.re;
+                x[(2 * r + 1, 2)] = cl.im;
+            }
+            if let Some((c, rms)) = lstsq(&x, &y)
+                && c[0] > 0.0
+                && c[1] > 0.0
+                && best.is_none_or(|b| rms < b.fit_error)
+            {
+                best = Some(FlowPath {
+                    compliance_v_s_per_pa: c[1],
+                    valve_lag_s: lag,
+                    delay_s: tau,
+                    area_v_s_per_m: c[0],
+                    fit_error: rms,
+                });
+            }
+        }
+    }
+    // y has unit modulus per line: rms·√2 is the relative error per line.
+    best.map(|b| FlowPath {
+        fit_error: b.fit_error * std::f64::consts::SQRT_2,
+        ..b
+    })
+}
+
+/// The oil-column test of a run with seed `s` identifies with seeds `s + OIL_COLUMN_SEED_OFFSET`
+/// (and + 1).
+pub const OIL_COLUMN_SEED_OFFSET: u64 = 4000;
+
+/// Where the oil-column test holds the piston, as a fraction of the stroke (±).
+pub const OIL_COLUMN_OFFSET_STROKE: f64 = 0.5;
+
+/// The oil-column test's result.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct OilColumn {
+    /// L = V_t/(2A), m; 0 when the test saw no stiffening (the chambers are then taken as
+    /// equal).
+    pub half_length_m: f64,
+    /// The offset tested (±), m.
+    pub offset_m: f64,
+    /// C_h/k_v fitted at mid stroke, at +offset and at −offset, V·s/Pa.
+    pub compliance_v_s_per_pa: [f64; 3],
+}
+
+/// The oil-column test: identify as `o` does (flow linearised, no pressure feedback) with
+/// the piston held at ±[`OIL_COLUMN_OFFSET_STROKE`] of the stroke, and compare the flow
+/// path's compliance there with `centre`'s (an identification made the same way at mid
+/// stroke).
+pub fn oil_column_test(
+    p: &SceneParams,
+    fidelity: Fidelity,
+    o: &IdentifyOptions,
+    centre: &Identification,
+) -> LabResult<OilColumn> {
+    let d = OIL_COLUMN_OFFSET_STROKE * p.stroke_m;
+    let fit = |id: &Identification, where_: &str| -> LabResult<f64> {
+        flow_path(&id.frf, &id.load_pressure())
+            .map(|f| f.compliance_v_s_per_pa)
+            .ok_or_else(|| {
+                LabError::QualityGate(format!(
+                    "oil-column test: too few coherent lines (γ² ≥ 0.9 on the LVDT and the load pressure) in 1–60 Hz to fit the flow path {where_}; identify at a higher amplitude"
+                ))
+            })
+    };
+    let c0 = fit(centre, "at mid stroke")?;
+    let mut at = [0.0; 2];
+    for (i, sign) in [1.0, -1.0].into_iter().enumerate() {
+        let oi = IdentifyOptions {
+            offset_m: sign * d,
+            seed: o.seed.wrapping_add(OIL_COLUMN_SEED_OFFSET + i as u64),
+            compensation: crate::control::Compensation {
+                dp: false,
+                ..o.compensation
+            },
+            dp: None,
+            oil_column: None,
+            flow: None,
+            ..o.clone()
+        };
+        let id = identify(p, fidelity, &oi)?;
+        at[i] = fit(&id, &format!("at {:+.1} mm", 1e3 * sign * d))?;
+    }
+    let rho = 0.5 * (at[0] + at[1]) / c0;
+    // No measurable stiffening (a long column, or a table without one): equal chambers.
+    let half_length_m = if rho.is_finite() && rho > 0.0 && rho < 0.995 {
+        d / (1.0 - rho).sqrt()
+    } else {
+        0.0
+    };
+    Ok(OilColumn {
+        half_length_m,
+        offset_m: d,
+        compliance_v_s_per_pa: [c0, at[0], at[1]],
+    })
+}
+
+/// Design the timed flow linearisation for control period `dt_s` from the identification
+/// (and the oil-column test's half length, 0 for equal chambers).
+pub fn design_flow(
+    frf: &Frf,
+    lp: &LoadPressureFrf,
+    dt_s: f64,
+    oil_half_length_m: f64,
+) -> LabResult<FlowParams> {
+    let path = flow_path(frf, lp).ok_or_else(|| {
+        LabError::QualityGate(
+            "flow linearisation: too few coherent lines (γ² ≥ 0.9 on the LVDT and the load pressure) in 1–60 Hz to fit the valve's lag and delay; identify at a higher amplitude".into(),
+        )
+    })?;
+    Ok(FlowParams {
+        valve_lag_s: path.valve_lag_s,
+        horizon_s: path.delay_s,
+        dt_s,
+        area_v_s_per_m: path.area_v_s_per_m,
+        oil_half_length_m,
+        ..FlowParams::default()
+    })
+}
+
+/// The timed law an identification runs with: the design from a first identification, and
+/// that identification's valve command → load pressure lines, which preview the load
+/// pressure the excitation will build (the excitation is known ahead, as a reference is).
+/// Identified so, the plant a design inverts is the one the timed law makes in a run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FlowIdentification {
+    pub params: FlowParams,
+    /// (frequency Hz, H_pu Pa/V) on the lines coherent in the first identification.
+    pub pressure_per_command: Vec<(f64, Complex64)>,
+}
+
+impl FlowIdentification {
+    /// From a first identification (`frf`, `lp`) and its design.
+    pub fn new(params: FlowParams, frf: &Frf, lp: &LoadPressureFrf) -> Self {
+        let pressure_per_command = (0..frf.frequency_hz.len())
+            .filter(|&i| {
+                let f = frf.frequency_hz[i];
+                (super::FIT_BAND_HZ.0..=super::FIT_BAND_HZ.1).contains(&f)
+                    && lp.coherence.get(i).is_some_and(|c| *c >= MIN_COHERENCE)
+            })
+            .map(|i| (frf.frequency_hz[i], lp.valve_to_load_pressure[i]))
+            .collect();
+        Self {
+            params,
+            pressure_per_command,
+        }
+    }
+
+    /// The load pressure the excitation `command` (V, sampled at `fs`) builds, Pa.
+    pub fn preview(&self, command: &[f64], fs: f64) -> Vec<f64> {
+        preview_through(&self.pressure_per_command, command, fs)
+    }
+}
+
+/// `x` through the interpolated `lines`, low-passed, offline (empty without lines).
+fn preview_through(lines: &[(f64, Complex64)], x: &[f64], fs: f64) -> Vec<f64> {
+    if lines.is_empty() {
+        return Vec::new();
+    }
+    let pad = (2.0 * fs) as usize;
+    filter_offline(x, fs, pad, |f| {
+        interpolate(lines, f) * butterworth_lowpass_gain(f, PREVIEW_LOWPASS_HZ, 4)
+    })
+}
+
+/// Pressure-per-acceleration lines (frequency, H_pu/H_au) coherent in both FRFs, within
+/// 0.3–100 Hz.
+fn pressure_per_acceleration(frf: &Frf, lp: &LoadPressureFrf) -> Vec<(f64, Complex64)> {
+    (0..frf.frequency_hz.len())
+        .filter(|&i| {
+            let f = frf.frequency_hz[i];
+            (super::FIT_BAND_HZ.0..=super::FIT_BAND_HZ.1).contains(&f)
+                && frf.coherence_acceleration[i] >= MIN_COHERENCE
+                && lp.coherence.get(i).is_some_and(|c| *c >= MIN_COHERENCE)
+                && frf.valve_to_acceleration[i].norm() > 0.0
+        })
+        .map(|i| {
+            (
+                frf.frequency_hz[i],
+                lp.valve_to_load_pressure[i] / frf.valve_to_acceleration[i],
+            )
+        })
+        .collect()
+}
+
+/// Interpolate `lines` (ascending frequency) at `f`: linear between lines, held beyond.
+fn interpolate(lines: &[(f64, Complex64)], f: f64) -> Complex64 {
+    let Some(first) = lines.first() else {
+        return Complex64::new(0.0, 0.0);
+    };
+    if f <= first.0 {
+        return first.1;
+    }
+    let j = lines.partition_point(|(fl, _)| *fl < f);
+    if j >= lines.len() {
+        return lines[lines.len() - 1].1;
+    }
+    let (f0, h0) = lines[j - 1];
+    let (f1, h1) = lines[j];
+    let w = (f - f0) / (f1 - f0);
+    h0 * (1.0 - w) + h1 * w
+}
+
+/// Low-pass on the preview (|H| of a Butterworth of this order, zero phase), Hz.
+const PREVIEW_LOWPASS_HZ: f64 = 100.0;
+
+/// The load pressure the table needs along `reference_acceleration` (sampled at `fs`), Pa
+/// per sample: the identified pressure per acceleration applied offline. Empty when no
+/// line is coherent in both FRFs.
+pub fn load_pressure_preview(
+    frf: &Frf,
+    lp: &LoadPressureFrf,
+    reference_acceleration: &[f64],
+    fs: f64,
+) -> Vec<f64> {
+    preview_through(
+        &pressure_per_acceleration(frf, lp),
+        reference_acceleration,
+        fs,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A table of mass m on an ideal valve with lag and delay: H_xu = k_v·G/(A·s),
+    /// H_pu = m·s·k_v·G/A², H_au = k_v·G·s/A.
+    fn mass_on_valve(m: f64, lag: f64, tau: f64) -> (Frf, LoadPressureFrf) {
+        let (kv, a) = (1.0e-4, 1.3e-3);
+        let f: Vec<f64> = (1..=1600).map(|i| 0.0625 * i as f64).collect();
+        let g = |s: Complex64| (-s * tau).exp() / (1.0 + s * lag);
+        let s_of = |f: f64| Complex64::new(0.0, std::f64::consts::TAU * f);
+        let frf = Frf {
+            frequency_hz: f.clone(),
+            valve_to_displacement: f.iter().map(|&f| kv * g(s_of(f)) / (a * s_of(f))).collect(),
+            valve_to_acceleration: f.iter().map(|&f| kv * g(s_of(f)) * s_of(f) / a).collect(),
+            coherence_displacement: vec![1.0; f.len()],
+            coherence_acceleration: vec![1.0; f.len()],
+        };
+        // With a compliant oil column the fit has a pressure to explain; C_h from
+        // q = A·v + C_h·Ṗ: H_pu = m·s·H_xu·s/A·… for a rigid mass, the pressure the
+        // inertia needs, plus the oil's share in the valve path.
+        let ch = 1.0e-13;
+        let lp = LoadPressureFrf {
+            valve_to_load_pressure: f
+                .iter()
+                .map(|&f| {
+                    let s = s_of(f);
+                    // q = A·s·x + C_h·s·P, P = m·s²·x/A → x = k_v·G/(A·s + C_h·m·s³/A).
+                    let x = kv * g(s) / (a * s + ch * m * s * s * s / a);
+                    m * s * s * x / a
+                })
+                .collect(),
+            coherence: vec![1.0; f.len()],
+        };
+        // Keep the displacement FRF consistent with the compliant column.
+        let frf = Frf {
+            valve_to_displacement: f
+                .iter()
+                .map(|&f| {
+                    let s = s_of(f);
+                    kv * g(s) / (a * s + ch * m * s * s * s / a)
+                })
+                .collect(),
+            valve_to_acceleration: f
+                .iter()
+                .map(|&f| {
+                    let s = s_of(f);
+                    s * s * kv * g(s) / (a * s + ch * m * s * s * s / a)
+                })
+                .collect(),
+            ..frf
+        };
+        (frf, lp)
+    }
+
+    /// Why: the law's horizon and lag must be the valve's, measured from the FRFs alone.
+    #[test]
+    fn design_finds_the_valve_lag_and_delay() {
+        let (frf, lp) = mass_on_valve(3000.0, 0.005, 0.00525);
+        let p = design_flow(&frf, &lp, 1.0 / 4096.0, 0.0).expect("design");
+        assert!((p.valve_lag_s - 0.005).abs() < 0.26e-3, "{p:?}");
+        assert!((p.horizon_s - 0.00525).abs() < 0.26e-3, "{p:?}");
+    }
+
+    /// Why: for a rigid mass the preview must be the inertia's pressure m·a/A.
+    #[test]
+    fn preview_of_a_rigid_mass_is_its_inertia_pressure() {
+        let m = 3000.0;
+        let (frf, lp) = mass_on_valve(m, 0.005, 0.00525);
+        let fs = 4096.0;
+        let a: Vec<f64> = (0..16384)
+            .map(|k| 3.0 * (std::f64::consts::TAU * 7.0 * k as f64 / fs).sin())
+            .collect();
+        let p = load_pressure_preview(&frf, &lp, &a, fs);
+        let want = m / 1.3e-3;
+        let err = p
+            .iter()
+            .zip(&a)
+            .skip(4096)
+            .take(8192)
+            .fold(0.0f64, |e, (p, a)| e.max((p - want * a).abs()));
+        assert!(err < 0.01 * 3.0 * want, "preview error {err} Pa");
+    }
+}
