@@ -55,11 +55,11 @@ fn attc_j2(record: &str, spec: &str, comp: &str) -> f64 {
 }
 
 /// Why: each compensation must keep earning its place. Measured J2 (40 s of KJM000 at
-/// --scale fit): bare 3.35 % plain → 2.45 % with flow (0.73×); 3story 6.34 % → 3.83 % with
-/// flow (0.60×; 6.71 %, 1.06×, when the fit dropped the specimen's 3 Hz pair), 5.90 % with
-/// dp (0.93×) and 4.44 % with flow,dp (0.70×); the friction feed-forward: 6.01 % alone
-/// (0.95× plain) and 2.99 % with flow (0.78× flow alone). Limits: 0.85×, 0.75×, 0.98×,
-/// 0.80×, 0.98× and 0.88×.
+/// --scale fit): bare 3.35 % plain → 2.31 % with flow (0.69×); 3story 6.34 % → 3.17 % with
+/// flow (0.50×), 5.90 % with dp (0.93×) and 3.69 % with flow,dp (0.58×); the friction
+/// feed-forward: 6.01 % alone (0.95× plain) and 1.49 % with flow (0.47× flow alone).
+/// Limits: 0.80×, 0.60×, 0.98×, 0.70×, 0.98× and 0.60×, and flow,friction ≤ 2 % (issue
+/// #15 asks ≤ 3 %).
 #[test]
 fn each_compensation_beats_plain_attc_on_the_same_run() {
     if !records_available("each_compensation_beats_plain_attc_on_the_same_run") {
@@ -69,13 +69,13 @@ fn each_compensation_beats_plain_attc_on_the_same_run() {
     let bare = attc_j2(rec, "bare", "none");
     let bare_flow = attc_j2(rec, "bare", "flow");
     assert!(
-        bare_flow < 0.85 * bare,
+        bare_flow < 0.80 * bare,
         "flow: {bare_flow:.2} % vs plain {bare:.2} % (bare)"
     );
     let s3 = attc_j2(rec, "3story", "none");
     let s3_flow = attc_j2(rec, "3story", "flow");
     assert!(
-        s3_flow < 0.75 * s3,
+        s3_flow < 0.60 * s3,
         "flow: {s3_flow:.2} % vs plain {s3:.2} % (3story)"
     );
     let s3_dp = attc_j2(rec, "3story", "dp");
@@ -85,7 +85,7 @@ fn each_compensation_beats_plain_attc_on_the_same_run() {
         "dp: {s3_dp:.2} % vs plain {s3:.2} % (3story)"
     );
     assert!(
-        s3_both < 0.80 * s3,
+        s3_both < 0.70 * s3,
         "flow,dp: {s3_both:.2} % vs plain {s3:.2} % (3story)"
     );
     let s3_fr = attc_j2(rec, "3story", "friction");
@@ -95,7 +95,7 @@ fn each_compensation_beats_plain_attc_on_the_same_run() {
     );
     let s3_flow_fr = attc_j2(rec, "3story", "flow,friction");
     assert!(
-        s3_flow_fr < 0.88 * s3_flow,
+        s3_flow_fr < 0.60 * s3_flow && s3_flow_fr <= 2.0,
         "flow,friction: {s3_flow_fr:.2} % vs flow {s3_flow:.2} % (3story)"
     );
 }
@@ -136,8 +136,10 @@ fn oil_column_test_finds_the_actuators_oil_column() {
             c / c0
         );
     }
-    // The same test from the same identification gives the same number.
-    let again = oil_column_test(&p, Fidelity::Nonlinear, &o, &made.id).expect("again");
+    // The same test against the same first (plain-division) identification gives the same
+    // number.
+    let first = shakebench::lab::identify(&p, Fidelity::Nonlinear, &o).expect("identify");
+    let again = oil_column_test(&p, Fidelity::Nonlinear, &o, &first).expect("again");
     assert_eq!(again.half_length_m.to_bits(), oil.half_length_m.to_bits());
     let f = design_flow(
         &made.id.frf,

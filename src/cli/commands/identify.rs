@@ -109,6 +109,10 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
                 "test_peak_velocity_m_per_s": f.test_peak_velocity_m_per_s,
                 "area_check": f.area_check, "flow_fit_error": f.flow_fit_error,
             })),
+            "flow": id.options.oil_column.as_ref().map(|c| serde_json::json!({
+                "oil_column": c,
+                "law": id.options.flow.as_ref().map(|f| &f.params),
+            })),
         });
         println!("{v}");
     } else {
@@ -155,6 +159,18 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
                 d.peak_ratio_before,
                 d.peak_ratio_after,
                 d.modulus_margin
+            );
+        }
+        if let (Some(c), Some(f)) = (&id.options.oil_column, &id.options.flow) {
+            let [c0, cp, cm] = c.compliance_v_s_per_pa;
+            println!(
+                "flow design: valve lag {:.2} ms, horizon {:.2} ms; oil-column test: L = V_t/(2A) = {:.1} mm (compliance at ±{:.0} mm {:.3}× / {:.3}× mid stroke's)",
+                1e3 * f.params.valve_lag_s,
+                1e3 * f.params.horizon_s,
+                1e3 * c.half_length_m,
+                1e3 * c.offset_m,
+                cp / c0,
+                cm / c0
             );
         }
         if let Some(f) = &friction {
