@@ -516,6 +516,39 @@ fn ident_file_with_another_compensation_is_refused() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
+/// Why: the linear twin has no square-root valve law and equal chambers: a flow
+/// linearisation there would put in the nonlinearity it takes out (measured: Kobe KJM000
+/// 3story J2 0.01 % plain, 20.9 % with flow,friction), so it is refused before anything
+/// runs (exit 2, no file), by every command that designs.
+#[test]
+fn flow_linearisation_on_the_linear_plant_is_refused() {
+    let dir = tempfile::tempdir().expect("tmp");
+    for args in [
+        vec![
+            "run",
+            "synthetic",
+            "--plant",
+            "linear",
+            "--compensation",
+            "flow",
+        ],
+        vec!["identify", "--plant", "linear", "--compensation", "flow,dp"],
+        vec!["tf", "--plant", "linear", "--compensation", "flow"],
+    ] {
+        let out = dir.path().join("refused.h5");
+        let o = bench()
+            .args(&args)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("--plant linear"), "{err}");
+        assert!(!out.exists(), "{args:?} left a file");
+    }
+}
+
 /// Why: the friction feed-forward's design (friction test, flow path) travels in the
 /// identification file, so `bench identify --compensation friction` then `--ident` runs
 /// exactly what the internal design runs: every metric bit for bit.

@@ -239,6 +239,7 @@ pub fn identify_compensated(
     fidelity: Fidelity,
     o: &IdentifyOptions,
 ) -> super::LabResult<CompensatedIdentification> {
+    check_flow_fidelity(o.compensation, fidelity)?;
     let friction = |id: &Identification| -> super::LabResult<Option<FrictionDesign>> {
         o.compensation
             .friction
@@ -379,6 +380,18 @@ fn read_compensation(path: &Path) -> super::LabResult<FileCompensation> {
     Ok((c, dp, friction, oil))
 }
 
+/// The flow linearisation undoes the nonlinear valve's square-root law and its chambers'
+/// difference; the linear twin has neither, so the law would add what it removes.
+fn check_flow_fidelity(c: Compensation, fidelity: Fidelity) -> super::LabResult<()> {
+    if c.flow && matches!(fidelity, Fidelity::Linear) {
+        return Err(LabError::InvalidInput(format!(
+            "--compensation {}: flow linearises the nonlinear twin's square-root valve flow and unequal chambers; --plant linear has a linear valve and equal chambers, so the law would put in the nonlinearity it takes out. Drop flow, or use --plant nonlinear",
+            c.name()
+        )));
+    }
+    Ok(())
+}
+
 pub(super) fn prepare_from(
     p: &SceneParams,
     fidelity: Fidelity,
@@ -386,6 +399,7 @@ pub(super) fn prepare_from(
     ident: Option<&Path>,
     compensation: Compensation,
 ) -> super::LabResult<DesignInputs> {
+    check_flow_fidelity(compensation, fidelity)?;
     let t0 = std::time::Instant::now();
     let (frf, lvdt, resolution_hz, source, dp, friction, load_pressure, oil_column) = match ident {
         Some(path) => {
