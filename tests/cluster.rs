@@ -2,7 +2,7 @@
 //! as a Slurm array would run them (SLURM_ARRAY_TASK_ID set), and `bench collect` must give
 //! the local ensemble's summaries bit for bit, whatever the thread count.
 
-use crate::common::bench;
+use crate::common::{assert_refused, bench};
 
 fn ensemble_args() -> Vec<&'static str> {
     vec![
@@ -181,17 +181,11 @@ fn iterate_task_and_collect_refuse_bad_input() {
         (vec!["--level", "0"], "--level"),
         (vec!["--iterations", "0"], "--iterations"),
     ] {
-        let o = bench()
-            .args(["iterate", "synthetic", "--duration", "2"])
-            .args(&args)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .expect("runs");
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(err.contains(needle), "{args:?}: {err}");
-        assert!(!out.exists(), "{args:?}: output left behind");
+        let all: Vec<&str> = ["iterate", "synthetic", "--duration", "2"]
+            .into_iter()
+            .chain(args)
+            .collect();
+        assert_refused(&all, &out, needle);
     }
     for cmd in [vec!["collect"], vec!["task", "--task", "0"]] {
         let o = bench().args(&cmd).arg(dir.path()).output().expect("runs");

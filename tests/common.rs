@@ -55,6 +55,21 @@ pub fn bench() -> std::process::Command {
     c
 }
 
+/// Run `bench ARGS --out OUT`: it must be refused as bad input (exit 2) with `needle` in
+/// its message, and leave nothing at OUT.
+pub fn assert_refused(args: &[&str], out: &std::path::Path, needle: &str) {
+    let o = bench()
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+    assert!(err.contains(needle), "{args:?}: {err}");
+    assert!(!out.exists(), "{args:?}: output left behind");
+}
+
 /// The six shared PEER records the record-based tests read (never copied into the repo).
 pub const SHARED_RECORDS: [&str; 6] = [
     "RSN1106_KOBE_KJM000.AT2",

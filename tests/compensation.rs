@@ -2,7 +2,7 @@
 //! against plain ATTC on the same reference, seed and protocol. Limits are measured values
 //! with a stated margin (README, "Compensation and drive-file iteration").
 
-use crate::common::{bench, records_available, scene};
+use crate::common::{assert_refused, bench, records_available, scene};
 use shakebench::control::AttcSettings;
 use shakebench::control::FlowParams;
 use shakebench::lab::{
@@ -535,17 +535,7 @@ fn flow_linearisation_on_the_linear_plant_is_refused() {
         vec!["identify", "--plant", "linear", "--compensation", "flow,dp"],
         vec!["tf", "--plant", "linear", "--compensation", "flow"],
     ] {
-        let out = dir.path().join("refused.h5");
-        let o = bench()
-            .args(&args)
-            .arg("--out")
-            .arg(&out)
-            .output()
-            .expect("runs");
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
-        assert!(err.contains("--plant linear"), "{err}");
-        assert!(!out.exists(), "{args:?} left a file");
+        assert_refused(&args, &dir.path().join("refused.h5"), "--plant linear");
     }
 }
 
