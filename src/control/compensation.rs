@@ -6,8 +6,9 @@
 //!   by that root (measured P_L, P_s, P_r) makes the flow k_v·u again whatever the load:
 //!   the identified linear model holds under load. The root is held at or above
 //!   [`FlowParams::min_root`] near saturation (P_L → ±(P_s − P_r)), where the division
-//!   would ask for more opening than the valve has. In a run the root is taken where the
-//!   valve will act on the command, its lag inverted (`flow`, [`FlowParams::linearise_timed`]).
+//!   would ask for more opening than the valve has. In a run the roots are taken where
+//!   the valve will act on the command, its lag inverted and each chamber's volume
+//!   weighed ([`FlowParams::linearise_chambers`]).
 //! * **dp**: differential-pressure (force) stabilisation, u ← u − K_dp·HP(P_L), a
 //!   high-passed load-pressure feedback. In the paper's linear model it adds K_dp·k_v to
 //!   the leakage coefficient k_e, so the oil-column mode's damping ratio grows by
