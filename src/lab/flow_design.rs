@@ -82,16 +82,29 @@ pub fn flow_path(frf: &Frf, lp: &LoadPressureFrf) -> Option<FlowPath> {
     }
     let mut best: Option<FlowPath> = None;
     let step = 0.25e-3;
+    // Per line: s, s·H_xu, s·H_pu (the same products the grid's terms start from).
+    let per_line: Vec<(Complex64, Complex64, Complex64)> = lines
+        .iter()
+        .map(|&i| {
+            let s = Complex64::new(0.0, std::f64::consts::TAU * f[i]);
+            (
+                s,
+                s * frf.valve_to_displacement[i],
+                s * lp.valve_to_load_pressure[i],
+            )
+        })
+        .collect();
+    let y = DVector::from_fn(2 * lines.len(), |r, _| if r % 2 == 0 { 1.0 } else { 0.0 });
+    let mut x = DMatrix::zeros(2 * lines.len(), 3);
     for it in 0..=60 {
+        let tau = step * it as f64;
+        let lead: Vec<Complex64> = per_line.iter().map(|(s, _, _)| (s * tau).exp()).collect();
         for iv in 0..=60 {
-            let (tau, lag) = (step * it as f64, step * iv as f64);
-            let mut x = DMatrix::zeros(2 * lines.len(), 3);
-            let y = DVector::from_fn(2 * lines.len(), |r, _| if r % 2 == 0 { 1.0 } else { 0.0 });
-            for (r, &i) in lines.iter().enumerate() {
-                let s = Complex64::new(0.0, std::f64::consts::TAU * f[i]);
-                let g_inv = (1.0 + s * lag) * (s * tau).exp();
-                let cx = s * frf.valve_to_displacement[i] * g_inv;
-                let cp = s * lp.valve_to_load_pressure[i] * g_inv;
+            let lag = step * iv as f64;
+            for (r, ((s, sx, sp), e)) in per_line.iter().zip(&lead).enumerate() {
+                let g_inv = (1.0 + s * lag) * e;
+                let cx = sx * g_inv;
+                let cp = sp * g_inv;
                 x[(2 * r, 0)] = cx.re;
                 x[(2 * r + 1, 0)] = cx.im;
                 x[(2 * r, 1)] = cp.re;
