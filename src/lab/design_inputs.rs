@@ -6,7 +6,8 @@
 use super::LabError;
 use super::dp_design::{DpDesign, DpDesignLimits, design_dp};
 use super::flow_design::{
-    FlowIdentification, LoadPressureFrf, OilColumn, design_flow, oil_column_test,
+    FlowIdentification, LoadPressureFrf, OilColumn, design_flow, fitted_path, flow_params,
+    oil_column_from,
 };
 use super::friction_design::{FrictionDesign, design_friction};
 use super::protocol::{ALIGNMENT, Identification, IdentifyOptions, identify, measure_lvdt_noise};
@@ -250,10 +251,14 @@ pub fn identify_compensated(
     // (plain-division) identification at mid stroke; the design's identification then runs
     // the timed law, as the run will.
     let flow = |first: &Identification| -> super::LabResult<(OilColumn, FlowIdentification)> {
-        let oil = oil_column_test(p, fidelity, o, first)?;
-        let lp = first.load_pressure();
-        let params = design_flow(&first.frf, &lp, p.dt(), oil.half_length_m)?;
-        Ok((oil, FlowIdentification::new(params, &first.frf, &lp)))
+        // One fit of mid stroke's flow path serves the oil-column test and the law.
+        let path = fitted_path(first, "flow linearisation")?;
+        let oil = oil_column_from(p, fidelity, o, path.compliance_v_s_per_pa)?;
+        let params = flow_params(&path, p.dt(), oil.half_length_m);
+        Ok((
+            oil,
+            FlowIdentification::new(params, &first.frf, &first.load_pressure()),
+        ))
     };
     let design_flow_first = o.compensation.flow && o.flow.is_none();
     let design_dp_first = o.compensation.dp && o.dp.is_none();

@@ -165,17 +165,29 @@ pub fn oil_column_test(
     o: &IdentifyOptions,
     centre: &Identification,
 ) -> LabResult<OilColumn> {
+    let c0 = fitted_path(centre, "the oil-column test, at mid stroke")?.compliance_v_s_per_pa;
+    oil_column_from(p, fidelity, o, c0)
+}
+
+/// The flow path fitted on `id`, or the gate naming `what` failed for want of lines.
+pub(super) fn fitted_path(id: &Identification, what: &str) -> LabResult<FlowPath> {
+    flow_path(&id.frf, &id.load_pressure()).ok_or_else(|| path_gate(what))
+}
+
+fn path_gate(what: &str) -> LabError {
+    LabError::QualityGate(format!(
+        "{what}: too few coherent lines (γ² ≥ 0.9 on the LVDT and the load pressure) in 1–60 Hz to fit the valve's flow path; identify at a higher amplitude"
+    ))
+}
+
+/// [`oil_column_test`] with mid stroke's compliance C_h/k_v already fitted.
+pub(super) fn oil_column_from(
+    p: &SceneParams,
+    fidelity: Fidelity,
+    o: &IdentifyOptions,
+    c0: f64,
+) -> LabResult<OilColumn> {
     let d = OIL_COLUMN_OFFSET_STROKE * p.stroke_m;
-    let fit = |id: &Identification, where_: &str| -> LabResult<f64> {
-        flow_path(&id.frf, &id.load_pressure())
-            .map(|f| f.compliance_v_s_per_pa)
-            .ok_or_else(|| {
-                LabError::QualityGate(format!(
-                    "oil-column test: too few coherent lines (γ² ≥ 0.9 on the LVDT and the load pressure) in 1–60 Hz to fit the flow path {where_}; identify at a higher amplitude"
-                ))
-            })
-    };
-    let c0 = fit(centre, "at mid stroke")?;
     let mut at = [0.0; 2];
     for (i, sign) in [1.0, -1.0].into_iter().enumerate() {
         let oi = IdentifyOptions {
@@ -191,7 +203,8 @@ pub fn oil_column_test(
             ..o.clone()
         };
         let id = identify(p, fidelity, &oi)?;
-        at[i] = fit(&id, &format!("at {:+.1} mm", 1e3 * sign * d))?;
+        let at_d = format!("the oil-column test, at {:+.1} mm", 1e3 * sign * d);
+        at[i] = fitted_path(&id, &at_d)?.compliance_v_s_per_pa;
     }
     let rho = 0.5 * (at[0] + at[1]) / c0;
     // No measurable stiffening (a long column, or a table without one): equal chambers.
@@ -215,19 +228,20 @@ pub fn design_flow(
     dt_s: f64,
     oil_half_length_m: f64,
 ) -> LabResult<FlowParams> {
-    let path = flow_path(frf, lp).ok_or_else(|| {
-        LabError::QualityGate(
-            "flow linearisation: too few coherent lines (γ² ≥ 0.9 on the LVDT and the load pressure) in 1–60 Hz to fit the valve's lag and delay; identify at a higher amplitude".into(),
-        )
-    })?;
-    Ok(FlowParams {
+    let path = flow_path(frf, lp).ok_or_else(|| path_gate("flow linearisation"))?;
+    Ok(flow_params(&path, dt_s, oil_half_length_m))
+}
+
+/// The timed law from a fitted flow path.
+pub(super) fn flow_params(path: &FlowPath, dt_s: f64, oil_half_length_m: f64) -> FlowParams {
+    FlowParams {
         valve_lag_s: path.valve_lag_s,
         horizon_s: path.delay_s,
         dt_s,
         area_v_s_per_m: path.area_v_s_per_m,
         oil_half_length_m,
         ..FlowParams::default()
-    })
+    }
 }
 
 /// The timed law an identification runs with: the design from a first identification, and

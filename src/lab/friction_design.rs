@@ -12,7 +12,7 @@
 //!    over the coherent lines 1–60 Hz, τ and τ_v searched on a grid. Its A/k_v is checked
 //!    against the FRF's velocity gain (`area_check` ≈ 1).
 
-use super::flow_design::{flow_path, lstsq};
+use super::flow_design::{fitted_path, lstsq};
 use super::protocol::Identification;
 use super::{LabError, LabResult};
 use crate::control::FrictionParams;
@@ -191,11 +191,7 @@ pub fn design_friction(
     let g = velocity_gain(id);
     let t = FrictionTestParams::default();
     let (pc, vt, visc, rms, without, vpeak) = friction_test(p, fidelity, seed, g, &t)?;
-    let path = flow_path(&id.frf, &id.load_pressure()).ok_or_else(|| {
-        LabError::QualityGate(
-            "friction design: too few coherent lines (γ² ≥ 0.9 on the LVDT and the load pressure) in 1–60 Hz to fit the valve's flow path".into(),
-        )
-    })?;
+    let path = fitted_path(id, "friction design")?;
     let c1 = path.compliance_v_s_per_pa;
     if !(c1.is_finite() && c1 > 0.0 && pc.is_finite()) {
         return Err(LabError::QualityGate(format!(
