@@ -7,7 +7,7 @@ use shakebench::control::AttcSettings;
 use shakebench::control::FlowParams;
 use shakebench::lab::{
     Compensation, ControllerChoice, DpDesignLimits, Fidelity, IdentifyOptions, RunConfig, execute,
-    identify_compensated,
+    identify, identify_compensated,
 };
 use shakebench::plant::hydraulics::{ActuatorParams, NonlinearActuator};
 
@@ -55,11 +55,12 @@ fn attc_j2(record: &str, spec: &str, comp: &str) -> f64 {
 }
 
 /// Why: each compensation must keep earning its place. Measured J2 (40 s of KJM000 at
-/// --scale fit): bare 3.35 % plain → 2.31 % with flow (0.69×); 3story 6.34 % → 3.17 % with
-/// flow (0.50×), 5.90 % with dp (0.93×) and 3.69 % with flow,dp (0.58×); the friction
-/// feed-forward: 6.01 % alone (0.95× plain) and 1.49 % with flow (0.47× flow alone).
-/// Limits: 0.80×, 0.60×, 0.98×, 0.70×, 0.98× and 0.60×, and flow,friction ≤ 2 % (issue
-/// #15 asks ≤ 3 %).
+/// --scale fit): bare 3.35 % plain → 2.31 % with flow (0.69×); 3story 6.34 % → 3.16 % with
+/// flow (0.50×), 6.27 % with dp (0.99×: on the deviation from the expected pressure it
+/// damps the oil column's ringing, not the valve law's error) and 2.96 % with flow,dp
+/// (0.47×, 0.94× flow alone); the friction feed-forward: 6.01 % alone (0.95× plain) and
+/// 1.46 % with flow (0.46× flow alone). Limits: 0.80×, 0.60×, dp never worse, 0.55× and
+/// 0.98× flow, 0.98×, 0.60×, and flow,friction ≤ 2 % (issue #15 asks ≤ 3 %).
 #[test]
 fn each_compensation_beats_plain_attc_on_the_same_run() {
     if !records_available("each_compensation_beats_plain_attc_on_the_same_run") {
@@ -80,13 +81,10 @@ fn each_compensation_beats_plain_attc_on_the_same_run() {
     );
     let s3_dp = attc_j2(rec, "3story", "dp");
     let s3_both = attc_j2(rec, "3story", "flow,dp");
+    assert!(s3_dp < s3, "dp: {s3_dp:.2} % vs plain {s3:.2} % (3story)");
     assert!(
-        s3_dp < 0.98 * s3,
-        "dp: {s3_dp:.2} % vs plain {s3:.2} % (3story)"
-    );
-    assert!(
-        s3_both < 0.70 * s3,
-        "flow,dp: {s3_both:.2} % vs plain {s3:.2} % (3story)"
+        s3_both < 0.55 * s3 && s3_both < 0.98 * s3_flow,
+        "flow,dp: {s3_both:.2} % vs plain {s3:.2} %, flow {s3_flow:.2} % (3story)"
     );
     let s3_fr = attc_j2(rec, "3story", "friction");
     assert!(
@@ -97,6 +95,43 @@ fn each_compensation_beats_plain_attc_on_the_same_run() {
     assert!(
         s3_flow_fr < 0.60 * s3_flow && s3_flow_fr <= 2.0,
         "flow,friction: {s3_flow_fr:.2} % vs flow {s3_flow:.2} % (3story)"
+    );
+}
+
+/// Why: at --scale fit a record takes the piston to 66 of its 76 mm, where the small
+/// chamber's oil is 1.5× stiffer and leaks more of the flow: the law must take the
+/// reference's motion at the time the valve acts (from the whole reference, not a
+/// first-order extrapolation) and the fitted cross-port leakage, weighed by the chambers.
+/// Measured on 40 s of Loma Prieta CLS090 with the 1story, flow,friction: J2 1.29 %,
+/// noise-free 0.81 % (the law before both: 1.61 / 1.06 %; on unseen Manjil 1story they took
+/// 3.77 → 1.66 %). Limits: 1.45 % and 0.95 %.
+#[test]
+fn flow_law_holds_off_mid_stroke() {
+    if !records_available("flow_law_holds_off_mid_stroke") {
+        return;
+    }
+    let mut cfg = RunConfig::new(
+        "RSN753_LOMAP_CLS090.AT2",
+        "1story",
+        ControllerChoice::Attc(AttcSettings::default()),
+        "unused.h5",
+    )
+    .expect("config");
+    cfg.condition.duration_s = Some(40.0);
+    cfg.compensation = Compensation::parse("flow,friction").expect("compensation");
+    let out = execute(&cfg).expect("run");
+    let stroke = out.peaks.actuator_displacement_m;
+    let (j2, true_j2) = (
+        out.metrics.tracking.j2_nrmse_pct,
+        out.metrics.j2_nrmse_true_pct,
+    );
+    assert!(
+        stroke > 0.06,
+        "the test must reach the stroke's end: {stroke} m"
+    );
+    assert!(
+        j2 <= 1.45 && true_j2 <= 0.95,
+        "flow,friction off mid stroke: J2 {j2:.2} %, noise-free {true_j2:.2} %"
     );
 }
 
@@ -244,7 +279,24 @@ fn dp_feedback_damps_the_oil_column_as_designed() {
         ..IdentifyOptions::for_seed(1)
     };
     let made = identify_compensated(&p, Fidelity::Nonlinear, &o).expect("identify");
-    let (id, dp) = (made.id, made.dp.expect("a dp design"));
+    let dp = made.dp.expect("a dp design");
+    // The design's identification is made open (the run's feedback acts on the deviation
+    // from the expected pressure): close the loop to see what it does to the plant.
+    let closed = IdentifyOptions {
+        dp: Some(dp.params.clone()),
+        ..o
+    };
+    let id = identify(&p, Fidelity::Nonlinear, &closed).expect("identify closed");
+    let open = peak_ratio(
+        &made.id.frf.frequency_hz,
+        &made.id.frf.valve_to_acceleration,
+        &DpDesignLimits::default(),
+    );
+    assert!(
+        (open / dp.peak_ratio_before - 1.0).abs() < 0.05,
+        "the design's identification is the open plant: {open:.2}× vs {:.2}×",
+        dp.peak_ratio_before
+    );
     let lim = DpDesignLimits::default();
     let measured = peak_ratio(&id.frf.frequency_hz, &id.frf.valve_to_acceleration, &lim);
     assert!(

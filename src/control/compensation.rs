@@ -9,8 +9,10 @@
 //!   would ask for more opening than the valve has. In a run the roots are taken where
 //!   the valve will act on the command, its lag inverted and each chamber's volume
 //!   weighed ([`FlowParams::linearise_chambers`]).
-//! * **dp**: differential-pressure (force) stabilisation, u ← u − K_dp·HP(P_L), a
-//!   high-passed load-pressure feedback. In the paper's linear model it adds K_dp·k_v to
+//! * **dp**: differential-pressure (force) stabilisation, u ← u − K_dp·HP(P_L − P_e), a
+//!   high-passed feedback of the load pressure's deviation from the pressure P_e the
+//!   reference needs (previewed from the identified u → P_L and u → a; without a preview
+//!   P_e = 0). In the paper's linear model it adds K_dp·k_v to
 //!   the leakage coefficient k_e, so the oil-column mode's damping ratio grows by
 //!   K_dp·k_v/(2k₁ω_h), while the high-pass keeps the static stiffness. Its gain is
 //!   designed from the identified u → P_L and u → a FRFs (`lab::design_dp`).
@@ -102,6 +104,19 @@ pub struct DpParams {
     pub dt_s: f64,
 }
 
+/// What the compensations know of the run ahead, one value per tick: the load pressure
+/// expected along the reference (Pa; the flow linearisation takes its change over its
+/// horizon, the pressure feedback acts on the measured pressure's deviation from it) and the
+/// reference's velocity (m/s) and acceleration (m/s²). Empty vectors: none (the flow law
+/// then takes the reference's sample at the tick, extrapolated over its horizon, and the
+/// pressure feedback the whole measured pressure).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct CompensationPreview {
+    pub load_pressure_pa: Vec<f64>,
+    pub velocity_m_per_s: Vec<f64>,
+    pub acceleration_m_per_s2: Vec<f64>,
+}
+
 /// A controller with compensations on its command.
 pub struct Compensated {
     inner: Box<dyn Controller>,
@@ -109,8 +124,8 @@ pub struct Compensated {
     dp: Option<DpParams>,
     /// Friction feed-forward (empty: none).
     friction: FrictionFeedforward,
-    /// Load pressure expected along the reference, Pa per tick (empty: none).
-    flow_preview: Vec<f64>,
+    /// The run ahead, as the compensations preview it.
+    preview: CompensationPreview,
     flow_state: FlowState,
     /// High-pass state: previous P_L and output.
     hp_in: f64,
@@ -125,7 +140,7 @@ impl Compensated {
             flow,
             dp,
             friction: FrictionFeedforward::default(),
-            flow_preview: Vec::new(),
+            preview: CompensationPreview::default(),
             flow_state: FlowState::default(),
             hp_in: 0.0,
             hp_out: 0.0,
@@ -140,10 +155,10 @@ impl Compensated {
         self
     }
 
-    /// With the load pressure the run expects along its reference (one value per tick, Pa):
-    /// the timed flow linearisation takes the change it predicts over its horizon.
-    pub fn with_flow_preview(mut self, preview_pa: Vec<f64>) -> Self {
-        self.flow_preview = preview_pa;
+    /// With the run ahead: the timed flow linearisation takes the load pressure's change
+    /// the preview predicts over its horizon, and the reference's motion at the horizon.
+    pub fn with_preview(mut self, preview: CompensationPreview) -> Self {
+        self.preview = preview;
         self
     }
 
@@ -189,12 +204,31 @@ impl Controller for Compensated {
         if let Some(dp) = self.dp.clone() {
             // The friction's pressure is wanted: the feedback damps what is left.
             let p_f = self.friction.pressure_pa.get(k).copied().unwrap_or(0.0);
-            let hp = self.highpass(&dp, p_l - p_f);
+            // Nor the pressure the reference needs: the feed-forward builds it, and the
+            // feedback damps only the deviation from it (the oil column's ringing), which
+            // leaves the plant the feed-forward inverts as identified.
+            let p_e = self.preview.load_pressure_pa.get(k).copied().unwrap_or(0.0);
+            let hp = self.highpass(&dp, p_l - p_f - p_e);
             u -= dp.gain_v_per_pa * hp;
         }
         // The friction's flow goes through the flow linearisation like any demand.
         u += self.friction.command_v.get(k).copied().unwrap_or(0.0);
         if let Some(f) = &self.flow {
+            // The reference's motion when the valve acts on this command: from the
+            // preview, or extrapolated from the tick's sample.
+            let fp = &self.preview;
+            let h = f.horizon_ticks();
+            let (velocity, acceleration) =
+                match (fp.velocity_m_per_s.get(k), fp.acceleration_m_per_s2.get(k)) {
+                    (Some(_), Some(_)) => {
+                        let at = |x: &[f64]| x[(k + h).min(x.len() - 1)];
+                        (at(&fp.velocity_m_per_s), at(&fp.acceleration_m_per_s2))
+                    }
+                    _ => (
+                        input.reference.velocity + input.reference.acceleration * f.horizon_s,
+                        input.reference.acceleration,
+                    ),
+                };
             let inputs = FlowInputs {
                 command_v: u,
                 p1_pa: s.pressure_1_pa,
@@ -202,10 +236,10 @@ impl Controller for Compensated {
                 supply_pa: s.supply_pressure_pa,
                 return_pa: s.return_pressure_pa,
                 position_m: s.actuator_displacement_m,
-                velocity_m_per_s: input.reference.velocity,
-                acceleration_m_per_s2: input.reference.acceleration,
+                velocity_m_per_s: velocity,
+                acceleration_m_per_s2: acceleration,
             };
-            u = f.linearise_chambers(&mut self.flow_state, &inputs, &self.flow_preview, k);
+            u = f.linearise_chambers(&mut self.flow_state, &inputs, &fp.load_pressure_pa, k);
         }
         out.command_v = u;
         out

@@ -40,6 +40,9 @@ pub struct FlowParams {
     /// Piston area over valve flow gain, A/k_v, V·s/m (the command that moves the piston
     /// at 1 m/s without compressing oil).
     pub area_v_s_per_m: f64,
+    /// Cross-port leakage over valve flow gain, C_l/k_v, V/Pa (the leakage flow a load
+    /// pressure drives, which the stiffer oil off mid stroke also weighs more).
+    pub leakage_v_per_pa: f64,
 }
 
 /// What the chamber-aware law reads at a tick.
@@ -54,7 +57,8 @@ pub struct FlowInputs {
     pub return_pa: f64,
     /// Piston position from mid stroke (LVDT), m.
     pub position_m: f64,
-    /// Reference velocity (m/s) and acceleration (m/s²) at this tick.
+    /// Reference velocity (m/s) and acceleration (m/s²) when the valve acts on this
+    /// command, a horizon ahead.
     pub velocity_m_per_s: f64,
     pub acceleration_m_per_s2: f64,
 }
@@ -68,6 +72,7 @@ impl Default for FlowParams {
             dt_s: 0.0,
             oil_half_length_m: 0.0,
             area_v_s_per_m: 0.0,
+            leakage_v_per_pa: 0.0,
         }
     }
 }
@@ -79,6 +84,15 @@ pub struct FlowState {
 }
 
 impl FlowParams {
+    /// The horizon in whole control ticks (0 untimed).
+    pub fn horizon_ticks(&self) -> usize {
+        if self.dt_s > 0.0 {
+            (self.horizon_s / self.dt_s).round().max(0.0) as usize
+        } else {
+            0
+        }
+    }
+
     /// The linearised command for command `u` (V), load pressure `p_l` and valve pressure
     /// drop `dp_valve` = P_s − P_r (Pa), untimed. A non-positive pressure drop (a dead
     /// supply transducer) leaves the command as it is.
@@ -136,7 +150,9 @@ impl FlowParams {
     /// differ, V₁,₂ = A·(L ± x), so the oil is stiffer (the compressibility flow a pressure
     /// change takes falls to r = 1 − (x/L)² of mid stroke's) and each land's flow weighs on
     /// the load pressure by its chamber's 1/V. The spool the linear model's flow needs is
-    /// then N/g with N = r·s̄ + (1 − r)·(A/k_v)·v (motion's flow is unchanged) and
+    /// then N/g with N = r·s̄ + (1 − r)·((A/k_v)·v + (C_l/k_v)·P_L) (the motion's flow and
+    /// the cross-port leakage's are unchanged; v is the reference's when the valve acts,
+    /// [`FlowInputs::velocity_m_per_s`]) and
     /// g = w₁·h₁ + w₂·h₂ (w = (1 ∓ x/L)/2, h the lands' roots from P₁, P₂ a horizon ahead);
     /// the valve lag is inverted as in [`FlowParams::linearise_timed`]. Without
     /// `oil_half_length_m` it is that law.
@@ -175,8 +191,8 @@ impl FlowParams {
         let p1 = i.p1_pa + w1 * ahead;
         let p2 = i.p2_pa - w2 * ahead;
         let half = 0.5 * dp_valve;
-        let v = i.velocity_m_per_s + i.acceleration_m_per_s2 * self.horizon_s;
-        let motion = self.area_v_s_per_m * v;
+        let p_l = i.p1_pa - i.p2_pa + ahead;
+        let motion = self.area_v_s_per_m * i.velocity_m_per_s + self.leakage_v_per_pa * p_l;
         let n = r * s + (1.0 - r) * motion;
         // The lands open the way the spool wanted goes.
         let sign = if n != 0.0 { n.signum() } else { u.signum() };
@@ -188,8 +204,9 @@ impl FlowParams {
         let (h1, h2) = ((d1 / half).max(0.0).sqrt(), (d2 / half).max(0.0).sqrt());
         let g = w1 * h1 + w2 * h2;
         // N + τ_v·Ṅ, the rate of x/L left out (slow beside the flow's).
-        let lead =
-            r * u + (1.0 - r) * (motion + self.area_v_s_per_m * lag * i.acceleration_m_per_s2);
+        let motion_rate =
+            self.area_v_s_per_m * i.acceleration_m_per_s2 + self.leakage_v_per_pa * rate;
+        let lead = r * u + (1.0 - r) * (motion + lag * motion_rate);
         if g <= self.min_root || h1 <= 0.0 || h2 <= 0.0 {
             return lead / self.min_root;
         }
@@ -309,16 +326,19 @@ mod tests {
 
     /// Why: off mid stroke the chambers' volumes and pressures differ; the law must still
     /// give the load-pressure rate the mid-stroke linear model predicts for the command
-    /// (the paper's flow equation with C_h = V_t/(4β)), exactly, whichever way the spool
-    /// has to open.
+    /// (the paper's flow equation with C_h = V_t/(4β) and its cross-port leakage),
+    /// exactly, whichever way the spool has to open.
     #[test]
     fn chamber_law_gives_the_mid_stroke_pressure_rate_off_mid_stroke() {
         let (ps, pr) = (2.07e7, 3.4e5);
         let half = 0.5 * (ps - pr);
         let (area, vt, beta, kv) = (1.31e-3, 3.0e-4, 6.9e8, 1.088e-4);
+        // Cross-port leakage, m³/(s·Pa) (the scene's k_e·A).
+        let cl = 2.0e-12;
         let f = FlowParams {
             oil_half_length_m: vt / (2.0 * area),
             area_v_s_per_m: area / kv,
+            leakage_v_per_pa: cl / kv,
             ..Default::default()
         };
         // (x m, P1 Pa, P2 Pa, u_lin V, v m/s): loaded, reversed, and one whose spool must
@@ -348,8 +368,9 @@ mod tests {
             };
             let (q1, q2) = (kv * u * q1, kv * u * q2);
             let (v1, v2) = (0.5 * vt + area * x, 0.5 * vt - area * x);
-            let rate = beta / v1 * (q1 - area * v) + beta / v2 * (q2 - area * v);
-            let want = 4.0 * beta / vt * (kv * u_lin - area * v);
+            let leak = cl * (p1 - p2);
+            let rate = beta / v1 * (q1 - area * v - leak) + beta / v2 * (q2 - area * v - leak);
+            let want = 4.0 * beta / vt * (kv * u_lin - area * v - leak);
             assert!(
                 (rate - want).abs() < 1e-9 * want.abs(),
                 "x {x}: Ṗ_L {rate} vs {want} (u {u} V for {u_lin} V)"

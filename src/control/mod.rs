@@ -15,7 +15,7 @@ mod pid;
 mod traits;
 
 pub use attc::{Attc, AttcParams, AttcSettings, DesignError};
-pub use compensation::{Compensated, Compensation, DpParams};
+pub use compensation::{Compensated, Compensation, CompensationPreview, DpParams};
 pub use dfcs::{Dfcs, DfcsParams, DfcsSettings};
 pub use flow::{FlowInputs, FlowParams, FlowState};
 pub use friction::{FRICTION_LOWPASS_HZ, FrictionFeedforward, FrictionParams};

@@ -7,7 +7,8 @@ use super::flow_design::load_pressure_preview;
 use super::protocol::compensated;
 use super::{LabError, LabResult};
 use crate::control::{
-    Attc, AttcParams, AttcSettings, Controller, Dfcs, DfcsParams, DfcsSettings, Pid, PidParams,
+    Attc, AttcParams, AttcSettings, CompensationPreview, Controller, Dfcs, DfcsParams,
+    DfcsSettings, Pid, PidParams,
 };
 use crate::records::Reference;
 use std::sync::Arc;
@@ -177,17 +178,28 @@ pub fn build_controller(
             d.friction
                 .as_ref()
                 .map(|f| f.feedforward(&reference.velocity, reference.fs_hz)),
-            d.flow.clone().map(|f| {
-                let preview = d
-                    .load_pressure
-                    .as_ref()
-                    .map(|lp| {
-                        load_pressure_preview(&d.frf, lp, &reference.acceleration, reference.fs_hz)
-                    })
-                    .unwrap_or_default();
-                (f, preview)
-            }),
+            d.flow.clone(),
+            preview(d, reference),
         ),
         None => built,
     })
+}
+
+/// The run ahead as the compensations read it: the load pressure the reference needs (the
+/// identified u → P_L over u → a applied to its acceleration) when the flow law or the
+/// pressure feedback is on, and the reference's motion for the flow law.
+fn preview(d: &DesignInputs, reference: &Reference) -> CompensationPreview {
+    let c = d.compensation;
+    let load_pressure_pa = d
+        .load_pressure
+        .as_ref()
+        .filter(|_| c.flow || c.dp)
+        .map(|lp| load_pressure_preview(&d.frf, lp, &reference.acceleration, reference.fs_hz))
+        .unwrap_or_default();
+    let motion = |x: &Vec<f64>| if c.flow { x.clone() } else { Vec::new() };
+    CompensationPreview {
+        load_pressure_pa,
+        velocity_m_per_s: motion(&reference.velocity),
+        acceleration_m_per_s2: motion(&reference.acceleration),
+    }
 }

@@ -224,16 +224,21 @@ pub fn prepare_compensated(
 
 /// An identification with the compensations' designs made from it.
 pub struct CompensatedIdentification {
-    /// The identification the controller design inverts (with `dp`, made with it closed;
-    /// its options hold the designs).
+    /// The identification the controller design inverts (made without the pressure
+    /// feedback, which acts only on the load pressure's deviation from what the reference
+    /// needs; its options hold the designs).
     pub id: Identification,
     pub dp: Option<DpDesign>,
     pub friction: Option<FrictionDesign>,
 }
 
 /// Identify with the compensations of `o`: with `dp` and no pressure feedback given, a
-/// first identification (flow linearisation only, if asked) designs it, and the second is
-/// made with it closed. With `friction`, its friction test runs and its flow path is
+/// first identification (flow linearisation only, if asked) designs it. The design's
+/// identification is made without the pressure feedback: in a run it acts on the load
+/// pressure's deviation from the pressure the reference needs, so it leaves the plant the
+/// feed-forward inverts as it is (closed around the valve's dead time, it would make that
+/// plant one no rational model with a delay fits: measured, 3 % fit error at 1–10 Hz
+/// against 1–1.5 % without). With `friction`, its friction test runs and its flow path is
 /// fitted on the identification made without the pressure feedback.
 pub fn identify_compensated(
     p: &SceneParams,
@@ -263,7 +268,16 @@ pub fn identify_compensated(
     let design_flow_first = o.compensation.flow && o.flow.is_none();
     let design_dp_first = o.compensation.dp && o.dp.is_none();
     if !(design_flow_first || design_dp_first) {
-        let mut id = identify(p, fidelity, o)?;
+        // A given pressure feedback is recorded, not closed (see above).
+        let mut id = identify(
+            p,
+            fidelity,
+            &IdentifyOptions {
+                dp: None,
+                ..o.clone()
+            },
+        )?;
+        id.options.dp = o.dp.clone();
         let friction = friction(&id)?;
         id.options.friction = friction.as_ref().map(|f| f.params.clone());
         return Ok(CompensatedIdentification {
@@ -291,18 +305,20 @@ pub fn identify_compensated(
     };
     // The pressure feedback damps the oil column the timed law leaves: designed from an
     // identification with that law on.
-    let dp = if design_dp_first {
-        let base = if design_flow_first {
-            let timed = IdentifyOptions {
-                flow: flow.clone(),
-                ..first.clone()
-            };
-            &identify(p, fidelity, &timed)?
-        } else {
-            &id0
+    // The identification with the timed law on (and no pressure feedback) is the design's
+    // when the law was designed here: the pressure feedback is designed from it too.
+    let timed = if design_flow_first {
+        let timed = IdentifyOptions {
+            flow: flow.clone(),
+            ..first.clone()
         };
+        Some(identify(p, fidelity, &timed)?)
+    } else {
+        None
+    };
+    let dp = if design_dp_first {
         Some(design_dp(
-            base,
+            timed.as_ref().unwrap_or(&id0),
             p.control_rate_hz,
             &DpDesignLimits::default(),
         )?)
@@ -319,11 +335,21 @@ pub fn identify_compensated(
         flow,
         ..o.clone()
     };
-    Ok(CompensatedIdentification {
-        id: identify(p, fidelity, &o)?,
-        dp,
-        friction,
-    })
+    let mut id = match timed {
+        // The same excitation through the same timed law: that identification, as is.
+        Some(t) => t,
+        None if o.flow.is_none() => id0,
+        None => identify(
+            p,
+            fidelity,
+            &IdentifyOptions {
+                dp: None,
+                ..o.clone()
+            },
+        )?,
+    };
+    id.options = o;
+    Ok(CompensatedIdentification { id, dp, friction })
 }
 
 /// The compensation an identification file was made with, its pressure feedback and its
@@ -335,12 +361,25 @@ type FileCompensation = (
     Option<OilColumn>,
 );
 
+/// The pressure feedback's law as a file states it (`/identification/dp` `law`).
+const DP_LAW: &str = "u ← u − gain_v_per_pa · HP(P₁ − P₂ − P_e), P_e the load pressure the reference needs (the identified u → P_L over u → a applied to its acceleration), HP a bilinear first-order high-pass at highpass_hz; identified open";
+
 fn read_compensation(path: &Path) -> super::LabResult<FileCompensation> {
     let name = crate::io::read_attr_string(path, "/identification", "compensation")
         .unwrap_or_else(|_| "none".to_string());
     let c = Compensation::parse(&name).map_err(LabError::InvalidInput)?;
     let dp = if c.dp {
         let g = "/identification/dp";
+        // Before the feedback acted on the deviation, the file's identification was made
+        // with it closed: the plant it holds is not the one a design from it must invert.
+        let law = crate::io::read_attr_string(path, g, "law").unwrap_or_default();
+        if law != DP_LAW {
+            return Err(LabError::InvalidInput(format!(
+                "{}: its pressure feedback is the older law (\"{law}\", identified with it closed); identify again with `bench identify --compensation {}`",
+                path.display(),
+                c.name()
+            )));
+        }
         Some(DpParams {
             gain_v_per_pa: read_attr_f64(path, g, "gain_v_per_pa")?,
             highpass_hz: read_attr_f64(path, g, "highpass_hz")?,
@@ -748,7 +787,7 @@ pub fn write_compensation(
                 ("highpass_hz", dp.highpass_hz),
                 ("dt_s", dp.dt_s),
             ],
-            "u ← u − gain_v_per_pa · HP(P₁ − P₂), HP a bilinear first-order high-pass at highpass_hz",
+            DP_LAW,
         )?;
     }
     if let Some(o) = oil.filter(|_| c.flow) {

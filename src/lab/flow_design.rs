@@ -50,6 +50,8 @@ pub struct FlowPath {
     pub delay_s: f64,
     /// Piston area over valve flow gain, A/k_v, V·s/m.
     pub area_v_s_per_m: f64,
+    /// Cross-port leakage over valve flow gain, C_l/k_v, V/Pa.
+    pub leakage_v_per_pa: f64,
     /// Relative RMS residual per line.
     pub fit_error: f64,
 }
@@ -124,6 +126,7 @@ pub fn flow_path(frf: &Frf, lp: &LoadPressureFrf) -> Option<FlowPath> {
                     valve_lag_s: lag,
                     delay_s: tau,
                     area_v_s_per_m: c[0],
+                    leakage_v_per_pa: c[2],
                     fit_error: rms,
                 });
             }
@@ -239,6 +242,8 @@ pub(super) fn flow_params(path: &FlowPath, dt_s: f64, oil_half_length_m: f64) ->
         horizon_s: path.delay_s,
         dt_s,
         area_v_s_per_m: path.area_v_s_per_m,
+        // A negative fitted leakage is not physical (noise on a small term): none.
+        leakage_v_per_pa: path.leakage_v_per_pa.max(0.0),
         oil_half_length_m,
         ..FlowParams::default()
     }
@@ -352,6 +357,9 @@ mod tests {
 
     /// A table of mass m on an ideal valve with lag and delay: H_xu = k_v·G/(A·s),
     /// H_pu = m·s·k_v·G/A², H_au = k_v·G·s/A.
+    /// The synthetic column's cross-port leakage, m³/(s·Pa).
+    const LEAK: f64 = 2.0e-12;
+
     fn mass_on_valve(m: f64, lag: f64, tau: f64) -> (Frf, LoadPressureFrf) {
         let (kv, a) = (1.0e-4, 1.3e-3);
         let f: Vec<f64> = (1..=1600).map(|i| 0.0625 * i as f64).collect();
@@ -368,13 +376,15 @@ mod tests {
         // q = A·v + C_h·Ṗ: H_pu = m·s·H_xu·s/A·… for a rigid mass, the pressure the
         // inertia needs, plus the oil's share in the valve path.
         let ch = 1.0e-13;
+        // Cross-port leakage C_l·P joins the valve's flow: q = A·v + C_h·Ṗ + C_l·P.
+        let col = |s: Complex64| a * s + ch * m * s * s * s / a + LEAK * m * s * s / a;
         let lp = LoadPressureFrf {
             valve_to_load_pressure: f
                 .iter()
                 .map(|&f| {
                     let s = s_of(f);
-                    // q = A·s·x + C_h·s·P, P = m·s²·x/A → x = k_v·G/(A·s + C_h·m·s³/A).
-                    let x = kv * g(s) / (a * s + ch * m * s * s * s / a);
+                    // q = A·s·x + C_h·s·P + C_l·P, P = m·s²·x/A.
+                    let x = kv * g(s) / col(s);
                     m * s * s * x / a
                 })
                 .collect(),
@@ -386,14 +396,14 @@ mod tests {
                 .iter()
                 .map(|&f| {
                     let s = s_of(f);
-                    kv * g(s) / (a * s + ch * m * s * s * s / a)
+                    kv * g(s) / col(s)
                 })
                 .collect(),
             valve_to_acceleration: f
                 .iter()
                 .map(|&f| {
                     let s = s_of(f);
-                    s * s * kv * g(s) / (a * s + ch * m * s * s * s / a)
+                    s * s * kv * g(s) / col(s)
                 })
                 .collect(),
             ..frf
@@ -401,13 +411,24 @@ mod tests {
         (frf, lp)
     }
 
-    /// Why: the law's horizon and lag must be the valve's, measured from the FRFs alone.
+    /// Why: the law's horizon, lag, area and leakage must be the valve's and the
+    /// column's, measured from the FRFs alone (the leakage sets how much more flow the
+    /// stiffer oil off mid stroke leaks).
     #[test]
-    fn design_finds_the_valve_lag_and_delay() {
+    fn design_finds_the_valve_lag_delay_and_leakage() {
         let (frf, lp) = mass_on_valve(3000.0, 0.005, 0.00525);
         let p = design_flow(&frf, &lp, 1.0 / 4096.0, 0.0).expect("design");
         assert!((p.valve_lag_s - 0.005).abs() < 0.26e-3, "{p:?}");
         assert!((p.horizon_s - 0.00525).abs() < 0.26e-3, "{p:?}");
+        let kv = 1.0e-4;
+        assert!(
+            (p.area_v_s_per_m / (1.3e-3 / kv) - 1.0).abs() < 0.01,
+            "{p:?}"
+        );
+        assert!(
+            (p.leakage_v_per_pa / (LEAK / kv) - 1.0).abs() < 0.02,
+            "{p:?}"
+        );
     }
 
     /// Why: for a rigid mass the preview must be the inertia's pressure m·a/A.

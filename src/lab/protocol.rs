@@ -16,8 +16,8 @@
 //!   holds the open loop's integrator without shaping the measured lines.
 
 use crate::control::{
-    Compensated, Compensation, Controller, DpParams, FlowParams, FrictionFeedforward,
-    FrictionParams,
+    Compensated, Compensation, CompensationPreview, Controller, DpParams, FlowParams,
+    FrictionFeedforward, FrictionParams,
 };
 use crate::ident::{
     ExcitationLoop, ExcitationLoopParams, ExcitationParams, Frf, estimate_frf, periodic_random,
@@ -246,9 +246,15 @@ pub fn identify(
         o.compensation,
         o.dp.clone(),
         None,
-        o.flow
-            .as_ref()
-            .map(|f| (f.params.clone(), f.preview(&r, fs))),
+        o.flow.as_ref().map(|f| f.params.clone()),
+        CompensationPreview {
+            load_pressure_pa: o
+                .flow
+                .as_ref()
+                .map(|f| f.preview(&r, fs))
+                .unwrap_or_default(),
+            ..CompensationPreview::default()
+        },
     );
     let zeros = vec![0.0; r.len()];
     let (data, _) = run(
@@ -358,25 +364,27 @@ pub fn measure_lvdt_noise(p: &SceneParams, fidelity: Fidelity, seed: u64) -> sup
 
 /// `inner` with the compensations of `c` on its command (`dp` is the designed pressure
 /// feedback, used when `c.dp`; `friction` the feed-forward made for the run's reference,
-/// used when `c.friction`; `flow` the timed flow linearisation's design and the load
-/// pressure previewed along the run's reference, used when `c.flow`, untimed without);
+/// used when `c.friction`; `flow` the timed flow linearisation's design, used when
+/// `c.flow`, untimed without; `preview` the run ahead, as the flow law and the pressure
+/// feedback read it);
 /// `inner` itself when none is on.
 pub fn compensated(
     inner: Box<dyn Controller>,
     c: Compensation,
     dp: Option<DpParams>,
     friction: Option<FrictionFeedforward>,
-    flow: Option<(FlowParams, Vec<f64>)>,
+    flow: Option<FlowParams>,
+    preview: CompensationPreview,
 ) -> Box<dyn Controller> {
     if c.is_none() {
         return inner;
     }
-    let (flow, preview) = match flow {
-        Some((f, preview)) if c.flow => (Some(f), preview),
-        _ => (c.flow.then(FlowParams::default), Vec::new()),
+    let flow = match flow {
+        Some(f) if c.flow => Some(f),
+        _ => c.flow.then(FlowParams::default),
     };
     let dp = if c.dp { dp } else { None };
-    let mut w = Compensated::new(inner, flow, dp).with_flow_preview(preview);
+    let mut w = Compensated::new(inner, flow, dp).with_preview(preview);
     if let Some(ff) = friction.filter(|_| c.friction) {
         w = w.with_friction(ff);
     }
