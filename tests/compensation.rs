@@ -266,7 +266,8 @@ fn peak_ratio(f: &[f64], h: &[num_complex::Complex64], lim: &DpDesignLimits) -> 
 /// Why: the ΔP feedback is designed from the loop algebra H_au' = H_au/(1 + K·HP·H_pu) on
 /// the measured FRFs; the identification made with it closed must show the damping the
 /// design predicted (oil-column peak of the velocity response, measured vs predicted within
-/// 10 %), and lower than without it. Measured on the 3story twin: 5.82× → 4.33× predicted.
+/// 10 %), and lower than without it; the design's own identification is the open one.
+/// Measured on the 3story twin: 5.52× → 4.44× predicted.
 #[test]
 fn dp_feedback_damps_the_oil_column_as_designed() {
     let p = scene("3story", &[]);
@@ -704,9 +705,11 @@ fn compare_puts_each_compensation_in_its_own_lane() {
 /// that realisation puts on each line (periodic, so fully coherent: the coherence cannot
 /// show it); the best linear approximation averages realisations, and compensated ATTC's
 /// must be inside issue #15's ±1 dB / ±10° from 0.5 to 50 Hz. Measured on the 3story with
-/// flow,friction: one realisation ±0.69 dB / ±6.2°, the mean of 16 ±0.28 dB / ±2.3° with a
-/// standard error ≤ 1.8 % per line. Limits: ±0.5 dB / ±4°, and the single realisation must
-/// stay outside them (the average is what shrank it, not the measurement).
+/// flow,dp (the combination the issue names): one realisation ±0.83 dB / ±5.1°, the mean of
+/// 16 ±0.27 dB / ±2.5° (flow,friction ±0.43 dB / ±3.0°; flow,dp with the feedback closed on
+/// the whole load pressure was ±1.32 dB / ±9.8°). Limits: ±0.5 dB / ±4°, a standard error
+/// < 3 % per line, and the single realisation must stay outside them (the average is what
+/// shrank it, not the measurement).
 #[test]
 fn averaged_realisations_give_the_best_linear_tf() {
     use shakebench::lab::{TfOptions, closed_loop_tf, worst_deviation};
@@ -714,7 +717,7 @@ fn averaged_realisations_give_the_best_linear_tf() {
         .expect("scene")
         .0;
     let attc = ControllerChoice::from_name("attc", p.dt()).expect("attc");
-    let comp = Compensation::parse("flow,friction").expect("list");
+    let comp = Compensation::parse("flow,dp").expect("list");
     let tf = |m: usize| {
         let o = TfOptions {
             realizations: m,

@@ -361,6 +361,10 @@ type FileCompensation = (
     Option<OilColumn>,
 );
 
+/// The flow linearisation's oil-column test and law as a file states them
+/// (`/identification/flow` `law`; a file stating another was identified with another law).
+const FLOW_LAW: &str = "oil-column test: flow-path compliance C_h/k_v at mid stroke and at ±offset_m; oil_half_length_m = offset_m/sqrt(1 − mean(plus, minus)/mid) (0: no stiffening seen, chambers equal); the flow linearisation weighs the chambers by 1/V, V = A·(L ± x), with the reference's velocity a horizon ahead and the fitted cross-port leakage";
+
 /// The pressure feedback's law as a file states it (`/identification/dp` `law`).
 const DP_LAW: &str = "u ← u − gain_v_per_pa · HP(P₁ − P₂ − P_e), P_e the load pressure the reference needs (the identified u → P_L over u → a applied to its acceleration), HP a bilinear first-order high-pass at highpass_hz; identified open";
 
@@ -404,14 +408,17 @@ fn read_compensation(path: &Path) -> super::LabResult<FileCompensation> {
     let oil = if c.flow {
         let g = "/identification/flow";
         let r = |k: &str| read_attr_f64(path, g, k);
+        // A file identified with an older flow law holds a plant this law does not make.
+        let law = crate::io::read_attr_string(path, g, "law").unwrap_or_default();
         match (
+            law == FLOW_LAW,
             r("oil_half_length_m"),
             r("offset_m"),
             r("compliance_mid_v_s_per_pa"),
             r("compliance_plus_v_s_per_pa"),
             r("compliance_minus_v_s_per_pa"),
         ) {
-            (Ok(l), Ok(d), Ok(c0), Ok(c1), Ok(c2)) => Some(OilColumn {
+            (true, Ok(l), Ok(d), Ok(c0), Ok(c1), Ok(c2)) => Some(OilColumn {
                 half_length_m: l,
                 offset_m: d,
                 compliance_v_s_per_pa: [c0, c1, c2],
@@ -522,7 +529,7 @@ pub(super) fn prepare_from(
         })?;
         let oil = oil_column
             .as_ref()
-            .ok_or_else(|| again("oil-column test (/identification/flow)"))?;
+            .ok_or_else(|| again("oil-column test of this flow law (/identification/flow)"))?;
         Some(design_flow(
             &frf,
             lp,
@@ -800,7 +807,7 @@ pub fn write_compensation(
                 ("compliance_plus_v_s_per_pa", o.compliance_v_s_per_pa[1]),
                 ("compliance_minus_v_s_per_pa", o.compliance_v_s_per_pa[2]),
             ],
-            "oil-column test: flow-path compliance C_h/k_v at mid stroke and at ±offset_m; oil_half_length_m = offset_m/sqrt(1 − mean(plus, minus)/mid) (0: no stiffening seen, chambers equal); the flow linearisation weighs the chambers by 1/V, V = A·(L ± x)",
+            FLOW_LAW,
         )?;
     }
     if let Some(f) = friction.filter(|_| c.friction) {

@@ -55,7 +55,12 @@ pub struct IdentifyOptions {
     /// Compensations closed around the centring loop while identifying: a design with
     /// `--compensation` inverts the plant as the compensation shapes it.
     pub compensation: Compensation,
-    /// The pressure-feedback design in effect (with `compensation.dp`).
+    /// The pressure-feedback design (with `compensation.dp`). [`identify`] closes it
+    /// around the centring loop when given (on the load pressure's deviation from the flow
+    /// law's preview of it, the whole load pressure without flow);
+    /// [`crate::lab::identify_compensated`] records it but
+    /// identifies open, as the design inverts the plant the run's deviation feedback
+    /// leaves as it is.
     pub dp: Option<DpParams>,
     /// The friction feed-forward's design (with `compensation.friction`; identification
     /// itself runs without it: it needs a reference).

@@ -31,10 +31,11 @@ pub struct IdentifyArgs {
     /// as `bench identify --seed N` does.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Compensations closed while identifying, comma list of flow, dp, friction (dp is
-    /// designed from a first identification, then the table is identified again with it
-    /// closed; friction runs its friction test and stores its design); a run with the
-    /// same --compensation designs from this file.
+    /// Compensations designed while identifying, comma list of flow, dp, friction (flow
+    /// runs an oil-column test and identifies again with its law closed; dp is designed
+    /// from that identification and left open, since in a run it acts only on the load
+    /// pressure's deviation from what the reference needs; friction runs its friction test);
+    /// a run with the same --compensation designs from this file.
     #[arg(long, default_value = "none", value_name = "LIST")]
     pub compensation: String,
     /// Output HDF5 file.
