@@ -526,6 +526,69 @@ fn a_correction_beyond_the_envelope_is_not_run_and_the_iteration_goes_on() {
 }
 
 /// Why: an identification made with one compensation must not silently design a
+/// Why: an identification file states the laws it was identified with; one identified
+/// with an older flow law or with the ΔP loop closed (before it acted on the deviation)
+/// holds a plant a design from it must not invert, so a run refuses it (exit 2, "identify
+/// again") and writes nothing.
+#[test]
+fn ident_file_with_an_older_law_is_refused() {
+    use hdf5::types::VarLenUnicode;
+    if !records_available("ident_file_with_an_older_law_is_refused") {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tmp");
+    let id = dir.path().join("id.h5");
+    let o = bench()
+        .args(["identify", "--compensation", "flow,dp", "--out"])
+        .arg(&id)
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for (group, older) in [
+        (
+            "identification/dp",
+            "u ← u − gain_v_per_pa · HP(P₁ − P₂), HP a bilinear first-order high-pass at highpass_hz",
+        ),
+        (
+            "identification/flow",
+            "oil-column test: flow-path compliance C_h/k_v at mid stroke and at ±offset_m",
+        ),
+    ] {
+        let old = dir.path().join("old.h5");
+        std::fs::copy(&id, &old).expect("copy");
+        {
+            let f = hdf5::File::open_rw(&old).expect("open");
+            let g = f.group(group).expect("group");
+            g.delete_attr("law").expect("delete");
+            let v: VarLenUnicode = older.parse().expect("string");
+            g.new_attr::<VarLenUnicode>()
+                .create("law")
+                .and_then(|a| a.write_scalar(&v))
+                .expect("write");
+        }
+        let out = dir.path().join("r.h5");
+        let o = bench()
+            .args([
+                "run",
+                "kobe",
+                "--duration",
+                "5",
+                "--compensation",
+                "flow,dp",
+                "--ident",
+            ])
+            .arg(&old)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .expect("runs");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{group}: {err}");
+        assert!(err.contains("identify again"), "{group}: {err}");
+        assert!(!out.exists(), "{group}: a run file was written");
+    }
+}
+
 /// controller for another (the feed-forward would invert the wrong plant).
 #[test]
 fn ident_file_with_another_compensation_is_refused() {
