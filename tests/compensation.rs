@@ -525,7 +525,18 @@ fn a_correction_beyond_the_envelope_is_not_run_and_the_iteration_goes_on() {
     assert!(dir.path().join("it").join("drive.h5").is_file());
 }
 
-/// Why: an identification made with one compensation must not silently design a
+/// `bench identify --compensation COMP` into `dir/id.h5` (the default scene, bare).
+fn identify_file(dir: &std::path::Path, comp: &str) -> std::path::PathBuf {
+    let id = dir.join("id.h5");
+    let o = bench()
+        .args(["identify", "--compensation", comp, "--out"])
+        .arg(&id)
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    id
+}
+
 /// Why: an identification file states the laws it was identified with; one identified
 /// with an older flow law or with the ΔP loop closed (before it acted on the deviation)
 /// holds a plant a design from it must not invert, so a run refuses it (exit 2, "identify
@@ -537,13 +548,7 @@ fn ident_file_with_an_older_law_is_refused() {
         return;
     }
     let dir = tempfile::tempdir().expect("tmp");
-    let id = dir.path().join("id.h5");
-    let o = bench()
-        .args(["identify", "--compensation", "flow,dp", "--out"])
-        .arg(&id)
-        .output()
-        .expect("runs");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let id = identify_file(dir.path(), "flow,dp");
     for (group, older) in [
         (
             "identification/dp",
@@ -589,6 +594,7 @@ fn ident_file_with_an_older_law_is_refused() {
     }
 }
 
+/// Why: an identification made with one compensation must not silently design a
 /// controller for another (the feed-forward would invert the wrong plant).
 #[test]
 fn ident_file_with_another_compensation_is_refused() {
@@ -596,13 +602,7 @@ fn ident_file_with_another_compensation_is_refused() {
         return;
     }
     let dir = tempfile::tempdir().expect("tmp");
-    let id = dir.path().join("id.h5");
-    let o = bench()
-        .args(["identify", "--compensation", "flow", "--out"])
-        .arg(&id)
-        .output()
-        .expect("runs");
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let id = identify_file(dir.path(), "flow");
     let o = bench()
         .args(["run", "kobe", "--duration", "5", "--ident"])
         .arg(&id)
