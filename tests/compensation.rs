@@ -40,8 +40,8 @@ fn flow_at(p: &ActuatorParams, spool: f64, p1: f64, p2: f64) -> f64 {
     a.state().flow_m3_per_s
 }
 
-/// J2 of ATTC on a 40 s window of a shared record at `--scale fit`, seed 1, with `comp`.
-fn attc_j2(record: &str, spec: &str, comp: &str) -> f64 {
+/// ATTC on a 40 s window of a shared record at `--scale fit`, seed 1, with `comp`.
+fn attc_run(record: &str, spec: &str, comp: &str) -> shakebench::lab::RunOutcome {
     let mut cfg = RunConfig::new(
         record,
         spec,
@@ -51,7 +51,12 @@ fn attc_j2(record: &str, spec: &str, comp: &str) -> f64 {
     .expect("config");
     cfg.condition.duration_s = Some(40.0);
     cfg.compensation = Compensation::parse(comp).expect("compensation");
-    execute(&cfg).expect("run").metrics.tracking.j2_nrmse_pct
+    execute(&cfg).expect("run")
+}
+
+/// Its J2, %.
+fn attc_j2(record: &str, spec: &str, comp: &str) -> f64 {
+    attc_run(record, spec, comp).metrics.tracking.j2_nrmse_pct
 }
 
 /// Why: each compensation must keep earning its place. Measured J2 (40 s of KJM000 at
@@ -110,16 +115,7 @@ fn flow_law_holds_off_mid_stroke() {
     if !records_available("flow_law_holds_off_mid_stroke") {
         return;
     }
-    let mut cfg = RunConfig::new(
-        "RSN753_LOMAP_CLS090.AT2",
-        "1story",
-        ControllerChoice::Attc(AttcSettings::default()),
-        "unused.h5",
-    )
-    .expect("config");
-    cfg.condition.duration_s = Some(40.0);
-    cfg.compensation = Compensation::parse("flow,friction").expect("compensation");
-    let out = execute(&cfg).expect("run");
+    let out = attc_run("RSN753_LOMAP_CLS090.AT2", "1story", "flow,friction");
     let stroke = out.peaks.actuator_displacement_m;
     let (j2, true_j2) = (
         out.metrics.tracking.j2_nrmse_pct,
