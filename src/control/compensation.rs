@@ -156,7 +156,8 @@ impl Compensated {
     }
 
     /// With the run ahead: the timed flow linearisation takes the load pressure's change
-    /// the preview predicts over its horizon, and the reference's motion at the horizon.
+    /// the preview predicts over its horizon and the reference's motion at the horizon;
+    /// the pressure feedback acts on the deviation from the expected load pressure.
     pub fn with_preview(mut self, preview: CompensationPreview) -> Self {
         self.preview = preview;
         self

@@ -303,10 +303,9 @@ pub fn identify_compensated(
     } else {
         (o.oil_column.clone(), o.flow.clone())
     };
-    // The pressure feedback damps the oil column the timed law leaves: designed from an
-    // identification with that law on.
     // The identification with the timed law on (and no pressure feedback) is the design's
-    // when the law was designed here: the pressure feedback is designed from it too.
+    // when the law was designed here; the pressure feedback, which damps the oil column
+    // the timed law leaves, is designed from it too.
     let timed = if design_flow_first {
         let timed = IdentifyOptions {
             flow: flow.clone(),
