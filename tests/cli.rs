@@ -444,6 +444,21 @@ fn bad_input_exits_2_with_a_clear_message_and_no_file() {
             ],
             "at most 100 stories",
         ),
+        // A PID gain given to a designed controller would be silently ignored.
+        (
+            vec![
+                "--controller".into(),
+                "dfcs".into(),
+                "--kp".into(),
+                "1e12".into(),
+            ],
+            "--controller pid only",
+        ),
+        // A huge value is shown as 1e30, not as thirty-one digits.
+        (
+            vec!["--set".into(), "table_mass_kg=1e30".into()],
+            "`table_mass_kg` = 1e30:",
+        ),
         // A window that holds almost no motion: --scale fit would scale it × 76 000.
         (vec!["--duration".into(), "0.05".into()], "almost no motion"),
         // A block stands on the bare table, with finite, positive sizes.

@@ -73,10 +73,13 @@ pub fn parse_at2(text: &str, file: &str, name: &str) -> Result<Record, RecordErr
             ),
         )
     })?;
-    if !(dt.is_finite() && dt > 0.0 && dt < 1.0) {
+    if !(dt.is_finite() && (1e-5..=1.0).contains(&dt)) {
         return Err(fmt(
             4,
-            format!("DT = {dt} s is not a plausible sample interval (0 < DT < 1 s)"),
+            format!(
+                "DT = {} s is not a plausible sample interval (1e-5 … 1 s: a ground-motion record is sampled at 1 Hz to 100 kHz)",
+                crate::signal::num(dt)
+            ),
         ));
     }
     if npts == 0 {
@@ -166,6 +169,24 @@ mod tests {
                 )
             }
             other => panic!("{other:?}"),
+        }
+    }
+
+    /// Why: a DT of 1 ns made a "cannot resample" error far from the cause, and a DT of
+    /// 1e300 s was printed as 301 digits; both are named on line 4 with the plausible range.
+    #[test]
+    fn an_implausible_dt_is_named_on_its_line_with_the_range() {
+        for (dt, shown) in [("1e-9", "DT = 1e-9 s"), ("1e300", "DT = 1e300 s")] {
+            let text = WEST2.replace(".0200 SEC", &format!("{dt} SEC"));
+            match parse_at2(&text, "f", "f") {
+                Err(RecordError::Format {
+                    line: 4, message, ..
+                }) => assert!(
+                    message.contains(shown) && message.contains("1e-5 … 1 s"),
+                    "{message}"
+                ),
+                other => panic!("{dt}: {other:?}"),
+            }
         }
     }
 

@@ -228,7 +228,7 @@ impl<'r> Conditioner<'r> {
         x.iter_mut().for_each(|v| *v -= mean);
         if x.iter().all(|v| v.abs() < 1e-12) {
             return Err(err(
-                "the window holds no motion (all samples equal): nothing to reproduce".into(),
+                "the window holds no motion (every sample within 1e-12 m/s² of the mean): nothing to reproduce".into(),
             ));
         }
         cosine_taper(&mut x, (p.taper_s * fs_in).round() as usize);

@@ -22,6 +22,7 @@ fn unit_in_header(line: &str) -> Option<f64> {
 }
 
 use super::{G, Record, RecordError};
+use crate::signal::num;
 
 /// Parse a two-column (t, a) record.
 pub fn parse_two_column(text: &str, file: &str, name: &str) -> Result<Record, RecordError> {
@@ -101,7 +102,8 @@ pub fn parse_two_column(text: &str, file: &str, name: &str) -> Result<Record, Re
             file: file.into(),
             line: t[1].1,
             message: format!(
-                "time step {dt} s is outside 1e-5 … 1 s (a ground-motion record is sampled at 1 Hz to 100 kHz)"
+                "time step {} s is outside 1e-5 … 1 s (a ground-motion record is sampled at 1 Hz to 100 kHz)",
+                num(dt)
             ),
         });
     }
@@ -113,7 +115,7 @@ pub fn parse_two_column(text: &str, file: &str, name: &str) -> Result<Record, Re
         return Err(RecordError::BadValue {
             file: file.into(),
             line: t[i].1,
-            value: format!("{v} m/s² (beyond ±20 g)"),
+            value: format!("{} m/s² (beyond ±20 g)", num(*v)),
         });
     }
     for w in t.windows(2) {
@@ -122,8 +124,9 @@ pub fn parse_two_column(text: &str, file: &str, name: &str) -> Result<Record, Re
                 file: file.into(),
                 line: w[1].1,
                 message: format!(
-                    "non-uniform sampling: step {} s, expected {dt} s",
-                    w[1].0 - w[0].0
+                    "non-uniform sampling: step {} s, expected {} s",
+                    num(w[1].0 - w[0].0),
+                    num(dt)
                 ),
             });
         }

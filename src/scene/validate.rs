@@ -3,6 +3,7 @@
 use super::error::SceneError;
 use super::params::SceneParams;
 use super::source::SceneSource;
+use crate::signal::{num, num_sig};
 
 /// Check that every value is physical. The first violation is reported.
 pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
@@ -43,7 +44,7 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
     ];
     for (k, v) in positive {
         if !(v.is_finite() && v > 0.0) {
-            return fail(k, format!("{v}"), "must be a finite number > 0");
+            return fail(k, num(v), "must be a finite number > 0");
         }
     }
     if let Some(v) = p.rated_velocity_m_per_s
@@ -51,7 +52,7 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
     {
         return fail(
             "rated_velocity_m_per_s",
-            format!("{v}"),
+            num(v),
             "must be a finite number > 0",
         );
     }
@@ -76,7 +77,7 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
     ];
     for (k, v) in non_negative {
         if !(v.is_finite() && v >= 0.0) {
-            return fail(k, format!("{v}"), "must be a finite number ≥ 0");
+            return fail(k, num(v), "must be a finite number ≥ 0");
         }
     }
     // Physical ranges: far beyond any real table, but finite, so nothing downstream
@@ -172,7 +173,7 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
         if !(v.is_finite() && v >= lo && v <= hi) {
             return fail(
                 k,
-                format!("{v}"),
+                num(v),
                 &format!("must be a finite number from {lo} to {hi:e} (SI units)"),
             );
         }
@@ -193,7 +194,7 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
             if v > hi {
                 return fail(
                     k,
-                    format!("{v} (story {})", i + 1),
+                    format!("{} (story {})", num(v), i + 1),
                     &format!("must be ≤ {hi:e}"),
                 );
             }
@@ -202,35 +203,35 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
     if p.control_rate_hz < 100.0 || p.control_rate_hz > 100_000.0 {
         return fail(
             "control_rate_hz",
-            format!("{}", p.control_rate_hz),
+            num(p.control_rate_hz),
             "must lie in 100..100000 Hz (a servo-hydraulic controller's range)",
         );
     }
     if p.physics_substeps.fract() != 0.0 || p.physics_substeps > 64.0 {
         return fail(
             "physics_substeps",
-            format!("{}", p.physics_substeps),
+            num(p.physics_substeps),
             "must be a whole number from 1 to 64",
         );
     }
     if p.sensor_delay_samples.fract() != 0.0 || p.sensor_delay_samples > 16.0 {
         return fail(
             "sensor_delay_samples",
-            format!("{}", p.sensor_delay_samples),
+            num(p.sensor_delay_samples),
             "must be a whole number from 0 to 16",
         );
     }
     if p.return_pressure_pa >= p.supply_pressure_pa {
         return fail(
             "return_pressure_pa",
-            format!("{}", p.return_pressure_pa),
+            num(p.return_pressure_pa),
             "must be below supply_pressure_pa",
         );
     }
     if p.guide_friction_coefficient > 0.0 && p.guide_friction_transition_m_per_s <= 0.0 {
         return fail(
             "guide_friction_transition_m_per_s",
-            format!("{}", p.guide_friction_transition_m_per_s),
+            num(p.guide_friction_transition_m_per_s),
             "must be > 0 when there is Coulomb friction",
         );
     }
@@ -238,7 +239,7 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
     if p.chamber_volume_m3 <= 2.0 * swept {
         return fail(
             "chamber_volume_m3",
-            format!("{}", p.chamber_volume_m3),
+            num(p.chamber_volume_m3),
             &format!(
                 "total volume must exceed twice the swept volume A·stroke = {swept:.3e} m³ \
                  (each chamber keeps oil at end of stroke)"
@@ -267,7 +268,7 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
             if !ok {
                 return fail(
                     k,
-                    format!("{v} (story {})", i + 1),
+                    format!("{} (story {})", num(v), i + 1),
                     if strict {
                         "must be > 0"
                     } else {
@@ -292,7 +293,7 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
     {
         return fail(
             "story_yield_drift_m",
-            format!("{v} (story {})", i + 1),
+            format!("{} (story {})", num(*v), i + 1),
             "must be > 0 and ≤ 1 m",
         );
     }
@@ -303,7 +304,7 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
         ("bouc_wen_gamma", p.bouc_wen_gamma, -10.0, 10.0),
     ] {
         if !(v.is_finite() && v >= lo && v <= hi) {
-            return fail(k, format!("{v}"), &format!("must be within {lo} … {hi}"));
+            return fail(k, num(v), &format!("must be within {lo} … {hi}"));
         }
     }
     if !y.is_empty() && p.bouc_wen_beta + p.bouc_wen_gamma <= 0.0 {
@@ -321,7 +322,7 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
         ("block_restitution", p.block_restitution, 0.0, 1.0),
     ] {
         if !(v.is_finite() && v >= lo && v <= hi) {
-            return fail(k, format!("{v}"), &format!("must be within {lo} … {hi}"));
+            return fail(k, num(v), &format!("must be within {lo} … {hi}"));
         }
     }
     if p.has_block() && n > 0 {
@@ -353,14 +354,14 @@ fn stiffness_within_step(
         "bulk_modulus_pa",
         oil,
         p.bulk_modulus_pa,
-        format!("table_mass_kg = {}", p.table_mass_kg),
+        format!("table_mass_kg = {}", num(p.table_mass_kg)),
     );
     if base > worst.1 {
         worst = (
             "base_stiffness_n_per_m",
             base,
             p.base_stiffness_n_per_m,
-            format!("base_mass_kg = {}", p.base_mass_kg),
+            format!("base_mass_kg = {}", num(p.base_mass_kg)),
         );
     }
     for (&k, &m) in p.story_stiffness_n_per_m.iter().zip(&p.story_mass_kg) {
@@ -371,21 +372,21 @@ fn stiffness_within_step(
                 "story_stiffness_n_per_m",
                 w,
                 k,
-                format!("story_mass_kg = {m}"),
+                format!("story_mass_kg = {}", num(m)),
             );
         }
     }
     if worst.1 * h > 1.0 {
         return fail(
             worst.0,
-            format!("{}", worst.2),
+            num(worst.2),
             &format!(
-                "with {} gives a {:.0} Hz mode, too stiff for the physics step ({:.0} Hz × {} substeps): ω·h = {:.2} > 1; raise physics_substeps or control_rate_hz",
+                "with {} gives a {} Hz mode, too stiff for the physics step ({:.0} Hz × {} substeps): ω·h = {} > 1; raise physics_substeps or control_rate_hz",
                 worst.3,
-                worst.1 / std::f64::consts::TAU,
+                num_sig(worst.1 / std::f64::consts::TAU, 3),
                 p.control_rate_hz,
                 p.physics_substeps,
-                worst.1 * h
+                num_sig(worst.1 * h, 3)
             ),
         );
     }

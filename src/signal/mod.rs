@@ -4,6 +4,7 @@
 mod fft;
 mod filters;
 mod metrics;
+mod number;
 mod rng;
 mod welch;
 
@@ -16,5 +17,6 @@ pub use metrics::{
     CONTENT_FLOOR, J2_BANDS_HZ, ReferenceAnalysis, TrackingMetrics, band_rms, j2_nrmse_pct,
     log_space, psd_error_db, response_spectrum, tracking_metrics, tracking_metrics_with, xcorr_lag,
 };
+pub use number::{num, num_sig};
 pub use rng::{NoiseRng, derive_seed};
 pub use welch::{CrossSpectra, Window, cross_spectra, hann, psd};

@@ -123,13 +123,13 @@ pub struct RunArgs {
     /// Record search folder (before $SHAKEBENCH_RECORDS, records/, ../shared/records).
     #[arg(long, visible_alias = "record-dir")]
     pub records: Option<PathBuf>,
-    /// PID proportional gain, V/m.
+    /// PID proportional gain, V/m (`--controller pid` only).
     #[arg(long)]
     pub kp: Option<f64>,
-    /// PID integral gain, V/(m·s).
+    /// PID integral gain, V/(m·s) (`--controller pid` only).
     #[arg(long)]
     pub ki: Option<f64>,
-    /// PID derivative gain, V·s/m.
+    /// PID derivative gain, V·s/m (`--controller pid` only).
     #[arg(long)]
     pub kd: Option<f64>,
     /// Reuse an identification file (`bench identify --out FILE`) instead of identifying first.

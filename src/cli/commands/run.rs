@@ -43,6 +43,16 @@ pub fn config(a: &RunArgs) -> anyhow::Result<RunConfig> {
         return Err(BadInput("--pad and --start must be ≥ 0 s".into()).into());
     }
     let record = resolve_record(&a.record, a.records.as_deref())?;
+    if a.controller != ControllerArg::Pid
+        && let Some((flag, v)) = [("--kp", a.kp), ("--ki", a.ki), ("--kd", a.kd)]
+            .into_iter()
+            .find_map(|(n, v)| v.map(|v| (n, v)))
+    {
+        return Err(BadInput(format!(
+            "{flag} {v}: sets a gain of --controller pid only; ATTC's and DFCS's gains are designed from the identification (see `bench run --help`)"
+        ))
+        .into());
+    }
     let controller = match a.controller {
         ControllerArg::Attc => ControllerChoice::Attc(AttcSettings::default()),
         ControllerArg::Dfcs => ControllerChoice::Dfcs(DfcsSettings::default()),
