@@ -147,10 +147,8 @@ pub fn format_report(name: &str, rep: &EnvelopeReport) -> String {
     s
 }
 
-/// The limit that binds first as the scale grows (smallest margin).
+/// The limit that binds first as the scale grows (the one failing just past the largest
+/// passing scale).
 pub fn binding_limit(rep: &EnvelopeReport) -> Option<&str> {
-    rep.limits
-        .iter()
-        .min_by(|a, b| a.margin_pct.total_cmp(&b.margin_pct))
-        .map(|l| l.name.as_str())
+    rep.binding.as_deref()
 }

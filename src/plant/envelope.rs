@@ -35,6 +35,10 @@ pub struct EnvelopeReport {
     pub pass: bool,
     /// Largest scale (relative to this reference's) that passes every limit.
     pub max_scale: f64,
+    /// The limit that binds there: the one failing first as the scale grows past
+    /// `max_scale` (not the smallest margin at `scale`: the chamber pressure's offset of
+    /// (P_s + P_r)/2 makes its margin small at any scale). `None` when nothing binds.
+    pub binding: Option<String>,
     /// What the check assumes of the specimen where it is not linear (yielding stories,
     /// a free-standing block), one sentence each.
     pub assumes: Vec<String>,
@@ -325,11 +329,23 @@ pub fn envelope_check(
         }
     }
     let a_peak = scale * argmax_abs(acc).1;
+    // Just past the largest passing scale the binding limit is the one that fails (the
+    // most over its limit if several fail at once).
+    let binding = if hi.is_finite() && hi < 1e6 {
+        eval(hi)
+            .into_iter()
+            .filter(|l| !l.pass)
+            .min_by(|a, b| a.margin_pct.total_cmp(&b.margin_pct))
+            .map(|l| l.name)
+    } else {
+        None
+    };
     EnvelopeReport {
         scale,
         limits,
         pass,
         max_scale: lo,
+        binding,
         assumes: assumptions(p, a_peak),
     }
 }
@@ -393,6 +409,35 @@ mod tests {
         );
         let r2 = envelope_check(&p, &a, &v, &d, 1000.0, 2.0);
         assert!(!r2.pass && !r2.limits[0].pass);
+    }
+
+    /// Why: `--scale fit` said "bound by chamber pressure" for a Kobe window bound by the
+    /// rated velocity: the smallest margin at the checked scale is not the limit that binds
+    /// when scaling (the pressure's (P_s + P_r)/2 offset keeps its margin small at any scale).
+    #[test]
+    fn the_binding_limit_is_the_one_failing_past_the_largest_scale() {
+        let (p, _) = load_scene("jhu", "bare", &[]).expect("scene");
+        // 3 Hz at 5 mm: 94 mm/s (rated 510 mm/s: × 5.4), stroke × 14.7.
+        let (a, v, d) = sine(3.0, 0.005, 1000.0, 3.0);
+        let r = envelope_check(&p, &a, &v, &d, 1000.0, 1.0);
+        let smallest = r
+            .limits
+            .iter()
+            .min_by(|a, b| a.margin_pct.total_cmp(&b.margin_pct))
+            .expect("limits");
+        assert_eq!(smallest.name, "chamber pressure", "{r:?}");
+        assert_eq!(r.binding.as_deref(), Some("velocity (rated)"), "{r:?}");
+        let rated = p.rated_velocity_m_per_s.expect("rated");
+        let w = std::f64::consts::TAU * 3.0;
+        assert!((r.max_scale - rated / (0.005 * w)).abs() < 1e-4 * r.max_scale);
+        let past = envelope_check(&p, &a, &v, &d, 1000.0, 1.001 * r.max_scale);
+        let failing: Vec<_> = past
+            .limits
+            .iter()
+            .filter(|l| !l.pass)
+            .map(|l| l.name.as_str())
+            .collect();
+        assert_eq!(failing, ["velocity (rated)"]);
     }
 
     /// Why: the table's rated velocity is a limit of its own: a record within the valve's
