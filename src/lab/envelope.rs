@@ -136,6 +136,9 @@ pub fn format_report(name: &str, rep: &EnvelopeReport) -> String {
             l.at_s
         ));
     }
+    if let Some(line) = valve_law_note(rep) {
+        s.push_str(&line);
+    }
     for a in &rep.assumes {
         s.push_str(&format!("  assumes {a}\n"));
     }
@@ -147,8 +150,65 @@ pub fn format_report(name: &str, rep: &EnvelopeReport) -> String {
     s
 }
 
+/// What the peak load does to the valve's flow gain: at |P_L| = p·(P_s − P_r) the
+/// square-root law passes √(1 ∓ p) of the no-load flow, a gain change a linear design
+/// (plain ATTC, DFCS) cannot follow. `None` without a force check or below 1 %.
+///
+/// Measured on the shipped table (18 shared cases and Kobe KJM000 from 20 s, 40 s at
+/// `--scale fit`): plain ATTC's 2–10 Hz error grows with this load, 1.6–2.6 % of σ(r)
+/// below 7 %, 5.0–5.9 % at 12–18 %, 8.2–10.2 % at 23–25 % (the two cases above J2 = 8 %).
+pub fn valve_law_note(rep: &EnvelopeReport) -> Option<String> {
+    let force = rep.limits.iter().find(|l| l.name == "force")?;
+    let p = force.needed / force.limit;
+    if !(p.is_finite() && p >= 0.01) {
+        return None;
+    }
+    let gain = |x: f64| 100.0 * ((1.0 - x).max(0.0).sqrt() - 1.0);
+    Some(format!(
+        "  valve law: peak load {:.1} % of P_s − P_r, where the square-root flow moves the valve's gain by {:+.0} / {:+.0} % (pushing / yielding), which a linear design (plain ATTC, DFCS) does not model; --compensation flow linearises it\n",
+        100.0 * p,
+        gain(p),
+        gain(-p)
+    ))
+}
+
 /// The limit that binds first as the scale grows (the one failing just past the largest
 /// passing scale).
 pub fn binding_limit(rep: &EnvelopeReport) -> Option<&str> {
     rep.binding.as_deref()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn report_with_force(needed_n: f64, limit_n: f64) -> EnvelopeReport {
+        EnvelopeReport {
+            scale: 1.0,
+            limits: vec![LimitCheck {
+                name: "force".into(),
+                units: "N".into(),
+                needed: needed_n,
+                limit: limit_n,
+                margin_pct: 100.0 * (limit_n / needed_n - 1.0),
+                pass: needed_n <= limit_n,
+                at_s: 0.0,
+            }],
+            pass: true,
+            max_scale: 1.0,
+            binding: None,
+            assumes: vec![],
+        }
+    }
+
+    /// Why: the note's gains are the square-root law's at the peak load, √(1 ∓ p) − 1
+    /// (at 24 % load: √0.76 − 1 = −12.8 %, √1.24 − 1 = +11.4 %), and a load below 1 % says
+    /// nothing.
+    #[test]
+    fn valve_law_note_gives_the_square_root_laws_gain_at_the_peak_load() {
+        let note = valve_law_note(&report_with_force(6.4e3, 26.7e3)).expect("note");
+        assert!(note.contains("peak load 24.0 %"), "{note}");
+        assert!(note.contains("-13 / +11 %"), "{note}");
+        assert!(valve_law_note(&report_with_force(0.2e3, 26.7e3)).is_none());
+    }
 }
