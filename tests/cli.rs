@@ -444,6 +444,11 @@ fn bad_input_exits_2_with_a_clear_message_and_no_file() {
             ],
             "at most 100 stories",
         ),
+        // A missing identification file is named as missing, not as "not HDF5".
+        (
+            vec!["--ident".into(), "no-such-ident.h5".into()],
+            "no-such-ident.h5: no such file",
+        ),
         // A PID gain given to a designed controller would be silently ignored.
         (
             vec![

@@ -46,7 +46,7 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
             || cause.is::<RecordError>()
             || matches!(
                 cause.downcast_ref::<crate::io::H5Error>(),
-                Some(crate::io::H5Error::Read { .. })
+                Some(crate::io::H5Error::Read { .. } | crate::io::H5Error::Missing { .. })
             )
         {
             return 2;

@@ -25,6 +25,9 @@ pub enum H5Error {
     },
     #[error("{file}: {message}")]
     Other { file: String, message: String },
+    /// An input file that is not there (bad input).
+    #[error("{file}: no such file")]
+    Missing { file: String },
     /// An input file that is not HDF5, or lacks what is asked of it (bad input).
     #[error("cannot read {file} (not an HDF5 file written by bench, or it lacks this item)")]
     Read {
@@ -456,13 +459,19 @@ impl Drop for H5Writer {
     }
 }
 
+/// Open an input file: a missing one is named as missing, not as "not HDF5".
+pub(crate) fn open_input(path: &Path) -> Result<hdf5::File, H5Error> {
+    let name = path.display().to_string();
+    if !path.exists() {
+        return Err(H5Error::Missing { file: name });
+    }
+    hdf5::File::open(path).map_err(|source| H5Error::Read { file: name, source })
+}
+
 /// Read a 1-D dataset of any HDF5 element type.
 fn read_dataset<T: hdf5::H5Type>(path: &Path, dataset: &str) -> Result<Vec<T>, H5Error> {
     let name = path.display().to_string();
-    let f = hdf5::File::open(path).map_err(|source| H5Error::Read {
-        file: name.clone(),
-        source,
-    })?;
+    let f = open_input(path)?;
     f.dataset(dataset)
         .and_then(|d| d.read_raw())
         .map_err(|source| H5Error::Read {
@@ -508,10 +517,7 @@ pub fn read_attr_u64(path: &Path, group: &str, key: &str) -> Result<u64, H5Error
 
 fn read_attr<T: hdf5::H5Type>(path: &Path, group: &str, key: &str) -> Result<T, H5Error> {
     let name = path.display().to_string();
-    let f = hdf5::File::open(path).map_err(|source| H5Error::Read {
-        file: name.clone(),
-        source,
-    })?;
+    let f = open_input(path)?;
     f.group(group)
         .and_then(|g| g.attr(key))
         .and_then(|a| a.read_scalar())

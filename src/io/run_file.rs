@@ -38,7 +38,7 @@ fn attr_string(g: &hdf5::Group, key: &str, file: &str) -> Result<String, H5Error
 /// Read a run file written by `bench run` / `compare` / `sweep`.
 pub fn read_run(path: &Path) -> Result<(RunData, RunFileInfo), H5Error> {
     let name = path.display().to_string();
-    let f = hdf5::File::open(path).map_err(|e| hdf(&name, e))?;
+    let f = super::h5::open_input(path)?;
     let root = f.group("/").map_err(|e| hdf(&name, e))?;
     let fs: f64 = root
         .attr("control_rate_hz")

@@ -116,14 +116,14 @@ pub struct PerfArgs {
     #[arg(long)]
     pub all_in: bool,
     /// Record of `--all-in` (as `bench run` names it).
-    #[arg(long, default_value = "kobe")]
+    #[arg(long, default_value = "kobe", requires = "all_in")]
     pub record: String,
     /// Window of `--all-in`'s record, s (0: the whole record).
-    #[arg(long, default_value_t = 40.0)]
+    #[arg(long, default_value_t = 40.0, requires = "all_in")]
     pub duration: f64,
     /// Record search folder of `--all-in` (before $SHAKEBENCH_RECORDS, records/,
     /// ../shared/records).
-    #[arg(long = "record-dir", visible_alias = "records")]
+    #[arg(long = "record-dir", visible_alias = "records", requires = "all_in")]
     pub record_dir: Option<PathBuf>,
     #[arg(long)]
     pub json: bool,
