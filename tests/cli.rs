@@ -1154,3 +1154,59 @@ fn a_weak_record_says_the_accelerometer_makes_its_measured_j2() {
     assert!(fit.contains("noise-free"), "{fit}");
     assert!(!fit.contains("note: the accelerometer's noise"), "{fit}");
 }
+
+/// The pre-test check's valve-law line predicts, from the reference alone, the peak load
+/// the run meets: on Loma Prieta CLS000 with the 3story at `--scale fit` (plain ATTC's
+/// largest error among the shared records, where that load is 24 % of P_s − P_r) the
+/// predicted |P_L|/(P_s − P_r) is within 1.5 points of the run's measured chamber
+/// pressures. Why: the line is what tells a user, before the run, that a linear design
+/// will meet the valve's square-root law.
+#[test]
+fn the_checks_valve_law_load_is_the_runs_measured_load() {
+    if !crate::common::records_available("the_checks_valve_law_load_is_the_runs_measured_load") {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("cls.h5");
+    let o = bench()
+        .args([
+            "run",
+            "RSN753_LOMAP_CLS000",
+            "--controller",
+            "attc",
+            "--specimen",
+            "3story",
+            "--scale",
+            "fit",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .expect("runs");
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(text.contains("bound by velocity (rated)"), "{text}");
+    let predicted: f64 = text
+        .split("valve law: peak load ")
+        .nth(1)
+        .and_then(|t| t.split(" %").next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no valve-law line: {text}"));
+    let f = hdf5::File::open(&out).expect("h5");
+    let (p1, p2) = (
+        read_vec(&f, "actuator/pressure_1"),
+        read_vec(&f, "actuator/pressure_2"),
+    );
+    let (ps, pr) = (2.07e7, 3.4e5); // jhu.toml
+    let measured = p1
+        .iter()
+        .zip(&p2)
+        .map(|(a, b)| (a - b).abs() / (ps - pr))
+        .fold(0.0, f64::max)
+        * 100.0;
+    assert!((20.0..28.0).contains(&predicted), "predicted {predicted} %");
+    assert!(
+        (predicted - measured).abs() <= 1.5,
+        "predicted {predicted} %, measured {measured:.2} %"
+    );
+}
