@@ -152,7 +152,8 @@ pub fn format_report(name: &str, rep: &EnvelopeReport) -> String {
 
 /// What the peak load does to the valve's flow gain: at |P_L| = p·(P_s − P_r) the
 /// square-root law passes √(1 ∓ p) of the no-load flow, a gain change a linear design
-/// (plain ATTC, DFCS) cannot follow. `None` without a force check or below 1 %.
+/// (plain ATTC, DFCS) cannot follow. `None` without a force check, below 1 % or from 100 %
+/// (beyond the actuator's force, which the force limit reports).
 ///
 /// Measured on the shipped table (18 shared cases and Kobe KJM000 from 20 s, 40 s at
 /// `--scale fit`): plain ATTC's 2–10 Hz error grows with this load, 1.6–2.6 % of σ(r)
@@ -160,7 +161,7 @@ pub fn format_report(name: &str, rep: &EnvelopeReport) -> String {
 pub fn valve_law_note(rep: &EnvelopeReport) -> Option<String> {
     let force = rep.limits.iter().find(|l| l.name == "force")?;
     let p = force.needed / force.limit;
-    if !(p.is_finite() && p >= 0.01) {
+    if !(p.is_finite() && (0.01..1.0).contains(&p)) {
         return None;
     }
     let gain = |x: f64| 100.0 * ((1.0 - x).max(0.0).sqrt() - 1.0);
@@ -210,5 +211,6 @@ mod tests {
         assert!(note.contains("peak load 24.0 %"), "{note}");
         assert!(note.contains("-13 / +11 %"), "{note}");
         assert!(valve_law_note(&report_with_force(0.2e3, 26.7e3)).is_none());
+        assert!(valve_law_note(&report_with_force(46.9e3, 26.7e3)).is_none());
     }
 }
