@@ -5,7 +5,7 @@ use super::cache::prepare_for;
 use super::config::{RunConfig, StorePolicy};
 use super::controller::build_controller;
 use super::design_inputs::DesignInputs;
-use super::envelope::{fit_reference, require_envelope};
+use super::envelope::{EnvelopeReport, fit_reference, require_envelope};
 use super::observer::{NoObserver, Observer, Phase};
 use super::run_file::compact_series;
 use super::{LabError, LabResult};
@@ -97,6 +97,9 @@ pub struct RunOutcome {
     pub drive: Option<Reference>,
     /// How the scale was chosen (`--scale fit` and the binding limit, or as given).
     pub scale_reason: String,
+    /// The pre-test check of the reference as run (`None` where the caller checked it,
+    /// [`execute_reference`]).
+    pub envelope: Option<EnvelopeReport>,
     pub data: RunData,
     pub metrics: RunMetrics,
     pub peaks: RunPeaks,
@@ -195,7 +198,7 @@ pub(crate) fn execute_observed_then<T>(
     let rec = load_record(&cfg.record)?;
     phases.load_s = clock.elapsed().as_secs_f64();
     let (reference, scale_reason) = fit_reference(&rec, &cfg.scene, &cfg.condition, cfg.fit_scale)?;
-    require_envelope(&cfg.scene, &cfg.record_name, &reference, cfg.force)?;
+    let envelope = require_envelope(&cfg.scene, &cfg.record_name, &reference, cfg.force)?;
     let drive = match &cfg.drive {
         Some((path, d)) => {
             d.check_matches(&reference, &cfg.record_name, &path.display().to_string())?;
@@ -221,6 +224,10 @@ pub(crate) fn execute_observed_then<T>(
         phases,
         &mut finish,
     )
+    .map(|(mut o, made)| {
+        o.envelope = Some(envelope);
+        (o, made)
+    })
 }
 
 /// The run of a conditioned, checked `target` (with `drive`, the controller is given the
@@ -354,6 +361,7 @@ fn execute_reference_then<T>(
         reference,
         drive,
         scale_reason,
+        envelope: None,
         metrics,
         peaks,
         design: ctrl.design(),

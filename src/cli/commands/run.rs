@@ -284,14 +284,14 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
     println!("  scale {:.3}: {}", o.reference.scale, o.scale_reason);
     // Where the load is high enough for the valve law to show in a linear design's error
     // (plain ATTC's 2–10 Hz band is ≥ 5 % of σ(r) from about 12 % load on this table).
-    if !cfg.compensation.flow && cfg.controller.needs_identification() {
-        let rep = crate::lab::check_reference(&cfg.scene, &o.reference);
-        if let Some(force) = rep.limits.iter().find(|l| l.name == "force")
-            && force.needed >= 0.12 * force.limit
-            && let Some(note) = crate::lab::valve_law_note(&rep)
-        {
-            print!("{note}");
-        }
+    if !cfg.compensation.flow
+        && cfg.controller.needs_identification()
+        && let Some(rep) = &o.envelope
+        && let Some(force) = rep.limits.iter().find(|l| l.name == "force")
+        && force.needed >= 0.12 * force.limit
+        && let Some(note) = crate::lab::valve_law_note(rep)
+    {
+        print!("{note}");
     }
     println!(
         "  {:.1} s simulated in {:.2} s ({:.1}× real time)",
