@@ -159,18 +159,21 @@ pub fn format_report(name: &str, rep: &EnvelopeReport) -> String {
 /// `--scale fit`): plain ATTC's 2–10 Hz error grows with this load, 1.6–2.6 % of σ(r)
 /// below 7 %, 5.0–5.9 % at 12–18 %, 8.2–10.2 % at 23–25 % (the two cases above J2 = 8 %).
 pub fn valve_law_note(rep: &EnvelopeReport) -> Option<String> {
-    let force = rep.limits.iter().find(|l| l.name == "force")?;
-    let p = force.needed / force.limit;
-    if !(p.is_finite() && (0.01..1.0).contains(&p)) {
-        return None;
-    }
-    let gain = |x: f64| 100.0 * ((1.0 - x).max(0.0).sqrt() - 1.0);
+    let p = peak_load_fraction(rep).filter(|p| (0.01..1.0).contains(p))?;
+    let gain = |x: f64| 100.0 * ((1.0 - x).sqrt() - 1.0);
     Some(format!(
         "  valve law: peak load {:.1} % of P_s − P_r, where the square-root flow moves the valve's gain by {:+.0} / {:+.0} % (pushing / yielding), which a linear design (plain ATTC, DFCS) does not model; --compensation flow linearises it\n",
         100.0 * p,
         gain(p),
         gain(-p)
     ))
+}
+
+/// The peak load as a fraction of P_s − P_r: the force check's need over its limit
+/// (`None` without a finite force check).
+pub fn peak_load_fraction(rep: &EnvelopeReport) -> Option<f64> {
+    let force = rep.limits.iter().find(|l| l.name == "force")?;
+    Some(force.needed / force.limit).filter(|p| p.is_finite())
 }
 
 /// The limit that binds first as the scale grows (the one failing just past the largest

@@ -59,7 +59,7 @@ pub use ensemble::{
 };
 pub use envelope::{
     EnvelopeReport, FIT_SAFETY_FACTOR, LimitCheck, binding_limit, check_reference, engineering,
-    fit_reference, format_report, require_envelope, valve_law_note,
+    fit_reference, format_report, peak_load_fraction, require_envelope, valve_law_note,
 };
 pub use error::{LabError, LabResult};
 pub use execute::{

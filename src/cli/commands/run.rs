@@ -287,8 +287,7 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
     if !cfg.compensation.flow
         && cfg.controller.needs_identification()
         && let Some(rep) = &o.envelope
-        && let Some(force) = rep.limits.iter().find(|l| l.name == "force")
-        && force.needed >= 0.12 * force.limit
+        && crate::lab::peak_load_fraction(rep).is_some_and(|p| p >= 0.12)
         && let Some(note) = crate::lab::valve_law_note(rep)
     {
         print!("{note}");
