@@ -92,7 +92,8 @@ fn sweep_rejects_unknown_names_up_front() {
 
 /// Why: a lab sweeps its own folder of records without listing them: `--records all`
 /// runs every record file of the given folder (and nothing from the folders after it),
-/// and a mistyped folder is refused (exit 2) instead of falling through to other records.
+/// and a mistyped or empty folder is refused (exit 2) instead of falling through to other
+/// records; a file that cannot be read is a run that did not run, shown without figures.
 #[test]
 fn records_all_sweeps_every_file_of_the_given_folder() {
     let root = tempfile::tempdir().expect("tmp");
@@ -139,4 +140,35 @@ fn records_all_sweeps_every_file_of_the_given_folder() {
     let o = run(&root.path().join("recz"));
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("recz"));
+    // A folder that exists but holds no record is refused too: the search path's other
+    // folders (the shared records) are not swept in its place.
+    let empty = root.path().join("empty");
+    std::fs::create_dir(&empty).expect("dir");
+    std::fs::write(empty.join("notes.md"), "not a record").expect("notes");
+    let o = run(&empty);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("empty") && err.contains("no record file"),
+        "{err}"
+    );
+    // A record that cannot be read is listed as not run, its row without figures.
+    std::fs::write(recs.join("broken.txt"), "0.0 0.1\n0.01 oops\n").expect("broken");
+    let o = run(&recs);
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let md = std::fs::read_to_string(out.join("summary.md")).expect("summary");
+    let row = md
+        .lines()
+        .find(|l| l.starts_with("| broken |"))
+        .unwrap_or_else(|| panic!("{md}"));
+    assert_eq!(
+        row, "| broken | bare | pid | 0 | — | — | — | — | — |",
+        "{md}"
+    );
+    assert!(md.contains("- broken pid bare seed 1: "), "{md}");
 }

@@ -306,13 +306,19 @@ pub fn markdown(rows: &[SweepRow]) -> String {
                 r.record == rec && r.specimen == spec && r.controller == ctrl && r.error.is_empty()
             })
             .collect();
+        // A case none of whose runs ran has no figures: a dash, not a mean of nothing.
         let col = |f: fn(&SweepRow) -> f64| {
+            if g.is_empty() {
+                return "—".to_string();
+            }
             let (m, sd) = mean_sd(&g.iter().map(|r| f(r)).collect::<Vec<_>>());
             format!("{m:.2} ± {sd:.2}")
         };
-        let scale = g.first().map(|r| r.scale).unwrap_or(f64::NAN);
+        let scale = g
+            .first()
+            .map_or_else(|| "—".to_string(), |r| format!("{:.3}", r.scale));
         s.push_str(&format!(
-            "| {rec} | {spec} | {ctrl} | {} | {scale:.3} | {} | {} | {} | {} |\n",
+            "| {rec} | {spec} | {ctrl} | {} | {scale} | {} | {} | {} | {} |\n",
             g.len(),
             col(|r| r.j1_delay_ms),
             col(|r| r.j2_nrmse_pct),

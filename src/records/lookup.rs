@@ -207,11 +207,16 @@ fn record_files(dirs: &[PathBuf]) -> Vec<String> {
 }
 
 /// Every record file (by extension) in the first search folder that holds any, sorted by
-/// name, as paths: what `bench sweep --records all` runs. Empty when no folder holds one;
-/// an error when the given folder does not exist.
+/// name, as paths: what `bench sweep --records all` runs. Empty when no folder holds one.
+/// A folder given on the command line is the only one looked in: an error when it does
+/// not exist or holds no record file (falling through would sweep other records).
 pub fn all_records(records_dir: Option<&Path>) -> Result<Vec<PathBuf>, RecordError> {
     given_folder_exists(records_dir)?;
-    for d in search_path(records_dir) {
+    let folders = match records_dir {
+        Some(d) => vec![d.to_path_buf()],
+        None => search_path(None),
+    };
+    for d in folders {
         let Ok(rd) = std::fs::read_dir(&d) else {
             continue;
         };
@@ -224,7 +229,13 @@ pub fn all_records(records_dir: Option<&Path>) -> Result<Vec<PathBuf>, RecordErr
             return Ok(files);
         }
     }
-    Ok(Vec::new())
+    match records_dir {
+        Some(d) => Err(RecordError::NotFound(format!(
+            "record folder {} (--records / --record-dir) holds no record file (.AT2, .txt, .dat, .csv)",
+            d.display()
+        ))),
+        None => Ok(Vec::new()),
+    }
 }
 
 /// A record folder given on the command line must exist: a mistyped one would otherwise
