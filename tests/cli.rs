@@ -398,6 +398,22 @@ fn bad_input_exits_2_with_a_clear_message_and_no_file() {
             "--highpass-hz",
         ),
         (vec!["--highpass-hz=-5".into()], "--highpass-hz"),
+        // A negative number after a space is the option's value (not an unknown flag
+        // "-1" with clap's "use -- -1" tip), refused with its limit.
+        (vec!["--scale".into(), "-1".into()], "--scale -1: must be"),
+        (
+            vec!["--start".into(), "-3".into()],
+            "--start -3: must be ≥ 0 s",
+        ),
+        (
+            vec![
+                "--controller".into(),
+                "pid".into(),
+                "--kp".into(),
+                "-1".into(),
+            ],
+            "--kp -1: must be finite and ≥ 0",
+        ),
         (vec!["--compensation".into(), "lqr".into()], "lqr"),
         (
             vec![

@@ -20,29 +20,41 @@ pub struct Cli {
 }
 
 #[derive(Subcommand, Debug)]
+/// Numeric options take a negative value as a value (`--scale -1`), so that it is refused
+/// with its limit instead of read as an unknown flag.
 pub enum Command {
     /// Run a ground-motion record through a controller on the twin.
+    #[command(allow_negative_numbers = true)]
     Run(RunArgs),
     /// Identify the open-loop FRFs (valve → displacement, valve → acceleration).
+    #[command(allow_negative_numbers = true)]
     Identify(IdentifyArgs),
     /// Closed-loop transfer functions of controllers (the paper's Fig 5).
+    #[command(allow_negative_numbers = true)]
     Tf(TfArgs),
     /// Real-time factor per specimen with a breakdown by schedule stage.
+    #[command(allow_negative_numbers = true)]
     Perf(PerfArgs),
     /// Pre-test envelope check: stroke, velocity, flow, force, pressure vs the table.
+    #[command(allow_negative_numbers = true)]
     Check(CheckArgs),
     /// Records × controllers × specimens × seeds in parallel, with a summary table.
+    #[command(allow_negative_numbers = true)]
     Sweep(SweepArgs),
     /// Several controllers (or specimens) on one record, side by side, in one recording.
+    #[command(allow_negative_numbers = true)]
     Compare(CompareArgs),
     /// Open a stored run file in the Rerun viewer (or save it as .rrd).
     View(ViewArgs),
     /// The paper's figures (Figs 4, 5, 6 and response spectra) with an index page.
+    #[command(allow_negative_numbers = true)]
     Report(ReportArgs),
     /// Offline drive-file iteration: correct the drive through the inverse closed-loop FRF
     /// until the table tracks the record (replay with `bench run --drive`).
+    #[command(allow_negative_numbers = true)]
     Iterate(IterateArgs),
     /// Robustness: a controller on Latin-hypercube samples of the table's parameters.
+    #[command(allow_negative_numbers = true)]
     Ensemble(EnsembleArgs),
     /// Run one task's share of an emitted manifest (what each Slurm array task calls).
     Task(TaskArgs),

@@ -39,8 +39,10 @@ pub fn config(a: &RunArgs) -> anyhow::Result<RunConfig> {
     {
         return Err(BadInput(format!("--duration {d}: must be > 0 s")).into());
     }
-    if !(a.pad.is_finite() && a.pad >= 0.0 && a.start.is_finite() && a.start >= 0.0) {
-        return Err(BadInput("--pad and --start must be ≥ 0 s".into()).into());
+    for (flag, v) in [("--pad", a.pad), ("--start", a.start)] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(BadInput(format!("{flag} {v}: must be ≥ 0 s")).into());
+        }
     }
     let record = resolve_record(&a.record, a.records.as_deref())?;
     if a.controller != ControllerArg::Pid
@@ -70,8 +72,11 @@ pub fn config(a: &RunArgs) -> anyhow::Result<RunConfig> {
                 ("--ki", pid.ki_v_per_m_s),
                 ("--kd", pid.kd_v_s_per_m),
             ] {
-                if !v.is_finite() {
-                    return Err(BadInput(format!("{n} {v}: must be finite")).into());
+                if !(v.is_finite() && v >= 0.0) {
+                    return Err(BadInput(format!(
+                        "{n} {v}: must be finite and ≥ 0 (a negative gain feeds the tracking error back with the wrong sign)"
+                    ))
+                    .into());
                 }
             }
             ControllerChoice::Pid(pid)
