@@ -310,3 +310,55 @@ fn reduced_stepper_matches_rapier_pipeline_on_the_full_twin() {
     println!("reduced vs rapier pipeline: worst relative FRF difference {worst:.2e}");
     assert!(worst < 1e-6, "steppers differ: {worst:e}");
 }
+
+/// Why: a transducer's noise is a density (the RTHS benchmark's "noise power"), not a σ
+/// per sample of whatever rate the controller runs at; the scene's σ holds at 4096 Hz and
+/// the twin must keep the density elsewhere, or a controller run at 1024 Hz would read an
+/// LVDT twice as noisy in its band (DFCS's J2 on SLC360 3story went 12 → 30 % from 8192
+/// to 1024 Hz on that alone).
+#[test]
+fn transducer_noise_density_does_not_depend_on_the_control_rate() {
+    let mut density = Vec::new();
+    for rate in [1024.0, 4096.0, 8192.0] {
+        let r = format!("{rate}");
+        let p = scene("bare", &[("control_rate_hz", r.as_str())]);
+        let mut t = twin(&p, Fidelity::Nonlinear, 0);
+        let mut st = TrueState::default();
+        let n = 40_000;
+        let (mut x, mut a) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        for _ in 0..n {
+            t.truth(&mut st);
+            let m = t.sense(&st);
+            // Noise about the true value: the table creeps on its leakage.
+            x.push(m.actuator_displacement_m - st.actuator_displacement_m);
+            a.push(m.table_acceleration_m_per_s2 - st.table_acceleration_m_per_s2);
+            t.apply_command(0.0);
+            t.advance();
+        }
+        // Skip the sensor delay's first samples; one-sided density σ²/(f/2).
+        let var = |v: &[f64]| {
+            let v = &v[100..];
+            let m = v.iter().sum::<f64>() / v.len() as f64;
+            v.iter().map(|y| (y - m).powi(2)).sum::<f64>() / v.len() as f64
+        };
+        density.push((var(&x) / (rate / 2.0), var(&a) / (rate / 2.0), rate));
+    }
+    let (x0, a0, _) = density[1];
+    // At the reference rate the scene's σ is the σ per sample.
+    let p = scene("bare", &[]);
+    assert!(((x0 * 2048.0).sqrt() / p.lvdt_noise_m - 1.0).abs() < 0.05);
+    for (x, a, rate) in density {
+        println!(
+            "{rate} Hz: LVDT {:.3e} m²/Hz, accelerometer {:.3e} (m/s²)²/Hz",
+            x, a
+        );
+        assert!(
+            (x / x0 - 1.0).abs() < 0.1,
+            "LVDT density at {rate} Hz: {x:e} vs {x0:e}"
+        );
+        assert!(
+            (a / a0 - 1.0).abs() < 0.1,
+            "accelerometer density at {rate} Hz: {a:e} vs {a0:e}"
+        );
+    }
+}

@@ -38,8 +38,10 @@ fn fnv(bytes: &[u8], mut h: u64) -> u64 {
 
 /// What a cache entry holds, versioned: 2 added the load-pressure FRF; 3: identified with
 /// the flow law that weighs the cross-port leakage off mid stroke, and without the pressure
-/// feedback closed (it acts on the deviation from the expected load pressure).
-const CACHE_FORMAT: u64 = 3;
+/// feedback closed (it acts on the deviation from the expected load pressure); 4: the
+/// transducers keep their noise density at control rates other than 4096 Hz (an entry
+/// identified at another rate before holds other noise).
+const CACHE_FORMAT: u64 = 4;
 
 /// The cache key of an identification: FNV-1a of everything that shapes it.
 pub fn cache_key(

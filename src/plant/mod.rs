@@ -14,5 +14,7 @@ mod twin;
 pub use modal::{
     DerivedFigures, derived_figures, shear_building_frequencies_hz, shear_building_modes,
 };
-pub use sensors::{Measurement, SensorParams, Sensors};
+pub use sensors::{
+    Measurement, NOISE_REFERENCE_RATE_HZ, SensorParams, Sensors, noise_sigma_at_rate,
+};
 pub use twin::{Fidelity, PlantError, TrueState, Twin, TwinInit, actuator_params};

@@ -8,6 +8,25 @@ use std::collections::VecDeque;
 use std::sync::Mutex;
 use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
 
+/// The control rate at which a scene's noise figures are each transducer's σ per sample,
+/// Hz. At another rate the twin keeps the noise's spectral density, σ/√(f/2), which is the
+/// transducer's (and the RTHS benchmark's "noise power"): see [`noise_sigma_at_rate`].
+pub const NOISE_REFERENCE_RATE_HZ: f64 = 4096.0;
+
+/// σ per sample at `rate_hz` of a white noise whose σ is `sigma_at_reference` at
+/// [`NOISE_REFERENCE_RATE_HZ`]: the same density, so a controller sampling faster does not
+/// see a quieter transducer, nor a slower one a noisier one. Exactly `sigma_at_reference`
+/// at the reference rate.
+///
+/// ```
+/// use shakebench::plant::noise_sigma_at_rate;
+/// assert_eq!(noise_sigma_at_rate(1.6e-5, 4096.0), 1.6e-5);
+/// assert!((noise_sigma_at_rate(1.6e-5, 1024.0) - 0.8e-5).abs() < 1e-18);
+/// ```
+pub fn noise_sigma_at_rate(sigma_at_reference: f64, rate_hz: f64) -> f64 {
+    sigma_at_reference * (rate_hz / NOISE_REFERENCE_RATE_HZ).sqrt()
+}
+
 /// Transducer parameters; zero noise, zero LSB and zero delay make an ideal sensor.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SensorParams {

@@ -22,7 +22,7 @@ use super::hydraulics::{
 };
 use super::hysteresis::{BoucWen, BoucWenParams};
 use super::mechanics::{Block, BlockParams, BlockState, Chain, ChainParams};
-use super::sensors::{Measurement, SensorParams, Sensors};
+use super::sensors::{Measurement, SensorParams, Sensors, noise_sigma_at_rate};
 use crate::scene::SceneParams;
 use thiserror::Error;
 
@@ -196,16 +196,19 @@ impl Twin {
             },
             dead_ticks,
         };
+        // The scene's noise figures are σ at the reference rate; the transducers keep
+        // their noise density at the scene's control rate.
+        let sigma = |s: f64| noise_sigma_at_rate(s, p.control_rate_hz);
         let sensors = Sensors::new(
             if nl {
                 SensorParams {
-                    lvdt_noise_m: p.lvdt_noise_m,
+                    lvdt_noise_m: sigma(p.lvdt_noise_m),
                     lvdt_range_m: p.lvdt_range_m,
-                    accel_noise_m_per_s2: p.accelerometer_noise_m_per_s2,
+                    accel_noise_m_per_s2: sigma(p.accelerometer_noise_m_per_s2),
                     accel_range_m_per_s2: p.accelerometer_range_m_per_s2,
-                    force_noise_n: p.force_noise_n,
+                    force_noise_n: sigma(p.force_noise_n),
                     force_range_n: p.force_range_n,
-                    pressure_noise_pa: p.pressure_noise_pa,
+                    pressure_noise_pa: sigma(p.pressure_noise_pa),
                     pressure_range_pa: p.pressure_range_pa,
                     adc_bits: p.adc_bits as u32,
                     delay_samples: p.sensor_delay_samples as usize,

@@ -139,14 +139,16 @@ pub struct SceneParams {
     pub valve_damping_ratio: f64,
     pub command_limit_v: f64,
     pub dac_bits: f64,
-    // sensors
+    // sensors: each noise figure is σ per sample at `plant::NOISE_REFERENCE_RATE_HZ`
+    // (4096 Hz); the twin keeps the density at other control rates.
     pub lvdt_noise_m: f64,
     pub lvdt_range_m: f64,
     pub accelerometer_noise_m_per_s2: f64,
     pub accelerometer_range_m_per_s2: f64,
     pub force_noise_n: f64,
     pub force_range_n: f64,
-    /// Pressure transducers (both chambers, supply, return): noise σ and ± range, Pa.
+    /// Pressure transducers (both chambers, supply, return): noise σ (at 4096 Hz, as the
+    /// others) and ± range, Pa.
     #[serde(default = "default_pressure_noise_pa")]
     pub pressure_noise_pa: f64,
     #[serde(default = "default_pressure_range_pa")]
