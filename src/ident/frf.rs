@@ -5,7 +5,7 @@
 //! kT, before u[k] acts, seen through the sensor delay of the plant). H therefore is the
 //! ZOH-discretised open loop from command to reading, including any sensor delay.
 
-use crate::signal::{Window, cross_spectra};
+use crate::signal::{Window, cross_spectra, rfft};
 use num_complex::Complex64;
 
 /// Estimated FRFs on the band's lines.
@@ -20,6 +20,61 @@ pub struct Frf {
     pub coherence_displacement: Vec<f64>,
     /// Ordinary coherence u → acceleration.
     pub coherence_acceleration: Vec<f64>,
+    /// Each line's random error, relative to |H|: the standard error of the mean of the
+    /// per-period FRFs, the median over [`ERROR_SMOOTHING_LINES`] lines either side (one
+    /// line's own estimate from a few periods scatters by half). Empty: not measured.
+    pub error_displacement: Vec<f64>,
+    pub error_acceleration: Vec<f64>,
+}
+
+/// Lines either side over which [`Frf::error_acceleration`] is smoothed.
+pub const ERROR_SMOOTHING_LINES: usize = 5;
+
+/// The relative standard error of the mean of per-period FRFs Y_p/U_p at each rfft bin
+/// (infinite where a period's U_p is zero or fewer than two periods are given).
+fn period_errors(u: &[f64], y: &[f64], period: usize) -> Vec<f64> {
+    let n = u.len().min(y.len()) / period.max(1);
+    let nb = period / 2 + 1;
+    if n < 2 || period == 0 {
+        return vec![f64::INFINITY; nb];
+    }
+    let per: Vec<Vec<Complex64>> = (0..n)
+        .map(|p| {
+            let uf = rfft(&u[p * period..(p + 1) * period]);
+            let yf = rfft(&y[p * period..(p + 1) * period]);
+            uf.iter()
+                .zip(&yf)
+                .map(|(a, b)| {
+                    if a.norm() > 0.0 {
+                        b / a
+                    } else {
+                        Complex64::new(f64::NAN, 0.0)
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    (0..nb)
+        .map(|k| {
+            let mean = per.iter().map(|h| h[k]).sum::<Complex64>() / n as f64;
+            let var = per.iter().map(|h| (h[k] - mean).norm_sqr()).sum::<f64>() / (n - 1) as f64;
+            let e = (var / n as f64).sqrt() / mean.norm();
+            if e.is_finite() { e } else { f64::INFINITY }
+        })
+        .collect()
+}
+
+/// The median of `v` over ±`half` entries around each.
+fn running_median(v: &[f64], half: usize) -> Vec<f64> {
+    (0..v.len())
+        .map(|i| {
+            let lo = i.saturating_sub(half);
+            let hi = (i + half + 1).min(v.len());
+            let mut w: Vec<f64> = v[lo..hi].to_vec();
+            w.sort_by(f64::total_cmp);
+            w[w.len() / 2]
+        })
+        .collect()
 }
 
 /// Estimate from excitation `r`, command `u`, displacement `x`, acceleration `a`, using
@@ -39,7 +94,9 @@ pub fn estimate_frf(
     let (r, u, x, a) = (&r[s..], &u[s..], &x[s..], &a[s..]);
     let inst = cross_spectra(r, &[u, x, a], fs, period, 0, Window::Rectangular);
     let coh = cross_spectra(u, &[x, a], fs, period, 0, Window::Rectangular);
+    let (ex, ea) = (period_errors(u, x, period), period_errors(u, a, period));
     let mut out = Frf::default();
+    let mut kept = Vec::new();
     for k in 1..inst.frequency_hz.len() {
         let f = inst.frequency_hz[k];
         if f < band.0 || f > band.1 || inst.sxx[k] <= 0.0 {
@@ -62,6 +119,56 @@ pub fn estimate_frf(
         };
         out.coherence_displacement.push(c(0));
         out.coherence_acceleration.push(c(1));
+        kept.push(k);
     }
+    let on_lines = |e: &[f64]| {
+        let v: Vec<f64> = kept
+            .iter()
+            .map(|&k| e.get(k).copied().unwrap_or(f64::INFINITY))
+            .collect();
+        running_median(&v, ERROR_SMOOTHING_LINES)
+    };
+    out.error_displacement = on_lines(&ex);
+    out.error_acceleration = on_lines(&ea);
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Why: the fit seeds modes only beyond the lines' random error, so that error must be
+    /// what the periods' scatter says: a multisine of unit lines through a gain of 2 with
+    /// white noise σ on the output has, per line and mean of n periods of P samples,
+    /// relative standard error 2σ/(|h|·√P·√n).
+    #[test]
+    fn a_lines_random_error_is_the_scatter_of_its_periods() {
+        let (p, n, sigma, h) = (1024usize, 8usize, 0.5, 2.0);
+        let mut rng = crate::signal::NoiseRng::new(7);
+        let phases: Vec<f64> = (0..p / 2)
+            .map(|_| std::f64::consts::TAU * rng.uniform())
+            .collect();
+        let u: Vec<f64> = (0..p * n)
+            .map(|t| {
+                (1..p / 2)
+                    .map(|k| {
+                        (std::f64::consts::TAU * (k * (t % p)) as f64 / p as f64 + phases[k]).cos()
+                    })
+                    .sum()
+            })
+            .collect();
+        let y: Vec<f64> = u.iter().map(|v| h * v + sigma * rng.normal()).collect();
+        let frf = estimate_frf(&u, &u, &y, &y, p as f64, p, 0, (1.0, (p / 2 - 1) as f64));
+        let expected = 2.0 * sigma / (h * (p as f64).sqrt() * (n as f64).sqrt());
+        let mut e = frf.error_acceleration.clone();
+        e.sort_by(f64::total_cmp);
+        let median = e[e.len() / 2];
+        assert!(
+            (median / expected - 1.0).abs() < 0.1,
+            "median error {median:.5} vs {expected:.5}"
+        );
+        // A noise-free output has no random error.
+        let frf = estimate_frf(&u, &u, &u, &u, p as f64, p, 0, (1.0, 100.0));
+        assert!(frf.error_displacement.iter().all(|&v| v < 1e-9));
+    }
 }

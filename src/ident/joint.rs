@@ -18,6 +18,9 @@ use rayon::prelude::*;
 pub struct JointChannel<'a> {
     pub h: &'a [Complex64],
     pub coh: &'a [f64],
+    /// Each line's random error relative to |H| (empty: not measured): a miss within
+    /// [`SIGNIFICANT_MISS`] of it seeds no extension.
+    pub err: &'a [f64],
     /// Numerator order (without the imposed integrators or zeros).
     pub num_order: usize,
     /// Poles (positive) or zeros (negative) imposed at the origin.
@@ -113,14 +116,32 @@ const LOCAL_GAIN: f64 = 2.0 / 3.0;
 const SEEDS_PER_CHANNEL: usize = 3;
 /// Seeds closer than this frequency ratio are one miss.
 const SEED_SEPARATION: f64 = 1.25;
+/// A miss seeds an extension only beyond this many times its line's random error: a
+/// pole pair fitted to the scatter of noisy lines (the accelerometer's, below 1 Hz, where
+/// the table's acceleration is small) is a mode the table does not have.
+pub const SIGNIFICANT_MISS: f64 = 3.0;
 
 /// The frequencies of the [`SEEDS_PER_CHANNEL`] largest local maxima of |model/H − 1| on
 /// the coherent lines (γ² > 0.9) in the band, largest first, each at least
 /// [`SEED_SEPARATION`] apart: the worst miss, and the misses a narrow mode makes where a
 /// broad misfit elsewhere is larger.
 fn misfit_peaks(f_hz: &[f64], c: &JointChannel, m: &RationalModel, band: (f64, f64)) -> Vec<f64> {
-    let r: Vec<(f64, f64)> = misses(f_hz, c, m, band).collect();
+    let r: Vec<(f64, f64)> = misses(f_hz, c, m, band)
+        .map(|(miss, f, k)| {
+            // Within the line's random error the miss is the data's scatter, not a mode.
+            let e = c.err.get(k).copied().unwrap_or(0.0);
+            (
+                if miss > SIGNIFICANT_MISS * e {
+                    miss
+                } else {
+                    0.0
+                },
+                f,
+            )
+        })
+        .collect();
     let mut peaks: Vec<(f64, f64)> = (0..r.len())
+        .filter(|&i| r[i].0 > 0.0)
         .filter(|&i| (i == 0 || r[i].0 >= r[i - 1].0) && (i + 1 == r.len() || r[i].0 >= r[i + 1].0))
         .map(|i| r[i])
         .collect();
@@ -137,17 +158,17 @@ fn misfit_peaks(f_hz: &[f64], c: &JointChannel, m: &RationalModel, band: (f64, f
     out
 }
 
-/// (|model/H − 1|, f) on the coherent lines (γ² > 0.9) of `c` in `band`.
+/// (|model/H − 1|, f, line) on the coherent lines (γ² > 0.9) of `c` in `band`.
 fn misses<'a>(
     f_hz: &'a [f64],
     c: &'a JointChannel,
     m: &'a RationalModel,
     band: (f64, f64),
-) -> impl Iterator<Item = (f64, f64)> + 'a {
+) -> impl Iterator<Item = (f64, f64, usize)> + 'a {
     f_hz.iter()
         .enumerate()
         .filter(move |&(k, &f)| f >= band.0 && f <= band.1 && c.coh[k] > 0.9 && c.h[k].norm() > 0.0)
-        .map(move |(k, &f)| ((model_at(m, f) / c.h[k] - 1.0).norm(), f))
+        .map(move |(k, &f)| ((model_at(m, f) / c.h[k] - 1.0).norm(), f, k))
 }
 
 /// Largest over channels of the RMS relative error |model/H − 1| on the coherent lines
@@ -167,8 +188,8 @@ fn local_error(
         .iter()
         .zip(ms)
         .map(|(c, m)| {
-            let (sum, n) =
-                misses(f_hz, c, m, window).fold((0.0, 0usize), |(s, n), (r, _)| (s + r * r, n + 1));
+            let (sum, n) = misses(f_hz, c, m, window)
+                .fold((0.0, 0usize), |(s, n), (r, _, _)| (s + r * r, n + 1));
             if n == 0 { 0.0 } else { (sum / n as f64).sqrt() }
         })
         .fold(0.0, f64::max)
@@ -287,26 +308,104 @@ mod tests {
         (f, ha, hx, coh)
     }
 
-    /// Why: a lightly damped specimen mode spans a few lines; where the fit misses more
-    /// elsewhere (distortion it cannot represent), the mode must still be seeded and kept,
-    /// or the inverse built from the fit is wrong at that mode.
-    #[test]
-    fn a_narrow_mode_is_fitted_beside_a_larger_misfit_elsewhere() {
-        let w1 = std::f64::consts::TAU * 28.0;
-        let wv = std::f64::consts::TAU * 30.0;
-        let (wp, wz) = (std::f64::consts::TAU * 3.0, std::f64::consts::TAU * 3.06);
-        let pair = |w: f64, z: f64| [Complex64::new(-z * w, w), Complex64::new(-z * w, -w)];
-        let mut poles = vec![Complex64::new(-wv, 0.0)];
-        poles.extend(pair(w1, 0.06));
-        poles.extend(pair(wp, 0.02));
+    /// A pole pair at ω rad/s with damping ratio ζ.
+    fn pair(w: f64, z: f64) -> [Complex64; 2] {
+        [Complex64::new(-z * w, w), Complex64::new(-z * w, -w)]
+    }
+
+    /// The table's base dynamics (valve pole at 30 Hz, oil column at 28 Hz, ζ 0.06) with
+    /// `more` poles, and a model over them with `zeros`, gain `k` and `integrators`.
+    fn table_model(more: &[Complex64]) -> impl Fn(&[Complex64], f64, i32) -> RationalModel + use<> {
+        let mut poles = vec![Complex64::new(-std::f64::consts::TAU * 30.0, 0.0)];
+        poles.extend(pair(std::f64::consts::TAU * 28.0, 0.06));
+        poles.extend_from_slice(more);
         let den = poly_from_roots(&poles, 1.0);
-        let t = |zeros: &[Complex64], k: f64, integrators: i32| RationalModel {
+        move |zeros: &[Complex64], k: f64, integrators: i32| RationalModel {
             num: poly_from_roots(zeros, k),
             den: den.clone(),
             integrators,
             delay_s: 0.005,
             fit_error: 0.0,
+        }
+    }
+
+    /// Why: below 1 Hz the table's acceleration is small beside the accelerometer's
+    /// noise, so those lines of u → a scatter by several per cent; a pole pair fitted to
+    /// that scatter is a mode the table does not have, and the feed-forward that inverts it
+    /// tracks worse (SLC360 3story with flow and friction: J2 2.3 → 3.2 % on two seeds of
+    /// eight). A miss within three times its lines' random error must seed nothing.
+    #[test]
+    fn scatter_within_the_lines_random_error_seeds_no_mode() {
+        let t = table_model(&[]);
+        let ta = t(&[], 4e6, -1);
+        let tx = t(&[Complex64::new(-300.0, 0.0)], 3e4, 1);
+        let (f, mut ha, hx, coh) = measured(&ta, &tx, |_| Complex64::new(1.0, 0.0));
+        // Up to 8 % of scatter on the acceleration's lines below 0.8 Hz, as its noise
+        // makes (a few lines' run that a low pole pair can follow).
+        let noisy = |v: f64| v < 0.8;
+        for (k, h) in ha.iter_mut().enumerate() {
+            if noisy(f[k]) {
+                let v = f[k];
+                *h *= Complex64::new(1.0 - 0.08 * (-((v - 0.35) / 0.08).powi(2)).exp(), 0.0);
+            }
+        }
+        let err_a: Vec<f64> = f
+            .iter()
+            .map(|&v| if noisy(v) { 0.06 } else { 1e-3 })
+            .collect();
+        let err_x = vec![1e-3; f.len()];
+        let o = FitOptions {
+            num_order: 0,
+            den_order: 3,
+            band_hz: (0.1, 90.0),
+            delay_step_s: 0.00025,
+            resolution_hz: 0.0625,
+            ..Default::default()
         };
+        let fit = |ea: &[f64], ex: &[f64]| {
+            let chans = [
+                JointChannel {
+                    h: &ha,
+                    coh: &coh,
+                    err: ea,
+                    num_order: 0,
+                    integrators: -1,
+                },
+                JointChannel {
+                    h: &hx,
+                    coh: &coh,
+                    err: ex,
+                    num_order: 1,
+                    integrators: 1,
+                },
+            ];
+            let ms = fit_joint_auto(&f, &chans, &o, 2).expect("fit");
+            roots(&ms[0].den)
+                .into_iter()
+                .filter(|p| p.norm() > 0.0)
+                .map(|p| p.norm() / std::f64::consts::TAU)
+                .fold(f64::INFINITY, f64::min)
+        };
+        let lowest = fit(&err_a, &err_x);
+        assert!(
+            lowest > 5.0,
+            "a pole at {lowest:.2} Hz fitted to the scatter"
+        );
+        // Without the lines' errors the same scatter seeds a mode (what the guard stops).
+        let blind = fit(&[], &[]);
+        assert!(
+            blind < 1.0,
+            "without errors the lowest pole is at {blind:.2} Hz"
+        );
+    }
+
+    /// Why: a lightly damped specimen mode spans a few lines; where the fit misses more
+    /// elsewhere (distortion it cannot represent), the mode must still be seeded and kept,
+    /// or the inverse built from the fit is wrong at that mode.
+    #[test]
+    fn a_narrow_mode_is_fitted_beside_a_larger_misfit_elsewhere() {
+        let (wp, wz) = (std::f64::consts::TAU * 3.0, std::f64::consts::TAU * 3.06);
+        let t = table_model(&pair(wp, 0.02));
         let ta = t(&pair(wz, 0.02), 4e6, -1);
         let mut zx = vec![Complex64::new(-300.0, 0.0)];
         zx.extend(pair(wz, 0.02));
@@ -330,12 +429,14 @@ mod tests {
             JointChannel {
                 h: &ha,
                 coh: &coh,
+                err: &[],
                 num_order: 0,
                 integrators: -1,
             },
             JointChannel {
                 h: &hx,
                 coh: &coh,
+                err: &[],
                 num_order: 1,
                 integrators: 1,
             },
@@ -421,12 +522,14 @@ mod tests {
                 JointChannel {
                     h: &ha,
                     coh: &coh,
+                    err: &[],
                     num_order: 2,
                     integrators: -1,
                 },
                 JointChannel {
                     h: &hx,
                     coh: &coh,
+                    err: &[],
                     num_order: 3,
                     integrators: 1,
                 },

@@ -121,12 +121,14 @@ pub fn fit_models(
         JointChannel {
             h: &frf.valve_to_acceleration,
             coh: &frf.coherence_acceleration,
+            err: &frf.error_acceleration,
             num_order: 2,
             integrators: -1,
         },
         JointChannel {
             h: &frf.valve_to_displacement,
             coh: &frf.coherence_displacement,
+            err: &frf.error_displacement,
             num_order: 2,
             integrators: 1,
         },
@@ -185,6 +187,12 @@ pub fn read_design_inputs(path: &Path) -> super::LabResult<(Frf, f64)> {
         valve_to_acceleration: read_complex(path, "/identification/valve_to_acceleration")?,
         coherence_displacement: read_vector(path, "/identification/coherence_displacement")?,
         coherence_acceleration: read_vector(path, "/identification/coherence_acceleration")?,
+        // Files made before the lines' random errors were measured hold none: their
+        // fits then seed extensions at any miss, as they were made.
+        error_displacement: read_vector(path, "/identification/error_displacement")
+            .unwrap_or_default(),
+        error_acceleration: read_vector(path, "/identification/error_acceleration")
+            .unwrap_or_default(),
     };
     let lvdt = read_attr_f64(path, "/identification", "lvdt_noise_m")?;
     Ok((frf, lvdt))
@@ -614,8 +622,9 @@ fn scene_differences(path: &Path, p: &SceneParams) -> Vec<String> {
 }
 
 /// Version of the fitting procedure: stored fits are reused only when they were made by
-/// this version from the same FRFs (bump it whenever `fit_models` changes).
-pub const FIT_VERSION: u64 = 4;
+/// this version from the same FRFs (bump it whenever `fit_models` changes). 5: extensions
+/// are seeded only at misses beyond the lines' random error.
+pub const FIT_VERSION: u64 = 5;
 
 /// FNV-1a over the bits of the FRFs, their coherences and the resolution the fits were
 /// made with, and [`FIT_VERSION`]: the key under which stored fits are reused.
@@ -633,6 +642,8 @@ pub fn fit_fingerprint(frf: &Frf, resolution_hz: f64) -> u64 {
         &frf.frequency_hz,
         &frf.coherence_acceleration,
         &frf.coherence_displacement,
+        &frf.error_acceleration,
+        &frf.error_displacement,
     ] {
         eat(v.len() as u64);
         v.iter().for_each(|x| eat(x.to_bits()));
@@ -847,6 +858,14 @@ fn write_frf(w: &H5Writer, f: &Frf) -> super::LabResult<()> {
         &f.coherence_acceleration,
         "1",
     )?;
+    for (name, e) in [
+        ("error_displacement", &f.error_displacement),
+        ("error_acceleration", &f.error_acceleration),
+    ] {
+        if !e.is_empty() {
+            w.vector(&format!("/identification/{name}"), e, "1")?;
+        }
+    }
     Ok(())
 }
 

@@ -371,6 +371,7 @@ mod tests {
             valve_to_acceleration: f.iter().map(|&f| kv * g(s_of(f)) * s_of(f) / a).collect(),
             coherence_displacement: vec![1.0; f.len()],
             coherence_acceleration: vec![1.0; f.len()],
+            ..Default::default()
         };
         // With a compliant oil column the fit has a pressure to explain; C_h from
         // q = A·v + C_h·Ṗ: H_pu = m·s·H_xu·s/A·… for a rigid mass, the pressure the
