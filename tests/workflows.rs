@@ -33,7 +33,8 @@ fn whole(record: &str, spec: &str, controller: &str) -> RunMetrics {
 }
 
 /// Why: the README teaches `bench identify` then `--ident`; a design from that file must
-/// be the design `bench run` makes internally, bit for bit (one protocol, one seed rule).
+/// be the design `bench run` makes internally, bit for bit (one protocol, one seed rule);
+/// and the file handed to `view` or `--drive` by mistake is named for what it is.
 #[test]
 fn identify_file_gives_the_internal_design_bit_for_bit() {
     let dir = tempfile::tempdir().expect("tmp");
@@ -52,6 +53,20 @@ fn identify_file_gives_the_internal_design_bit_for_bit() {
         assert_eq!(from_file.h_xu, internal.h_xu, "{spec}: u→x fits differ");
         assert_eq!(from_file.lvdt_noise_m, internal.lvdt_noise_m);
         assert_eq!(from_file.frf, internal.frf);
+    }
+    // Given where a run or a drive is asked for, the file is named for what it is.
+    let id = dir.path().join("id_bare.h5");
+    for (args, needle) in [
+        (vec!["view".to_string()], "is an identification file"),
+        (
+            vec!["run".into(), "kobe".into(), "--drive".into()],
+            "is an identification file (from `bench identify`) without a drive",
+        ),
+    ] {
+        let o = bench().args(&args).arg(&id).output().expect("runs");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
     }
 }
 

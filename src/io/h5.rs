@@ -468,6 +468,50 @@ pub(crate) fn open_input(path: &Path) -> Result<hdf5::File, H5Error> {
     hdf5::File::open(path).map_err(|source| H5Error::Read { file: name, source })
 }
 
+/// What a bench HDF5 file holds, by its groups.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FileKind {
+    /// A run (`bench run --out`, `compare`, `sweep`, `iterate`'s runs, which hold their drive).
+    Run,
+    /// A drive (`bench iterate`'s DIR/drive.h5).
+    Drive,
+    /// An identification (`bench identify`).
+    Identification,
+    /// HDF5 that bench did not write.
+    Foreign,
+}
+
+impl FileKind {
+    /// "a run file", "an identification file (from `bench identify`)", ….
+    pub fn describe(self) -> &'static str {
+        match self {
+            FileKind::Run => "a run file",
+            FileKind::Drive => "a drive file (from `bench iterate`)",
+            FileKind::Identification => "an identification file (from `bench identify`)",
+            FileKind::Foreign => "an HDF5 file bench did not write",
+        }
+    }
+}
+
+/// What the file at `path` holds; `None` when it cannot be opened as HDF5 at all.
+pub fn file_kind(path: &Path) -> Option<FileKind> {
+    hdf5::File::open(path).ok().map(|f| kind_of(&f))
+}
+
+/// What an open file holds.
+pub(crate) fn kind_of(f: &hdf5::File) -> FileKind {
+    let has = |g: &str| f.group(g).is_ok();
+    if has("/metrics") || has("/reference") {
+        FileKind::Run
+    } else if has("/drive") {
+        FileKind::Drive
+    } else if has("/identification") {
+        FileKind::Identification
+    } else {
+        FileKind::Foreign
+    }
+}
+
 /// Read a 1-D dataset of any HDF5 element type.
 fn read_dataset<T: hdf5::H5Type>(path: &Path, dataset: &str) -> Result<Vec<T>, H5Error> {
     let name = path.display().to_string();

@@ -12,7 +12,7 @@ mod run_file;
 pub use atomic::{temp_path, write_atomic};
 pub use compact::{BackgroundCompressor, CompactSeries, Precompressed};
 pub use h5::{
-    H5Error, H5Writer, read_attr_f64, read_attr_string, read_attr_u64, read_complex, read_vector,
-    run_status,
+    FileKind, H5Error, H5Writer, file_kind, read_attr_f64, read_attr_string, read_attr_u64,
+    read_complex, read_vector, run_status,
 };
 pub use run_file::{RunFileInfo, read_run};

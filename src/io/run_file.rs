@@ -39,6 +39,17 @@ fn attr_string(g: &hdf5::Group, key: &str, file: &str) -> Result<String, H5Error
 pub fn read_run(path: &Path) -> Result<(RunData, RunFileInfo), H5Error> {
     let name = path.display().to_string();
     let f = super::h5::open_input(path)?;
+    // Another of bench's files is named for what it is, not as a missing item.
+    let kind = super::h5::kind_of(&f);
+    if kind != super::h5::FileKind::Run {
+        return Err(H5Error::Other {
+            file: name,
+            message: format!(
+                "is {}, not a run: `bench view` reads the run files that `bench run --out`, `compare`, `sweep` and `iterate` write",
+                kind.describe()
+            ),
+        });
+    }
     let root = f.group("/").map_err(|e| hdf(&name, e))?;
     let fs: f64 = root
         .attr("control_rate_hz")

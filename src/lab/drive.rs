@@ -134,8 +134,19 @@ impl Drive {
     /// Read a drive file.
     pub fn read(path: &Path) -> LabResult<Self> {
         let g = "/drive";
+        // A file without a drive is named for what it is, not as a missing item.
+        let acceleration = read_vector(path, "/drive/acceleration").map_err(|e| {
+            match crate::io::file_kind(path) {
+                Some(kind) => LabError::InvalidInput(format!(
+                    "--drive {}: is {} without a drive; a drive is the DIR/drive.h5 that `bench iterate RECORD --out DIR` writes",
+                    path.display(),
+                    kind.describe()
+                )),
+                None => e.into(),
+            }
+        })?;
         let d = Self {
-            acceleration: read_vector(path, "/drive/acceleration")?,
+            acceleration,
             velocity: read_vector(path, "/drive/velocity")?,
             displacement: read_vector(path, "/drive/displacement")?,
             record_name: read_attr_string(path, g, "record")?,
