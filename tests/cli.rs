@@ -775,6 +775,22 @@ fn over_envelope_record_is_refused_and_scale_fit_runs() {
         (s - 0.9 * max).abs() < 1e-6 * max,
         "fit scale {s} vs 0.9 × {max}"
     );
+    // A table that admits only a vanishing share of the record (a mistyped rated
+    // velocity) is refused at `--scale fit` with the binding limit, not run at × 1e-300.
+    let _ = std::fs::remove_file(&out);
+    let o = bench()
+        .args(["run", "kobe", "--scale", "fit", "--duration", "20"])
+        .args(["--set", "rated_velocity_m_per_s=1e-300", "--out"])
+        .arg(&out)
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("admits this record only") && err.contains("velocity"),
+        "{err}"
+    );
+    assert!(!out.exists());
 }
 
 /// An unstable loop trips an interlock: exit code 4, the run file is complete with

@@ -73,6 +73,18 @@ pub fn fit_reference(
             peak / c.scale,
         )));
     }
+    // A table whose envelope admits only a vanishing share of the record (a mistyped
+    // stroke, velocity, valve gain or command limit) cannot run it: refused with the limit
+    // that binds, not run at × 1e-300 into a metric of nothing.
+    if wanted < 1.0 / MAX_SCALE {
+        return Err(LabError::EnvelopeExceeded(format!(
+            "{}: --scale fit: the table's envelope admits this record only × {:.3e} (bound by {}), below the {:.0e} a record may be scaled down to; check the scene's figures for that limit (`bench check` lists them)",
+            rec.source,
+            wanted,
+            binding_limit(&first).unwrap_or("no limit"),
+            1.0 / MAX_SCALE,
+        )));
+    }
     Ok((prepared.at(wanted)?, why))
 }
 
