@@ -1191,8 +1191,9 @@ fn a_weak_record_says_the_accelerometer_makes_its_measured_j2() {
 /// the run meets: on Loma Prieta CLS000 with the 3story at `--scale fit` (plain ATTC's
 /// largest error among the shared records, where that load is 24 % of P_s − P_r) the
 /// predicted |P_L|/(P_s − P_r) is within 1.5 points of the run's measured chamber
-/// pressures. Why: the line is what tells a user, before the run, that a linear design
-/// will meet the valve's square-root law.
+/// pressures, and the run's own note reads the miss back to it. Why: the line is what
+/// tells a user, before the run, that a linear design will meet the valve's square-root
+/// law, and the note what to change after it.
 #[test]
 fn the_checks_valve_law_load_is_the_runs_measured_load() {
     if !crate::common::records_available("the_checks_valve_law_load_is_the_runs_measured_load") {
@@ -1218,6 +1219,13 @@ fn the_checks_valve_law_load_is_the_runs_measured_load() {
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(text.contains("bound by velocity (rated)"), "{text}");
+    // After the run, the miss (9.9 %, the table's) is read back to the same cause.
+    assert!(
+        text.contains("is the table's")
+            && text.contains("at 2–10 Hz")
+            && text.contains("--compensation flow"),
+        "{text}"
+    );
     let predicted: f64 = text
         .split("valve law: peak load ")
         .nth(1)

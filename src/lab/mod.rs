@@ -21,6 +21,7 @@ mod compare;
 mod config;
 mod controller;
 mod design_inputs;
+mod diagnosis;
 mod dp_design;
 mod drive;
 mod ensemble;
@@ -50,6 +51,7 @@ pub use design_inputs::{
     prepare_compensated, read_design_inputs, write_compensation, write_design_file,
     write_design_inputs, write_identification, write_model,
 };
+pub use diagnosis::{LINEAR_DESIGN_TARGET_PCT, linear_design_hint};
 pub use dp_design::{DpDesign, DpDesignLimits, design_dp};
 pub use drive::Drive;
 pub use ensemble::{

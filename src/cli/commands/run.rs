@@ -334,6 +334,15 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
             .join(" | "),
         m.out_of_band_pct
     );
+    // Plain ATTC's miss that is the table's: say what limits it and what takes it out
+    // (DFCS's misses are its own loop's lag and LVDT noise, which no compensation removes).
+    if cfg.compensation.is_none()
+        && cfg.drive.is_none()
+        && matches!(cfg.controller, ControllerChoice::Attc(_))
+        && let Some(h) = crate::lab::linear_design_hint(m.j2_nrmse_pct, j2_true, &m.j2_band_pct)
+    {
+        print!("{h}");
+    }
     println!("  wrote {}", cfg.out.display());
     println!(
         "  look at it: bench view {} (Rerun viewer), or add --rerun to stream live; bench report {} --specimen {} for the paper's figures; bench compare {} --controllers attc,dfcs --specimen {} for ATTC against the conventional DFCS",

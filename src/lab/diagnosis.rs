@@ -1,0 +1,79 @@
+//! What limits a run, read from its measured error: a pure reading of J2, the noise-free
+//! J2 and the band split, so that `bench run` can say what to change when the paper's
+//! ATTC (a linear design) misses the 8 % it is held to.
+
+use crate::signal::J2_BANDS_HZ;
+
+/// J2 (%) above which plain ATTC's run is said to miss (issue target: ≤ 8 % on any
+/// real record).
+pub const LINEAR_DESIGN_TARGET_PCT: f64 = 8.0;
+
+/// Share of the measured J2 the noise-free J2 must reach for the error to be the table's,
+/// not partly the accelerometer's: on Düzce 362-V (0.03 g at the scale the stroke allows)
+/// the noise-free J2 is 0.80–0.88 of the measured and `flow,friction` leaves 7.4 %.
+const TABLE_SHARE: f64 = 0.9;
+
+/// A sentence saying what limits plain ATTC's run and what takes it out, or `None`
+/// when the run meets [`LINEAR_DESIGN_TARGET_PCT`], when the accelerometer makes the
+/// error, or when the largest band is one no compensation addresses (< 2 Hz, > 35 Hz).
+///
+/// `bands_pct` are the shares of σ(r) per band of [`J2_BANDS_HZ`]. The causes are the
+/// measured ones: the square-root valve flow under the specimen's load at 2–10 Hz (Loma
+/// Prieta CLS000 3story 9.9 %, `flow` 2.1 %), and under the inertial load at 10–35 Hz,
+/// where its distortion rings the specimen's coupled mode and the oil column (San
+/// Fernando L01 vertical, 1story, 40 s: 15.1 %, `flow` 3.4 %, `flow,friction` 1.6 %).
+///
+/// ```
+/// use shakebench::lab::linear_design_hint;
+/// let h = linear_design_hint(15.2, 15.5, &[1.0, 3.6, 11.7, 7.7, 4.2]).expect("a miss");
+/// assert!(h.contains("10–20 Hz") && h.contains("--compensation flow"));
+/// assert!(linear_design_hint(6.4, 6.3, &[1.6, 4.2, 1.4, 3.9, 2.0]).is_none());
+/// ```
+pub fn linear_design_hint(j2_pct: f64, j2_true_pct: f64, bands_pct: &[f64]) -> Option<String> {
+    if !(j2_pct > LINEAR_DESIGN_TARGET_PCT && j2_true_pct >= TABLE_SHARE * j2_pct) {
+        return None;
+    }
+    let (i, share) = bands_pct
+        .iter()
+        .copied()
+        .enumerate()
+        .filter(|(_, b)| b.is_finite())
+        .max_by(|a, b| a.1.total_cmp(&b.1))?;
+    let (lo, hi) = *J2_BANDS_HZ.get(i)?;
+    let cause = if lo >= 2.0 && hi <= 10.0 {
+        "the valve's square-root flow under the specimen's load (its gain moves with the load pressure)"
+    } else if lo >= 10.0 && hi <= 35.0 {
+        "the specimen's coupled mode and the oil column, rung by the valve's square-root flow under the inertial load"
+    } else {
+        return None;
+    };
+    Some(format!(
+        "  note: J2 {j2_pct:.1} % is the table's (noise-free {j2_true_pct:.1} %), most of it at {lo:.0}–{hi:.0} Hz ({share:.1} % of σ(r)): {cause}, which the paper's linear design does not model; `--compensation flow,friction` (load-pressure flow linearisation, guide-friction feed-forward) or `bench iterate` takes most of it out\n"
+    ))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Why: the hint must name the band that holds the error, and only for a miss that is
+    /// the table's — a run within target, or one the accelerometer makes, gets none.
+    #[test]
+    fn a_hint_names_the_band_of_a_miss_that_is_the_tables() {
+        let h = linear_design_hint(9.9, 9.8, &[1.0, 8.2, 2.0, 4.0, 1.5]).expect("2–10 Hz miss");
+        assert!(
+            h.contains("2–10 Hz") && h.contains("specimen's load"),
+            "{h}"
+        );
+        let h = linear_design_hint(10.7, 10.8, &[1.2, 2.2, 3.0, 9.6, 2.7]).expect("column");
+        assert!(h.contains("20–35 Hz") && h.contains("oil column"), "{h}");
+        // Within target; partly the accelerometer's (5.3 of 10.2 %, Düzce's 7.7 of 9.6 %);
+        // drift or noise bands.
+        assert!(linear_design_hint(7.9, 7.9, &[0.5, 7.0, 2.0, 2.0, 1.0]).is_none());
+        assert!(linear_design_hint(10.2, 5.3, &[1.5, 2.5, 3.1, 7.2, 5.9]).is_none());
+        assert!(linear_design_hint(9.6, 7.7, &[1.2, 2.1, 2.9, 7.4, 4.8]).is_none());
+        assert!(linear_design_hint(9.0, 9.0, &[8.5, 1.0, 1.0, 1.0, 1.0]).is_none());
+        assert!(linear_design_hint(9.0, 9.0, &[1.0, 1.0, 1.0, 1.0, 8.5]).is_none());
+        assert!(linear_design_hint(f64::NAN, 9.0, &[1.0, 9.0, 1.0, 1.0, 1.0]).is_none());
+    }
+}
