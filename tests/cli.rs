@@ -771,6 +771,8 @@ fn over_envelope_record_is_refused_and_scale_fit_runs() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
     let s = v["scale"].as_f64().expect("scale");
+    // Within target: the run's diagnosis is there, and empty.
+    assert!(v.get("diagnosis").is_some_and(|d| d.is_null()), "{v}");
     assert!(
         (s - 0.9 * max).abs() < 1e-6 * max,
         "fit scale {s} vs 0.9 × {max}"

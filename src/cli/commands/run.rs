@@ -243,6 +243,16 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
         println!("  wrote {}", rrd.display());
     }
     let sim_s = o.data.len() as f64 / o.reference.fs_hz;
+    // Plain ATTC's miss that is the table's: what limits it and what takes it out (DFCS's
+    // misses are its own loop's lag and LVDT noise, which no compensation removes).
+    let diagnosis = (cfg.compensation.is_none()
+        && cfg.drive.is_none()
+        && matches!(cfg.controller, ControllerChoice::Attc(_)))
+    .then(|| {
+        let t = &o.metrics.tracking;
+        crate::lab::linear_design_hint(t.j2_nrmse_pct, o.metrics.j2_nrmse_true_pct, &t.j2_band_pct)
+    })
+    .flatten();
     if a.json {
         let v = serde_json::json!({
             "record": cfg.record_name,
@@ -263,6 +273,7 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
             "phases_s": o.phases,
             "design_source": o.design_inputs.as_ref().map(|d| d.source.clone()),
             "design_notes": o.design_inputs.as_ref().map(|d| d.notes.clone()).unwrap_or_default(),
+            "diagnosis": diagnosis.as_deref().map(|h| h.trim().trim_start_matches("note: ")),
         });
         println!("{v}");
         return tripped(&o, &cfg);
@@ -334,13 +345,7 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
             .join(" | "),
         m.out_of_band_pct
     );
-    // Plain ATTC's miss that is the table's: say what limits it and what takes it out
-    // (DFCS's misses are its own loop's lag and LVDT noise, which no compensation removes).
-    if cfg.compensation.is_none()
-        && cfg.drive.is_none()
-        && matches!(cfg.controller, ControllerChoice::Attc(_))
-        && let Some(h) = crate::lab::linear_design_hint(m.j2_nrmse_pct, j2_true, &m.j2_band_pct)
-    {
+    if let Some(h) = &diagnosis {
         print!("{h}");
     }
     println!("  wrote {}", cfg.out.display());
