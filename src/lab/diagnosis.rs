@@ -25,7 +25,7 @@ const TABLE_SHARE: f64 = 0.9;
 ///
 /// ```
 /// use shakebench::lab::linear_design_hint;
-/// let h = linear_design_hint(15.2, 15.5, &[1.0, 3.6, 11.7, 7.7, 4.2]).expect("a miss");
+/// let h = linear_design_hint(15.2, 15.5, &[1.0, 3.6, 11.7, 7.7, 4.2]).unwrap_or_default();
 /// assert!(h.contains("10–20 Hz") && h.contains("--compensation flow"));
 /// assert!(linear_design_hint(6.4, 6.3, &[1.6, 4.2, 1.4, 3.9, 2.0]).is_none());
 /// ```
