@@ -48,7 +48,7 @@ pub fn linear_design_hint(j2_pct: f64, j2_true_pct: f64, bands_pct: &[f64]) -> O
         return None;
     };
     Some(format!(
-        "  note: J2 {j2_pct:.1} % is the table's (noise-free {j2_true_pct:.1} %), most of it at {lo:.0}–{hi:.0} Hz ({share:.1} % of σ(r)): {cause}, which the paper's linear design does not model; `--compensation flow,friction` (load-pressure flow linearisation, guide-friction feed-forward) or `bench iterate` takes most of it out\n"
+        "J2 {j2_pct:.1} % is the table's (noise-free {j2_true_pct:.1} %), most of it at {lo:.0}–{hi:.0} Hz ({share:.1} % of σ(r)): {cause}, which the paper's linear design does not model; `--compensation flow,friction` (load-pressure flow linearisation, guide-friction feed-forward) or `bench iterate` takes most of it out"
     ))
 }
 

@@ -273,7 +273,7 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
             "phases_s": o.phases,
             "design_source": o.design_inputs.as_ref().map(|d| d.source.clone()),
             "design_notes": o.design_inputs.as_ref().map(|d| d.notes.clone()).unwrap_or_default(),
-            "diagnosis": diagnosis.as_deref().map(|h| h.trim().trim_start_matches("note: ")),
+            "diagnosis": diagnosis,
         });
         println!("{v}");
         return tripped(&o, &cfg);
@@ -346,7 +346,7 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
         m.out_of_band_pct
     );
     if let Some(h) = &diagnosis {
-        print!("{h}");
+        println!("  note: {h}");
     }
     println!("  wrote {}", cfg.out.display());
     println!(
