@@ -1,6 +1,7 @@
 //! PEER AT2 reader, tolerant of both header variants, extra spaces and CRLF:
 //! NGA-West2 `NPTS=   7500, DT=   .0200 SEC,` (also `NPTS =   7500 , DT =   .020 SEC ,`)
-//! and older PEER-NGA `4096    0.0100    NPTS, DT`.
+//! and older PEER-NGA `4096    0.0100    NPTS, DT`, with the units line and the NPTS
+//! line in either order.
 
 use super::{G, Record, RecordError, parse_value};
 
@@ -54,28 +55,37 @@ pub fn parse_at2(text: &str, file: &str, name: &str) -> Result<Record, RecordErr
             ),
         ));
     }
-    let units = lines[2].to_ascii_uppercase();
+    // Lines 3 and 4 hold the units and NPTS/DT; some writers put them the other way round
+    // (`NPTS=  3000, DT= .0100 SEC` then `ACCELERATION IN UNITS OF G`): read either order.
+    let (units_line, npts_line) = if parse_npts_dt(lines[2]).is_some()
+        && lines[3].to_ascii_uppercase().contains("UNITS OF")
+    {
+        (4, 3)
+    } else {
+        (3, 4)
+    };
+    let units = lines[units_line - 1].to_ascii_uppercase();
     if !units.contains("UNITS OF G") {
         return Err(fmt(
-            3,
+            units_line,
             format!(
                 "expected acceleration in units of g (`... IN UNITS OF G`), found `{}`",
-                lines[2].trim()
+                lines[units_line - 1].trim()
             ),
         ));
     }
-    let (npts, dt) = parse_npts_dt(lines[3]).ok_or_else(|| {
+    let (npts, dt) = parse_npts_dt(lines[npts_line - 1]).ok_or_else(|| {
         fmt(
-            4,
+            npts_line,
             format!(
                 "cannot read NPTS and DT from `{}` (expected `NPTS= n, DT= d SEC` or `n d NPTS, DT`)",
-                lines[3].trim()
+                lines[npts_line - 1].trim()
             ),
         )
     })?;
     if !(dt.is_finite() && (1e-5..=1.0).contains(&dt)) {
         return Err(fmt(
-            4,
+            npts_line,
             format!(
                 "DT = {} s is not a plausible sample interval (1e-5 … 1 s: a ground-motion record is sampled at 1 Hz to 100 kHz)",
                 crate::signal::num(dt)
@@ -83,11 +93,11 @@ pub fn parse_at2(text: &str, file: &str, name: &str) -> Result<Record, RecordErr
         ));
     }
     if npts == 0 {
-        return Err(fmt(4, "NPTS = 0: the record is empty".to_string()));
+        return Err(fmt(npts_line, "NPTS = 0: the record is empty".to_string()));
     }
     if npts > MAX_NPTS {
         return Err(fmt(
-            4,
+            npts_line,
             format!("NPTS = {npts} is beyond the {MAX_NPTS} samples a record can have"),
         ));
     }
@@ -216,6 +226,28 @@ mod tests {
                 .acceleration_m_per_s2,
             r.acceleration_m_per_s2
         );
+    }
+
+    /// Why: some writers put the NPTS line before the units line; the numbers are the same,
+    /// and a file in other units is still named on its units line (4 then).
+    #[test]
+    fn the_units_and_npts_lines_read_in_either_order() {
+        let l: Vec<&str> = WEST2.split("\r\n").collect();
+        let swapped = [l[0], l[1], l[3], l[2], l[4], l[5], ""].join("\n");
+        let r = parse_at2(WEST2, "t", "t").expect("west2");
+        let s = parse_at2(&swapped, "t", "t").expect("swapped");
+        assert_eq!(s.acceleration_m_per_s2, r.acceleration_m_per_s2);
+        assert_eq!(s.dt_s, r.dt_s);
+        let cm = swapped.replace("UNITS OF G", "UNITS OF CM/S/S");
+        assert!(matches!(
+            parse_at2(&cm, "f", "f"),
+            Err(RecordError::Format { line: 4, .. })
+        ));
+        let bad_dt = swapped.replace(".0200 SEC", "5.0 SEC");
+        assert!(matches!(
+            parse_at2(&bad_dt, "f", "f"),
+            Err(RecordError::Format { line: 3, .. })
+        ));
     }
 
     /// Wrong counts, bad values and other units name the file and line.
