@@ -15,6 +15,20 @@ fn number_after(line: &str, key: &str) -> Option<f64> {
     rest[..end].parse().ok()
 }
 
+/// Whether an AT2 units line says g: `... IN UNITS OF G`, `Acceleration in g` or `(g)`,
+/// where the G stands alone (`UNITS OF GAL`, cm/s², is not g).
+fn says_g(line: &str) -> bool {
+    let up = line.to_ascii_uppercase();
+    ["UNITS OF G", " IN G", "(G)"].iter().any(|key| {
+        up.match_indices(key).any(|(i, _)| {
+            !up[i + key.len()..]
+                .chars()
+                .next()
+                .is_some_and(|c| c.is_ascii_alphanumeric() || c == '/' || c == '*')
+        })
+    })
+}
+
 /// Most samples accepted in one record (10⁸: 27 h at 1 kHz), far beyond any real one.
 pub const MAX_NPTS: usize = 100_000_000;
 
@@ -57,15 +71,13 @@ pub fn parse_at2(text: &str, file: &str, name: &str) -> Result<Record, RecordErr
     }
     // Lines 3 and 4 hold the units and NPTS/DT; some writers put them the other way round
     // (`NPTS=  3000, DT= .0100 SEC` then `ACCELERATION IN UNITS OF G`): read either order.
-    let (units_line, npts_line) = if parse_npts_dt(lines[2]).is_some()
-        && lines[3].to_ascii_uppercase().contains("UNITS OF")
-    {
-        (4, 3)
-    } else {
-        (3, 4)
-    };
-    let units = lines[units_line - 1].to_ascii_uppercase();
-    if !units.contains("UNITS OF G") {
+    let (units_line, npts_line) =
+        if parse_npts_dt(lines[2]).is_some() && parse_npts_dt(lines[3]).is_none() {
+            (4, 3)
+        } else {
+            (3, 4)
+        };
+    if !says_g(lines[units_line - 1]) {
         return Err(fmt(
             units_line,
             format!(
@@ -248,6 +260,37 @@ mod tests {
             parse_at2(&bad_dt, "f", "f"),
             Err(RecordError::Format { line: 3, .. })
         ));
+    }
+
+    /// Why: `contains("UNITS OF G")` read a file in gal as g (a weak record under ±20 gal
+    /// passed the ±20 g check and ran 981× too strong); only a lone G is g.
+    #[test]
+    fn only_a_lone_g_is_read_as_g() {
+        for ok in [
+            "UNITS OF G",
+            "UNITS OF G.  FILTER POINTS: HP=0.1 Hz",
+            "Acceleration in g",
+            "ACCELERATION (G)",
+        ] {
+            let t = WEST2.replace("ACCELERATION TIME SERIES IN UNITS OF G", ok);
+            assert!(parse_at2(&t, "f", "f").is_ok(), "{ok}");
+        }
+        for bad in [
+            "UNITS OF GAL",
+            "UNITS OF G/100",
+            "IN GALS",
+            "UNITS OF CM/S/S",
+            "VELOCITY IN CM/S",
+        ] {
+            let t = WEST2.replace("ACCELERATION TIME SERIES IN UNITS OF G", bad);
+            assert!(
+                matches!(
+                    parse_at2(&t, "f", "f"),
+                    Err(RecordError::Format { line: 3, .. })
+                ),
+                "{bad}"
+            );
+        }
     }
 
     /// Wrong counts, bad values and other units name the file and line.
