@@ -1,6 +1,6 @@
 //! Two-column text records: `time_s acceleration` per line (spaces, tabs or commas), `#`
 //! comments. Acceleration is in g unless a comment line says `# units: m/s2` (or `cm/s2`,
-//! `gal`), or a header line before the first sample names the unit in its second column
+//! `gal`, `mm/s2`), or a header line before the first sample names the unit in its second column
 //! (`time_s,accel_m/s2`; a header without a unit keeps g).
 
 /// Metres per second² per unit of a unit name, for the names records use.
@@ -9,16 +9,28 @@ fn unit_scale(u: &str) -> Option<f64> {
         "g" => Some(G),
         "m/s2" | "m/s^2" | "m/s/s" | "m/s²" | "mps2" => Some(1.0),
         "cm/s2" | "cm/s^2" | "cm/s/s" | "cm/s²" | "gal" => Some(0.01),
+        "mm/s2" | "mm/s^2" | "mm/s/s" | "mm/s²" => Some(0.001),
         _ => None,
     }
 }
 
 /// The unit a header line names as a word of its own, if any (`accel_m/s2`, `acc (gal)`,
-/// `a [cm/s^2]`, `accel_g`); `signal` or `gauge` name none.
-fn unit_in_header(line: &str) -> Option<f64> {
+/// `a [cm/s^2]`, `accel_g`); `signal` or `gauge` name none. A word that reads as an
+/// acceleration unit (`…/s2`, `…/s^2`, `…/s/s`, `…/s²`) but is not one this reader knows
+/// (`ft/s2`, `in/s/s`) is `Err(word)`: reading it as g would be silently wrong.
+fn unit_in_header(line: &str) -> Option<Result<f64, String>> {
     line.to_ascii_lowercase()
         .split(|c: char| c.is_whitespace() || ",;:()[]{}_".contains(c))
-        .find_map(unit_scale)
+        .find_map(|w| match unit_scale(w) {
+            Some(k) => Some(Ok(k)),
+            None if ["/s2", "/s^2", "/s/s", "/s²", "/sec2", "/sec/sec", "/sec^2"]
+                .iter()
+                .any(|e| w.ends_with(e)) =>
+            {
+                Some(Err(w.to_string()))
+            }
+            None => None,
+        })
 }
 
 use super::{G, Record, RecordError};
@@ -39,7 +51,7 @@ pub fn parse_two_column(text: &str, file: &str, name: &str) -> Result<Record, Re
                 scale = unit_scale(u).ok_or_else(|| RecordError::Format {
                     file: file.into(),
                     line: i + 1,
-                    message: format!("unknown units `{u}` (use g, m/s2 or cm/s2)"),
+                    message: format!("unknown units `{u}` (use g, m/s2, cm/s2 or gal, mm/s2)"),
                 })?;
                 units_given = true;
             }
@@ -57,7 +69,13 @@ pub fn parse_two_column(text: &str, file: &str, name: &str) -> Result<Record, Re
         seen_line = true;
         if first && cols.iter().all(|c| super::parse_value(c).is_none()) {
             if !units_given && let Some(k) = unit_in_header(line) {
-                scale = k;
+                scale = k.map_err(|w| RecordError::Format {
+                    file: file.into(),
+                    line: i + 1,
+                    message: format!(
+                        "the header names the unit `{w}`, which this reader does not know (g, m/s2, cm/s2 or gal, mm/s2; or state it: `# units: m/s2`)"
+                    ),
+                })?;
             }
             continue;
         }
@@ -154,6 +172,19 @@ mod tests {
         assert_eq!(r.acceleration_m_per_s2, vec![1.0, 2.0]);
         let r = parse_two_column("time acc_gal\n0 100\n0.01 200\n", "f", "f").expect("gal");
         assert_eq!(r.acceleration_m_per_s2, vec![1.0, 2.0]);
+        let r = parse_two_column("t [s]  a [mm/s^2]\n0 1000\n0.01 2000\n", "f", "f").expect("mm");
+        assert_eq!(r.acceleration_m_per_s2, vec![1.0, 2.0]);
+        // Why: an acceleration unit it does not know was read as g, silently.
+        for unknown in ["time,acc_ft/s2", "t a(in/s/s)", "time accel_km/sec2"] {
+            match parse_two_column(&format!("{unknown}\n0 1\n0.01 2\n"), "f", "f") {
+                Err(RecordError::Format {
+                    line: 1, message, ..
+                }) => {
+                    assert!(message.contains("does not know"), "{message}")
+                }
+                other => panic!("{unknown}: {other:?}"),
+            }
+        }
         let r = parse_two_column("time,signal\n0,0.1\n0.01,0.2\n", "f", "f").expect("word");
         assert_eq!(r.acceleration_m_per_s2, vec![0.1 * G, 0.2 * G]);
         // A stated unit wins over the header's.
