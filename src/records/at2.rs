@@ -78,11 +78,22 @@ pub fn parse_at2(text: &str, file: &str, name: &str) -> Result<Record, RecordErr
             (3, 4)
         };
     if !says_g(lines[units_line - 1]) {
+        let found = lines[units_line - 1].trim();
+        let up = found.to_ascii_uppercase();
+        // PEER ships each record as .AT2 (acceleration), .VT2 and .DT2 beside it.
+        let hint = if up.contains("VELOCITY") {
+            "; this is a velocity time series (PEER .VT2): pass the record's .AT2"
+        } else if up.contains("DISPLACEMENT") {
+            "; this is a displacement time series (PEER .DT2): pass the record's .AT2"
+        } else if up.contains("ACCEL") {
+            "; for a record in other units write it as two columns `t a` with `# units: m/s2` (or cm/s2, gal)"
+        } else {
+            ""
+        };
         return Err(fmt(
             units_line,
             format!(
-                "expected acceleration in units of g (`... IN UNITS OF G`), found `{}`",
-                lines[units_line - 1].trim()
+                "expected acceleration in units of g (`... IN UNITS OF G`), found `{found}`{hint}"
             ),
         ));
     }
