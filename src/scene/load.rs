@@ -1,6 +1,7 @@
 //! Reading scene and specimen TOML (embedded defaults or files), applying `--set`.
 
 use super::error::SceneError;
+use super::extends;
 use super::params::{MechanicsStepper, SceneParams, SpecimenParams, ValveModel};
 use super::source::SceneSource;
 use super::validate::validate;
@@ -134,7 +135,7 @@ struct SensorSection {
     sensor_delay_samples: f64,
 }
 
-fn key_lines(text: &str, file: &str, origin: &mut BTreeMap<String, (String, usize)>) {
+pub(super) fn key_lines(text: &str, file: &str, origin: &mut BTreeMap<String, (String, usize)>) {
     for (i, line) in text.lines().enumerate() {
         let t = line.trim_start();
         if t.starts_with('#') || t.starts_with('[') {
@@ -212,10 +213,24 @@ pub fn generated_specimen(name: &str) -> Option<String> {
     ))
 }
 
-fn parse_err(file: &str, e: toml::de::Error) -> SceneError {
-    SceneError::Parse {
-        file: file.to_string(),
-        message: e.to_string().trim_end().to_string(),
+/// The file an `extends = NAME|PATH` names: an embedded name, else a path taken relative
+/// to the extending file's folder (or as given, when that is not a file on disk).
+fn read_base(
+    what: &'static str,
+    name: &str,
+    from: &str,
+    embedded: &[(&str, &str, &'static str)],
+) -> Result<(String, String), SceneError> {
+    if embedded.iter().any(|(n, _, _)| *n == name) {
+        return read_named(what, name, embedded);
+    }
+    let beside = Path::new(from)
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty() && Path::new(from).is_file())
+        .map(|d| d.join(name));
+    match beside {
+        Some(p) if p.exists() => read_named(what, &p.to_string_lossy(), embedded),
+        _ => read_named(what, name, embedded),
     }
 }
 
@@ -252,15 +267,20 @@ pub fn load_scene_text(
     sets: &[(String, String)],
 ) -> Result<(SceneParams, SceneSource), SceneError> {
     let (scene_file, spec_file) = (scene_file.to_string(), spec_file.to_string());
-    let sf: SceneFile = toml::from_str(scene_text).map_err(|e| parse_err(&scene_file, e))?;
-    let sp: SpecimenParams = toml::from_str(spec_text).map_err(|e| parse_err(&spec_file, e))?;
+    let scene = extends::resolve(&scene_file, scene_text, &|name, from| {
+        read_base("scene", name, from, EMBEDDED_SCENES)
+    })?;
+    let spec = extends::resolve(&spec_file, spec_text, &|name, from| {
+        read_base("specimen", name, from, EMBEDDED_SPECIMENS)
+    })?;
+    let sf: SceneFile = extends::into(&scene)?;
+    let sp: SpecimenParams = extends::into(&spec)?;
     let mut source = SceneSource {
-        scene_file: scene_file.clone(),
-        specimen_file: spec_file.clone(),
-        origin: BTreeMap::new(),
+        scene_file: scene.chain.join(" extending "),
+        specimen_file: spec.chain.join(" extending "),
+        origin: scene.origin,
     };
-    key_lines(scene_text, &scene_file, &mut source.origin);
-    key_lines(spec_text, &spec_file, &mut source.origin);
+    source.origin.extend(spec.origin);
 
     let mut p = SceneParams {
         scene: sf.name,
@@ -399,6 +419,29 @@ mod tests {
             let (p, _) = load_scene("jhu", s, &[]).expect("loads");
             assert_eq!(&p.specimen, s);
         }
+    }
+
+    /// Why: a lab's file that extends `jhu` and states two values is that table with those
+    /// two values, exactly what `--set` gives, and its messages name its own lines.
+    #[test]
+    fn a_file_extending_jhu_is_jhu_with_its_values_set() {
+        let text = "extends = \"jhu\"\nname = \"jhu\"\n[table]\ntable_mass_kg = 700\n[actuator]\nbulk_modulus_pa = 4.1e8\n";
+        let spec = "extends = \"3story\"\nname = \"3story\"\n";
+        let (p, src) = load_scene_text(("lab.toml", text), ("s.toml", spec), &[]).expect("loads");
+        let sets = vec![
+            ("table_mass_kg".to_string(), "700".to_string()),
+            ("bulk_modulus_pa".to_string(), "4.1e8".to_string()),
+        ];
+        let (q, _) = load_scene("jhu", "3story", &sets).expect("loads");
+        assert_eq!(p, q);
+        assert_eq!(src.origin["table_mass_kg"], ("lab.toml".to_string(), 4));
+        assert!(
+            src.scene_file
+                .starts_with("lab.toml extending scenes/jhu.toml")
+        );
+        let bad = text.replace("700", "-1");
+        let e = load_scene_text(("lab.toml", &bad), ("s.toml", spec), &[]).expect_err("neg");
+        assert!(e.to_string().contains("lab.toml:4"), "{e}");
     }
 
     /// `--set` must change exactly the named value and reject unknown keys.

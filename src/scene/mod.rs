@@ -3,12 +3,14 @@
 //! keys of `bench scene show --json` and of `--set KEY=VALUE`.
 
 mod error;
+mod extends;
 mod load;
 mod params;
 mod source;
 mod validate;
 
 pub use error::SceneError;
+pub use extends::MAX_EXTENDS_DEPTH;
 pub use load::{
     EMBEDDED_SCENES, EMBEDDED_SPECIMENS, apply_set, generated_specimen, load_scene, load_scene_text,
 };

@@ -87,6 +87,9 @@ pub enum SceneCommand {
     Show {
         /// Scene name or path (default jhu).
         scene: Option<String>,
+        /// The same as the positional SCENE, as every other command takes it.
+        #[arg(long = "scene", value_name = "NAME|FILE", conflicts_with = "scene")]
+        scene_flag: Option<String>,
         #[arg(long, default_value = "bare")]
         specimen: String,
         #[arg(long = "set", value_name = "KEY=VALUE")]

@@ -42,10 +42,16 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Command::Scene { action } => match action {
             SceneCommand::Show {
                 scene,
+                scene_flag,
                 specimen,
                 sets,
                 json,
-            } => scene::show(scene.as_deref().unwrap_or("jhu"), &specimen, &sets, json),
+            } => scene::show(
+                scene.or(scene_flag).as_deref().unwrap_or("jhu"),
+                &specimen,
+                &sets,
+                json,
+            ),
         },
     }
 }
