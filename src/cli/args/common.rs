@@ -7,10 +7,12 @@ use std::path::PathBuf;
 /// Scene selection shared by every command.
 #[derive(Args, Debug, Clone)]
 pub struct SceneArgs {
-    /// Scene name (embedded: jhu) or path to a scene .toml.
+    /// Scene name (embedded: jhu) or path to a scene .toml (one that begins `extends = "jhu"`
+    /// sets only the keys that differ).
     #[arg(long, default_value = "jhu")]
     pub scene: String,
-    /// Specimen: bare, 1story, 3story or a path to a specimen .toml.
+    /// Specimen: bare, 1story, 3story, 3story-bw (yielding), block (free-standing), shear-N
+    /// (generated, N = 1…100) or a path to a specimen .toml.
     #[arg(long, default_value = "bare")]
     pub specimen: String,
     /// Override a scene parameter by its JSON key (repeatable), e.g. --set table_mass_kg=700.
