@@ -21,7 +21,7 @@ pub struct Frf {
     /// Ordinary coherence u → acceleration.
     pub coherence_acceleration: Vec<f64>,
     /// Each line's random error, relative to |H|: the standard error of the mean of the
-    /// per-period FRFs, the median over [`ERROR_SMOOTHING_LINES`] lines either side (one
+    /// per-period FRFs, the median over `ERROR_SMOOTHING_LINES` lines either side (one
     /// line's own estimate from a few periods scatters by half). Empty: not measured.
     pub error_displacement: Vec<f64>,
     pub error_acceleration: Vec<f64>,

@@ -19,7 +19,7 @@ pub struct JointChannel<'a> {
     pub h: &'a [Complex64],
     pub coh: &'a [f64],
     /// Each line's random error relative to |H| (empty: not measured): a miss within
-    /// [`SIGNIFICANT_MISS`] of it seeds no extension.
+    /// `SIGNIFICANT_MISS` of it seeds no extension.
     pub err: &'a [f64],
     /// Numerator order (without the imposed integrators or zeros).
     pub num_order: usize,
@@ -33,7 +33,7 @@ fn combined(errs: &[f64]) -> f64 {
     (errs.iter().map(|e| e * e).sum::<f64>() / errs.len().max(1) as f64).sqrt()
 }
 
-/// [`combined`] over the fit errors of a joint fit's models: how two joint fits of the
+/// `combined` over the fit errors of a joint fit's models: how two joint fits of the
 /// same channels compare.
 pub fn combined_fit_error(ms: &[RationalModel]) -> f64 {
     combined(&ms.iter().map(|m| m.fit_error).collect::<Vec<_>>())
@@ -200,8 +200,8 @@ fn local_error(
 /// denominator and a pair of zeros to each channel, eqs 2.7–2.10). An extension is kept
 /// when every pole and zero it has in the band is resolved by the lines and it does not
 /// raise the combined error and cuts the error around its seed by a third
-/// ([`LOCAL_GAIN`]), or else cuts the combined error by more than 5 % against the best so
-/// far. Extensions are seeded at each channel's largest misses ([`misfit_peaks`]), and
+/// (`LOCAL_GAIN`), or else cuts the combined error by more than 5 % against the best so
+/// far. Extensions are seeded at each channel's largest misses (`misfit_peaks`), and
 /// their delay searched within ±2 steps of the base fit's and of `o.delay_hint_s`.
 pub fn fit_joint_auto(
     f_hz: &[f64],
