@@ -59,35 +59,42 @@ fn deflate(data: &[u8]) -> std::io::Result<Vec<u8>> {
         flate2::Compression::new(DEFLATE_LEVEL),
     );
     e.write_all(data)?;
-    e.finish()
+    // Kept until the write, for a run's whole length: hold only what the stream takes.
+    let mut out = e.finish()?;
+    out.shrink_to_fit();
+    Ok(out)
 }
 
 /// A chunk: dataset path, row, chunk index.
 type ChunkKey = (String, usize, usize);
 
-/// Chunks compressed ahead of the write: each with the exact bytes it was made from.
-#[derive(Default)]
-pub struct Precompressed {
-    chunks: HashMap<ChunkKey, (Vec<u8>, Vec<u8>)>,
+/// A 128-bit fingerprint of the float32 samples a chunk is made of (`len` samples of `row`
+/// from `start`, zero past the row's end): two SipHash streams with different keys. The
+/// background compressor keeps this instead of the chunk's input bytes (which were half the
+/// size of the run's recorded data again, for a run's whole length).
+fn fingerprint(row: &[f64], start: usize, len: usize) -> (u64, u64, usize) {
+    use std::hash::Hasher;
+    let mut a = std::hash::DefaultHasher::new();
+    let mut b = std::hash::DefaultHasher::new();
+    b.write_u8(0x5a);
+    for i in 0..len {
+        let bits = row.get(start + i).map_or(0u32, |&x| (x as f32).to_bits());
+        a.write_u32(bits);
+        b.write_u32(bits);
+    }
+    (a.finish(), b.finish(), len)
 }
 
-/// Whether `made_from` holds exactly the shuffled bytes of `len` samples of `row` from
-/// `start` (what [`shuffled_chunk`] would make), compared in place.
-fn same_chunk(made_from: &[u8], row: &[f64], start: usize, len: usize) -> bool {
-    if made_from.len() != 4 * len {
-        return false;
-    }
-    (0..len).all(|i| {
-        let b = row
-            .get(start + i)
-            .map_or([0u8; 4], |&x| (x as f32).to_le_bytes());
-        (0..4).all(|k| made_from[k * len + i] == b[k])
-    })
+/// Chunks compressed ahead of the write: each with the fingerprint of the samples it was
+/// made from.
+#[derive(Default)]
+pub struct Precompressed {
+    chunks: HashMap<ChunkKey, ((u64, u64, usize), Vec<u8>)>,
 }
 
 /// Compresses the whole chunks of series while they are still being recorded, on a thread
 /// of its own (the tick loop uses one core; this uses the other). [`H5Writer::compact`]
-/// takes a finished chunk only if its input bytes are exactly those of the final series,
+/// takes a finished chunk only if the final series' samples there have its fingerprint,
 /// so a series changed after it was offered is simply compressed again.
 ///
 /// [`H5Writer::compact`]: super::H5Writer::compact
@@ -113,7 +120,8 @@ impl BackgroundCompressor {
                     // A chunk that fails here is compressed again at the write, which
                     // reports.
                     if let Ok(out) = deflate(&input) {
-                        done.chunks.insert(key, (input, out));
+                        let made_from = fingerprint(&samples, 0, samples.len());
+                        done.chunks.insert(key, (made_from, out));
                     }
                 }
                 done
@@ -200,7 +208,7 @@ pub(crate) fn compress_all(
                     let len = x.chunk_len();
                     pre.chunks
                         .get(&key(j))
-                        .is_some_and(|(from, _)| same_chunk(from, x.rows[j.1], j.2 * len, len))
+                        .is_some_and(|(from, _)| *from == fingerprint(x.rows[j.1], j.2 * len, len))
                 })
                 .collect();
             let taken: Vec<Option<Vec<u8>>> = jobs
@@ -289,6 +297,24 @@ mod tests {
         };
         let with_pre = compress_all(&[&x], Some(pre)).expect("with pre");
         assert_eq!(with_pre, series(&a, &b));
+    }
+
+    /// Why: the fingerprint stands for the chunk's bytes; it must tell apart a change of one
+    /// sample's float32 (and not see a change below float32's resolution, which the stored
+    /// bytes do not hold either), and treat the zero padding as zeros.
+    #[test]
+    fn a_fingerprint_changes_with_any_stored_sample() {
+        let row: Vec<f64> = (0..64).map(|i| (i as f64 * 0.1).sin()).collect();
+        let f = fingerprint(&row, 0, 64);
+        let mut r2 = row.clone();
+        r2[37] = f64::from(f32::from_bits((r2[37] as f32).to_bits() + 1));
+        assert_ne!(fingerprint(&r2, 0, 64), f);
+        let mut r3 = row.clone();
+        r3[37] += 1e-12;
+        assert_eq!(fingerprint(&r3, 0, 64), f, "below float32's resolution");
+        let mut padded = row[..60].to_vec();
+        padded.extend([0.0; 4]);
+        assert_eq!(fingerprint(&row[..60], 0, 64), fingerprint(&padded, 0, 64));
     }
 
     /// A compressed chunk inflates back to the shuffled bytes.
