@@ -68,11 +68,14 @@ fn deflate(data: &[u8]) -> std::io::Result<Vec<u8>> {
 /// A chunk: dataset path, row, chunk index.
 type ChunkKey = (String, usize, usize);
 
+/// Two 64-bit hashes and the sample count.
+type Fingerprint = (u64, u64, usize);
+
 /// A 128-bit fingerprint of the float32 samples a chunk is made of (`len` samples of `row`
 /// from `start`, zero past the row's end): two SipHash streams with different keys. The
 /// background compressor keeps this instead of the chunk's input bytes (which were half the
 /// size of the run's recorded data again, for a run's whole length).
-fn fingerprint(row: &[f64], start: usize, len: usize) -> (u64, u64, usize) {
+fn fingerprint(row: &[f64], start: usize, len: usize) -> Fingerprint {
     use std::hash::Hasher;
     let mut a = std::hash::DefaultHasher::new();
     let mut b = std::hash::DefaultHasher::new();
@@ -89,7 +92,7 @@ fn fingerprint(row: &[f64], start: usize, len: usize) -> (u64, u64, usize) {
 /// made from.
 #[derive(Default)]
 pub struct Precompressed {
-    chunks: HashMap<ChunkKey, ((u64, u64, usize), Vec<u8>)>,
+    chunks: HashMap<ChunkKey, (Fingerprint, Vec<u8>)>,
 }
 
 /// Compresses the whole chunks of series while they are still being recorded, on a thread
