@@ -312,7 +312,12 @@ pub fn markdown(rows: &[SweepRow]) -> String {
                 return "—".to_string();
             }
             let (m, sd) = mean_sd(&g.iter().map(|r| f(r)).collect::<Vec<_>>());
-            format!("{m:.2} ± {sd:.2}")
+            // One run has no spread to state: "± 0.00" would read as a measured one.
+            if g.len() == 1 {
+                format!("{m:.2}")
+            } else {
+                format!("{m:.2} ± {sd:.2}")
+            }
         };
         let scale = g
             .first()
@@ -342,9 +347,45 @@ pub fn markdown(rows: &[SweepRow]) -> String {
     }
     let sim: f64 = rows.iter().map(|r| r.simulated_s).sum();
     s.push_str(&format!(
-        "\n{} runs, {:.0} s simulated. Mean ± sample standard deviation over seeds.\n",
+        "\n{} runs, {:.0} s simulated. Mean ± sample standard deviation over seeds (a case run once: its value).\n",
         rows.len(),
         sim,
     ));
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ran(record: &str, seed: u64, j2: f64) -> SweepRow {
+        SweepRow {
+            status: "completed".into(),
+            scale: 0.5,
+            j1_delay_ms: 0.1,
+            j2_nrmse_pct: j2,
+            j3_peak_error_pct: 1.0,
+            psd_error_db_10_50hz: 0.2,
+            error: String::new(),
+            ..SweepRow::not_run(record, "attc", "bare", seed)
+        }
+    }
+
+    /// Why: a case run once has no spread; "± 0.00" read as a measured one (a lab's
+    /// `--seeds 1` sweep). A case run on two seeds states its sample standard deviation.
+    #[test]
+    fn a_case_run_once_states_no_spread() {
+        let md = markdown(&[ran("a", 1, 4.0), ran("b", 1, 3.0), ran("b", 2, 5.0)]);
+        let row = |name: &str| {
+            md.lines()
+                .find(|l| l.starts_with(&format!("| {name} |")))
+                .map(str::to_string)
+                .unwrap_or_default()
+        };
+        assert!(
+            row("a").contains("| 4.00 |") && !row("a").contains('±'),
+            "{md}"
+        );
+        assert!(row("b").contains("| 4.00 ± 1.41 |"), "{md}");
+    }
 }
