@@ -64,10 +64,16 @@ fn merge(
             message: what,
         };
         let Some(slot) = base.get_mut(&k) else {
+            // A key written outside its section is the likeliest slip: say where it goes.
+            let home = base.iter().find_map(|(sec, v)| {
+                v.as_table()
+                    .is_some_and(|t| t.contains_key(&k))
+                    .then(|| format!(" (it belongs under [{section}{sec}])"))
+            });
             let known: Vec<&str> = base.keys().map(String::as_str).collect();
             return Err(at(format!(
-                "unknown key `{section}{k}` (the file it extends has {})",
-                known.join(", ")
+                "unknown key `{section}{k}`{}",
+                home.unwrap_or_else(|| format!(" (the file it extends has {})", known.join(", ")))
             )));
         };
         match (slot, v) {
@@ -147,8 +153,7 @@ fn resolve_depth(
         let stem = std::path::Path::new(file)
             .file_stem()
             .map_or_else(|| file.to_string(), |s| s.to_string_lossy().into_owned());
-        base.table
-            .insert("name".into(), toml::Value::String(stem.clone()));
+        base.table.insert("name".into(), toml::Value::String(stem));
     }
     super::load::key_lines(text, file, &mut base.origin);
     base.chain.insert(0, file.to_string());
@@ -212,45 +217,26 @@ mod tests {
     /// line, as in a full one; and a loop of `extends` must end.
     #[test]
     fn unknown_keys_wrong_types_and_loops_are_named() {
-        let e = resolve(
-            "lab.toml",
-            "extends = \"base\"\n[table]\nmas_kg = 1.0\n",
-            &read,
-        )
-        .err()
-        .map(|e| e.to_string())
-        .unwrap_or_default();
+        let err = |text: &str| {
+            resolve("lab.toml", text, &read)
+                .err()
+                .map(|e| e.to_string())
+                .unwrap_or_default()
+        };
+        let e = err("extends = \"base\"\n[table]\nmas_kg = 1.0\n");
         assert!(
             e.contains("lab.toml:3") && e.contains("table.mas_kg"),
             "{e}"
         );
-        let e = resolve(
-            "lab.toml",
-            "extends = \"base\"\n[valve]\nmodel = 2.0\n",
-            &read,
-        )
-        .err()
-        .map(|e| e.to_string())
-        .unwrap_or_default();
+        let e = err("extends = \"base\"\n[valve]\nmodel = 2.0\n");
         assert!(e.contains("lab.toml:3") && e.contains("a string"), "{e}");
-        let e = resolve("lab.toml", "extends = \"loop\"\n", &read)
-            .err()
-            .map(|e| e.to_string())
-            .unwrap_or_default();
+        let e = err("extends = \"loop\"\n");
         assert!(e.contains("deep"), "{e}");
-        let e = resolve(
-            "lab.toml",
-            "extends = \"base\"\n[tabel]\nmass_kg = 1.0\n",
-            &read,
-        )
-        .err()
-        .map(|e| e.to_string())
-        .unwrap_or_default();
+        let e = err("extends = \"base\"\n[tabel]\nmass_kg = 1.0\n");
         assert!(e.contains("lab.toml:2") && e.contains("`tabel`"), "{e}");
-        let e = resolve("lab.toml", "\nextends = \"nope\"\n", &read)
-            .err()
-            .map(|e| e.to_string())
-            .unwrap_or_default();
+        let e = err("extends = \"base\"\nstroke_m = 0.1\n");
+        assert!(e.contains("lab.toml:2") && e.contains("[table]"), "{e}");
+        let e = err("\nextends = \"nope\"\n");
         assert!(e.contains("lab.toml:2") && e.contains("nope"), "{e}");
     }
 }
