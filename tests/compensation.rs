@@ -346,8 +346,8 @@ fn accepted_j2(rows: &[serde_json::Value]) -> Vec<f64> {
 
 /// Why: drive-file iteration must converge and never hand back a drive that tracks worse;
 /// the drive file must replay through `bench run --drive` and be refused for another
-/// record or scale. Measured (Kobe KJM000, 20 s, 3story, ATTC): J2 6.83 → 2.0 → 1.4 →
-/// 1.3 %; limit 1.5 % after three iterations.
+/// record or scale. Measured (Kobe KJM000, 20 s, 3story, ATTC): J2 6.83 → 2.15 → 1.33 →
+/// 1.20 %; limit 1.5 % after three iterations.
 #[test]
 fn drive_iteration_converges_and_replays() {
     if !records_available("drive_iteration_converges_and_replays") {
@@ -421,10 +421,56 @@ fn drive_iteration_converges_and_replays() {
     }
 }
 
+/// Why: along the record's trajectory the table is not the white-noise test's (at 27–35 Hz
+/// the guides stick at each reversal), so corrections through the test's T alone turn
+/// instead of shrinking there; the T the runs' own changes measure must take that band
+/// out. Measured (Loma Prieta SLC360, 20 s, 3story, sensors noise-free so the band is not
+/// hidden under the accelerometer's floor, 3 iterations): the test's T 6.14 → 2.51 → 2.56
+/// (rejected) / 1.92 → 1.69 %, the runs' 6.14 → 2.51 → 1.37 → 0.98 %.
+#[test]
+fn the_runs_own_frf_takes_out_what_the_tests_cannot() {
+    if !records_available("the_runs_own_frf_takes_out_what_the_tests_cannot") {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tmp");
+    let quiet = [
+        "--set",
+        "accelerometer_noise_m_per_s2=0",
+        "--set",
+        "lvdt_noise_m=0",
+        "--set",
+        "pressure_noise_pa=0",
+        "--set",
+        "force_noise_n=0",
+        "--iterations",
+        "3",
+    ];
+    let last = |source: &str| -> (f64, Vec<f64>) {
+        let mut extra = quiet.to_vec();
+        extra.extend(["--tf-source", source]);
+        let v = iterate_json(
+            &dir.path().join(source),
+            "RSN787_LOMAP_SLC360",
+            "3story".as_ref(),
+            &extra,
+        );
+        let acc = accepted_j2(v["iterations"].as_array().expect("iterations"));
+        (*acc.last().expect("a run"), acc)
+    };
+    let (test, test_rows) = last("test");
+    let (runs, runs_rows) = last("runs");
+    assert!(
+        runs <= 1.2 && runs < 0.75 * test,
+        "after 3 iterations: runs' T {runs:.2} % ({runs_rows:?}), test's {test:.2} % ({test_rows:?})"
+    );
+}
+
 /// Why: a rejected iteration is a table test spent, so once a correction needed half the
 /// gain, the next iteration starts from that half instead of overshooting again; and the
-/// accepted J2 still never rises. Measured (Loma Prieta SLC360, 20 s, 3story, --gain 1):
-/// 6.35 → 3.08, the full-gain 2nd iteration 3.74 (rejected), at 0.5 2.71, then 2.62 at 0.5.
+/// accepted J2 still never rises. Measured (Loma Prieta SLC360, 20 s, bare, --gain 1, at
+/// the accelerometer's floor): 3.38 → 2.19 → 2.04, the full-gain 3rd iteration 2.06
+/// (rejected), at 0.5 2.00, then 1.99 at 0.5. (The 3story case this test had, whose
+/// full-gain 2nd iteration was rejected, now takes it: the runs' own T.)
 #[test]
 fn an_iteration_starts_from_the_gain_last_accepted() {
     if !records_available("an_iteration_starts_from_the_gain_last_accepted") {
@@ -434,8 +480,8 @@ fn an_iteration_starts_from_the_gain_last_accepted() {
     let v = iterate_json(
         dir.path(),
         "RSN787_LOMAP_SLC360",
-        "3story".as_ref(),
-        &["--iterations", "3", "--gain", "1"],
+        "bare".as_ref(),
+        &["--iterations", "4", "--gain", "1"],
     );
     let rows = v["iterations"].as_array().expect("iterations");
     let field = |r: &serde_json::Value, k: &str| r[k].as_f64().expect(k);
@@ -470,8 +516,8 @@ fn an_iteration_starts_from_the_gain_last_accepted() {
 /// the iteration with nothing written: it counts as a rejected try, the smaller correction
 /// is tried, and the drive file is written. Measured (the 4 t table of
 /// `both_designs_pass_their_gates_on_tables_nobody_tuned` with two 2 t stories, Kobe
-/// 20 s): iteration 2 at gains 0.8 and 0.4 needs 120 % and 105 % of the valve's flow at
-/// load; at 0.2 it runs, 15.2 → 13.8 %.
+/// 20 s): iteration 2 at gains 0.8 and 0.4 needs 123 % and 107 % of the valve's flow at
+/// load; at 0.2 it runs, 15.2 → 13.5 %.
 #[test]
 fn a_correction_beyond_the_envelope_is_not_run_and_the_iteration_goes_on() {
     if !records_available("a_correction_beyond_the_envelope_is_not_run_and_the_iteration_goes_on") {

@@ -10,6 +10,9 @@
 //! W_i = max(0, 1 − N/|E_i|²) a Wiener weight against the accelerometer's noise density N,
 //! measured on the quiet start of the first run (the table held before the record);
 //! with its velocity and displacement corrected by exact integration (÷ jω, ÷ −ω²).
+//! From the second iteration on, T on each line where the runs' own changes are coherent
+//! is the one they measure (ΔA/ΔD against the last accepted run, cross-spectra summed over
+//! the runs): along the record's trajectory the table is not the test's (`correction.rs`).
 //! Iterating at a reduced level L (`--level`) corrects against L·R and then runs the drive
 //! scaled back by 1/L at full level, as a lab protects its specimen. An iteration whose J2
 //! comes out above the last accepted one is rejected and retried from the last accepted
@@ -20,6 +23,7 @@
 
 use super::cache::prepare_for;
 use super::config::RunConfig;
+use super::correction::{RUNS_T_SMOOTHING_HZ, RunsFrf, corrected, inverse_on_bins, noise_floor};
 use super::design_inputs::DesignInputs;
 use super::drive::Drive;
 use super::envelope::{check_reference, fit_reference, require_envelope};
@@ -28,9 +32,8 @@ use super::observer::NoObserver;
 use super::run_file::write_run;
 use super::tf::{ClosedLoopTf, TfOptions, closed_loop_tf_designed};
 use super::{LabError, LabResult};
-use crate::records::{Reference, baseline_correct, load_record};
-use crate::signal::{irfft, next_fast_len, rfft};
-use num_complex::Complex64;
+use crate::records::{Reference, load_record};
+use crate::signal::next_fast_len;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 
@@ -49,6 +52,9 @@ pub struct IterateOptions {
     pub tf: TfOptions,
     /// Retries with half the gain when an iteration tracks worse.
     pub max_retries: usize,
+    /// Invert, on each line where the runs' changes are coherent, the T they measure
+    /// (the plant along the record's own trajectory) instead of the white-noise test's.
+    pub runs_frf: bool,
 }
 
 impl Default for IterateOptions {
@@ -60,6 +66,7 @@ impl Default for IterateOptions {
             min_coherence: 0.9,
             tf: TfOptions::default(),
             max_retries: 2,
+            runs_frf: true,
         }
     }
 }
@@ -107,6 +114,9 @@ pub struct IterationRow {
     pub j2_nrmse_true_pct: f64,
     pub j3_peak_error_pct: f64,
     pub j1_delay_ms: f64,
+    /// Share of the corrected bins whose correction inverted the closed-loop FRF the runs
+    /// measured (where their changes were coherent) instead of the white-noise test's, %.
+    pub t_from_runs_pct: f64,
     pub status: String,
     pub out: PathBuf,
 }
@@ -121,146 +131,6 @@ pub struct IterateOutcome {
     pub tf: ClosedLoopTf,
     /// Lines of T that took part (coherence above the threshold).
     pub corrected_lines: usize,
-}
-
-/// 1/T interpolated on the FFT bins of a record (zero where it gets no correction: outside
-/// T's band and where its coherence is low).
-fn inverse_on_bins(tf: &ClosedLoopTf, min_coh: f64, bins: usize, df: f64) -> Vec<Complex64> {
-    let f = &tf.frequency_hz;
-    let mut out = vec![Complex64::new(0.0, 0.0); bins];
-    if f.len() < 2 {
-        return out;
-    }
-    let mut j = 0;
-    for (k, o) in out.iter_mut().enumerate() {
-        let fk = k as f64 * df;
-        if fk < f[0] || fk > f[f.len() - 1] {
-            continue;
-        }
-        while j + 2 < f.len() && f[j + 1] < fk {
-            j += 1;
-        }
-        if tf.coherence_acceleration[j] < min_coh || tf.coherence_acceleration[j + 1] < min_coh {
-            continue;
-        }
-        let w = ((fk - f[j]) / (f[j + 1] - f[j])).clamp(0.0, 1.0);
-        let t = tf.acceleration[j] * (1.0 - w) + tf.acceleration[j + 1] * w;
-        if t.norm() > 1e-6 {
-            *o = t.inv();
-        }
-    }
-    out
-}
-
-/// The accelerometer's noise density at rest on the correction's bins, |Q(f)|²/L smoothed
-/// over 2 Hz, from the quiet start of a run (the table held before the record begins, its
-/// first 80 % of the leading padding): what the corrections must not chase.
-fn noise_floor(run: &RunOutcome, fs: f64, pre_pad_s: f64, nfft: usize) -> Option<Vec<f64>> {
-    let l = ((0.8 * pre_pad_s * fs) as usize).min(run.data.len());
-    if l < (fs * 0.5) as usize {
-        return None;
-    }
-    let q = &run.data.table_acceleration[..l];
-    let m = q.iter().sum::<f64>() / l as f64;
-    let lq = next_fast_len(l);
-    let mut buf: Vec<f64> = q.iter().map(|x| x - m).collect();
-    buf.resize(lq, 0.0);
-    let p: Vec<f64> = rfft(&buf).iter().map(|z| z.norm_sqr() / l as f64).collect();
-    let smooth = smoothed(&p, ((2.0 * lq as f64 / fs) as usize).max(1));
-    let dfq = fs / lq as f64;
-    let bins = nfft / 2 + 1;
-    Some(
-        (0..bins)
-            .map(|k| {
-                let f = k as f64 * fs / nfft as f64;
-                smooth[((f / dfq).round() as usize).min(smooth.len() - 1)]
-            })
-            .collect(),
-    )
-}
-
-/// Centred moving average over `w` bins.
-fn smoothed(p: &[f64], w: usize) -> Vec<f64> {
-    let mut c = vec![0.0; p.len() + 1];
-    for (i, x) in p.iter().enumerate() {
-        c[i + 1] = c[i] + x;
-    }
-    (0..p.len())
-        .map(|k| {
-            let lo = k.saturating_sub(w / 2);
-            let hi = (k + w / 2 + 1).min(p.len());
-            (c[hi] - c[lo]) / (hi - lo) as f64
-        })
-        .collect()
-}
-
-/// The drive corrected by `gain · E/T`, with exact integrals of the correction. The error
-/// is tapered to zero over the first and last second (within the padding), and the
-/// correction's velocity and displacement are brought to rest at both ends by the same
-/// cubic baseline the conditioning uses, so the drive starts and ends at rest at mid stroke.
-fn corrected(
-    drive: &Reference,
-    error: &[f64],
-    inv_t: &[Complex64],
-    gain: f64,
-    nfft: usize,
-    noise: Option<&[f64]>,
-) -> Reference {
-    let n = drive.len();
-    let mut e = error.to_vec();
-    let taper = ((drive.fs_hz * drive.pre_pad_s.min(1.0)) as usize)
-        .min(n / 4)
-        .max(1);
-    for i in 0..taper {
-        let w = 0.5 - 0.5 * (std::f64::consts::PI * i as f64 / taper as f64).cos();
-        e[i] *= w;
-        e[n - 1 - i] *= w;
-    }
-    e.resize(nfft, 0.0);
-    let spec = rfft(&e);
-    let df = drive.fs_hz / nfft as f64;
-    // Wiener weight per bin, 1 − N/|E|² (|E|² smoothed over 0.5 Hz): bins where the error
-    // is the accelerometer's noise are left alone, so the drive does not learn noise.
-    let weight: Vec<f64> = match noise {
-        Some(nf) => {
-            let pe: Vec<f64> = spec.iter().map(|z| z.norm_sqr() / n as f64).collect();
-            let pe = smoothed(&pe, ((0.5 / df) as usize).max(1));
-            pe.iter()
-                .zip(nf)
-                .map(|(e, q)| {
-                    if *e > 0.0 {
-                        (1.0 - q / e).max(0.0)
-                    } else {
-                        0.0
-                    }
-                })
-                .collect()
-        }
-        None => vec![1.0; spec.len()],
-    };
-    let mut da = vec![Complex64::new(0.0, 0.0); spec.len()];
-    let mut dv = da.clone();
-    let mut dx = da.clone();
-    for k in 1..spec.len() {
-        let c = gain * weight[k] * spec[k] * inv_t[k];
-        if c.norm() == 0.0 {
-            continue;
-        }
-        let jw = Complex64::new(0.0, std::f64::consts::TAU * k as f64 * df);
-        da[k] = c;
-        dv[k] = c / jw;
-        dx[k] = c / (jw * jw);
-    }
-    let crop = |d: &[Complex64]| irfft(d, nfft)[..n].to_vec();
-    let (mut ca, mut cv, mut cx) = (crop(&da), crop(&dv), crop(&dx));
-    baseline_correct(&mut ca, &mut cv, &mut cx, 1.0 / drive.fs_hz);
-    let add = |base: &[f64], c: &[f64]| base.iter().zip(c).map(|(b, c)| b + c).collect();
-    Reference {
-        acceleration: add(&drive.acceleration, &ca),
-        velocity: add(&drive.velocity, &cv),
-        displacement: add(&drive.displacement, &cx),
-        ..drive.clone()
-    }
 }
 
 fn scaled(r: &Reference, k: f64) -> Reference {
@@ -358,6 +228,7 @@ pub fn iterate(
         j2_nrmse_true_pct: o.metrics.j2_nrmse_true_pct,
         j3_peak_error_pct: o.metrics.tracking.j3_peak_error_pct,
         j1_delay_ms: o.metrics.tracking.j1_delay_ms,
+        t_from_runs_pct: 0.0,
         status: o.data.status.name().to_string(),
         out: path,
     };
@@ -383,6 +254,11 @@ pub fn iterate(
     // table that needed half the gain once is not driven again with the full gain (on a
     // real table every rejected run is a test spent).
     let mut start_gain = o.gain;
+    // T along the record's own trajectory, from every run's change (see `RunsFrf`).
+    let mut runs_t = RunsFrf::new(nfft / 2 + 1);
+    let runs_t_bins = ((RUNS_T_SMOOTHING_HZ * nfft as f64 / target.fs_hz) as usize).max(1);
+    let bins_corrected = inv_t.iter().filter(|z| z.norm() > 0.0).count().max(1);
+    let mut best_accel = first.data.table_acceleration.clone();
     for i in 1..=o.iterations {
         if interrupted() {
             return Err(LabError::Interrupted(format!(
@@ -393,7 +269,9 @@ pub fn iterate(
         let mut tries = 0;
         let mut improved = false;
         loop {
-            let next = corrected(&drive, &error, &inv_t, gain, nfft, noise.as_deref());
+            let (inv, from_runs) = runs_t.inverse(&inv_t, runs_t_bins);
+            let t_from_runs_pct = 100.0 * from_runs as f64 / bins_corrected as f64;
+            let next = corrected(&drive, &error, &inv, gain, nfft, noise.as_deref());
             let label = if tries == 0 {
                 format!("iteration-{i:02}")
             } else {
@@ -413,6 +291,7 @@ pub fn iterate(
                     j2_nrmse_true_pct: f64::NAN,
                     j3_peak_error_pct: f64::NAN,
                     j1_delay_ms: f64::NAN,
+                    t_from_runs_pct,
                     status: format!("beyond envelope: {}", binding_limits(&envelope)),
                     out: PathBuf::new(),
                 };
@@ -426,7 +305,19 @@ pub fn iterate(
                 continue;
             }
             let (out, path) = run_one(&next, &target, label, &next_cfg())?;
-            let mut r = row(i, o.level, gain, &out, path);
+            if o.runs_frf {
+                runs_t.add(
+                    &next.acceleration,
+                    &out.data.table_acceleration,
+                    &drive.acceleration,
+                    &best_accel,
+                    nfft,
+                );
+            }
+            let mut r = IterationRow {
+                t_from_runs_pct,
+                ..row(i, o.level, gain, &out, path)
+            };
             let worse = r.j2_nrmse_pct > best.j2_nrmse_pct || r.status != "completed";
             if !worse || tries >= o.max_retries {
                 r.accepted = !worse;
@@ -436,6 +327,7 @@ pub fn iterate(
                     start_gain = gain;
                     drive = next;
                     error = error_of(&target, &out);
+                    best_accel = out.data.table_acceleration.clone();
                     best = r;
                     improved = true;
                 }

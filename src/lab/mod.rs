@@ -20,6 +20,7 @@ mod cache;
 mod compare;
 mod config;
 mod controller;
+mod correction;
 mod design_inputs;
 mod diagnosis;
 mod dp_design;

@@ -135,6 +135,9 @@ pub struct IterateArgs {
     /// Correction gain 0 < G ≤ 1 [default: measured, see README].
     #[arg(long)]
     pub gain: Option<f64>,
+    /// Where the closed-loop FRF T the corrections invert comes from.
+    #[arg(long, value_enum, default_value = "runs")]
+    pub tf_source: TfSourceArg,
     /// Reuse an identification file (made with the same --compensation).
     #[arg(long)]
     pub ident: Option<std::path::PathBuf>,
@@ -188,6 +191,15 @@ pub struct EnsembleArgs {
     pub out: PathBuf,
     #[arg(long)]
     pub json: bool,
+}
+
+#[derive(Copy, Clone, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum TfSourceArg {
+    /// The white-noise test's, replaced on each line by what the iterations' own changes
+    /// measure where those are coherent (the plant along the record's trajectory).
+    Runs,
+    /// The white-noise test's alone.
+    Test,
 }
 
 #[derive(Copy, Clone, Debug, PartialEq, Eq, clap::ValueEnum)]

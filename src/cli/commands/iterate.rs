@@ -2,7 +2,7 @@
 //! (`lab::iterate`), a progress bar over the iterations, a table of how the error shrinks.
 
 use super::sweep::run_args;
-use crate::cli::args::IterateArgs;
+use crate::cli::args::{IterateArgs, TfSourceArg};
 use crate::cli::exit::BadInput;
 use crate::lab::{DEFAULT_GAIN, IterateOptions, iterate};
 
@@ -33,6 +33,7 @@ pub fn command(a: IterateArgs) -> anyhow::Result<()> {
         iterations: a.iterations,
         level: a.level,
         gain: a.gain.unwrap_or(DEFAULT_GAIN),
+        runs_frf: a.tf_source == TfSourceArg::Runs,
         ..Default::default()
     };
     opts.validate(cfg.scene.control_rate_hz)?;
@@ -91,23 +92,24 @@ pub fn command(a: IterateArgs) -> anyhow::Result<()> {
         opts.tf.band_hz
     );
     println!(
-        "| iteration | level | gain | J2 % | J2 noise-free % | J3 % | J1 ms | accepted | run file |"
+        "| iteration | level | gain | T from the runs % | J2 % | J2 noise-free % | J3 % | J1 ms | accepted | run file |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     for r in &out.rows {
         if r.out.as_os_str().is_empty() {
             // A drive the table could not take: not run.
             println!(
-                "| {} | {} | {} | — | — | — | — | no, not run: {} | |",
-                r.iteration, r.level, r.gain, r.status
+                "| {} | {} | {} | {:.0} | — | — | — | — | no, not run: {} | |",
+                r.iteration, r.level, r.gain, r.t_from_runs_pct, r.status
             );
             continue;
         }
         println!(
-            "| {} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} |",
+            "| {} | {} | {} | {:.0} | {:.2} | {:.2} | {:.2} | {:.2} | {} | {} |",
             r.iteration,
             r.level,
             r.gain,
+            r.t_from_runs_pct,
             r.j2_nrmse_pct,
             r.j2_nrmse_true_pct,
             r.j3_peak_error_pct,
