@@ -3,10 +3,11 @@
 //! (FRFs, LVDT noise, fits with their fingerprint) named by a hash of the resolved scene,
 //! the plant fidelity, the seed, the protocol, the fitting version and the bench's
 //! version; a design from an entry equals the design from a fresh identification to the
-//! bit (the fits are stored as held, see `design_inputs`).
+//! bit (the fits are stored as held, see `ident_file`).
 
 use super::config::RunConfig;
-use super::design_inputs::{DesignInputs, FIT_VERSION, prepare_from, write_design_inputs};
+use super::design_inputs::{DesignInputs, prepare_from};
+use super::ident_file::{FIT_VERSION, write_design_inputs};
 use super::protocol::IdentifyOptions;
 use super::{LabError, LabResult};
 use crate::control::Compensation;

@@ -31,6 +31,7 @@ mod error;
 mod execute;
 mod flow_design;
 mod friction_design;
+mod ident_file;
 mod iterate;
 mod observer;
 mod perf;
@@ -47,10 +48,8 @@ pub use compare::{CompareColumn, Designs, common_scale, compare, interrupted, ta
 pub use config::{RunConfig, StorePolicy, check_output, partial_out, record_name};
 pub use controller::{ControllerChoice, ControllerFactory, build_controller};
 pub use design_inputs::{
-    CompensatedIdentification, DesignInputs, FIT_BAND_HZ, FIT_VERSION, check_design_margins,
-    fit_fingerprint, fit_models, identification_quality, identify_compensated, prepare,
-    prepare_compensated, read_design_inputs, write_compensation, write_design_file,
-    write_design_inputs, write_identification, write_model,
+    CompensatedIdentification, DesignInputs, FIT_BAND_HZ, check_design_margins, fit_models,
+    identification_quality, identify_compensated, prepare, prepare_compensated,
 };
 pub use diagnosis::{LINEAR_DESIGN_TARGET_PCT, linear_design_hint};
 pub use dp_design::{DpDesign, DpDesignLimits, design_dp};
@@ -75,6 +74,10 @@ pub use flow_design::{
     oil_column_test,
 };
 pub use friction_design::{FrictionDesign, FrictionTestParams, design_friction};
+pub use ident_file::{
+    FIT_VERSION, fit_fingerprint, read_design_inputs, write_compensation, write_design_file,
+    write_design_inputs, write_identification, write_model,
+};
 pub use iterate::{DEFAULT_GAIN, IterateOptions, IterateOutcome, IterationRow, iterate};
 pub use observer::{Both, NoObserver, Observer, Phase};
 pub use perf::{AllInTiming, median, time_all_in};

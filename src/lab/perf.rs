@@ -1,8 +1,9 @@
 //! What a user waits for: the whole run, phase by phase.
 
 use super::config::RunConfig;
-use super::design_inputs::{prepare, write_design_inputs};
+use super::design_inputs::prepare;
 use super::execute::PhaseTimes;
+use super::ident_file::write_design_inputs;
 use super::observer::NoObserver;
 use super::run_file::execute_and_write;
 use super::{LabError, LabResult};

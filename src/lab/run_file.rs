@@ -3,8 +3,9 @@
 
 use super::LabResult;
 use super::config::{RunConfig, StorePolicy};
-use super::design_inputs::{DesignInputs, write_design_inputs};
+use super::design_inputs::DesignInputs;
 use super::execute::{ANALYSIS_LOWPASS_HZ, RunOutcome, execute_observed_then, measure_with};
+use super::ident_file::write_design_inputs;
 use super::observer::Observer;
 use crate::io::{CompactSeries, H5Writer, Precompressed};
 use crate::sim::{RunData, RunStatus};
