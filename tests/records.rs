@@ -50,6 +50,26 @@ fn missing_record_error_names_the_peer_record() {
     assert!(e.to_string().contains("aliases"));
 }
 
+/// A folder passed where a record file belongs is named as a folder, with the records it
+/// holds and the sweep that runs them all, not reported as "not found".
+#[test]
+fn a_folder_given_as_the_record_is_named_as_a_folder() {
+    let dir = tempfile::tempdir().expect("tmp");
+    std::fs::copy(
+        "../shared/records/KOBE_NIS090.AT2",
+        dir.path().join("KOBE_NIS090.AT2"),
+    )
+    .expect("copy to a temp folder");
+    let arg = dir.path().to_string_lossy().into_owned();
+    let m = resolve_record(&arg, None)
+        .expect_err("a folder")
+        .to_string();
+    assert!(
+        m.contains("is a folder") && m.contains("KOBE_NIS090.AT2") && m.contains("--record-dir"),
+        "{m}"
+    );
+}
+
 /// A record on the search path is found by its name without the extension and in any
 /// case, and names itself by its stem whichever way it was asked for.
 #[test]

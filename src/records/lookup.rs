@@ -116,6 +116,18 @@ pub fn resolve_record(arg: &str, records_dir: Option<&Path>) -> Result<RecordSpe
     } else {
         format!(" Records there: {}.", there.join(", "))
     };
+    if alias.is_none() && direct.is_dir() {
+        let inside = record_files(&[direct.to_path_buf()]);
+        let inside = if inside.is_empty() {
+            " It holds no record file (.AT2, .txt, .dat, .csv).".to_string()
+        } else {
+            format!(" Records in it: {}.", inside.join(", "))
+        };
+        return Err(RecordError::NotFound(format!(
+            "record `{arg}` is a folder, not a record file: pass one file in it (or `--records {arg}` \
+             and a record's name; `bench sweep --records all --record-dir {arg}` runs them all).{inside}"
+        )));
+    }
     Err(RecordError::NotFound(match alias {
         Some(a) => format!(
             "record `{}` not found: it is {} ({}). Looked in: {looked}. Download it from the PEER \
