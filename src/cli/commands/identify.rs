@@ -164,12 +164,17 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
         if let (Some(c), Some(f)) = (&id.options.oil_column, &id.options.flow) {
             let [c0, cp, cm] = c.compliance_v_s_per_pa;
             println!(
-                "flow design: valve lag {:.2} ms, horizon {:.2} ms, A/k_v {:.2} V·s/m, leakage C_l/k_v {:.2e} V/Pa; oil-column test: L = V_t/(2A) = {:.1} mm (compliance at ±{:.0} mm {:.3}× / {:.3}× mid stroke's)",
+                "flow design: valve lag {:.2} ms, horizon {:.2} ms, A/k_v {:.2} V·s/m, leakage C_l/k_v {:.2e} V/Pa; oil-column test: {} (compliance at ±{:.0} mm {:.3}× / {:.3}× mid stroke's)",
                 1e3 * f.params.valve_lag_s,
                 1e3 * f.params.horizon_s,
                 f.params.area_v_s_per_m,
                 f.params.leakage_v_per_pa,
-                1e3 * c.half_length_m,
+                // 0: the compliance moved less than 0.5 % off mid stroke (a long column).
+                if c.half_length_m > 0.0 {
+                    format!("L = V_t/(2A) = {:.1} mm", 1e3 * c.half_length_m)
+                } else {
+                    "no stiffening seen, chambers taken as equal".to_string()
+                },
                 1e3 * c.offset_m,
                 cp / c0,
                 cm / c0
