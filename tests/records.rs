@@ -50,16 +50,22 @@ fn missing_record_error_names_the_peer_record() {
     assert!(e.to_string().contains("aliases"));
 }
 
-/// A folder passed where a record file belongs is named as a folder, with the records it
-/// holds and the sweep that runs them all, not reported as "not found".
-#[test]
-fn a_folder_given_as_the_record_is_named_as_a_folder() {
+/// A temporary folder holding one shared record, KOBE_NIS090.AT2.
+fn folder_with_nis090() -> tempfile::TempDir {
     let dir = tempfile::tempdir().expect("tmp");
     std::fs::copy(
         "../shared/records/KOBE_NIS090.AT2",
         dir.path().join("KOBE_NIS090.AT2"),
     )
     .expect("copy to a temp folder");
+    dir
+}
+
+/// A folder passed where a record file belongs is named as a folder, with the records it
+/// holds and the sweep that runs them all, not reported as "not found".
+#[test]
+fn a_folder_given_as_the_record_is_named_as_a_folder() {
+    let dir = folder_with_nis090();
     let arg = dir.path().to_string_lossy().into_owned();
     let m = resolve_record(&arg, None)
         .expect_err("a folder")
@@ -74,12 +80,7 @@ fn a_folder_given_as_the_record_is_named_as_a_folder() {
 /// case, and names itself by its stem whichever way it was asked for.
 #[test]
 fn record_is_found_by_its_stem_in_any_case() {
-    let dir = tempfile::tempdir().expect("tmp");
-    std::fs::copy(
-        "../shared/records/KOBE_NIS090.AT2",
-        dir.path().join("KOBE_NIS090.AT2"),
-    )
-    .expect("copy to a temp folder");
+    let dir = folder_with_nis090();
     for arg in [
         "KOBE_NIS090",
         "kobe_nis090",

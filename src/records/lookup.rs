@@ -105,17 +105,6 @@ pub fn resolve_record(arg: &str, records_dir: Option<&Path>) -> Result<RecordSpe
             return Ok(RecordSpec::File { path: p, name });
         }
     }
-    let looked = dirs
-        .iter()
-        .map(|d| d.display().to_string())
-        .collect::<Vec<_>>()
-        .join(", ");
-    let there = record_files(&dirs);
-    let there = if there.is_empty() {
-        String::new()
-    } else {
-        format!(" Records there: {}.", there.join(", "))
-    };
     if alias.is_none() && direct.is_dir() {
         let inside = record_files(&[direct.to_path_buf()]);
         let inside = if inside.is_empty() {
@@ -128,6 +117,17 @@ pub fn resolve_record(arg: &str, records_dir: Option<&Path>) -> Result<RecordSpe
              and a record's name; `bench sweep --records all --record-dir {arg}` runs them all).{inside}"
         )));
     }
+    let looked = dirs
+        .iter()
+        .map(|d| d.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ");
+    let there = record_files(&dirs);
+    let there = if there.is_empty() {
+        String::new()
+    } else {
+        format!(" Records there: {}.", there.join(", "))
+    };
     Err(RecordError::NotFound(match alias {
         Some(a) => format!(
             "record `{}` not found: it is {} ({}). Looked in: {looked}. Download it from the PEER \
