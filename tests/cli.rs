@@ -1168,7 +1168,7 @@ fn compare_names_files_by_the_specimen_stem_not_its_path() {
 /// Why: on a weak record the accelerometer's noise, not the table, makes most of the
 /// measured J2, and a user would tune the controller against the sensor; `bench run`
 /// prints the noise-free J2 and says so there, and only there. Measured (synthetic, 10 s):
-/// × 0.02 J2 42.4 % against 12.7 % noise-free (note printed); at fit 2.9 against 2.6 %.
+/// × 0.02 J2 42.4 % against 12.7 % noise-free (note printed); at fit 2.9 against 2.7 %.
 #[test]
 fn a_weak_record_says_the_accelerometer_makes_its_measured_j2() {
     let dir = tempfile::tempdir().expect("tmp");

@@ -108,8 +108,9 @@ fn each_compensation_beats_plain_attc_on_the_same_run() {
 /// reference's motion at the time the valve acts (from the whole reference, not a
 /// first-order extrapolation) and the fitted cross-port leakage, weighed by the chambers.
 /// Measured on 40 s of Loma Prieta CLS090 with the 1story, flow,friction: J2 1.29 %,
-/// noise-free 0.81 % (the law before both: 1.61 / 1.06 %; on unseen Manjil 1story they took
-/// 3.77 → 1.66 %). Limits: 1.45 % and 0.95 %.
+/// noise-free 0.54 % (0.81 % as counted before session 24, with the sensor's delay; the law
+/// before both: 1.61 / 1.06 %; on unseen Manjil 1story they took 3.77 → 1.66 %).
+/// Limits: 1.45 % and 0.65 %.
 #[test]
 fn flow_law_holds_off_mid_stroke() {
     if !records_available("flow_law_holds_off_mid_stroke") {
@@ -126,7 +127,7 @@ fn flow_law_holds_off_mid_stroke() {
         "the test must reach the stroke's end: {stroke} m"
     );
     assert!(
-        j2 <= 1.45 && true_j2 <= 0.95,
+        j2 <= 1.45 && true_j2 <= 0.65,
         "flow,friction off mid stroke: J2 {j2:.2} %, noise-free {true_j2:.2} %"
     );
 }

@@ -40,7 +40,8 @@ pub struct RunPeaks {
 pub struct RunMetrics {
     #[serde(flatten)]
     pub tracking: TrackingMetrics,
-    /// J2 on the noise-free table acceleration, %.
+    /// J2 on the noise-free table acceleration (the truth as the accelerometer reads it,
+    /// without its noise: through its delay and the analysis low-pass), %.
     pub j2_nrmse_true_pct: f64,
     /// RMS error of actuator displacement vs the controller's displacement reference, m.
     pub displacement_rms_error_m: f64,
@@ -392,7 +393,10 @@ pub(crate) fn measure_with(
 ) -> LabResult<(RunMetrics, RunPeaks)> {
     let measured = lowpass_zero_phase(&data.table_acceleration, fs_hz, ANALYSIS_LOWPASS_HZ, 4);
     let tracking = tracking_metrics_with(&data.reference_acceleration, &measured, fs_hz, pre);
-    let truth_j2 = j2_nrmse_pct(&data.reference_acceleration, &data.table_acceleration_true);
+    let truth_j2 = j2_nrmse_pct(
+        &data.reference_acceleration,
+        &noise_free_reading(data, fs_hz),
+    );
     if matches!(data.status, RunStatus::Completed)
         && let Some((name, v)) = non_finite_metric(&tracking)
     {
@@ -431,6 +435,21 @@ pub(crate) fn measure_with(
     Ok((metrics, peaks))
 }
 
+/// The table acceleration as a noise-free accelerometer would report it: the truth
+/// through the transducers' delay (their line starts at zero) and the analysis low-pass,
+/// so that it differs from the measured series by the accelerometer's noise and ADC alone
+/// and √(J2² − J2_noise-free²) is the sensor's share. (The undelayed truth leads what the
+/// controller tracks by the delay: on a 0.3–30 Hz broadband test that lead alone is 2.6 %
+/// of σ(r), which is the sensor's timing, not the table's tracking.)
+fn noise_free_reading(data: &RunData, fs_hz: f64) -> Vec<f64> {
+    let truth = &data.table_acceleration_true;
+    let d = data.sensor_delay_samples.min(truth.len());
+    let delayed: Vec<f64> = std::iter::repeat_n(0.0, d)
+        .chain(truth[..truth.len() - d].iter().copied())
+        .collect();
+    lowpass_zero_phase(&delayed, fs_hz, ANALYSIS_LOWPASS_HZ, 4)
+}
+
 /// The first tracking metric that is not a finite number, if any: a metric is a number
 /// or an error, never NaN in a file.
 fn non_finite_metric(m: &TrackingMetrics) -> Option<(String, f64)> {
@@ -450,4 +469,50 @@ fn non_finite_metric(m: &TrackingMetrics) -> Option<(String, f64)> {
         }
     }
     None
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Why: "noise-free" must mean the accelerometer's reading without its noise, so that
+    /// √(J2² − J2_noise-free²) is the sensor's share: a reading that is the truth one tick
+    /// late, tracked exactly, is a perfect run both ways; the truth's lead over its reading
+    /// (the sensor's timing) is not the table's error.
+    #[test]
+    fn noise_free_j2_is_the_reading_without_its_noise() {
+        let fs = 4096.0;
+        let n = 8 * 4096;
+        let truth: Vec<f64> = (0..n)
+            .map(|k| {
+                let t = k as f64 / fs;
+                let w = (std::f64::consts::PI * k as f64 / n as f64).sin().powi(2);
+                w * ((std::f64::consts::TAU * 3.0 * t).sin()
+                    + 0.5 * (std::f64::consts::TAU * 17.0 * t).sin())
+            })
+            .collect();
+        let mut d = RunData::with_capacity(n, 0, fs);
+        d.sensor_delay_samples = 1;
+        d.table_acceleration = std::iter::once(0.0)
+            .chain(truth[..n - 1].iter().copied())
+            .collect();
+        d.reference_acceleration = d.table_acceleration.clone();
+        d.table_acceleration_true = truth;
+        let (m, _) = measure(&d, fs).expect("finite metrics");
+        assert!(
+            m.tracking.j2_nrmse_pct < 0.05 && m.j2_nrmse_true_pct < 0.05,
+            "J2 {} %, noise-free {} %",
+            m.tracking.j2_nrmse_pct,
+            m.j2_nrmse_true_pct
+        );
+        // Read as if the truth were on time, its one-tick lead (0.24 ms: 2π·17 Hz·τ = 2.6 %
+        // of the 17 Hz part) would be counted: ≈ 1.2 % of σ(r).
+        d.sensor_delay_samples = 0;
+        let (lead, _) = measure(&d, fs).expect("finite metrics");
+        assert!(
+            (0.9..1.6).contains(&lead.j2_nrmse_true_pct),
+            "{}",
+            lead.j2_nrmse_true_pct
+        );
+    }
 }

@@ -411,6 +411,12 @@ impl Twin {
         self.sensors.draw_noise_ahead();
     }
 
+    /// Ticks by which every transducer's reading lags the true state (0 on the linear
+    /// plant, whose sensors are ideal).
+    pub fn sensor_delay_samples(&self) -> usize {
+        self.sensors.params().delay_samples
+    }
+
     /// Read the transducers for the true state of this tick.
     pub fn sense(&mut self, truth: &TrueState) -> Measurement {
         self.sensors.sample(Measurement {

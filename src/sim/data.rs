@@ -67,6 +67,9 @@ pub const BLOCK_COLUMNS: [(&str, &str); 3] = [
 pub struct RunData {
     pub fs_hz: f64,
     pub status: RunStatus,
+    /// Ticks by which the transducers' readings (`table_acceleration`, …) lag the truth
+    /// (`table_acceleration_true`, …): what a noise-free reading of the truth is delayed by.
+    pub sensor_delay_samples: usize,
     pub reference_acceleration: Vec<f64>,
     pub reference_displacement: Vec<f64>,
     pub table_acceleration: Vec<f64>,
@@ -111,6 +114,7 @@ impl RunData {
         Self {
             fs_hz,
             status: RunStatus::Completed,
+            sensor_delay_samples: 0,
             reference_acceleration: v(),
             reference_displacement: v(),
             table_acceleration: v(),

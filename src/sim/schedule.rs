@@ -440,6 +440,8 @@ pub fn run_profiled(
         });
     }
     let floors = inputs.twin.stories();
+    let mut recorded = RunData::with_capacity(inputs.ticks as usize, floors, inputs.fs_hz);
+    recorded.sensor_delay_samples = inputs.twin.sensor_delay_samples();
     let mut world = World::new();
     world.insert_resource(ReferenceStream {
         next_tick: 0,
@@ -452,11 +454,7 @@ pub fn run_profiled(
     world.insert_resource(Sample::default());
     world.insert_resource(Ctrl(inputs.controller));
     world.insert_resource(Command::default());
-    world.insert_resource(Recorder(RunData::with_capacity(
-        inputs.ticks as usize,
-        floors,
-        inputs.fs_hz,
-    )));
+    world.insert_resource(Recorder(recorded));
     world.insert_resource(Profile {
         enabled: inputs.profile,
         ..Default::default()
