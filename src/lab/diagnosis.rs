@@ -17,19 +17,28 @@ const TABLE_SHARE: f64 = 0.9;
 /// when the run meets [`LINEAR_DESIGN_TARGET_PCT`], when the accelerometer makes the
 /// error, or when the largest band is one no compensation addresses (< 2 Hz, > 35 Hz).
 ///
-/// `bands_pct` are the shares of σ(r) per band of [`J2_BANDS_HZ`]. The causes are the
-/// measured ones: the square-root valve flow under the specimen's load at 2–10 Hz (Loma
-/// Prieta CLS000 3story 9.9 %, `flow` 2.1 %), and under the inertial load at 10–35 Hz,
-/// where its distortion rings the specimen's coupled mode and the oil column (San
-/// Fernando L01 vertical, 1story, 40 s: 15.1 %, `flow` 3.4 %, `flow,friction` 1.6 %).
+/// `bands_pct` are the shares of σ(r) per band of [`J2_BANDS_HZ`]; `specimen` says whether
+/// anything stands on the table (a bare table's load is its own inertia, and it has no
+/// coupled mode). The causes are the measured ones: the square-root valve flow under the
+/// specimen's load at 2–10 Hz (Loma Prieta CLS000 3story 9.9 %, `flow` 2.1 %), and under
+/// the inertial load at 10–35 Hz, where the lightly damped oil column (and a specimen's
+/// coupled mode) that the feed-forward inverts moves with the valve's gain and the
+/// chambers' stiffening off mid stroke (San Fernando L01 vertical, 1story, 40 s: 15.1 %,
+/// `flow` 3.4 %, `flow,friction` 1.6 %; a 0.3–30 Hz broadband test on the bare table at
+/// 67 mm stroke: 25.5 %, with either removed 22.9 / 19.3 %, `flow` 2.1 %).
 ///
 /// ```
 /// use shakebench::lab::linear_design_hint;
-/// let h = linear_design_hint(15.2, 15.5, &[1.0, 3.6, 11.7, 7.7, 4.2]).unwrap_or_default();
+/// let h = linear_design_hint(15.2, 15.5, &[1.0, 3.6, 11.7, 7.7, 4.2], true).unwrap_or_default();
 /// assert!(h.contains("10–20 Hz") && h.contains("--compensation flow"));
-/// assert!(linear_design_hint(6.4, 6.3, &[1.6, 4.2, 1.4, 3.9, 2.0]).is_none());
+/// assert!(linear_design_hint(6.4, 6.3, &[1.6, 4.2, 1.4, 3.9, 2.0], true).is_none());
 /// ```
-pub fn linear_design_hint(j2_pct: f64, j2_true_pct: f64, bands_pct: &[f64]) -> Option<String> {
+pub fn linear_design_hint(
+    j2_pct: f64,
+    j2_true_pct: f64,
+    bands_pct: &[f64],
+    specimen: bool,
+) -> Option<String> {
     if !(j2_pct > LINEAR_DESIGN_TARGET_PCT && j2_true_pct >= TABLE_SHARE * j2_pct) {
         return None;
     }
@@ -40,10 +49,23 @@ pub fn linear_design_hint(j2_pct: f64, j2_true_pct: f64, bands_pct: &[f64]) -> O
         .filter(|(_, b)| b.is_finite())
         .max_by(|a, b| a.1.total_cmp(&b.1))?;
     let (lo, hi) = *J2_BANDS_HZ.get(i)?;
+    let (load, column) = if specimen {
+        (
+            "the specimen's load",
+            "the specimen's coupled mode and the oil column, lightly damped resonances",
+        )
+    } else {
+        (
+            "the table's own inertia",
+            "the oil column (the table's mass on the oil), a lightly damped resonance",
+        )
+    };
     let cause = if lo >= 2.0 && hi <= 10.0 {
-        "the valve's square-root flow under the specimen's load (its gain moves with the load pressure)"
+        format!("the valve's square-root flow under {load} (its gain moves with the load pressure)")
     } else if lo >= 10.0 && hi <= 35.0 {
-        "the specimen's coupled mode and the oil column, rung by the valve's square-root flow under the inertial load"
+        format!(
+            "{column} the feed-forward inverts, moved by the valve's square-root flow under the inertial load and by the chambers' stiffening off mid stroke"
+        )
     } else {
         return None;
     };
@@ -60,20 +82,31 @@ mod tests {
     /// the table's — a run within target, or one the accelerometer makes, gets none.
     #[test]
     fn a_hint_names_the_band_of_a_miss_that_is_the_tables() {
-        let h = linear_design_hint(9.9, 9.8, &[1.0, 8.2, 2.0, 4.0, 1.5]).expect("2–10 Hz miss");
+        let h = |j2, t, b: &[f64; 5]| linear_design_hint(j2, t, b, true);
+        let m = h(9.9, 9.8, &[1.0, 8.2, 2.0, 4.0, 1.5]).expect("2–10 Hz miss");
         assert!(
-            h.contains("2–10 Hz") && h.contains("specimen's load"),
-            "{h}"
+            m.contains("2–10 Hz") && m.contains("specimen's load"),
+            "{m}"
         );
-        let h = linear_design_hint(10.7, 10.8, &[1.2, 2.2, 3.0, 9.6, 2.7]).expect("column");
-        assert!(h.contains("20–35 Hz") && h.contains("oil column"), "{h}");
+        let m = h(10.7, 10.8, &[1.2, 2.2, 3.0, 9.6, 2.7]).expect("column");
+        assert!(m.contains("20–35 Hz") && m.contains("oil column"), "{m}");
         // Within target; partly the accelerometer's (5.3 of 10.2 %, Düzce's 7.7 of 9.6 %);
         // drift or noise bands.
-        assert!(linear_design_hint(7.9, 7.9, &[0.5, 7.0, 2.0, 2.0, 1.0]).is_none());
-        assert!(linear_design_hint(10.2, 5.3, &[1.5, 2.5, 3.1, 7.2, 5.9]).is_none());
-        assert!(linear_design_hint(9.6, 7.7, &[1.2, 2.1, 2.9, 7.4, 4.8]).is_none());
-        assert!(linear_design_hint(9.0, 9.0, &[8.5, 1.0, 1.0, 1.0, 1.0]).is_none());
-        assert!(linear_design_hint(9.0, 9.0, &[1.0, 1.0, 1.0, 1.0, 8.5]).is_none());
-        assert!(linear_design_hint(f64::NAN, 9.0, &[1.0, 9.0, 1.0, 1.0, 1.0]).is_none());
+        assert!(h(7.9, 7.9, &[0.5, 7.0, 2.0, 2.0, 1.0]).is_none());
+        assert!(h(10.2, 5.3, &[1.5, 2.5, 3.1, 7.2, 5.9]).is_none());
+        assert!(h(9.6, 7.7, &[1.2, 2.1, 2.9, 7.4, 4.8]).is_none());
+        assert!(h(9.0, 9.0, &[8.5, 1.0, 1.0, 1.0, 1.0]).is_none());
+        assert!(h(9.0, 9.0, &[1.0, 1.0, 1.0, 1.0, 8.5]).is_none());
+        assert!(h(f64::NAN, 9.0, &[1.0, 9.0, 1.0, 1.0, 1.0]).is_none());
+    }
+
+    /// Why: a bare table has no specimen: its miss must not be put down to a specimen's
+    /// load or coupled mode.
+    #[test]
+    fn a_bare_tables_hint_names_no_specimen() {
+        for bands in [[0.4, 9.0, 2.0, 2.0, 1.0], [0.4, 1.9, 6.8, 24.5, 1.2]] {
+            let m = linear_design_hint(25.5, 25.9, &bands, false).expect("a miss");
+            assert!(!m.contains("specimen") && m.contains("table"), "{m}");
+        }
     }
 }

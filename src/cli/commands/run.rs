@@ -250,7 +250,12 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
         && matches!(cfg.controller, ControllerChoice::Attc(_)))
     .then(|| {
         let t = &o.metrics.tracking;
-        crate::lab::linear_design_hint(t.j2_nrmse_pct, o.metrics.j2_nrmse_true_pct, &t.j2_band_pct)
+        crate::lab::linear_design_hint(
+            t.j2_nrmse_pct,
+            o.metrics.j2_nrmse_true_pct,
+            &t.j2_band_pct,
+            cfg.scene.stories() > 0 || cfg.scene.has_block(),
+        )
     })
     .flatten();
     if a.json {
