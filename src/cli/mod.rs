@@ -5,11 +5,13 @@
 mod args;
 pub mod commands;
 mod exit;
+mod invocation;
 pub mod progress;
 pub mod signals;
 
 pub use args::{Cli, Command};
 pub use exit::{BadInput, EnvelopeExceeded, exit_code};
+pub(crate) use invocation::program;
 
 use clap::Parser;
 use std::process::ExitCode;

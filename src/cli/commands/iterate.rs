@@ -126,8 +126,9 @@ pub fn command(a: IterateArgs) -> anyhow::Result<()> {
         println!("wrote {} (one lane per iteration)", p.display());
     }
     println!(
-        "wrote {} (replay: bench run {} --drive {})",
+        "wrote {} (replay: {} run {} --drive {})",
         out.drive_path.display(),
+        crate::cli::program(),
         a.record,
         out.drive_path.display()
     );

@@ -354,8 +354,9 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
         println!("  note: {h}");
     }
     println!("  wrote {}", cfg.out.display());
+    let bench = crate::cli::program();
     println!(
-        "  look at it: bench view {} (Rerun viewer), or add --rerun to stream live; bench report {} --specimen {} for the paper's figures; bench compare {} --controllers attc,dfcs --specimen {} for ATTC against the conventional DFCS",
+        "  look at it: {bench} view {} (Rerun viewer), or add --rerun to stream live; {bench} report {} --specimen {} for the paper's figures; {bench} compare {} --controllers attc,dfcs --specimen {} for ATTC against the conventional DFCS",
         cfg.out.display(),
         cfg.record_name,
         cfg.scene.specimen,
