@@ -63,6 +63,21 @@ pub fn table_rows(cols: &[CompareColumn]) -> Vec<(String, Vec<String>)> {
         f("J2 NRMSE [%]", &|c| {
             format!("{:.2}", c.metrics.tracking.j2_nrmse_pct)
         }),
+        f("J2 noise-free [%]", &|c| {
+            format!("{:.2}", c.metrics.j2_nrmse_true_pct)
+        }),
+        f(
+            "J2 by band <2 / 2–10 / 10–20 / 20–35 / >35 Hz [%]",
+            &|c| {
+                c.metrics
+                    .tracking
+                    .j2_band_pct
+                    .iter()
+                    .map(|b| format!("{b:.1}"))
+                    .collect::<Vec<_>>()
+                    .join(" / ")
+            },
+        ),
         f("J3 peak error [%]", &|c| {
             format!("{:.2}", c.metrics.tracking.j3_peak_error_pct)
         }),
