@@ -167,7 +167,7 @@ fn records_all_sweeps_every_file_of_the_given_folder() {
         .find(|l| l.starts_with("| broken |"))
         .unwrap_or_else(|| panic!("{md}"));
     assert_eq!(
-        row, "| broken | bare | pid | 0 | — | — | — | — | — |",
+        row, "| broken | bare | pid | 0 | — | — | — | — | — | — |",
         "{md}"
     );
     assert!(md.contains("- broken pid bare seed 1: "), "{md}");

@@ -28,6 +28,8 @@ pub struct SweepRow {
     pub scale: f64,
     pub j1_delay_ms: f64,
     pub j2_nrmse_pct: f64,
+    /// J2 of the noise-free reading (see [`RunMetrics`](super::RunMetrics)), %.
+    pub j2_nrmse_true_pct: f64,
     pub j3_peak_error_pct: f64,
     pub psd_error_db_10_50hz: f64,
     pub peak_stroke_m: f64,
@@ -51,6 +53,7 @@ impl SweepRow {
             scale: f64::NAN,
             j1_delay_ms: f64::NAN,
             j2_nrmse_pct: f64::NAN,
+            j2_nrmse_true_pct: f64::NAN,
             j3_peak_error_pct: f64::NAN,
             psd_error_db_10_50hz: f64::NAN,
             peak_stroke_m: f64::NAN,
@@ -183,6 +186,7 @@ pub(super) fn run_job(cfg: &RunConfig, design: Option<DesignInputs>) -> SweepRow
             row.scale = o.reference.scale;
             row.j1_delay_ms = m.j1_delay_ms;
             row.j2_nrmse_pct = m.j2_nrmse_pct;
+            row.j2_nrmse_true_pct = o.metrics.j2_nrmse_true_pct;
             row.j3_peak_error_pct = m.j3_peak_error_pct;
             row.psd_error_db_10_50hz = m.psd_error_db_10_50hz;
             row.peak_stroke_m = o.peaks.actuator_displacement_m;
@@ -239,11 +243,11 @@ pub fn file_label(name: &str) -> String {
 /// `summary.csv`: one line per run.
 pub fn csv(rows: &[SweepRow]) -> String {
     let mut s = String::from(
-        "record,controller,specimen,seed,status,scale,j1_delay_ms,j2_nrmse_pct,j3_peak_error_pct,psd_error_db_10_50hz,peak_stroke_m,peak_force_n,simulated_s,file,error\n",
+        "record,controller,specimen,seed,status,scale,j1_delay_ms,j2_nrmse_pct,j2_nrmse_true_pct,j3_peak_error_pct,psd_error_db_10_50hz,peak_stroke_m,peak_force_n,simulated_s,file,error\n",
     );
     for r in rows {
         s.push_str(&format!(
-            "{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6e},{:.6e},{:.3},{},\"{}\"\n",
+            "{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6e},{:.6e},{:.3},{},\"{}\"\n",
             r.record,
             r.controller,
             r.specimen,
@@ -252,6 +256,7 @@ pub fn csv(rows: &[SweepRow]) -> String {
             r.scale,
             r.j1_delay_ms,
             r.j2_nrmse_pct,
+            r.j2_nrmse_true_pct,
             r.j3_peak_error_pct,
             r.psd_error_db_10_50hz,
             r.peak_stroke_m,
@@ -290,7 +295,7 @@ fn mean_sd(v: &[f64]) -> (f64, f64) {
 /// cluster writes the same file, bit for bit).
 pub fn markdown(rows: &[SweepRow]) -> String {
     let mut s = String::from(
-        "| record | specimen | controller | runs | scale | J1 delay, ms | J2 NRMSE, % | J3 peak error, % | PSD error 10–50 Hz, dB |\n|---|---|---|---|---|---|---|---|---|\n",
+        "| record | specimen | controller | runs | scale | J1 delay, ms | J2 NRMSE, % | J2 noise-free, % | J3 peak error, % | PSD error 10–50 Hz, dB |\n|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let mut keys: Vec<(String, String, String)> = Vec::new();
     for r in rows {
@@ -323,10 +328,11 @@ pub fn markdown(rows: &[SweepRow]) -> String {
             .first()
             .map_or_else(|| "—".to_string(), |r| format!("{:.3}", r.scale));
         s.push_str(&format!(
-            "| {rec} | {spec} | {ctrl} | {} | {scale} | {} | {} | {} | {} |\n",
+            "| {rec} | {spec} | {ctrl} | {} | {scale} | {} | {} | {} | {} | {} |\n",
             g.len(),
             col(|r| r.j1_delay_ms),
             col(|r| r.j2_nrmse_pct),
+            col(|r| r.j2_nrmse_true_pct),
             col(|r| r.j3_peak_error_pct),
             col(|r| r.psd_error_db_10_50hz),
         ));
@@ -364,6 +370,7 @@ mod tests {
             scale: 0.5,
             j1_delay_ms: 0.1,
             j2_nrmse_pct: j2,
+            j2_nrmse_true_pct: j2,
             j3_peak_error_pct: 1.0,
             psd_error_db_10_50hz: 0.2,
             error: String::new(),

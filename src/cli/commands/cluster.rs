@@ -353,6 +353,7 @@ fn row_from_file(r: &ManifestRun) -> anyhow::Result<SweepRow> {
     row.scale = read_attr_f64(p, "/", "scale")?;
     row.j1_delay_ms = m("j1_delay_ms")?;
     row.j2_nrmse_pct = m("j2_nrmse_pct")?;
+    row.j2_nrmse_true_pct = m("j2_nrmse_true_pct")?;
     row.j3_peak_error_pct = m("j3_peak_error_pct")?;
     row.psd_error_db_10_50hz = m("psd_error_db_10_50hz")?;
     row.peak_stroke_m = read_attr_f64(p, "/peaks", "actuator_displacement_m")?;
