@@ -86,6 +86,7 @@ fn compare_recording_holds_both_controllers_for_the_python_sdk() {
     for lane in ["pid", "attc"] {
         for (p, k) in [
             ("table/acceleration", 1),
+            ("table/acceleration_error", 1),
             ("actuator/displacement", 3),
             ("valve/command", 3),
             ("actuator/force", 1),

@@ -128,6 +128,8 @@ fn shade(c: [u8; 3], f: f32) -> rerun::Color {
 #[derive(Clone, Copy, Debug)]
 enum Col {
     TableAcceleration,
+    /// Measured table acceleration minus the reference: the tracking error itself.
+    AccelerationError,
     DisplacementReference,
     Displacement,
     DisplacementEstimate,
@@ -142,9 +144,29 @@ enum Col {
 }
 
 impl Col {
+    /// Samples of the column recorded so far.
+    fn len(self, d: &RunData) -> usize {
+        match self {
+            Col::AccelerationError => d
+                .table_acceleration
+                .len()
+                .min(d.reference_acceleration.len()),
+            c => c.get(d).len(),
+        }
+    }
+
+    /// The column's value at tick `k` (< [`len`](Self::len)).
+    fn at(self, d: &RunData, k: usize) -> f64 {
+        match self {
+            Col::AccelerationError => d.table_acceleration[k] - d.reference_acceleration[k],
+            c => c.get(d)[k],
+        }
+    }
+
     fn get(self, d: &RunData) -> &[f64] {
         let empty: &[f64] = &[];
         match self {
+            Col::AccelerationError => empty,
             Col::TableAcceleration => &d.table_acceleration,
             Col::DisplacementReference => &d.actuator_displacement_reference,
             Col::Displacement => &d.actuator_displacement,
@@ -175,6 +197,14 @@ fn groups(floors: usize) -> Vec<Group> {
             path: "table/acceleration",
             units: "m/s²",
             series: vec![s("table acceleration (measured)", Col::TableAcceleration)],
+        },
+        Group {
+            path: "table/acceleration_error",
+            units: "m/s²",
+            series: vec![s(
+                "acceleration error (measured − reference)",
+                Col::AccelerationError,
+            )],
         },
         Group {
             path: "actuator/displacement",
@@ -369,7 +399,7 @@ impl RerunSink {
                 .collect()
         };
         let mut acc = vec!["+ /reference/**".to_string()];
-        acc.extend(per_lane("table"));
+        acc.extend(per_lane("table/acceleration"));
         let scene3d = Spatial3DView::new(format!(
             "table and specimen (displacement ×{})",
             self.opts.exaggeration
@@ -377,6 +407,8 @@ impl RerunSink {
         .with_contents(per_lane("scene"));
         let acceleration = TimeSeriesView::new("table acceleration: reference vs measured [m/s²]")
             .with_contents(acc);
+        let error = TimeSeriesView::new("tracking error: measured − reference [m/s²]")
+            .with_contents(per_lane("table/acceleration_error"));
         let disp = TimeSeriesView::new("actuator displacement [m]")
             .with_contents(per_lane("actuator/displacement"));
         let valve =
@@ -408,8 +440,8 @@ impl RerunSink {
                     .into(),
             );
         }
-        let left =
-            Vertical::new([scene3d.into(), acceleration.into()]).with_row_shares([0.45, 0.55]);
+        let left = Vertical::new([scene3d.into(), acceleration.into(), error.into()])
+            .with_row_shares([0.38, 0.42, 0.2]);
         let bp = Blueprint::new(
             Horizontal::new([left.into(), Vertical::new(right).into()])
                 .with_column_shares([0.5, 0.5]),
@@ -482,13 +514,13 @@ impl RerunSink {
         }
         for g in groups(ls.lane.floors) {
             let k = g.series.len();
-            let cols: Vec<&[f64]> = g.series.iter().map(|(_, c)| c.get(data)).collect();
-            if cols.iter().any(|c| c.len() < to) {
+            let cols: Vec<Col> = g.series.iter().map(|(_, c)| *c).collect();
+            if cols.iter().any(|c| c.len(data) < to) {
                 continue;
             }
             let mut flat = Vec::with_capacity(k * (to - from) / stride + k);
             for row in grid(from, to) {
-                flat.extend(cols.iter().map(|c| c[row]));
+                flat.extend(cols.iter().map(|c| c.at(data, row)));
             }
             self.scalars(&format!("{p}/{}", g.path), &t, &flat, k)?;
         }
