@@ -115,6 +115,50 @@ pub fn viewer_on_path() -> bool {
         .is_some_and(|paths| std::env::split_paths(&paths).any(|d| d.join("rerun").is_file()))
 }
 
+/// What to do instead when a spawned viewer has nowhere to open, with the command's own
+/// flags: `view`'s error, `run`/`compare --rerun`'s warning.
+pub fn no_display(save_flag: &str, connect_flag: &str) -> String {
+    format!(
+        "no display to open the viewer on (DISPLAY and WAYLAND_DISPLAY are unset, as over ssh): {save_flag} FILE.rrd writes a recording to open where there is one (`rerun FILE.rrd`), {connect_flag} ADDR streams to a viewer that runs elsewhere"
+    )
+}
+
+/// Whether a native viewer spawned here would have no display: on Linux, neither an X
+/// nor a Wayland display is named (the viewer then fails after the bench has waited 5 s
+/// for it). Elsewhere the platform has its own.
+pub fn display_missing() -> bool {
+    cfg!(target_os = "linux") && names_no_display(|k| std::env::var_os(k))
+}
+
+fn names_no_display(var: impl Fn(&str) -> Option<std::ffi::OsString>) -> bool {
+    ["DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET"]
+        .iter()
+        .all(|k| var(k).is_none_or(|v| v.is_empty()))
+}
+
+#[cfg(test)]
+mod display_tests {
+    /// Why: on a headless machine the spawned viewer fails after a 5 s wait with a winit
+    /// error; the bench must see that coming from the environment, and only then.
+    #[test]
+    fn a_display_is_missing_only_when_none_is_named() {
+        let env = |set: &'static [(&'static str, &'static str)]| {
+            move |k: &str| {
+                set.iter()
+                    .find(|(n, _)| *n == k)
+                    .map(|(_, v)| std::ffi::OsString::from(v))
+            }
+        };
+        assert!(super::names_no_display(env(&[])));
+        assert!(super::names_no_display(env(&[("DISPLAY", "")])));
+        assert!(!super::names_no_display(env(&[("DISPLAY", ":0")])));
+        assert!(!super::names_no_display(env(&[(
+            "WAYLAND_DISPLAY",
+            "wayland-0"
+        )])));
+    }
+}
+
 #[cfg(feature = "rerun")]
 mod imp {
     use super::*;
@@ -140,6 +184,13 @@ mod imp {
                     if !viewer_on_path() {
                         eprintln!(
                             "warning: --rerun: no `rerun` viewer on PATH (pip install \"rerun-sdk==0.36.3\"); running without a viewer (use --rerun-save FILE.rrd to keep a recording)"
+                        );
+                        return Ok(None);
+                    }
+                    if display_missing() {
+                        eprintln!(
+                            "warning: --rerun: {}; running without a viewer",
+                            no_display("--rerun-save", "--rerun-connect")
                         );
                         return Ok(None);
                     }

@@ -60,6 +60,9 @@ pub fn replay(a: &ViewArgs) -> anyhow::Result<Option<std::path::PathBuf>> {
                 )
                 .into());
             }
+            if super::live::display_missing() {
+                return Err(BadInput(super::live::no_display("--save", "--connect")).into());
+            }
             Target::Spawn
         }
     };
