@@ -213,6 +213,8 @@ pub struct EnsembleSummary {
     pub not_run: usize,
     pub j1_delay_ms: Stats,
     pub j2_nrmse_pct: Stats,
+    /// J2 of the noise-free reading (the table's share of J2), %.
+    pub j2_nrmse_true_pct: Stats,
     pub j3_peak_error_pct: Stats,
     pub peak_stroke_m: Stats,
     pub peak_force_n: Stats,
@@ -233,6 +235,7 @@ pub fn summarise(rows: &[EnsembleRow]) -> EnsembleSummary {
         not_run: rows.iter().filter(|r| !r.run.error.is_empty()).count(),
         j1_delay_ms: col(|r| r.j1_delay_ms),
         j2_nrmse_pct: col(|r| r.j2_nrmse_pct),
+        j2_nrmse_true_pct: col(|r| r.j2_nrmse_true_pct),
         j3_peak_error_pct: col(|r| r.j3_peak_error_pct),
         peak_stroke_m: col(|r| r.peak_stroke_m),
         peak_force_n: col(|r| r.peak_force_n),
@@ -355,7 +358,7 @@ pub fn ensemble_csv(vary: &[Vary], rows: &[EnsembleRow]) -> String {
         s.push(',');
     }
     s.push_str(
-        "status,scale,j1_delay_ms,j2_nrmse_pct,j3_peak_error_pct,peak_stroke_m,peak_force_n,file,error\n",
+        "status,scale,j1_delay_ms,j2_nrmse_pct,j2_nrmse_true_pct,j3_peak_error_pct,peak_stroke_m,peak_force_n,file,error\n",
     );
     for r in rows {
         s.push_str(&format!("{},", r.sample));
@@ -364,11 +367,12 @@ pub fn ensemble_csv(vary: &[Vary], rows: &[EnsembleRow]) -> String {
         }
         let m = &r.run;
         s.push_str(&format!(
-            "{},{:e},{:e},{:e},{:e},{:e},{:e},{},\"{}\"\n",
+            "{},{:e},{:e},{:e},{:e},{:e},{:e},{:e},{},\"{}\"\n",
             m.status,
             m.scale,
             m.j1_delay_ms,
             m.j2_nrmse_pct,
+            m.j2_nrmse_true_pct,
             m.j3_peak_error_pct,
             m.peak_stroke_m,
             m.peak_force_n,
@@ -414,6 +418,7 @@ pub fn ensemble_markdown(
     for (name, st) in [
         ("J1 delay, ms", s.j1_delay_ms),
         ("J2 NRMSE, %", s.j2_nrmse_pct),
+        ("J2 noise-free, %", s.j2_nrmse_true_pct),
         ("J3 peak error, %", s.j3_peak_error_pct),
         ("peak stroke, mm", scaled(s.peak_stroke_m, 1e3)),
         ("peak force, kN", scaled(s.peak_force_n, 1e-3)),
