@@ -103,6 +103,21 @@ fn each_compensation_beats_plain_attc_on_the_same_run() {
     );
 }
 
+/// Why: the embedded broadband test (flat to 30 Hz, where the oil column sits) is the
+/// input furthest from a linear design's reach; the flow linearisation with the ΔP loop
+/// must still take its error out. Measured (`white-noise`, bare, --scale fit): plain ATTC
+/// 22.6 % (20–35 Hz 21.5 %), flow,dp 1.65 %. Limits: plain above 15 % (so the test keeps
+/// meaning what it says), flow,dp ≤ 2.2 % and below 0.1 × plain.
+#[test]
+fn flow_dp_takes_the_broadband_tests_oil_column_error_out() {
+    let plain = attc_j2("white-noise", "bare", "none");
+    let comp = attc_j2("white-noise", "bare", "flow,dp");
+    assert!(
+        plain > 15.0 && comp <= 2.2 && comp < 0.1 * plain,
+        "white-noise: plain {plain:.2} %, flow,dp {comp:.2} %"
+    );
+}
+
 /// Why: at --scale fit a record takes the piston to 66 of its 76 mm, where the small
 /// chamber's oil is 1.5× stiffer and leaks more of the flow: the law must take the
 /// reference's motion at the time the valve acts (from the whole reference, not a

@@ -117,3 +117,28 @@ fn ambiguous_stem_is_refused_and_unknown_lists_what_is_there() {
         "{m}"
     );
 }
+
+/// Why: the embedded motions are asked for by name and seed on every command (a manifest
+/// for Slurm writes them back as `name:SEED`); a seed that is not a number is refused.
+#[test]
+fn embedded_motions_resolve_with_their_seeds() {
+    use shakebench::lab::record_name;
+    use shakebench::records::RecordSpec;
+    for (arg, spec, name) in [
+        ("synthetic", RecordSpec::Synthetic(1), "synthetic"),
+        ("synthetic:7", RecordSpec::Synthetic(7), "synthetic-7"),
+        ("white-noise", RecordSpec::WhiteNoise(1), "white-noise"),
+        ("white-noise:7", RecordSpec::WhiteNoise(7), "white-noise-7"),
+    ] {
+        let got = resolve_record(arg, None).expect(arg);
+        assert_eq!(got, spec, "{arg}");
+        assert_eq!(record_name(&got), name, "{arg}");
+    }
+    let err = resolve_record("white-noise:x", None)
+        .expect_err("not a seed")
+        .to_string();
+    assert!(
+        err.contains("white-noise seed must be a whole number"),
+        "{err}"
+    );
+}

@@ -24,8 +24,8 @@ const TABLE_SHARE: f64 = 0.9;
 /// the inertial load at 10–35 Hz, where the lightly damped oil column (and a specimen's
 /// coupled mode) that the feed-forward inverts moves with the valve's gain and the
 /// chambers' stiffening off mid stroke (San Fernando L01 vertical, 1story, 40 s: 15.1 %,
-/// `flow` 3.4 %, `flow,friction` 1.6 %; a 0.3–30 Hz broadband test on the bare table at
-/// 67 mm stroke: 25.5 %, with either removed 22.9 / 19.3 %, `flow` 2.1 %).
+/// `flow` 3.4 %, `flow,friction` 1.6 %; the embedded `white-noise` test on the bare table
+/// at fit, 67 mm stroke: 22.6 %, with either removed 14.2 / 20.5 %, `flow` 2.1 %).
 ///
 /// ```
 /// use shakebench::lab::linear_design_hint;

@@ -439,8 +439,8 @@ pub(crate) fn measure_with(
 /// through the transducers' delay (their line starts at zero) and the analysis low-pass,
 /// so that it differs from the measured series by the accelerometer's noise and ADC alone
 /// and √(J2² − J2_noise-free²) is the sensor's share. (The undelayed truth leads what the
-/// controller tracks by the delay: on a 0.3–30 Hz broadband test that lead alone is 2.6 %
-/// of σ(r), which is the sensor's timing, not the table's tracking.)
+/// controller tracks by the delay: on the `white-noise` test with flow,dp it made the
+/// figure 3.50 % beside a measured 1.65 %, the sensor's timing, not the table's tracking.)
 fn noise_free_reading(data: &RunData, fs_hz: f64) -> Vec<f64> {
     let truth = &data.table_acceleration_true;
     let d = data.sensor_delay_samples.min(truth.len());

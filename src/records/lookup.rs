@@ -1,6 +1,9 @@
 //! Finding records: aliases, the search path, and reading by file type.
 
-use super::{Record, RecordError, SyntheticParams, parse_at2, parse_two_column, synthetic_motion};
+use super::{
+    Record, RecordError, SyntheticParams, WhiteNoiseParams, parse_at2, parse_two_column,
+    synthetic_motion, white_noise_motion,
+};
 use std::path::{Path, PathBuf};
 
 /// A named PEER record the bench knows by alias.
@@ -40,6 +43,8 @@ pub const ALIASES: &[Alias] = &[
 pub enum RecordSpec {
     /// The embedded synthetic motion with a seed.
     Synthetic(u64),
+    /// The embedded broadband test (band-limited white noise) with a seed.
+    WhiteNoise(u64),
     /// A file on disk.
     File { path: PathBuf, name: String },
 }
@@ -58,18 +63,24 @@ pub fn search_path(records_dir: Option<&Path>) -> Vec<PathBuf> {
     v
 }
 
-/// Resolve a record argument (`synthetic[:SEED]`, an alias, a file name on the search
-/// path, or a path).
+/// Resolve a record argument (`synthetic[:SEED]`, `white-noise[:SEED]`, an alias, a file
+/// name on the search path, or a path).
 pub fn resolve_record(arg: &str, records_dir: Option<&Path>) -> Result<RecordSpec, RecordError> {
     given_folder_exists(records_dir)?;
-    if arg == "synthetic" {
-        return Ok(RecordSpec::Synthetic(SyntheticParams::default().seed));
+    let seeded = |name: &str, default: u64| -> Option<Result<u64, RecordError>> {
+        if arg == name {
+            return Some(Ok(default));
+        }
+        let s = arg.strip_prefix(name)?.strip_prefix(':')?;
+        Some(s.parse().map_err(|_| {
+            RecordError::NotFound(format!("`{arg}`: {name} seed must be a whole number"))
+        }))
+    };
+    if let Some(seed) = seeded("synthetic", SyntheticParams::default().seed) {
+        return seed.map(RecordSpec::Synthetic);
     }
-    if let Some(s) = arg.strip_prefix("synthetic:") {
-        let seed = s.parse().map_err(|_| {
-            RecordError::NotFound(format!("`{arg}`: synthetic seed must be a whole number"))
-        })?;
-        return Ok(RecordSpec::Synthetic(seed));
+    if let Some(seed) = seeded("white-noise", WhiteNoiseParams::default().seed) {
+        return seed.map(RecordSpec::WhiteNoise);
     }
     let alias = ALIASES.iter().find(|a| a.alias.eq_ignore_ascii_case(arg));
     let file_name = alias.map_or(arg, |a| a.file);
@@ -135,7 +146,7 @@ pub fn resolve_record(arg: &str, records_dir: Option<&Path>) -> Result<RecordSpe
             a.alias, a.file, a.what, a.file
         ),
         None => format!(
-            "record `{arg}` not found (not a file, not an alias; aliases: {}, synthetic). Looked in: {looked}.{there}",
+            "record `{arg}` not found (not a file, not an alias; aliases: {}, synthetic, white-noise). Looked in: {looked}.{there}",
             ALIASES
                 .iter()
                 .map(|a| a.alias)
@@ -275,6 +286,10 @@ fn given_folder_exists(records_dir: Option<&Path>) -> Result<(), RecordError> {
 pub fn load_record(spec: &RecordSpec) -> Result<Record, RecordError> {
     match spec {
         RecordSpec::Synthetic(seed) => Ok(synthetic_motion(&SyntheticParams {
+            seed: *seed,
+            ..Default::default()
+        })),
+        RecordSpec::WhiteNoise(seed) => Ok(white_noise_motion(&WhiteNoiseParams {
             seed: *seed,
             ..Default::default()
         })),

@@ -1,6 +1,6 @@
 //! Ground-motion records: readers (PEER AT2, two-column text), the record search path,
 //! lab conditioning (band-limited resampling to the control rate, zero-phase high-pass,
-//! taper, padding, scale) and an embedded synthetic motion.
+//! taper, padding, scale), an embedded synthetic motion and an embedded broadband test.
 
 mod at2;
 mod condition;
@@ -8,6 +8,7 @@ mod error;
 mod lookup;
 mod synthetic;
 mod twocol;
+mod white_noise;
 
 pub use at2::parse_at2;
 pub use condition::{
@@ -19,6 +20,7 @@ pub use lookup::{
 };
 pub use synthetic::{SyntheticParams, synthetic_motion};
 pub use twocol::parse_two_column;
+pub use white_noise::{WhiteNoiseParams, white_noise_motion};
 
 /// A raw ground-motion record: uniformly sampled acceleration.
 #[derive(Clone, Debug, PartialEq)]

@@ -102,8 +102,9 @@ pub enum SceneCommand {
 
 #[derive(Args, Debug, Clone)]
 pub struct RunArgs {
-    /// Record: synthetic[:SEED] (embedded, default), kobe, loma-prieta, a file name on the
-    /// record search path (extension optional), or a path to an AT2 / two-column file.
+    /// Record: synthetic[:SEED] (embedded earthquake-like motion, default), white-noise[:SEED]
+    /// (embedded 0.5–30 Hz broadband test), kobe, loma-prieta, a file name on the record
+    /// search path (extension optional), or a path to an AT2 / two-column file.
     #[arg(default_value = "synthetic")]
     pub record: String,
     /// Controller: the paper's ATTC (designed from identification), DFCS, or a plain PID.

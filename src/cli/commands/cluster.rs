@@ -144,6 +144,7 @@ pub fn emit_ensemble(
     };
     let record = match &base.record {
         RecordSpec::Synthetic(s) => format!("synthetic:{s}"),
+        RecordSpec::WhiteNoise(s) => format!("white-noise:{s}"),
         RecordSpec::File { path, .. } => abs(path)?.display().to_string(),
     };
     let runs: Vec<ManifestRun> = cfgs
