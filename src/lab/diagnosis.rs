@@ -10,7 +10,8 @@ pub const LINEAR_DESIGN_TARGET_PCT: f64 = 8.0;
 
 /// Share of the measured J2 the noise-free J2 must reach for the error to be the table's,
 /// not partly the accelerometer's: on Düzce 362-V (0.03 g at the scale the stroke allows)
-/// the noise-free J2 is 0.80–0.88 of the measured and `flow,friction` leaves 7.4 %.
+/// the noise-free J2 is 0.80–0.88 of the measured (as counted before session 24, with the
+/// sensor's delay in it: today's figure is lower still) and `flow,friction` leaves 7.4 %.
 const TABLE_SHARE: f64 = 0.9;
 
 /// A sentence saying what limits plain ATTC's run and what takes it out, or `None`
