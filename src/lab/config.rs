@@ -69,17 +69,7 @@ impl StorePolicy {
 /// The name a record spec runs under (`synthetic`, `synthetic-SEED`, `white-noise`,
 /// `white-noise-SEED`, or the file's name).
 pub fn record_name(spec: &RecordSpec) -> String {
-    match spec {
-        RecordSpec::Synthetic(s) if *s == crate::records::SyntheticParams::default().seed => {
-            "synthetic".to_string()
-        }
-        RecordSpec::Synthetic(s) => format!("synthetic-{s}"),
-        RecordSpec::WhiteNoise(s) if *s == crate::records::WhiteNoiseParams::default().seed => {
-            "white-noise".to_string()
-        }
-        RecordSpec::WhiteNoise(s) => format!("white-noise-{s}"),
-        RecordSpec::File { name, .. } => name.clone(),
-    }
+    spec.name()
 }
 
 impl RunConfig {

@@ -49,6 +49,37 @@ pub enum RecordSpec {
     File { path: PathBuf, name: String },
 }
 
+impl RecordSpec {
+    /// An embedded motion's name, seed and default seed; `None` for a file.
+    fn embedded(&self) -> Option<(&'static str, u64, u64)> {
+        match self {
+            RecordSpec::Synthetic(s) => Some(("synthetic", *s, SyntheticParams::default().seed)),
+            RecordSpec::WhiteNoise(s) => {
+                Some(("white-noise", *s, WhiteNoiseParams::default().seed))
+            }
+            RecordSpec::File { .. } => None,
+        }
+    }
+
+    /// The argument that resolves back to this embedded motion (`synthetic:7`, what a
+    /// Slurm manifest writes); `None` for a file.
+    pub fn embedded_arg(&self) -> Option<String> {
+        self.embedded()
+            .map(|(name, seed, _)| format!("{name}:{seed}"))
+    }
+
+    /// The name a run of it goes by: `synthetic` (default seed), `white-noise-7`, or the
+    /// file's name.
+    pub fn name(&self) -> String {
+        match (self, self.embedded()) {
+            (RecordSpec::File { name, .. }, _) => name.clone(),
+            (_, Some((name, seed, default))) if seed == default => name.to_string(),
+            (_, Some((name, seed, _))) => format!("{name}-{seed}"),
+            (_, None) => String::new(),
+        }
+    }
+}
+
 /// The record search path: `--records DIR`, `$SHAKEBENCH_RECORDS`, `records/`, `../shared/records`.
 pub fn search_path(records_dir: Option<&Path>) -> Vec<PathBuf> {
     let mut v = Vec::new();

@@ -143,9 +143,8 @@ pub fn emit_ensemble(
         None => None,
     };
     let record = match &base.record {
-        RecordSpec::Synthetic(s) => format!("synthetic:{s}"),
-        RecordSpec::WhiteNoise(s) => format!("white-noise:{s}"),
         RecordSpec::File { path, .. } => abs(path)?.display().to_string(),
+        embedded => embedded.embedded_arg().unwrap_or_default(),
     };
     let runs: Vec<ManifestRun> = cfgs
         .iter()
