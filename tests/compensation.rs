@@ -147,6 +147,61 @@ fn flow_law_holds_off_mid_stroke() {
     );
 }
 
+/// A table nobody tuned for, drawn at random in session 25 (every key at once): a
+/// 0.88e-3 m² piston on 0.72 L of oil, so its oil column sits at 7 Hz with the 1story.
+const RINGING_TABLE: [(&str, &str); 10] = [
+    ("table_mass_kg", "651.7"),
+    ("piston_area_m2", "0.0008803"),
+    ("valve_gain_m3_per_s_per_v", "0.0001492"),
+    ("supply_pressure_pa", "2.145e7"),
+    ("bulk_modulus_pa", "4.115e8"),
+    ("chamber_volume_m3", "0.0007196"),
+    ("base_stiffness_n_per_m", "6.587e7"),
+    ("guide_friction_coefficient", "0.001338"),
+    ("valve_time_constant_s", "0.007761"),
+    ("valve_dead_time_s", "0.003395"),
+];
+
+/// Why: the flow law is designed from an identification made under the plain-division law;
+/// where the protocol's excitation loads a lightly damped oil column (50 % of P_s − P_r on
+/// this table), that law rings it up to the supply pressure, and a law designed from it
+/// was refused by the gates (fit error 0.94). The chain must step its level down until the
+/// identification under the law is a linear response, say so, and then help. Measured
+/// (synthetic motion, 30 s at fit): made at 0.125 V; plain ATTC 13.7 %, flow,friction 2.3 %.
+/// Limits: 3 % and 0.25 × plain.
+#[test]
+fn flow_chain_steps_its_level_down_where_the_law_rings_the_oil_column() {
+    let p = scene("1story", &RINGING_TABLE);
+    let run = |comp: &str| {
+        let mut cfg = RunConfig::new(
+            "synthetic",
+            "1story",
+            ControllerChoice::Attc(AttcSettings::default()),
+            "unused.h5",
+        )
+        .expect("config");
+        cfg.scene = p.clone();
+        cfg.compensation = Compensation::parse(comp).expect("compensation");
+        execute(&cfg).expect("run")
+    };
+    let plain = run("none").metrics.tracking.j2_nrmse_pct;
+    let comp = run("flow,friction");
+    let notes = comp
+        .design_inputs
+        .as_ref()
+        .map(|d| d.notes.clone())
+        .unwrap_or_default();
+    assert!(
+        notes.iter().any(|n| n.contains("0.125 V rms")),
+        "the chain must say it stepped down to 0.125 V: {notes:?}"
+    );
+    let j2 = comp.metrics.tracking.j2_nrmse_pct;
+    assert!(
+        j2 <= 3.0 && j2 <= 0.25 * plain,
+        "flow,friction {j2:.2} % against plain {plain:.2} %"
+    );
+}
+
 /// Why: the chamber-aware flow linearisation is designed from identifications only; the
 /// oil-column test must find the actuator's oil column, L = V_t/(2A), and the flow path
 /// the valve's lag and command-to-reading delay (the test may read the scene, the design
@@ -162,6 +217,12 @@ fn oil_column_test_finds_the_actuators_oil_column() {
         ..IdentifyOptions::for_seed(1)
     };
     let made = identify_compensated(&p, Fidelity::Nonlinear, &o).expect("identify");
+    // The shipped table's law holds at the protocol's level: its numbers stay as measured.
+    assert!(
+        made.id.options.amplitude_v == o.amplitude_v && made.notes.is_empty(),
+        "the flow chain left the protocol's level: {:?}",
+        made.notes
+    );
     let oil = made
         .id
         .options

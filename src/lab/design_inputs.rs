@@ -6,13 +6,13 @@
 use super::LabError;
 use super::dp_design::{DpDesign, DpDesignLimits, design_dp};
 use super::flow_design::{
-    FlowIdentification, LoadPressureFrf, OilColumn, design_flow, fitted_path, flow_params,
-    oil_column_from,
+    FlowIdentification, FlowPath, LoadPressureFrf, OilColumn, design_flow, flow_params, flow_path,
+    oil_column_from, path_gate,
 };
 use super::friction_design::{FrictionDesign, design_friction};
 use super::ident_file::{
-    read_compensation, read_design_inputs, read_load_pressure, read_stored_fits, scene_differences,
-    spacing,
+    read_compensation, read_design_inputs, read_load_pressure, read_notes, read_stored_fits,
+    scene_differences, spacing,
 };
 use super::protocol::{Identification, IdentifyOptions, identify, measure_lvdt_noise};
 use crate::control::{Compensation, DpParams, FlowParams, FrictionParams};
@@ -206,6 +206,102 @@ pub struct CompensatedIdentification {
     pub id: Identification,
     pub dp: Option<DpDesign>,
     pub friction: Option<FrictionDesign>,
+    /// What a user should know about how it was made (the flow chain identified at a
+    /// lower level than the protocol's, and why).
+    pub notes: Vec<String>,
+}
+
+/// Relative error per line above which a flow path fitted on an identification made under
+/// the flow law is taken as no linear response: on the tables measured, a path fits to
+/// 0.04–0.07 where the law holds and to 0.37–0.73 where, at the protocol's level, the
+/// plain-division law drove the oil column into the supply pressure.
+pub const FLOW_PATH_MAX_ERROR: f64 = 0.2;
+
+/// How often the flow chain's excitation may be halved before its identification is taken
+/// as it is (the protocol's 0.5 V → 62.5 mV).
+pub const FLOW_LEVEL_HALVINGS: u32 = 3;
+
+/// The flow linearisation's chain of identifications, made at one level.
+struct FlowChain {
+    /// The options of the first identification, at the level the chain was made at.
+    first: IdentifyOptions,
+    /// The first (plain-division) identification.
+    id0: Identification,
+    oil: OilColumn,
+    flow: FlowIdentification,
+    /// The identification with the timed law on.
+    timed: Identification,
+    notes: Vec<String>,
+}
+
+/// Why a flow path does not serve (`None` when it does).
+fn path_miss(path: Option<&FlowPath>) -> Option<String> {
+    match path {
+        None => Some("too few coherent lines to fit the flow path".to_string()),
+        Some(f) if f.fit_error.is_nan() || f.fit_error > FLOW_PATH_MAX_ERROR => Some(format!(
+            "flow-path fit error {:.2} > {FLOW_PATH_MAX_ERROR}",
+            f.fit_error
+        )),
+        Some(_) => None,
+    }
+}
+
+/// The flow chain: a first identification with the plain-division law at mid stroke, the
+/// oil-column test and the timed law's identification, at the protocol's level, or at half
+/// of it (and so on, [`FLOW_LEVEL_HALVINGS`] times) while an identification under the law
+/// is not a linear response. Why: under the plain-division law a table whose oil column is
+/// lightly damped and loaded by the excitation (measured: a 0.88e-3 m² piston on 0.72 L of
+/// oil, its column at 7 Hz, the protocol's excitation at 50 % of P_s − P_r) rings up to
+/// the supply pressure, and a law designed from that identification is not the valve's.
+fn flow_chain(
+    p: &SceneParams,
+    fidelity: Fidelity,
+    first: &IdentifyOptions,
+) -> super::LabResult<FlowChain> {
+    let mut o = first.clone();
+    let mut misses: Vec<String> = Vec::new();
+    for halving in 0..=FLOW_LEVEL_HALVINGS {
+        // The last level is taken as it is: the quality gates judge what it gives.
+        let last = halving == FLOW_LEVEL_HALVINGS;
+        let id0 = identify(p, fidelity, &o)?;
+        let path = flow_path(&id0.frf, &id0.load_pressure());
+        let miss = match (path_miss(path.as_ref()), path) {
+            (Some(m), _) if !last => format!("plain-division law: {m}"),
+            (_, None) => return Err(path_gate("flow linearisation")),
+            (_, Some(path)) => {
+                let oil = oil_column_from(p, fidelity, &o, path.compliance_v_s_per_pa)?;
+                let params = flow_params(&path, p.dt(), oil.half_length_m);
+                let flow = FlowIdentification::new(params, &id0.frf, &id0.load_pressure());
+                let timed_o = IdentifyOptions {
+                    flow: Some(flow.clone()),
+                    ..o.clone()
+                };
+                let timed = identify(p, fidelity, &timed_o)?;
+                match path_miss(flow_path(&timed.frf, &timed.load_pressure()).as_ref()) {
+                    Some(m) if !last => format!("timed law: {m}"),
+                    _ => {
+                        let notes = (!misses.is_empty()).then(|| format!(
+                            "the flow law's identifications were made at {} V rms, not the protocol's {} V: above it the identification under the law was no linear response ({}); a table whose oil column the excitation loads rings under the plain-division law",
+                            o.amplitude_v,
+                            first.amplitude_v,
+                            misses.join("; ")
+                        ));
+                        return Ok(FlowChain {
+                            first: o,
+                            id0,
+                            oil,
+                            flow,
+                            timed,
+                            notes: notes.into_iter().collect(),
+                        });
+                    }
+                }
+            }
+        };
+        misses.push(format!("at {} V, {miss}", o.amplitude_v));
+        o.amplitude_v /= 2.0;
+    }
+    Err(path_gate("flow linearisation"))
 }
 
 /// Identify with the compensations of `o`: with `dp` and no pressure feedback given, a
@@ -228,19 +324,6 @@ pub fn identify_compensated(
             .then(|| design_friction(p, fidelity, o.seed, id))
             .transpose()
     };
-    // The flow linearisation's oil-column test and timed law, designed from a first
-    // (plain-division) identification at mid stroke; the design's identification then runs
-    // the timed law, as the run will.
-    let flow = |first: &Identification| -> super::LabResult<(OilColumn, FlowIdentification)> {
-        // One fit of mid stroke's flow path serves the oil-column test and the law.
-        let path = fitted_path(first, "flow linearisation")?;
-        let oil = oil_column_from(p, fidelity, o, path.compliance_v_s_per_pa)?;
-        let params = flow_params(&path, p.dt(), oil.half_length_m);
-        Ok((
-            oil,
-            FlowIdentification::new(params, &first.frf, &first.load_pressure()),
-        ))
-    };
     let design_flow_first = o.compensation.flow && o.flow.is_none();
     let design_dp_first = o.compensation.dp && o.dp.is_none();
     if !(design_flow_first || design_dp_first) {
@@ -260,6 +343,7 @@ pub fn identify_compensated(
             id,
             dp: None,
             friction,
+            notes: Vec::new(),
         });
     }
     let first = IdentifyOptions {
@@ -271,26 +355,33 @@ pub fn identify_compensated(
         flow: None,
         ..o.clone()
     };
-    let id0 = identify(p, fidelity, &first)?;
+    // The flow linearisation's oil-column test and timed law, designed from a first
+    // (plain-division) identification at mid stroke; the design's identification then runs
+    // the timed law, as the run will. The identification with the timed law on (and no
+    // pressure feedback) is the design's when the law was designed here; the pressure
+    // feedback, which damps the oil column the timed law leaves, is designed from it too.
+    let (id0, oil_column, flow, timed, notes, level) = if design_flow_first {
+        let c = flow_chain(p, fidelity, &first)?;
+        let level = c.first.amplitude_v;
+        (
+            c.id0,
+            Some(c.oil),
+            Some(c.flow),
+            Some(c.timed),
+            c.notes,
+            level,
+        )
+    } else {
+        (
+            identify(p, fidelity, &first)?,
+            o.oil_column.clone(),
+            o.flow.clone(),
+            None,
+            Vec::new(),
+            first.amplitude_v,
+        )
+    };
     let friction = friction(&id0)?;
-    let (oil_column, flow) = if design_flow_first {
-        let (oil, f) = flow(&id0)?;
-        (Some(oil), Some(f))
-    } else {
-        (o.oil_column.clone(), o.flow.clone())
-    };
-    // The identification with the timed law on (and no pressure feedback) is the design's
-    // when the law was designed here; the pressure feedback, which damps the oil column
-    // the timed law leaves, is designed from it too.
-    let timed = if design_flow_first {
-        let timed = IdentifyOptions {
-            flow: flow.clone(),
-            ..first.clone()
-        };
-        Some(identify(p, fidelity, &timed)?)
-    } else {
-        None
-    };
     let dp = if design_dp_first {
         Some(design_dp(
             timed.as_ref().unwrap_or(&id0),
@@ -308,6 +399,7 @@ pub fn identify_compensated(
         friction: friction.as_ref().map(|f| f.params.clone()),
         oil_column,
         flow,
+        amplitude_v: level,
         ..o.clone()
     };
     let mut id = match timed {
@@ -324,7 +416,12 @@ pub fn identify_compensated(
         )?,
     };
     id.options = o;
-    Ok(CompensatedIdentification { id, dp, friction })
+    Ok(CompensatedIdentification {
+        id,
+        dp,
+        friction,
+        notes,
+    })
 }
 
 /// The flow linearisation undoes the nonlinear valve's square-root law and its chambers'
@@ -348,70 +445,73 @@ pub(super) fn prepare_from(
 ) -> super::LabResult<DesignInputs> {
     check_flow_fidelity(compensation, fidelity)?;
     let t0 = std::time::Instant::now();
-    let (frf, lvdt, resolution_hz, source, dp, friction, load_pressure, oil_column) = match ident {
-        Some(path) => {
-            // A design inverts the table the identification saw: with another specimen
-            // on it (or none) the fitted modes are not the run's.
-            if let Ok(theirs) = crate::io::read_attr_string(path, "/", "specimen")
-                && theirs != p.specimen
-            {
-                return Err(LabError::InvalidInput(format!(
-                    "--ident {}: identified with the {theirs} specimen, but this run has the {} specimen; the design would invert a table without this run's specimen modes. Identify with it on: `bench identify --specimen {} --out FILE`",
-                    path.display(),
-                    p.specimen,
-                    p.specimen
-                )));
+    let (frf, lvdt, resolution_hz, source, dp, friction, load_pressure, oil_column, made_notes) =
+        match ident {
+            Some(path) => {
+                // A design inverts the table the identification saw: with another specimen
+                // on it (or none) the fitted modes are not the run's.
+                if let Ok(theirs) = crate::io::read_attr_string(path, "/", "specimen")
+                    && theirs != p.specimen
+                {
+                    return Err(LabError::InvalidInput(format!(
+                        "--ident {}: identified with the {theirs} specimen, but this run has the {} specimen; the design would invert a table without this run's specimen modes. Identify with it on: `bench identify --specimen {} --out FILE`",
+                        path.display(),
+                        p.specimen,
+                        p.specimen
+                    )));
+                }
+                let (made_with, file_dp, file_friction, file_oil) = read_compensation(path)?;
+                if made_with != compensation {
+                    return Err(LabError::InvalidInput(format!(
+                        "--ident {}: identified with --compensation {}, but this design asks for --compensation {}; identify again with `bench identify --compensation {}`",
+                        path.display(),
+                        made_with.name(),
+                        compensation.name(),
+                        compensation.name()
+                    )));
+                }
+                let (frf, lvdt) = read_design_inputs(path)?;
+                // The resolution the identification stated (the line spacing it was made
+                // with), else the smallest step between the lines.
+                let res = read_attr_f64(path, "/identification", "resolution_hz")
+                    .ok()
+                    .filter(|r| r.is_finite() && *r > 0.0)
+                    .unwrap_or_else(|| spacing(&frf.frequency_hz));
+                (
+                    frf,
+                    lvdt,
+                    res,
+                    path.display().to_string(),
+                    file_dp,
+                    file_friction,
+                    read_load_pressure(path),
+                    file_oil,
+                    read_notes(path),
+                )
             }
-            let (made_with, file_dp, file_friction, file_oil) = read_compensation(path)?;
-            if made_with != compensation {
-                return Err(LabError::InvalidInput(format!(
-                    "--ident {}: identified with --compensation {}, but this design asks for --compensation {}; identify again with `bench identify --compensation {}`",
-                    path.display(),
-                    made_with.name(),
-                    compensation.name(),
-                    compensation.name()
-                )));
+            None => {
+                let o = IdentifyOptions {
+                    compensation,
+                    ..IdentifyOptions::for_seed(seed)
+                };
+                let made = identify_compensated(p, fidelity, &o)?;
+                let lvdt = measure_lvdt_noise(p, fidelity, seed)?;
+                let res = made.id.resolution_hz(p.control_rate_hz);
+                let lp = made.id.load_pressure();
+                let oil = made.id.options.oil_column.clone();
+                (
+                    made.id.frf,
+                    lvdt,
+                    res,
+                    "identified before the run".to_string(),
+                    made.dp.map(|d| d.params),
+                    made.friction.map(|f| f.params),
+                    Some(lp),
+                    oil,
+                    made.notes,
+                )
             }
-            let (frf, lvdt) = read_design_inputs(path)?;
-            // The resolution the identification stated (the line spacing it was made
-            // with), else the smallest step between the lines.
-            let res = read_attr_f64(path, "/identification", "resolution_hz")
-                .ok()
-                .filter(|r| r.is_finite() && *r > 0.0)
-                .unwrap_or_else(|| spacing(&frf.frequency_hz));
-            (
-                frf,
-                lvdt,
-                res,
-                path.display().to_string(),
-                file_dp,
-                file_friction,
-                read_load_pressure(path),
-                file_oil,
-            )
-        }
-        None => {
-            let o = IdentifyOptions {
-                compensation,
-                ..IdentifyOptions::for_seed(seed)
-            };
-            let made = identify_compensated(p, fidelity, &o)?;
-            let lvdt = measure_lvdt_noise(p, fidelity, seed)?;
-            let res = made.id.resolution_hz(p.control_rate_hz);
-            let lp = made.id.load_pressure();
-            let oil = made.id.options.oil_column.clone();
-            (
-                made.id.frf,
-                lvdt,
-                res,
-                "identified before the run".to_string(),
-                made.dp.map(|d| d.params),
-                made.friction.map(|f| f.params),
-                Some(lp),
-                oil,
-            )
-        }
-    };
+        };
     let acquire_s = t0.elapsed().as_secs_f64();
     let flow = if compensation.flow {
         let again = |what: &str| {
@@ -472,9 +572,14 @@ pub(super) fn prepare_from(
         load_pressure,
         flow,
         oil_column,
-        notes: ident
-            .map(|path| scene_differences(path, p))
-            .unwrap_or_default(),
+        notes: made_notes
+            .into_iter()
+            .chain(
+                ident
+                    .map(|path| scene_differences(path, p))
+                    .unwrap_or_default(),
+            )
+            .collect(),
     })
 }
 

@@ -177,7 +177,7 @@ pub(super) fn fitted_path(id: &Identification, what: &str) -> LabResult<FlowPath
     flow_path(&id.frf, &id.load_pressure()).ok_or_else(|| path_gate(what))
 }
 
-fn path_gate(what: &str) -> LabError {
+pub(super) fn path_gate(what: &str) -> LabError {
     LabError::QualityGate(format!(
         "{what}: too few coherent lines (γ² ≥ 0.9 on the LVDT and the load pressure) in 1–60 Hz to fit the valve's flow path; identify at a higher amplitude"
     ))

@@ -307,7 +307,26 @@ pub fn write_design_inputs(w: &H5Writer, d: &DesignInputs) -> super::LabResult<(
         d.friction.as_ref(),
         d.oil_column.as_ref(),
     )?;
+    write_notes(w, &d.notes)
+}
+
+/// The attribute of `/identification` that holds what a user should know about how the
+/// identification was made, one note a line.
+const NOTES_ATTR: &str = "notes";
+
+/// Store the identification's notes (none: nothing written).
+pub fn write_notes(w: &H5Writer, notes: &[String]) -> super::LabResult<()> {
+    if !notes.is_empty() {
+        w.attr_str("/identification", NOTES_ATTR, &notes.join("\n"))?;
+    }
     Ok(())
+}
+
+/// The notes an identification file holds (none when it holds none).
+pub(super) fn read_notes(path: &Path) -> Vec<String> {
+    crate::io::read_attr_string(path, "/identification", NOTES_ATTR)
+        .map(|s| s.lines().map(str::to_string).collect())
+        .unwrap_or_default()
 }
 
 /// Write design inputs as an identification file a design (`--ident`) reads back bit for
@@ -430,6 +449,7 @@ pub fn write_identification(
     lvdt_noise_m: f64,
     models: &(RationalModel, RationalModel),
     quality: &QualityReport,
+    notes: &[String],
 ) -> super::LabResult<()> {
     let w = H5Writer::create(path)?;
     write_fits(
@@ -478,6 +498,7 @@ pub fn write_identification(
         "m",
     )?;
     w.vector("/table/acceleration", &id.data.table_acceleration, "m/s^2")?;
+    write_notes(&w, notes)?;
     w.commit()?;
     Ok(())
 }

@@ -59,14 +59,19 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
     );
     let id = identify_compensated(&p, fidelity, &o);
     spin.finish_and_clear();
-    let crate::lab::CompensatedIdentification { id, dp, friction } = id?;
+    let crate::lab::CompensatedIdentification {
+        id,
+        dp,
+        friction,
+        notes,
+    } = id?;
     crate::cli::signals::check(&sig, "during the identification")?;
     let lvdt = measure_lvdt_noise(&p, fidelity, a.seed)?;
     let res = id.resolution_hz(p.control_rate_hz);
     let models = fit_models(&id.frf, res)?;
     let quality = identification_quality(&id.frf, &models.0, &models.1, res);
     crate::cli::signals::check(&sig, "before writing the identification")?;
-    write_identification(&a.out, &p, &id, lvdt, &models, &quality)?;
+    write_identification(&a.out, &p, &id, lvdt, &models, &quality, &notes)?;
     let png = super::figures::png_beside(&a.out, "");
     super::figures::fig4(
         &png,
@@ -98,6 +103,7 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
             "protocol": o,
             "quality": { "pass": quality.pass(), "gates": quality.gates },
             "compensation": id.options.compensation.name(),
+            "notes": notes,
             "dp": dp.as_ref().map(|d| serde_json::json!({
                 "gain_v_per_pa": d.params.gain_v_per_pa, "highpass_hz": d.params.highpass_hz,
                 "oil_column_hz": d.oil_column_hz, "peak_ratio_before": d.peak_ratio_before,
@@ -194,6 +200,9 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
                 f.flow_fit_error,
                 f.area_check
             );
+        }
+        for n in &notes {
+            println!("note: {n}");
         }
         println!("quality gates:");
         for g in &quality.gates {
