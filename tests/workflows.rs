@@ -364,6 +364,74 @@ fn both_designs_pass_their_gates_on_tables_nobody_tuned() {
     }
 }
 
+/// Why: on a table nobody tuned for (session 25, drawn at random: a 2.9e-4 m³/(s·V) valve on
+/// a 0.82e-3 m² piston with a 9.5 ms dead time) the protocol's 0.5 V drove the table so far
+/// into its nonlinearity that both fits missed their gate (0.17 > 0.15) and no design was
+/// made; a lab lowers the drive. The identification must step down to where the fits hold,
+/// say so, and `bench identify` must make the same identification as a run. Measured
+/// (synthetic, bare, at fit): made at 0.25 V; ATTC 5.2 %, DFCS 6.4 %. Limits: ATTC ≤ 6.5 %
+/// and below DFCS.
+#[test]
+fn an_identification_steps_its_level_down_where_the_fits_miss() {
+    let sets = [
+        ("table_mass_kg", "602.9"),
+        ("piston_area_m2", "0.0008153"),
+        ("valve_gain_m3_per_s_per_v", "0.0002934"),
+        ("supply_pressure_pa", "2.106e7"),
+        ("bulk_modulus_pa", "1.265e9"),
+        ("chamber_volume_m3", "0.0004795"),
+        ("base_stiffness_n_per_m", "2.114e8"),
+        ("guide_friction_coefficient", "0.002236"),
+        ("valve_time_constant_s", "0.002874"),
+        ("valve_dead_time_s", "0.009537"),
+        ("stroke_m", "0.07372"),
+    ];
+    let p = scene("bare", &sets);
+    let d = prepare(&p, Fidelity::Nonlinear, 1, None).expect("identification passes");
+    assert!(
+        d.notes
+            .iter()
+            .any(|n| n.contains("identified at 0.25 V rms")),
+        "the identification must say it stepped down: {:?}",
+        d.notes
+    );
+    let mut j2 = Vec::new();
+    for choice in [
+        ControllerChoice::Attc(AttcSettings::default()),
+        ControllerChoice::Dfcs(DfcsSettings::default()),
+    ] {
+        let mut cfg = RunConfig::new("synthetic", "bare", choice, "unused.h5").expect("config");
+        cfg.scene = p.clone();
+        let o = execute_with(&cfg, Some(d.clone())).expect("run");
+        j2.push(o.metrics.tracking.j2_nrmse_pct);
+    }
+    assert!(
+        j2[0] <= 6.5 && j2[0] < j2[1],
+        "ATTC {:.2} % vs DFCS {:.2} %",
+        j2[0],
+        j2[1]
+    );
+    // `bench identify` with the protocol's level makes the same identification.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = dir.path().join("id.h5");
+    let mut args = vec!["identify".to_string()];
+    for (k, v) in sets {
+        args.push("--set".into());
+        args.push(format!("{k}={v}"));
+    }
+    args.push("--out".into());
+    args.push(file.display().to_string());
+    let out = bench().args(&args).output().expect("bench identify");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success() && text.contains("identified at 0.25 V rms"),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let from_file = prepare(&p, Fidelity::Nonlinear, 1, Some(file.as_path())).expect("file design");
+    assert_eq!(from_file.h_au, d.h_au, "the file's fit must be the run's");
+}
+
 /// Why: a design inverts the table the identification saw; a file identified on the bare
 /// table used for a run with a specimen on it designed silently for the wrong plant. It is
 /// refused with exit 2, naming both specimens and the command that identifies the right one.

@@ -304,6 +304,55 @@ fn flow_chain(
     Err(path_gate("flow linearisation"))
 }
 
+/// How often the protocol's identification may be halved when its fits miss (the
+/// protocol's 0.5 V → 0.125 V).
+pub const IDENT_LEVEL_HALVINGS: u32 = 2;
+
+/// [`identify_compensated`] at the protocol's level, or at half of it (and so on,
+/// [`IDENT_LEVEL_HALVINGS`] times) while the fits fail only their fit-error gates: what a
+/// table answers nonlinearly to the excitation, as a lab lowers the drive. Why: on a table
+/// nobody tuned for (session 25: a 2.9e-4 m³/(s·V) valve on a 0.82e-3 m² piston) the
+/// protocol's 0.5 V gave fit errors 0.17 (limit 0.15) and the design was refused; at
+/// 0.25 V they fit to 0.085 and ATTC ran at 5.7 % (DFCS 6.5 %). A gate on coherence is
+/// not a reason to lower the level (less drive, less coherence): it is left to refuse.
+pub fn identify_at_a_linear_level(
+    p: &SceneParams,
+    fidelity: Fidelity,
+    o: &IdentifyOptions,
+) -> super::LabResult<CompensatedIdentification> {
+    let mut at = o.clone();
+    let mut misses: Vec<String> = Vec::new();
+    loop {
+        let mut made = identify_compensated(p, fidelity, &at)?;
+        let res = made.id.resolution_hz(p.control_rate_hz);
+        let fits = fit_models(&made.id.frf, res).ok();
+        let quality = fits
+            .as_ref()
+            .map(|(a, x)| identification_quality(&made.id.frf, a, x, res));
+        let nonlinear = quality
+            .as_ref()
+            .is_some_and(|q| !q.pass() && q.failures().all(|g| g.name.starts_with("fit error")));
+        if !nonlinear || misses.len() as u32 >= IDENT_LEVEL_HALVINGS {
+            if !misses.is_empty() {
+                made.notes.push(format!(
+                    "identified at {} V rms, not the protocol's {} V: above it the fits missed ({}), the table answering the excitation nonlinearly",
+                    at.amplitude_v,
+                    o.amplitude_v,
+                    misses.join("; ")
+                ));
+            }
+            return Ok(made);
+        }
+        let failing: Vec<String> = quality
+            .iter()
+            .flat_map(|q| q.failures())
+            .map(|g| format!("{} {:.3} > {}", g.name, g.value, g.limit))
+            .collect();
+        misses.push(format!("at {} V, {}", at.amplitude_v, failing.join(", ")));
+        at.amplitude_v /= 2.0;
+    }
+}
+
 /// Identify with the compensations of `o`: with `dp` and no pressure feedback given, a
 /// first identification (flow linearisation only, if asked) designs it. The design's
 /// identification is made without the pressure feedback: in a run it acts on the load
@@ -494,7 +543,7 @@ pub(super) fn prepare_from(
                     compensation,
                     ..IdentifyOptions::for_seed(seed)
                 };
-                let made = identify_compensated(p, fidelity, &o)?;
+                let made = identify_at_a_linear_level(p, fidelity, &o)?;
                 let lvdt = measure_lvdt_noise(p, fidelity, seed)?;
                 let res = made.id.resolution_hz(p.control_rate_hz);
                 let lp = made.id.load_pressure();

@@ -49,7 +49,8 @@ pub use config::{RunConfig, StorePolicy, check_output, partial_out, record_name}
 pub use controller::{ControllerChoice, ControllerFactory, build_controller};
 pub use design_inputs::{
     CompensatedIdentification, DesignInputs, FIT_BAND_HZ, check_design_margins, fit_models,
-    identification_quality, identify_compensated, prepare, prepare_compensated,
+    identification_quality, identify_at_a_linear_level, identify_compensated, prepare,
+    prepare_compensated,
 };
 pub use diagnosis::{LINEAR_DESIGN_TARGET_PCT, linear_design_hint};
 pub use dp_design::{DpDesign, DpDesignLimits, design_dp};

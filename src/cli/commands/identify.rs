@@ -6,8 +6,8 @@ use crate::cli::args::{IdentifyArgs, PlantArg};
 use crate::cli::exit::BadInput;
 use crate::lab::Fidelity;
 use crate::lab::{
-    IdentifyOptions, fit_models, identification_quality, identify_compensated, measure_lvdt_noise,
-    write_identification,
+    IdentifyOptions, fit_models, identification_quality, identify_at_a_linear_level,
+    identify_compensated, measure_lvdt_noise, write_identification,
 };
 
 /// Parse `LO:HI`.
@@ -57,7 +57,13 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
         ),
         !crate::cli::progress::visible(a.json),
     );
-    let id = identify_compensated(&p, fidelity, &o);
+    // With the protocol's level (no --amplitude-v), the level steps down as a run's
+    // identification does, so the file equals the design a run makes inside.
+    let id = if a.amplitude_v.is_none() {
+        identify_at_a_linear_level(&p, fidelity, &o)
+    } else {
+        identify_compensated(&p, fidelity, &o)
+    };
     spin.finish_and_clear();
     let crate::lab::CompensatedIdentification {
         id,
