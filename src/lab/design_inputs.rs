@@ -325,30 +325,40 @@ pub fn identify_at_a_linear_level(
     loop {
         let mut made = identify_compensated(p, fidelity, &at)?;
         let res = made.id.resolution_hz(p.control_rate_hz);
-        let fits = fit_models(&made.id.frf, res).ok();
-        let quality = fits
-            .as_ref()
-            .map(|(a, x)| identification_quality(&made.id.frf, a, x, res));
+        let quality = fit_models(&made.id.frf, res)
+            .ok()
+            .map(|(a, x)| identification_quality(&made.id.frf, &a, &x, res));
+        let pass = quality.as_ref().is_some_and(|q| q.pass());
         let nonlinear = quality
             .as_ref()
             .is_some_and(|q| !q.pass() && q.failures().all(|g| g.name.starts_with("fit error")));
-        if !nonlinear || misses.len() as u32 >= IDENT_LEVEL_HALVINGS {
-            if !misses.is_empty() {
-                made.notes.push(format!(
-                    "identified at {} V rms, not the protocol's {} V: above it the fits missed ({}), the table answering the excitation nonlinearly",
-                    at.amplitude_v,
-                    o.amplitude_v,
-                    misses.join("; ")
-                ));
-            }
+        if pass && !misses.is_empty() {
+            made.notes.push(format!(
+                "identified at {} V rms, not the protocol's {} V: above it the fits missed ({}), the table answering the excitation nonlinearly",
+                at.amplitude_v,
+                o.amplitude_v,
+                misses.join("; ")
+            ));
+        }
+        if pass || misses.is_empty() && !nonlinear {
             return Ok(made);
         }
         let failing: Vec<String> = quality
             .iter()
             .flat_map(|q| q.failures())
-            .map(|g| format!("{} {:.3} > {}", g.name, g.value, g.limit))
+            .map(|g| format!("{} {:.3} (limit {})", g.name, g.value, g.limit))
             .collect();
         misses.push(format!("at {} V, {}", at.amplitude_v, failing.join(", ")));
+        if !nonlinear || misses.len() as u32 > IDENT_LEVEL_HALVINGS {
+            // No lower level fits: the protocol's identification, refused by its own
+            // gates, with what the lower levels gave.
+            let mut made = identify_compensated(p, fidelity, o)?;
+            made.notes.push(format!(
+                "lower excitation levels did not give a design either: {}",
+                misses[1..].join("; ")
+            ));
+            return Ok(made);
+        }
         at.amplitude_v /= 2.0;
     }
 }
@@ -600,8 +610,9 @@ pub(super) fn prepare_from(
         } else {
             ""
         };
+        let notes: String = made_notes.iter().map(|n| format!("\nnote: {n}")).collect();
         return Err(LabError::QualityGate(format!(
-            "the identification ({source}) does not support a design; failing gates:\n{}{how}",
+            "the identification ({source}) does not support a design; failing gates:\n{}{how}{notes}",
             quality.failure_message()
         )));
     }
