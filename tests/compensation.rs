@@ -202,6 +202,26 @@ fn flow_chain_steps_its_level_down_where_the_law_rings_the_oil_column() {
     );
 }
 
+/// Why: the ΔP design looked for the oil column above 10 Hz only; on a table whose column
+/// sits lower (the random tables of session 25: 7 Hz with the 1story) it took the
+/// specimen's coupled mode for it, put the high-pass above the column and a gain that did
+/// nothing (peak 0.80 → 0.81×); flow,dp was worse than plain ATTC there (10.5 against
+/// 10.0 %; with the column found 6.4 %). Measured here: column 6.9 Hz, peak 8.6× → 1.25×.
+#[test]
+fn dp_design_finds_an_oil_column_below_10_hz() {
+    let p = scene("1story", &RINGING_TABLE);
+    let o = IdentifyOptions {
+        compensation: Compensation::parse("dp").expect("compensation"),
+        ..IdentifyOptions::for_seed(1)
+    };
+    let made = identify_compensated(&p, Fidelity::Nonlinear, &o).expect("identify");
+    let dp = made.dp.expect("a dp design");
+    assert!(
+        (5.0..9.0).contains(&dp.oil_column_hz) && dp.peak_ratio_after <= 1.3,
+        "{dp:?}"
+    );
+}
+
 /// Why: the chamber-aware flow linearisation is designed from identifications only; the
 /// oil-column test must find the actuator's oil column, L = V_t/(2A), and the flow path
 /// the valve's lag and command-to-reading delay (the test may read the scene, the design

@@ -21,7 +21,9 @@ pub struct DpDesignLimits {
     pub max_peak_ratio: f64,
     /// Lower bound of min |1 + L(jω)| over the measured lines.
     pub min_modulus_margin: f64,
-    /// Where the oil-column peak is looked for, Hz.
+    /// Where the oil-column peak is looked for, Hz: from twice the level band's top, since
+    /// a table's column can sit low (session 25: 7 Hz on a 0.8e-3 m² piston with 0.5 L of
+    /// oil and a 1story; from 10 Hz the design took the specimen's coupled mode for it).
     pub oil_band_hz: (f64, f64),
     /// Where the low-frequency level is taken (median), Hz.
     pub level_band_hz: (f64, f64),
@@ -34,7 +36,7 @@ impl Default for DpDesignLimits {
         Self {
             max_peak_ratio: 1.25,
             min_modulus_margin: 0.5,
-            oil_band_hz: (10.0, 150.0),
+            oil_band_hz: (3.0, 150.0),
             level_band_hz: (0.5, 1.5),
             min_coherence: 0.8,
         }
