@@ -57,6 +57,9 @@ pub struct DesignInputs {
     /// What a user should know about these inputs: an identification file made on a table
     /// whose scene differs from the run's names the differing keys here.
     pub notes: Vec<String>,
+    /// The notes of these on how the identification was made (a level stepped down), as
+    /// an identification file or cache entry keeps them.
+    pub identification_notes: Vec<String>,
 }
 
 /// Fit band, Hz.
@@ -633,13 +636,15 @@ pub(super) fn prepare_from(
         flow,
         oil_column,
         notes: made_notes
-            .into_iter()
+            .iter()
+            .cloned()
             .chain(
                 ident
                     .map(|path| scene_differences(path, p))
                     .unwrap_or_default(),
             )
             .collect(),
+        identification_notes: made_notes,
     })
 }
 

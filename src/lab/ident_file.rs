@@ -307,7 +307,7 @@ pub fn write_design_inputs(w: &H5Writer, d: &DesignInputs) -> super::LabResult<(
         d.friction.as_ref(),
         d.oil_column.as_ref(),
     )?;
-    write_notes(w, &d.notes)
+    write_notes(w, &d.identification_notes)
 }
 
 /// The attribute of `/identification` that holds what a user should know about how the
