@@ -212,6 +212,9 @@ pub struct CompensatedIdentification {
     /// What a user should know about how it was made (the flow chain identified at a
     /// lower level than the protocol's, and why).
     pub notes: Vec<String>,
+    /// The fits of its FRFs (u → a, u → x) where they were made to judge the level, so a
+    /// design does not make them again.
+    pub fits: Option<(RationalModel, RationalModel)>,
 }
 
 /// Relative error per line above which a flow path fitted on an identification made under
@@ -328,9 +331,10 @@ pub fn identify_at_a_linear_level(
     loop {
         let mut made = identify_compensated(p, fidelity, &at)?;
         let res = made.id.resolution_hz(p.control_rate_hz);
-        let quality = fit_models(&made.id.frf, res)
-            .ok()
-            .map(|(a, x)| identification_quality(&made.id.frf, &a, &x, res));
+        let fits = fit_models(&made.id.frf, res).ok();
+        let quality = fits
+            .as_ref()
+            .map(|(a, x)| identification_quality(&made.id.frf, a, x, res));
         let pass = quality.as_ref().is_some_and(|q| q.pass());
         let nonlinear = quality
             .as_ref()
@@ -344,6 +348,7 @@ pub fn identify_at_a_linear_level(
             ));
         }
         if pass || misses.is_empty() && !nonlinear {
+            made.fits = fits;
             return Ok(made);
         }
         let failing: Vec<String> = quality
@@ -406,6 +411,7 @@ pub fn identify_compensated(
             dp: None,
             friction,
             notes: Vec::new(),
+            fits: None,
         });
     }
     let first = IdentifyOptions {
@@ -483,6 +489,7 @@ pub fn identify_compensated(
         dp,
         friction,
         notes,
+        fits: None,
     })
 }
 
@@ -507,73 +514,85 @@ pub(super) fn prepare_from(
 ) -> super::LabResult<DesignInputs> {
     check_flow_fidelity(compensation, fidelity)?;
     let t0 = std::time::Instant::now();
-    let (frf, lvdt, resolution_hz, source, dp, friction, load_pressure, oil_column, made_notes) =
-        match ident {
-            Some(path) => {
-                // A design inverts the table the identification saw: with another specimen
-                // on it (or none) the fitted modes are not the run's.
-                if let Ok(theirs) = crate::io::read_attr_string(path, "/", "specimen")
-                    && theirs != p.specimen
-                {
-                    return Err(LabError::InvalidInput(format!(
-                        "--ident {}: identified with the {theirs} specimen, but this run has the {} specimen; the design would invert a table without this run's specimen modes. Identify with it on: `bench identify --specimen {} --out FILE`",
-                        path.display(),
-                        p.specimen,
-                        p.specimen
-                    )));
-                }
-                let (made_with, file_dp, file_friction, file_oil) = read_compensation(path)?;
-                if made_with != compensation {
-                    return Err(LabError::InvalidInput(format!(
-                        "--ident {}: identified with --compensation {}, but this design asks for --compensation {}; identify again with `bench identify --compensation {}`",
-                        path.display(),
-                        made_with.name(),
-                        compensation.name(),
-                        compensation.name()
-                    )));
-                }
-                let (frf, lvdt) = read_design_inputs(path)?;
-                // The resolution the identification stated (the line spacing it was made
-                // with), else the smallest step between the lines.
-                let res = read_attr_f64(path, "/identification", "resolution_hz")
-                    .ok()
-                    .filter(|r| r.is_finite() && *r > 0.0)
-                    .unwrap_or_else(|| spacing(&frf.frequency_hz));
-                (
-                    frf,
-                    lvdt,
-                    res,
-                    path.display().to_string(),
-                    file_dp,
-                    file_friction,
-                    read_load_pressure(path),
-                    file_oil,
-                    read_notes(path),
-                )
+    let (
+        frf,
+        lvdt,
+        resolution_hz,
+        source,
+        dp,
+        friction,
+        load_pressure,
+        oil_column,
+        made_notes,
+        made_fits,
+    ) = match ident {
+        Some(path) => {
+            // A design inverts the table the identification saw: with another specimen
+            // on it (or none) the fitted modes are not the run's.
+            if let Ok(theirs) = crate::io::read_attr_string(path, "/", "specimen")
+                && theirs != p.specimen
+            {
+                return Err(LabError::InvalidInput(format!(
+                    "--ident {}: identified with the {theirs} specimen, but this run has the {} specimen; the design would invert a table without this run's specimen modes. Identify with it on: `bench identify --specimen {} --out FILE`",
+                    path.display(),
+                    p.specimen,
+                    p.specimen
+                )));
             }
-            None => {
-                let o = IdentifyOptions {
-                    compensation,
-                    ..IdentifyOptions::for_seed(seed)
-                };
-                let made = identify_at_a_linear_level(p, fidelity, &o)?;
-                let lvdt = measure_lvdt_noise(p, fidelity, seed)?;
-                let res = made.id.resolution_hz(p.control_rate_hz);
-                let lp = made.id.load_pressure();
-                let oil = made.id.options.oil_column.clone();
-                (
-                    made.id.frf,
-                    lvdt,
-                    res,
-                    "identified before the run".to_string(),
-                    made.dp.map(|d| d.params),
-                    made.friction.map(|f| f.params),
-                    Some(lp),
-                    oil,
-                    made.notes,
-                )
+            let (made_with, file_dp, file_friction, file_oil) = read_compensation(path)?;
+            if made_with != compensation {
+                return Err(LabError::InvalidInput(format!(
+                    "--ident {}: identified with --compensation {}, but this design asks for --compensation {}; identify again with `bench identify --compensation {}`",
+                    path.display(),
+                    made_with.name(),
+                    compensation.name(),
+                    compensation.name()
+                )));
             }
-        };
+            let (frf, lvdt) = read_design_inputs(path)?;
+            // The resolution the identification stated (the line spacing it was made
+            // with), else the smallest step between the lines.
+            let res = read_attr_f64(path, "/identification", "resolution_hz")
+                .ok()
+                .filter(|r| r.is_finite() && *r > 0.0)
+                .unwrap_or_else(|| spacing(&frf.frequency_hz));
+            (
+                frf,
+                lvdt,
+                res,
+                path.display().to_string(),
+                file_dp,
+                file_friction,
+                read_load_pressure(path),
+                file_oil,
+                read_notes(path),
+                None,
+            )
+        }
+        None => {
+            let o = IdentifyOptions {
+                compensation,
+                ..IdentifyOptions::for_seed(seed)
+            };
+            let made = identify_at_a_linear_level(p, fidelity, &o)?;
+            let lvdt = measure_lvdt_noise(p, fidelity, seed)?;
+            let res = made.id.resolution_hz(p.control_rate_hz);
+            let lp = made.id.load_pressure();
+            let oil = made.id.options.oil_column.clone();
+            (
+                made.id.frf,
+                lvdt,
+                res,
+                "identified before the run".to_string(),
+                made.dp.map(|d| d.params),
+                made.friction.map(|f| f.params),
+                Some(lp),
+                oil,
+                made.notes,
+                made.fits,
+            )
+        }
+    };
     let acquire_s = t0.elapsed().as_secs_f64();
     let flow = if compensation.flow {
         let again = |what: &str| {
@@ -597,7 +616,10 @@ pub(super) fn prepare_from(
     } else {
         None
     };
-    let stored = ident.and_then(|path| read_stored_fits(path, &frf, resolution_hz));
+    let stored = match ident {
+        Some(path) => read_stored_fits(path, &frf, resolution_hz),
+        None => made_fits,
+    };
     let (h_au, h_xu) = match stored {
         Some(m) => m,
         None => fit_models(&frf, resolution_hz)?,

@@ -70,11 +70,15 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
         dp,
         friction,
         notes,
+        fits,
     } = id?;
     crate::cli::signals::check(&sig, "during the identification")?;
     let lvdt = measure_lvdt_noise(&p, fidelity, a.seed)?;
     let res = id.resolution_hz(p.control_rate_hz);
-    let models = fit_models(&id.frf, res)?;
+    let models = match fits {
+        Some(m) => m,
+        None => fit_models(&id.frf, res)?,
+    };
     let quality = identification_quality(&id.frf, &models.0, &models.1, res);
     crate::cli::signals::check(&sig, "before writing the identification")?;
     write_identification(&a.out, &p, &id, lvdt, &models, &quality, &notes)?;
