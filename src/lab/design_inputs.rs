@@ -287,7 +287,7 @@ fn flow_chain(
                     Some(m) if !last => format!("timed law: {m}"),
                     _ => {
                         let notes = (!misses.is_empty()).then(|| format!(
-                            "the flow law's identifications were made at {} V rms, not the protocol's {} V: above it the identification under the law was no linear response ({}); a table whose oil column the excitation loads rings under the plain-division law",
+                            "the flow law's identifications were made at {} V rms, not the {} V the chain began at: above it the identification under the law was no linear response ({}); a table whose oil column the excitation loads rings under the plain-division law",
                             o.amplitude_v,
                             first.amplitude_v,
                             misses.join("; ")
