@@ -229,8 +229,8 @@ pub const FLOW_LEVEL_HALVINGS: u32 = 3;
 
 /// The flow linearisation's chain of identifications, made at one level.
 struct FlowChain {
-    /// The options of the first identification, at the level the chain was made at.
-    first: IdentifyOptions,
+    /// The excitation level the chain was made at, V rms.
+    amplitude_v: f64,
     /// The first (plain-division) identification.
     id0: Identification,
     oil: OilColumn,
@@ -293,7 +293,7 @@ fn flow_chain(
                             misses.join("; ")
                         ));
                         return Ok(FlowChain {
-                            first: o,
+                            amplitude_v: o.amplitude_v,
                             id0,
                             oil,
                             flow,
@@ -430,14 +430,13 @@ pub fn identify_compensated(
     // feedback, which damps the oil column the timed law leaves, is designed from it too.
     let (id0, oil_column, flow, timed, notes, level) = if design_flow_first {
         let c = flow_chain(p, fidelity, &first)?;
-        let level = c.first.amplitude_v;
         (
             c.id0,
             Some(c.oil),
             Some(c.flow),
             Some(c.timed),
             c.notes,
-            level,
+            c.amplitude_v,
         )
     } else {
         (
