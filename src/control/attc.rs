@@ -41,6 +41,10 @@ pub struct AttcSettings {
     pub derivative_filter_hz: f64,
     /// Kalman process noise (valve command disturbance) σ, V.
     pub kalman_process_sigma_v: f64,
+    /// Least gain margin of the displacement loop on the fits, dB: where the crossover
+    /// rule leaves less (a lightly damped oil column low in the band), K_p and K_d are
+    /// lowered together until the loop has it, as DFCS lowers its K_p.
+    pub min_gain_margin_db: f64,
 }
 
 impl Default for AttcSettings {
@@ -52,6 +56,7 @@ impl Default for AttcSettings {
             pd_zero_hz: None,
             derivative_filter_hz: 20.0,
             kalman_process_sigma_v: 0.05,
+            min_gain_margin_db: 6.0,
         }
     }
 }
@@ -67,11 +72,18 @@ pub struct AttcParams {
     pub kalman: KalmanParams,
     pub kp_v_per_m: f64,
     pub kd_v_s_per_m: f64,
+    /// K_p of the crossover rule alone, V/m (`kp_v_per_m` is lower where the rule left
+    /// less than `settings.min_gain_margin_db`).
+    pub rule_kp_v_per_m: f64,
     pub intentional_delay_tau_s: f64,
     pub integrator_gain_m_per_s_per_v: f64,
     pub h_au: RationalModel,
     pub h_xu: RationalModel,
 }
+
+/// Margin a lowered loop is given above the least, dB, and how often it is lowered.
+const MARGIN_ROOM_DB: f64 = 0.01;
+const LOWERING_PASSES: usize = 3;
 
 /// Design errors.
 #[derive(Debug, thiserror::Error)]
@@ -155,7 +167,7 @@ impl AttcParams {
             .pd_zero_hz
             .map_or(0.0, |fz| kp / (std::f64::consts::TAU * fz));
         let kalman = kalman.ok_or(DesignError::Unrealisable("valve→displacement"))?;
-        Ok(Self {
+        let mut p = Self {
             settings: s,
             dt_s: 1.0 / fs,
             u_ff,
@@ -164,11 +176,31 @@ impl AttcParams {
             kalman,
             kp_v_per_m: kp,
             kd_v_s_per_m: kd,
+            rule_kp_v_per_m: kp,
             intentional_delay_tau_s: tau_t,
             integrator_gain_m_per_s_per_v: g,
             h_au: h_au.clone(),
             h_xu: h_xu.clone(),
-        })
+        };
+        p.lower_to_margin();
+        Ok(p)
+    }
+
+    /// Lower K_p and K_d together where the loop's gain margin is short of
+    /// `settings.min_gain_margin_db`: L = C(z)·(K_u + K_y·H) is proportional to them (the
+    /// Kalman filter does not depend on them), so the margin rises by the dB they fall. A
+    /// crossing that lowering brings below |L| = 1 is caught on the next of a few passes.
+    fn lower_to_margin(&mut self) {
+        let want = self.settings.min_gain_margin_db + MARGIN_ROOM_DB;
+        for _ in 0..LOWERING_PASSES {
+            let gm = self.margins().gain_margin_db;
+            if !gm.is_finite() || gm >= self.settings.min_gain_margin_db {
+                return;
+            }
+            let f = 10f64.powf((gm - want) / 20.0);
+            self.kp_v_per_m *= f;
+            self.kd_v_s_per_m *= f;
+        }
     }
 }
 
@@ -324,6 +356,7 @@ impl Controller for Attc {
             "settings": p.settings,
             "kp_v_per_m": p.kp_v_per_m,
             "kd_v_s_per_m": p.kd_v_s_per_m,
+            "rule_kp_v_per_m": p.rule_kp_v_per_m,
             "intentional_delay_tau_s": p.intentional_delay_tau_s,
             "integrator_gain_m_per_s_per_v": p.integrator_gain_m_per_s_per_v,
             "kalman": p.kalman.summary(),

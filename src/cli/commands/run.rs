@@ -172,15 +172,28 @@ fn print_design(o: &RunOutcome) {
     show("u→x", &d.h_xu);
     let g = &o.design;
     match g["type"].as_str() {
-        Some("attc") => println!(
-            "  ATTC: G_ff {} Hz order {}, τ_t {:.2} ms, K_p {:.2} V/m, K_d {:.3} V·s/m, Kalman {} states",
-            g["settings"]["gff_corner_hz"],
-            g["settings"]["gff_order"],
-            1e3 * g["intentional_delay_tau_s"].as_f64().unwrap_or(0.0),
-            g["kp_v_per_m"].as_f64().unwrap_or(0.0),
-            g["kd_v_s_per_m"].as_f64().unwrap_or(0.0),
-            g["kalman"]["states"]
-        ),
+        Some("attc") => {
+            let (kp, rule) = (
+                g["kp_v_per_m"].as_f64().unwrap_or(0.0),
+                g["rule_kp_v_per_m"].as_f64().unwrap_or(0.0),
+            );
+            let lowered = if kp < rule {
+                format!(
+                    " (lowered from the crossover rule's {rule:.2} V/m to {} dB gain margin)",
+                    g["settings"]["min_gain_margin_db"]
+                )
+            } else {
+                String::new()
+            };
+            println!(
+                "  ATTC: G_ff {} Hz order {}, τ_t {:.2} ms, K_p {kp:.2} V/m{lowered}, K_d {:.3} V·s/m, Kalman {} states",
+                g["settings"]["gff_corner_hz"],
+                g["settings"]["gff_order"],
+                1e3 * g["intentional_delay_tau_s"].as_f64().unwrap_or(0.0),
+                g["kd_v_s_per_m"].as_f64().unwrap_or(0.0),
+                g["kalman"]["states"]
+            )
+        }
         Some("dfcs") => println!(
             "  DFCS: PI K_p {:.1} V/m, K_i {:.1} V/(m·s) ({:.2} dB gain margin at {:.1} Hz), shaping by 1/T(s), G_ff {} Hz",
             g["pid"]["kp_v_per_m"].as_f64().unwrap_or(0.0),
