@@ -6,8 +6,8 @@ use crate::common::{assert_refused, bench, records_available, scene};
 use shakebench::control::AttcSettings;
 use shakebench::control::FlowParams;
 use shakebench::lab::{
-    Compensation, ControllerChoice, DpDesignLimits, Fidelity, IdentifyOptions, RunConfig, execute,
-    identify, identify_compensated,
+    Adapt, Compensation, ControllerChoice, DpDesignLimits, Fidelity, IdentifyOptions, RunConfig,
+    execute, identify, identify_adapted, identify_compensated,
 };
 use shakebench::plant::hydraulics::{ActuatorParams, NonlinearActuator};
 
@@ -163,15 +163,37 @@ const RINGING_TABLE: [(&str, &str); 10] = [
 ];
 
 /// Why: the flow law is designed from an identification made under the plain-division law;
-/// where the protocol's excitation loads a lightly damped oil column (50 % of P_s − P_r on
-/// this table), that law rings it up to the supply pressure, and a law designed from it
-/// was refused by the gates (fit error 0.94). The chain must step its level down until the
-/// identification under the law is a linear response, say so, and then help. Measured
-/// (synthetic motion, 30 s at fit): made at 0.125 V; plain ATTC 13.7 %, flow,friction 2.3 %.
-/// Limits: 3 % and 0.25 × plain.
+/// where the excitation loads a lightly damped oil column (50 % of P_s − P_r on this table)
+/// through a centring loop left with little margin, that law rings it up to the supply
+/// pressure, and a law designed from it was refused by the gates (fit error 0.94). With
+/// the protocol's 20 V/m kept, the chain must step its level down until the identification
+/// under the law is a linear response, and say so (made at 0.125 V). With the loop sized
+/// to the table, as every run's identification is (1.2 dB of gain margin at 20 V/m under
+/// the law: K_p 2.3 V/m), the chain needs no step and the law must help. Measured
+/// (synthetic motion, 30 s at fit): plain ATTC 13.2 %, flow,friction 1.15 % (2.3 % from the
+/// stepped-down chain before the loop was sized), the ATTC loop lowered to its 6 dB.
+/// Limits: 2 % and 0.15 × plain.
 #[test]
 fn flow_chain_steps_its_level_down_where_the_law_rings_the_oil_column() {
     let p = scene("1story", &RINGING_TABLE);
+    let kept = identify_adapted(
+        &p,
+        Fidelity::Nonlinear,
+        &IdentifyOptions {
+            compensation: Compensation::parse("flow").expect("compensation"),
+            ..IdentifyOptions::for_seed(1)
+        },
+        Adapt {
+            level: true,
+            loop_gain: false,
+        },
+    )
+    .expect("identification at the protocol's loop");
+    assert!(
+        kept.notes.iter().any(|n| n.contains("0.125 V rms")),
+        "the chain must say it stepped down to 0.125 V: {:?}",
+        kept.notes
+    );
     let run = |comp: &str| {
         let mut cfg = RunConfig::new(
             "synthetic",
@@ -192,12 +214,24 @@ fn flow_chain_steps_its_level_down_where_the_law_rings_the_oil_column() {
         .map(|d| d.notes.clone())
         .unwrap_or_default();
     assert!(
-        notes.iter().any(|n| n.contains("0.125 V rms")),
-        "the chain must say it stepped down to 0.125 V: {notes:?}"
+        notes
+            .iter()
+            .any(|n| n.contains("the centring loop identified at K_p")),
+        "the run's identification must say it sized its loop: {notes:?}"
+    );
+    // The loop under the law has its oil column at 6.5 Hz: the crossover rule alone left
+    // ATTC 4.8 dB of gain margin and was refused; it is lowered to 6 dB (11.1 → 9.7 V/m).
+    let (kp, rule) = (
+        comp.design["kp_v_per_m"].as_f64().unwrap_or(f64::NAN),
+        comp.design["rule_kp_v_per_m"].as_f64().unwrap_or(f64::NAN),
+    );
+    assert!(
+        kp < 0.95 * rule,
+        "ATTC K_p {kp} V/m against the rule's {rule}"
     );
     let j2 = comp.metrics.tracking.j2_nrmse_pct;
     assert!(
-        j2 <= 3.0 && j2 <= 0.25 * plain,
+        j2 <= 2.0 && j2 <= 0.15 * plain,
         "flow,friction {j2:.2} % against plain {plain:.2} %"
     );
 }

@@ -432,6 +432,99 @@ fn an_identification_steps_its_level_down_where_the_fits_miss() {
     assert_eq!(from_file.h_au, d.h_au, "the file's fit must be the run's");
 }
 
+/// A table whose valve is 2.6× the shipped one's on 0.53× its piston (9.9 ms dead time,
+/// ±31 mm stroke, 1.2 t, 0.6 L of oil): the centring loop's crossover moves from 0.26 to
+/// 1.2 Hz and its gain margin at the loaded oil column (6.3 Hz) from 32 to 4 dB.
+const SHORT_MARGIN_TABLE: [(&str, &str); 6] = [
+    ("stroke_m", "0.031"),
+    ("valve_gain_m3_per_s_per_v", "2.83e-4"),
+    ("valve_dead_time_s", "0.0099"),
+    ("table_mass_kg", "1200"),
+    ("piston_area_m2", "0.7e-3"),
+    ("chamber_volume_m3", "6e-4"),
+];
+
+/// Why: the protocol's centring loop, fixed at 20 V/m, left 4 dB of gain margin on
+/// [`SHORT_MARGIN_TABLE`] with the 3story: its sensitivity amplified what the table answers
+/// nonlinearly, the fits missed at every level (0.15–0.19) and no controller was designed
+/// (session 25's refused random table). The loop must be sized from what it measured, say
+/// so, `bench identify` must make the same identification, and the design must run.
+/// Measured (synthetic, 3story): K_p 3.3 V/m, fits 0.090 / 0.100, ATTC 20.0 %, DFCS
+/// 35.5 %. Limits: ATTC ≤ 22 % and below DFCS.
+#[test]
+fn the_centring_loop_is_sized_where_the_protocols_gain_leaves_no_margin() {
+    let p = scene("3story", &SHORT_MARGIN_TABLE);
+    let d = prepare(&p, Fidelity::Nonlinear, 1, None).expect("identification passes");
+    assert!(
+        d.notes
+            .iter()
+            .any(|n| n.contains("the centring loop identified at K_p 3.3")),
+        "the identification must say it sized its loop: {:?}",
+        d.notes
+    );
+    let mut j2 = Vec::new();
+    for choice in [
+        ControllerChoice::Attc(AttcSettings::default()),
+        ControllerChoice::Dfcs(DfcsSettings::default()),
+    ] {
+        let mut cfg = RunConfig::new("synthetic", "3story", choice, "unused.h5").expect("config");
+        cfg.scene = p.clone();
+        let o = execute_with(&cfg, Some(d.clone())).expect("run");
+        j2.push(o.metrics.tracking.j2_nrmse_pct);
+    }
+    assert!(
+        j2[0] <= 22.0 && j2[0] < j2[1],
+        "ATTC {:.2} % vs DFCS {:.2} %",
+        j2[0],
+        j2[1]
+    );
+    let dir = tempfile::tempdir().expect("tempdir");
+    let file = dir.path().join("id.h5");
+    let mut args = vec!["identify".to_string(), "--specimen".into(), "3story".into()];
+    for (k, v) in SHORT_MARGIN_TABLE {
+        args.push("--set".into());
+        args.push(format!("{k}={v}"));
+    }
+    args.push("--out".into());
+    args.push(file.display().to_string());
+    let out = bench().args(&args).output().expect("bench identify");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success() && text.contains("the centring loop identified at K_p 3.3"),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let from_file = prepare(&p, Fidelity::Nonlinear, 1, Some(file.as_path())).expect("file design");
+    assert_eq!(from_file.h_au, d.h_au, "the file's fit must be the run's");
+}
+
+/// Why: one realisation's FRF carries the periodic distortion its periods repeat, which
+/// `--realizations` is for: on [`SHORT_MARGIN_TABLE`] with the protocol's 20 V/m kept
+/// (no sizing), one realisation fits to 0.188 and four to 0.082 (u→a). Limits: four
+/// realisations at most 0.6 × one's error, and the mean coherence no lower.
+#[test]
+fn averaging_realisations_takes_out_the_distortion_one_realisation_repeats() {
+    use shakebench::lab::{IdentifyOptions, fit_models, identify};
+    let p = scene("3story", &SHORT_MARGIN_TABLE);
+    let fit = |realizations: usize| {
+        let o = IdentifyOptions {
+            realizations,
+            ..IdentifyOptions::for_seed(1)
+        };
+        let id = identify(&p, Fidelity::Nonlinear, &o).expect("identification");
+        let res = id.resolution_hz(p.control_rate_hz);
+        let (a, _) = fit_models(&id.frf, res).expect("fits");
+        let c = &id.frf.coherence_acceleration;
+        (a.fit_error, c.iter().sum::<f64>() / c.len() as f64)
+    };
+    let ((e1, c1), (e4, c4)) = (fit(1), fit(4));
+    assert!(
+        e4 <= 0.6 * e1,
+        "fit error u→a: 1 realisation {e1:.3}, 4: {e4:.3}"
+    );
+    assert!(c4 >= c1 - 1e-3, "coherence {c1:.4} → {c4:.4}");
+}
+
 /// Why: a design inverts the table the identification saw; a file identified on the bare
 /// table used for a run with a specimen on it designed silently for the wrong plant. It is
 /// refused with exit 2, naming both specimens and the command that identifies the right one.

@@ -77,6 +77,61 @@ fn running_median(v: &[f64], half: usize) -> Vec<f64> {
         .collect()
 }
 
+impl Frf {
+    /// The mean of FRFs measured on the same lines with independent excitations (random-
+    /// phase realisations): H, coherence the mean of each line's; each line's random error
+    /// the standard error of that mean from the realisations' scatter, which holds the
+    /// periodic nonlinear distortion a single realisation's periods repeat (median over
+    /// [`ERROR_SMOOTHING_LINES`] either side). One FRF is returned as it is; `None` when
+    /// they are not on the same lines or none is given.
+    pub fn mean_of(frfs: &[Frf]) -> Option<Frf> {
+        let first = frfs.first()?;
+        if frfs.len() == 1 {
+            return Some(first.clone());
+        }
+        if frfs.iter().any(|f| {
+            f.frequency_hz != first.frequency_hz
+                || f.valve_to_displacement.len() != first.frequency_hz.len()
+                || f.valve_to_acceleration.len() != first.frequency_hz.len()
+                || f.coherence_displacement.len() != first.frequency_hz.len()
+                || f.coherence_acceleration.len() != first.frequency_hz.len()
+        }) {
+            return None;
+        }
+        let n = frfs.len() as f64;
+        let mean_h = |pick: fn(&Frf) -> &Vec<Complex64>| -> (Vec<Complex64>, Vec<f64>) {
+            (0..first.frequency_hz.len())
+                .map(|k| {
+                    let m = frfs.iter().map(|f| pick(f)[k]).sum::<Complex64>() / n;
+                    let var = frfs
+                        .iter()
+                        .map(|f| (pick(f)[k] - m).norm_sqr())
+                        .sum::<f64>()
+                        / (n - 1.0);
+                    let e = (var / n).sqrt() / m.norm();
+                    (m, if e.is_finite() { e } else { f64::INFINITY })
+                })
+                .unzip()
+        };
+        let mean_c = |pick: fn(&Frf) -> &Vec<f64>| -> Vec<f64> {
+            (0..first.frequency_hz.len())
+                .map(|k| frfs.iter().map(|f| pick(f)[k]).sum::<f64>() / n)
+                .collect()
+        };
+        let (hx, ex) = mean_h(|f| &f.valve_to_displacement);
+        let (ha, ea) = mean_h(|f| &f.valve_to_acceleration);
+        Some(Frf {
+            frequency_hz: first.frequency_hz.clone(),
+            valve_to_displacement: hx,
+            valve_to_acceleration: ha,
+            coherence_displacement: mean_c(|f| &f.coherence_displacement),
+            coherence_acceleration: mean_c(|f| &f.coherence_acceleration),
+            error_displacement: running_median(&ex, ERROR_SMOOTHING_LINES),
+            error_acceleration: running_median(&ea, ERROR_SMOOTHING_LINES),
+        })
+    }
+}
+
 /// Estimate from excitation `r`, command `u`, displacement `x`, acceleration `a`, using
 /// segments of `period` samples after skipping `skip` leading samples (transient).
 #[allow(clippy::too_many_arguments)]
@@ -170,5 +225,46 @@ mod tests {
         // A noise-free output has no random error.
         let frf = estimate_frf(&u, &u, &u, &u, p as f64, p, 0, (1.0, 100.0));
         assert!(frf.error_displacement.iter().all(|&v| v < 1e-9));
+    }
+
+    /// Why: an identification over several realisations designs from their mean, and the
+    /// fit seeds modes only beyond its error; both must be the textbook figures: the mean,
+    /// and the standard error of the mean from the realisations' scatter (here two FRFs
+    /// h·(1 ± δ): mean h, σ/√n = δ·√2/√2 = δ relative to |h|).
+    #[test]
+    fn the_mean_of_realisations_is_their_mean_with_its_standard_error() {
+        let f: Vec<f64> = (1..=40).map(f64::from).collect();
+        let h = Complex64::new(0.0, 2.0);
+        let delta = 0.1;
+        let one = |sign: f64| Frf {
+            frequency_hz: f.clone(),
+            valve_to_displacement: vec![h * (1.0 + sign * delta); f.len()],
+            valve_to_acceleration: vec![h; f.len()],
+            coherence_displacement: vec![0.5 + 0.25 * sign; f.len()],
+            coherence_acceleration: vec![1.0; f.len()],
+            ..Frf::default()
+        };
+        let m = Frf::mean_of(&[one(1.0), one(-1.0)]).expect("same lines");
+        assert!(
+            m.valve_to_displacement
+                .iter()
+                .all(|v| (v - h).norm() < 1e-12)
+        );
+        assert!(
+            m.coherence_displacement
+                .iter()
+                .all(|c| (c - 0.5).abs() < 1e-12)
+        );
+        assert!(
+            m.error_displacement
+                .iter()
+                .all(|e| (e - delta).abs() < 1e-12)
+        );
+        assert!(m.error_acceleration.iter().all(|&e| e < 1e-12));
+        // One realisation is returned as it is; FRFs on other lines are refused.
+        assert_eq!(Frf::mean_of(&[one(1.0)]), Some(one(1.0)));
+        let mut other = one(-1.0);
+        other.frequency_hz[3] += 0.5;
+        assert_eq!(Frf::mean_of(&[one(1.0), other]), None);
     }
 }

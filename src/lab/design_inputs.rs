@@ -4,6 +4,7 @@
 //! behalf: the scene only builds the twin that is excited, exactly as a lab's table is.
 
 use super::LabError;
+use super::centring::{CENTRING_RESIZINGS, centring_loop};
 use super::dp_design::{DpDesign, DpDesignLimits, design_dp};
 use super::flow_design::{
     FlowIdentification, FlowPath, LoadPressureFrf, OilColumn, design_flow, flow_params, flow_path,
@@ -321,15 +322,84 @@ pub const IDENT_LEVEL_HALVINGS: u32 = 2;
 /// protocol's 0.5 V gave fit errors 0.17 (limit 0.15) and the design was refused; at
 /// 0.25 V they fit to 0.085 and ATTC ran at 5.7 % (DFCS 6.5 %). A gate on coherence is
 /// not a reason to lower the level (less drive, less coherence): it is left to refuse.
+/// Its centring loop is sized to the table too (see [`identify_adapted`]).
 pub fn identify_at_a_linear_level(
     p: &SceneParams,
     fidelity: Fidelity,
     o: &IdentifyOptions,
 ) -> super::LabResult<CompensatedIdentification> {
+    identify_adapted(p, fidelity, o, Adapt::PROTOCOL)
+}
+
+/// What the protocol adapts to the table from what it measured.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Adapt {
+    /// Halve the level while only the fit-error gates fail.
+    pub level: bool,
+    /// Lower the centring loop's gain where its measured gain margin is short of
+    /// [`super::CENTRING_MIN_GAIN_MARGIN_DB`] or it did not hold the table (see
+    /// [`super::centring_loop`]).
+    pub loop_gain: bool,
+}
+
+impl Adapt {
+    /// Both, as every design inside run, tf, compare, report and sweep identifies.
+    pub const PROTOCOL: Self = Self {
+        level: true,
+        loop_gain: true,
+    };
+}
+
+/// [`identify_compensated`] with what `adapt` asks adapted to the table; each change is
+/// named in a note the identification keeps.
+pub fn identify_adapted(
+    p: &SceneParams,
+    fidelity: Fidelity,
+    o: &IdentifyOptions,
+    adapt: Adapt,
+) -> super::LabResult<CompensatedIdentification> {
     let mut at = o.clone();
     let mut misses: Vec<String> = Vec::new();
+    let size_loop = adapt.loop_gain;
+    let mut resized: Vec<String> = Vec::new();
+    let loop_note = |resized: &[String], kp: f64| {
+        format!(
+            "the centring loop identified at K_p {kp:.3} V/m, not the protocol's {} V/m: {}",
+            o.loop_kp_v_per_m,
+            resized.join("; ")
+        )
+    };
     loop {
-        let mut made = identify_compensated(p, fidelity, &at)?;
+        let made = match identify_compensated(p, fidelity, &at) {
+            Ok(m) => m,
+            // A compensated chain that failed may have failed for its centring loop:
+            // judge the loop on a plain identification before giving up.
+            Err(e) if size_loop && resized.len() < CENTRING_RESIZINGS => {
+                let plain = identify(p, fidelity, &plain_options(&at))?;
+                let c = centring_loop(&plain);
+                match c.resized_kp() {
+                    Some(kp) => {
+                        resized.push(c.describe());
+                        at.loop_kp_v_per_m = kp;
+                        continue;
+                    }
+                    None => return Err(e),
+                }
+            }
+            Err(e) => return Err(e),
+        };
+        if size_loop && resized.len() < CENTRING_RESIZINGS {
+            let c = centring_loop(&made.id);
+            if let Some(kp) = c.resized_kp() {
+                resized.push(c.describe());
+                at.loop_kp_v_per_m = kp;
+                continue;
+            }
+        }
+        let mut made = made;
+        if !resized.is_empty() {
+            made.notes.push(loop_note(&resized, at.loop_kp_v_per_m));
+        }
         let res = made.id.resolution_hz(p.control_rate_hz);
         let fits = fit_models(&made.id.frf, res).ok();
         let quality = fits
@@ -347,7 +417,7 @@ pub fn identify_at_a_linear_level(
                 misses.join("; ")
             ));
         }
-        if pass || misses.is_empty() && !nonlinear {
+        if pass || !adapt.level || misses.is_empty() && !nonlinear {
             made.fits = fits;
             return Ok(made);
         }
@@ -358,9 +428,16 @@ pub fn identify_at_a_linear_level(
             .collect();
         misses.push(format!("at {} V, {}", at.amplitude_v, failing.join(", ")));
         if !nonlinear || misses.len() as u32 > IDENT_LEVEL_HALVINGS {
-            // No lower level fits: the protocol's identification, refused by its own
-            // gates, with what the lower levels gave.
-            let mut made = identify_compensated(p, fidelity, o)?;
+            // No lower level fits: the protocol's identification (with its loop as sized),
+            // refused by its own gates, with what the lower levels gave.
+            let back = IdentifyOptions {
+                amplitude_v: o.amplitude_v,
+                ..at.clone()
+            };
+            let mut made = identify_compensated(p, fidelity, &back)?;
+            if !resized.is_empty() {
+                made.notes.push(loop_note(&resized, at.loop_kp_v_per_m));
+            }
             made.notes.push(format!(
                 "lower excitation levels did not give a design either: {}",
                 misses[1..].join("; ")
@@ -368,6 +445,18 @@ pub fn identify_at_a_linear_level(
             return Ok(made);
         }
         at.amplitude_v /= 2.0;
+    }
+}
+
+/// `o` without its compensations: the plain identification its centring loop is judged on.
+fn plain_options(o: &IdentifyOptions) -> IdentifyOptions {
+    IdentifyOptions {
+        compensation: Compensation::NONE,
+        dp: None,
+        friction: None,
+        oil_column: None,
+        flow: None,
+        ..o.clone()
     }
 }
 
@@ -574,7 +663,7 @@ pub(super) fn prepare_from(
                 ..IdentifyOptions::for_seed(seed)
             };
             let made = identify_at_a_linear_level(p, fidelity, &o)?;
-            let lvdt = measure_lvdt_noise(p, fidelity, seed)?;
+            let lvdt = measure_lvdt_noise(p, fidelity, seed, made.id.options.loop_kp_v_per_m)?;
             let res = made.id.resolution_hz(p.control_rate_hz);
             let lp = made.id.load_pressure();
             let oil = made.id.options.oil_column.clone();

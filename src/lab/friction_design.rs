@@ -86,6 +86,7 @@ fn friction_test(
     fidelity: Fidelity,
     seed: u64,
     gain_m_per_s_per_v: f64,
+    loop_kp_v_per_m: f64,
     t: &FrictionTestParams,
 ) -> LabResult<(f64, f64, f64, f64, f64, f64)> {
     let fs = p.control_rate_hz;
@@ -119,7 +120,13 @@ fn friction_test(
     let (d, _) = run(
         RunInputs {
             twin,
-            controller: Box::new(ExcitationLoop::new(ExcitationLoopParams::default(), r)),
+            controller: Box::new(ExcitationLoop::new(
+                ExcitationLoopParams {
+                    kp_v_per_m: loop_kp_v_per_m,
+                    ..ExcitationLoopParams::default()
+                },
+                r,
+            )),
             fs_hz: fs,
             reference_acceleration: zeros.clone(),
             reference_velocity: zeros.clone(),
@@ -180,8 +187,8 @@ fn friction_test(
     Ok((pc, vt, visc, rms, without, vpeak))
 }
 
-/// Design the friction feed-forward: the friction test on the twin (seed `seed`) and the
-/// flow-path fit on `id`.
+/// Design the friction feed-forward: the friction test on the twin (seed `seed`, held by
+/// `id`'s centring loop) and the flow-path fit on `id`.
 pub fn design_friction(
     p: &SceneParams,
     fidelity: Fidelity,
@@ -190,7 +197,8 @@ pub fn design_friction(
 ) -> LabResult<FrictionDesign> {
     let g = velocity_gain(id);
     let t = FrictionTestParams::default();
-    let (pc, vt, visc, rms, without, vpeak) = friction_test(p, fidelity, seed, g, &t)?;
+    let (pc, vt, visc, rms, without, vpeak) =
+        friction_test(p, fidelity, seed, g, id.options.loop_kp_v_per_m, &t)?;
     let path = fitted_path(id, "friction design")?;
     let c1 = path.compliance_v_s_per_pa;
     if !(c1.is_finite() && c1 > 0.0 && pc.is_finite()) {

@@ -484,6 +484,9 @@ pub fn write_identification(
     w.attr_u64(g, "period_samples", id.period as u64)?;
     w.attr_u64(g, "periods", id.periods as u64)?;
     w.attr_u64(g, "discarded_periods", id.skip_periods as u64)?;
+    // Each realisation is `periods` long, its first `discarded_periods` discarded; the
+    // FRFs are the realisations' mean.
+    w.attr_u64(g, "realizations", id.options.realizations as u64)?;
     w.attr_f64(g, "resolution_hz", id.resolution_hz(p.control_rate_hz))?;
     w.attr_f64(g, "excitation_rms_v", id.options.amplitude_v)?;
     w.attr_f64(g, "loop_kp_v_per_m", id.options.loop_kp_v_per_m)?;

@@ -17,6 +17,7 @@
 //! ```
 
 mod cache;
+mod centring;
 mod compare;
 mod config;
 mod controller;
@@ -44,13 +45,17 @@ pub use cache::{
     cache_entry, cache_key, clear_cache, default_cache_dir, prepare_cached, prepare_for,
     prepare_specimen, prepare_with_cache,
 };
+pub use centring::{
+    CENTRING_MIN_GAIN_MARGIN_DB, CENTRING_RESIZINGS, CENTRING_TARGET_GAIN_MARGIN_DB, CentringLoop,
+    centring_loop,
+};
 pub use compare::{CompareColumn, Designs, common_scale, compare, interrupted, table_rows};
 pub use config::{RunConfig, StorePolicy, check_output, partial_out, record_name};
 pub use controller::{ControllerChoice, ControllerFactory, build_controller};
 pub use design_inputs::{
-    CompensatedIdentification, DesignInputs, FIT_BAND_HZ, check_design_margins, fit_models,
-    identification_quality, identify_at_a_linear_level, identify_compensated, prepare,
-    prepare_compensated,
+    Adapt, CompensatedIdentification, DesignInputs, FIT_BAND_HZ, check_design_margins, fit_models,
+    identification_quality, identify_adapted, identify_at_a_linear_level, identify_compensated,
+    prepare, prepare_compensated,
 };
 pub use diagnosis::{LINEAR_DESIGN_TARGET_PCT, linear_design_hint};
 pub use dp_design::{DpDesign, DpDesignLimits, design_dp};

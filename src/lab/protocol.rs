@@ -24,7 +24,7 @@ use crate::ident::{
 };
 use crate::plant::{Fidelity, Twin, TwinInit};
 use crate::scene::SceneParams;
-use crate::signal::next_fast_len;
+use crate::signal::{derive_seed, next_fast_len};
 use crate::sim::{RunData, RunInputs, run};
 use serde::Serialize;
 
@@ -48,6 +48,13 @@ pub struct IdentifyOptions {
     pub period_s: f64,
     /// Excitation rms, V.
     pub amplitude_v: f64,
+    /// Realisations of the excitation (independent random phases), each run for
+    /// `duration_s` with its own start-up discarded; the FRFs are their mean. One
+    /// realisation's FRF carries the table's periodic nonlinear distortion, which every
+    /// period repeats (the coherence cannot show it, averaging periods cannot remove it);
+    /// across realisations it scatters like noise and the mean is the best linear
+    /// approximation (Pintelon & Schoukens, *System Identification*, ch. 3).
+    pub realizations: usize,
     /// Centring loop gain, V/m.
     pub loop_kp_v_per_m: f64,
     /// The run seed this identification belongs to (see [`IDENT_SEED_OFFSET`]).
@@ -84,6 +91,7 @@ impl Default for IdentifyOptions {
             duration_s: 64.0,
             period_s: 16.0,
             amplitude_v: 0.5,
+            realizations: 1,
             loop_kp_v_per_m: 20.0,
             seed: 1,
             compensation: Compensation::NONE,
@@ -143,6 +151,14 @@ impl IdentifyOptions {
                 self.amplitude_v
             ));
         }
+        if !(1..=MAX_REALIZATIONS).contains(&self.realizations)
+            || self.duration_s * self.realizations as f64 > 3600.0
+        {
+            return bad(format!(
+                "--realizations {}: must be from 1 to {MAX_REALIZATIONS}, with --duration × --realizations ≤ 3600 s",
+                self.realizations
+            ));
+        }
         if !(self.loop_kp_v_per_m.is_finite() && self.loop_kp_v_per_m > 0.0) {
             return bad(format!(
                 "--loop-kp {}: must be a finite gain > 0 V/m",
@@ -162,6 +178,8 @@ pub struct Identification {
     pub data: RunData,
     pub excitation: Vec<f64>,
     pub period: usize,
+    /// Periods per realisation (the excitation holds `options.realizations` of them
+    /// one after the other), of which the first `skip_periods` are discarded.
     pub periods: usize,
     pub skip_periods: usize,
     pub options: IdentifyOptions,
@@ -182,6 +200,9 @@ impl Identification {
         fs / self.period as f64
     }
 }
+
+/// Most realisations one identification averages.
+pub const MAX_REALIZATIONS: usize = 16;
 
 /// Start-up transient discarded before averaging, s.
 pub const SETTLE_S: f64 = 10.0;
@@ -223,7 +244,19 @@ pub fn identify(
         rms_v: o.amplitude_v,
         seed: seed.wrapping_add(0x5eed),
     };
-    let r = periodic_random(&exc);
+    // Realisation 0 is the protocol's excitation; each further one has its own phases.
+    let r: Vec<f64> = (0..o.realizations.max(1))
+        .flat_map(|j| {
+            periodic_random(&ExcitationParams {
+                seed: if j == 0 {
+                    exc.seed
+                } else {
+                    derive_seed(exc.seed, &format!("realization-{j}"))
+                },
+                ..exc.clone()
+            })
+        })
+        .collect();
     let ticks = r.len() as u64;
     // A free-standing block is identified held to the table (a rigid added mass), as
     // identification at an amplitude below its sliding and rocking thresholds sees it: the
@@ -288,16 +321,6 @@ pub fn identify(
             .map(|(a, b)| a + b)
             .collect()
     };
-    let frf = estimate_frf(
-        &r,
-        &outer,
-        &data.actuator_displacement,
-        &data.table_acceleration,
-        fs,
-        period,
-        skip_periods * period,
-        o.band_hz,
-    );
     // The same estimator on the load-pressure reading (the displacement slot carries it).
     let p_l: Vec<f64> = data
         .pressure_1_measured
@@ -305,16 +328,46 @@ pub fn identify(
         .zip(&data.pressure_2_measured)
         .map(|(a, b)| a - b)
         .collect();
-    let pf = estimate_frf(
-        &r,
+    let len = period * periods;
+    let n = o.realizations.max(1);
+    if [
         &outer,
         &p_l,
         &data.table_acceleration,
-        fs,
-        period,
-        skip_periods * period,
-        o.band_hz,
-    );
+        &data.actuator_displacement,
+    ]
+    .iter()
+    .any(|v| v.len() < n * len)
+    {
+        return Err(LabError::Design(format!(
+            "the identification run recorded fewer than its {} samples",
+            n * len
+        )));
+    }
+    let (mut frfs, mut pfs) = (Vec::new(), Vec::new());
+    for j in 0..n {
+        let seg = |v: &[f64]| v[j * len..(j + 1) * len].to_vec();
+        let (rj, uj, aj) = (seg(&r), seg(&outer), seg(&data.table_acceleration));
+        let skip = skip_periods * period;
+        let x = seg(&data.actuator_displacement);
+        frfs.push(estimate_frf(&rj, &uj, &x, &aj, fs, period, skip, o.band_hz));
+        pfs.push(estimate_frf(
+            &rj,
+            &uj,
+            &seg(&p_l),
+            &aj,
+            fs,
+            period,
+            skip,
+            o.band_hz,
+        ));
+    }
+    let mean = |v: Vec<Frf>| {
+        Frf::mean_of(&v).ok_or_else(|| {
+            LabError::Design("the identification realisations' FRFs are on different lines".into())
+        })
+    };
+    let (frf, pf) = (mean(frfs)?, mean(pfs)?);
     Ok(Identification {
         frf,
         valve_to_load_pressure: pf.valve_to_displacement,
@@ -331,8 +384,13 @@ pub fn identify(
 
 /// LVDT noise σ measured on the twin at rest (centring loop only, no excitation), from
 /// first differences so slow drift does not count: σ = std(Δy)/√2. `seed` is the run's
-/// (see [`LVDT_SEED_OFFSET`]).
-pub fn measure_lvdt_noise(p: &SceneParams, fidelity: Fidelity, seed: u64) -> super::LabResult<f64> {
+/// (see [`LVDT_SEED_OFFSET`]); `loop_kp_v_per_m` the identification's centring gain.
+pub fn measure_lvdt_noise(
+    p: &SceneParams,
+    fidelity: Fidelity,
+    seed: u64,
+    loop_kp_v_per_m: f64,
+) -> super::LabResult<f64> {
     let n = (p.control_rate_hz as usize).max(1024);
     let twin = Twin::new(
         p,
@@ -343,7 +401,13 @@ pub fn measure_lvdt_noise(p: &SceneParams, fidelity: Fidelity, seed: u64) -> sup
         },
     )?;
     let zeros = vec![0.0; n];
-    let ctrl = ExcitationLoop::new(ExcitationLoopParams::default(), zeros.clone());
+    let ctrl = ExcitationLoop::new(
+        ExcitationLoopParams {
+            kp_v_per_m: loop_kp_v_per_m,
+            ..ExcitationLoopParams::default()
+        },
+        zeros.clone(),
+    );
     let (d, _) = run(
         RunInputs {
             twin,

@@ -24,6 +24,12 @@ pub struct IdentifyArgs {
     /// RMS of the valve excitation, V [default: the protocol's 0.5 V].
     #[arg(long)]
     pub amplitude_v: Option<f64>,
+    /// Realisations of the excitation (independent random phases), each --duration long;
+    /// the FRFs are their mean, which averages out the table's periodic nonlinear
+    /// distortion that one realisation's periods repeat [default: the protocol's 1; a
+    /// level whose fits miss is averaged over more, as a run's identification does].
+    #[arg(long)]
+    pub realizations: Option<usize>,
     /// Gain of the centring displacement loop, V/m [default: the protocol's 20 V/m].
     #[arg(long)]
     pub loop_kp: Option<f64>,

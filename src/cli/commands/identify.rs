@@ -6,8 +6,8 @@ use crate::cli::args::{IdentifyArgs, PlantArg};
 use crate::cli::exit::BadInput;
 use crate::lab::Fidelity;
 use crate::lab::{
-    IdentifyOptions, fit_models, identification_quality, identify_at_a_linear_level,
-    identify_compensated, measure_lvdt_noise, write_identification,
+    Adapt, IdentifyOptions, fit_models, identification_quality, identify_adapted,
+    measure_lvdt_noise, write_identification,
 };
 
 /// Parse `LO:HI`.
@@ -42,6 +42,7 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
         duration_s: a.duration.unwrap_or(d.duration_s),
         period_s: a.period.unwrap_or(d.period_s),
         amplitude_v: a.amplitude_v.unwrap_or(d.amplitude_v),
+        realizations: a.realizations.unwrap_or(d.realizations),
         loop_kp_v_per_m: a.loop_kp.unwrap_or(d.loop_kp_v_per_m),
         seed: a.seed,
         compensation: crate::lab::Compensation::parse(&a.compensation).map_err(BadInput)?,
@@ -57,13 +58,13 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
         ),
         !crate::cli::progress::visible(a.json),
     );
-    // With the protocol's level (no --amplitude-v), the level steps down as a run's
-    // identification does, so the file equals the design a run makes inside.
-    let id = if a.amplitude_v.is_none() {
-        identify_at_a_linear_level(&p, fidelity, &o)
-    } else {
-        identify_compensated(&p, fidelity, &o)
+    // What was not given adapts as a run's identification does (the level steps down,
+    // the centring loop is sized), so the file equals the design a run makes inside.
+    let adapt = Adapt {
+        level: a.amplitude_v.is_none(),
+        loop_gain: a.loop_kp.is_none(),
     };
+    let id = identify_adapted(&p, fidelity, &o, adapt);
     spin.finish_and_clear();
     let crate::lab::CompensatedIdentification {
         id,
@@ -73,7 +74,7 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
         fits,
     } = id?;
     crate::cli::signals::check(&sig, "during the identification")?;
-    let lvdt = measure_lvdt_noise(&p, fidelity, a.seed)?;
+    let lvdt = measure_lvdt_noise(&p, fidelity, a.seed, id.options.loop_kp_v_per_m)?;
     let res = id.resolution_hz(p.control_rate_hz);
     let models = match fits {
         Some(m) => m,
