@@ -386,50 +386,7 @@ fn an_identification_steps_its_level_down_where_the_fits_miss() {
         ("valve_dead_time_s", "0.009537"),
         ("stroke_m", "0.07372"),
     ];
-    let p = scene("bare", &sets);
-    let d = prepare(&p, Fidelity::Nonlinear, 1, None).expect("identification passes");
-    assert!(
-        d.notes
-            .iter()
-            .any(|n| n.contains("identified at 0.25 V rms")),
-        "the identification must say it stepped down: {:?}",
-        d.notes
-    );
-    let mut j2 = Vec::new();
-    for choice in [
-        ControllerChoice::Attc(AttcSettings::default()),
-        ControllerChoice::Dfcs(DfcsSettings::default()),
-    ] {
-        let mut cfg = RunConfig::new("synthetic", "bare", choice, "unused.h5").expect("config");
-        cfg.scene = p.clone();
-        let o = execute_with(&cfg, Some(d.clone())).expect("run");
-        j2.push(o.metrics.tracking.j2_nrmse_pct);
-    }
-    assert!(
-        j2[0] <= 6.5 && j2[0] < j2[1],
-        "ATTC {:.2} % vs DFCS {:.2} %",
-        j2[0],
-        j2[1]
-    );
-    // `bench identify` with the protocol's level makes the same identification.
-    let dir = tempfile::tempdir().expect("tempdir");
-    let file = dir.path().join("id.h5");
-    let mut args = vec!["identify".to_string()];
-    for (k, v) in sets {
-        args.push("--set".into());
-        args.push(format!("{k}={v}"));
-    }
-    args.push("--out".into());
-    args.push(file.display().to_string());
-    let out = bench().args(&args).output().expect("bench identify");
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        out.status.success() && text.contains("identified at 0.25 V rms"),
-        "{text}{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let from_file = prepare(&p, Fidelity::Nonlinear, 1, Some(file.as_path())).expect("file design");
-    assert_eq!(from_file.h_au, d.h_au, "the file's fit must be the run's");
+    adapted_table_designs_and_runs("bare", &sets, "identified at 0.25 V rms", 6.5);
 }
 
 /// A table whose valve is 2.6× the shipped one's on 0.53× its piston (9.9 ms dead time,
@@ -453,13 +410,24 @@ const SHORT_MARGIN_TABLE: [(&str, &str); 6] = [
 /// 35.5 %. Limits: ATTC ≤ 22 % and below DFCS.
 #[test]
 fn the_centring_loop_is_sized_where_the_protocols_gain_leaves_no_margin() {
-    let p = scene("3story", &SHORT_MARGIN_TABLE);
+    adapted_table_designs_and_runs(
+        "3story",
+        &SHORT_MARGIN_TABLE,
+        "the centring loop identified at K_p 3.3",
+        22.0,
+    );
+}
+
+/// The protocol's identification of `spec` on the table `sets` (which adapts to the
+/// table) must pass its gates and say `note`; ATTC and DFCS designed from it run the
+/// synthetic motion, ATTC within `attc_max` % and below DFCS; and `bench identify` with
+/// the protocol's options makes the same identification (note and fit).
+fn adapted_table_designs_and_runs(spec: &str, sets: &[(&str, &str)], note: &str, attc_max: f64) {
+    let p = scene(spec, sets);
     let d = prepare(&p, Fidelity::Nonlinear, 1, None).expect("identification passes");
     assert!(
-        d.notes
-            .iter()
-            .any(|n| n.contains("the centring loop identified at K_p 3.3")),
-        "the identification must say it sized its loop: {:?}",
+        d.notes.iter().any(|n| n.contains(note)),
+        "the identification must say \"{note}\": {:?}",
         d.notes
     );
     let mut j2 = Vec::new();
@@ -467,21 +435,21 @@ fn the_centring_loop_is_sized_where_the_protocols_gain_leaves_no_margin() {
         ControllerChoice::Attc(AttcSettings::default()),
         ControllerChoice::Dfcs(DfcsSettings::default()),
     ] {
-        let mut cfg = RunConfig::new("synthetic", "3story", choice, "unused.h5").expect("config");
+        let mut cfg = RunConfig::new("synthetic", spec, choice, "unused.h5").expect("config");
         cfg.scene = p.clone();
         let o = execute_with(&cfg, Some(d.clone())).expect("run");
         j2.push(o.metrics.tracking.j2_nrmse_pct);
     }
     assert!(
-        j2[0] <= 22.0 && j2[0] < j2[1],
+        j2[0] <= attc_max && j2[0] < j2[1],
         "ATTC {:.2} % vs DFCS {:.2} %",
         j2[0],
         j2[1]
     );
     let dir = tempfile::tempdir().expect("tempdir");
     let file = dir.path().join("id.h5");
-    let mut args = vec!["identify".to_string(), "--specimen".into(), "3story".into()];
-    for (k, v) in SHORT_MARGIN_TABLE {
+    let mut args = vec!["identify".to_string(), "--specimen".into(), spec.into()];
+    for (k, v) in sets {
         args.push("--set".into());
         args.push(format!("{k}={v}"));
     }
@@ -490,7 +458,7 @@ fn the_centring_loop_is_sized_where_the_protocols_gain_leaves_no_margin() {
     let out = bench().args(&args).output().expect("bench identify");
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(
-        out.status.success() && text.contains("the centring loop identified at K_p 3.3"),
+        out.status.success() && text.contains(note),
         "{text}{}",
         String::from_utf8_lossy(&out.stderr)
     );

@@ -143,7 +143,7 @@ pub fn flow_path(frf: &Frf, lp: &LoadPressureFrf) -> Option<FlowPath> {
 /// (and + 1).
 pub const OIL_COLUMN_SEED_OFFSET: u64 = 4000;
 
-/// Where the oil-column test holds the piston, as a fraction of the stroke (±).
+/// Where the oil-column test holds the piston, as a fraction of the stroke the LVDT reads (±).
 pub const OIL_COLUMN_OFFSET_STROKE: f64 = 0.5;
 
 /// The oil-column test's result.
@@ -190,7 +190,7 @@ pub(super) fn oil_column_from(
     o: &IdentifyOptions,
     c0: f64,
 ) -> LabResult<OilColumn> {
-    let d = OIL_COLUMN_OFFSET_STROKE * p.stroke_m;
+    let d = OIL_COLUMN_OFFSET_STROKE * p.measured_stroke_m();
     let mut at = [0.0; 2];
     for (i, sign) in [1.0, -1.0].into_iter().enumerate() {
         let oi = IdentifyOptions {

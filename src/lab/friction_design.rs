@@ -95,7 +95,7 @@ fn friction_test(
     // At most a quarter of the stroke each way (a short-stroke table still has room).
     let v_peak = t
         .peak_velocity_m_per_s
-        .min(0.25 * p.stroke_m * std::f64::consts::TAU * t.frequency_hz);
+        .min(0.25 * p.measured_stroke_m() * std::f64::consts::TAU * t.frequency_hz);
     let u0 = v_peak / gain_m_per_s_per_v;
     if !(u0.is_finite() && u0 > 0.0 && n > 4 * w) {
         return Err(LabError::QualityGate(format!(

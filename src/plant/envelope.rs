@@ -212,7 +212,17 @@ pub fn envelope_check(
         let pmax = pm + f * s.signum() / (2.0 * area);
         let t = |i: usize| i as f64 / fs;
         let mut out = vec![
-            check("stroke (soft limit)", "m", s * d, p.soft_stroke_m(), t(id)),
+            check(
+                if p.lvdt_range_m < p.stroke_m {
+                    "stroke (soft limit, the LVDT's range)"
+                } else {
+                    "stroke (soft limit)"
+                },
+                "m",
+                s * d,
+                p.soft_stroke_m(),
+                t(id),
+            ),
             check("velocity (valve)", "m/s", s * v, q_max / area, t(iv)),
             check(
                 "oil flow at load",
@@ -409,6 +419,33 @@ mod tests {
         );
         let r2 = envelope_check(&p, &a, &v, &d, 1000.0, 2.0);
         assert!(!r2.pass && !r2.limits[0].pass);
+    }
+
+    /// Why: a table set to a longer stroke than its LVDT reads (a random draw in session 26:
+    /// ±200 mm on the ±100 mm LVDT) was scaled to the actuator's stroke and its oil-column
+    /// test held the piston at +100 mm, where the reading clips: no fit. What the controllers
+    /// can use is the LVDT's range; the check must hold records to it and name it.
+    #[test]
+    fn a_stroke_beyond_the_lvdts_range_is_held_to_that_range() {
+        let (p, _) = load_scene(
+            "jhu",
+            "bare",
+            &[
+                ("stroke_m".to_string(), "0.2".to_string()),
+                ("chamber_volume_m3".to_string(), "8e-4".to_string()),
+            ],
+        )
+        .expect("scene");
+        assert_eq!(p.measured_stroke_m(), p.lvdt_range_m);
+        // 0.5 Hz: the velocity (0.16 m/s at scale 1) binds only past scale 3.
+        let (a, v, d) = sine(0.5, 0.05, 1000.0, 6.0);
+        let r = envelope_check(&p, &a, &v, &d, 1000.0, 1.0);
+        assert!(
+            (r.max_scale - 0.97 * p.lvdt_range_m / 0.05).abs() < 1e-3,
+            "{}",
+            r.max_scale
+        );
+        assert_eq!(r.limits[0].name, "stroke (soft limit, the LVDT's range)");
     }
 
     /// Why: `--scale fit` said "bound by chamber pressure" for a Kobe window bound by the

@@ -194,9 +194,16 @@ pub const SOFT_STROKE_FRACTION: f64 = 0.97;
 pub const PRESSURE_MARGIN_FRACTION: f64 = 0.005;
 
 impl SceneParams {
-    /// Soft stroke limit ±, m (interlock and pre-test check).
+    /// The stroke the controllers can use ±, m: the actuator's, or the LVDT's range where
+    /// that is shorter (a table set to a longer stroke than its LVDT reads: beyond the
+    /// range the reading clips and no displacement loop holds the table).
+    pub fn measured_stroke_m(&self) -> f64 {
+        self.stroke_m.min(self.lvdt_range_m)
+    }
+
+    /// Soft stroke limit ±, m (interlock and pre-test check), within the LVDT's range.
     pub fn soft_stroke_m(&self) -> f64 {
-        SOFT_STROKE_FRACTION * self.stroke_m
+        SOFT_STROKE_FRACTION * self.measured_stroke_m()
     }
 
     /// Highest chamber pressure the interlock allows, Pa (interlock and pre-test check).
