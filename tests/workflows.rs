@@ -389,6 +389,31 @@ fn an_identification_steps_its_level_down_where_the_fits_miss() {
     adapted_table_designs_and_runs("bare", &sets, "identified at 0.25 V rms", 6.5);
 }
 
+/// Why: on a table drawn at random in session 26 (a 1.9e-3 m² piston on a 7.4e-5 m³/(s·V)
+/// valve, 9.3 ms spool, 7 ms dead time: little displacement per volt) only the LVDT's
+/// coherence failed at the protocol's 0.5 V (0.849 of the lines ≥ 0.8, limit 0.9) and no
+/// design was made; a lab raises the drive. The identification must step up, say so, and
+/// `bench identify` make the same. Measured (synthetic, 1story): made at 1 V; ATTC 9.37 %,
+/// DFCS 10.41 %. Limits: ATTC ≤ 10 % and below DFCS.
+#[test]
+fn an_identification_steps_its_level_up_where_only_the_coherence_fails() {
+    let sets = [
+        ("table_mass_kg", "701.5"),
+        ("piston_area_m2", "0.0019"),
+        ("valve_gain_m3_per_s_per_v", "7.351e-05"),
+        ("supply_pressure_pa", "2.025e+07"),
+        ("bulk_modulus_pa", "4.669e+08"),
+        ("chamber_volume_m3", "0.0004124"),
+        ("stroke_m", "0.03633"),
+        ("rated_velocity_m_per_s", "0.3264"),
+        ("valve_time_constant_s", "0.009349"),
+        ("valve_dead_time_s", "0.007028"),
+        ("base_stiffness_n_per_m", "2.062e+08"),
+        ("guide_friction_coefficient", "0.006927"),
+    ];
+    adapted_table_designs_and_runs("1story", &sets, "identified at 1 V rms", 10.0);
+}
+
 /// A table whose valve is 2.6× the shipped one's on 0.53× its piston (9.9 ms dead time,
 /// ±31 mm stroke, 1.2 t, 0.6 L of oil): the centring loop's crossover moves from 0.26 to
 /// 1.2 Hz and its gain margin at the loaded oil column (6.3 Hz) from 32 to 4 dB.

@@ -314,6 +314,11 @@ fn flow_chain(
 /// How often the protocol's identification may be halved when its fits miss (the
 /// protocol's 0.5 V → 0.125 V).
 pub const IDENT_LEVEL_HALVINGS: u32 = 2;
+/// How often it may be doubled when only its coherence fails (0.5 V → 2 V rms, peaks
+/// ≈ 8 V within the valve's ±10 V). Why: a random table of session 26 (a 1.9e-3 m² piston
+/// on a 7.4e-5 m³/(s·V) valve: little displacement per volt) had the LVDT's coherence at
+/// 0.85 of its lines (limit 0.9) and no design; at 1 V it passed, ATTC 8.75 %, DFCS 9.91 %.
+pub const IDENT_LEVEL_DOUBLINGS: u32 = 2;
 
 /// [`identify_compensated`] at the protocol's level, or at half of it (and so on,
 /// [`IDENT_LEVEL_HALVINGS`] times) while the fits fail only their fit-error gates: what a
@@ -362,6 +367,7 @@ pub fn identify_adapted(
     let mut misses: Vec<String> = Vec::new();
     let size_loop = adapt.loop_gain;
     let mut resized: Vec<String> = Vec::new();
+    let mut up = false;
     let loop_note = |resized: &[String], kp: f64| {
         format!(
             "the centring loop identified at K_p {kp:.3} V/m, not the protocol's {} V/m: {}",
@@ -406,18 +412,34 @@ pub fn identify_adapted(
             .as_ref()
             .map(|(a, x)| identification_quality(&made.id.frf, a, x, res));
         let pass = quality.as_ref().is_some_and(|q| q.pass());
-        let nonlinear = quality
-            .as_ref()
-            .is_some_and(|q| !q.pass() && q.failures().all(|g| g.name.starts_with("fit error")));
+        let only = |prefix: &str| {
+            quality
+                .as_ref()
+                .is_some_and(|q| !q.pass() && q.failures().all(|g| g.name.starts_with(prefix)))
+        };
+        // Fits that miss alone: the table answers the level nonlinearly, go down; coherence
+        // that fails alone: the transducers' noise beside too small a response, go up. One
+        // direction per identification.
+        let down = only("fit error") && !up;
+        let goes_up = only("coherence") && (up || misses.is_empty());
         if pass && !misses.is_empty() {
-            made.notes.push(format!(
-                "identified at {} V rms, not the protocol's {} V: above it the fits missed ({}), the table answering the excitation nonlinearly",
-                at.amplitude_v,
-                o.amplitude_v,
-                misses.join("; ")
-            ));
+            made.notes.push(if up {
+                format!(
+                    "identified at {} V rms, not the protocol's {} V: below it the coherence gates failed ({}), the transducers' noise beside the table's response",
+                    at.amplitude_v,
+                    o.amplitude_v,
+                    misses.join("; ")
+                )
+            } else {
+                format!(
+                    "identified at {} V rms, not the protocol's {} V: above it the fits missed ({}), the table answering the excitation nonlinearly",
+                    at.amplitude_v,
+                    o.amplitude_v,
+                    misses.join("; ")
+                )
+            });
         }
-        if pass || !adapt.level || misses.is_empty() && !nonlinear {
+        if pass || !adapt.level || misses.is_empty() && !down && !goes_up {
             made.fits = fits;
             return Ok(made);
         }
@@ -427,9 +449,14 @@ pub fn identify_adapted(
             .map(|g| format!("{} {:.3} (limit {})", g.name, g.value, g.limit))
             .collect();
         misses.push(format!("at {} V, {}", at.amplitude_v, failing.join(", ")));
-        if !nonlinear || misses.len() as u32 > IDENT_LEVEL_HALVINGS {
-            // No lower level fits: the protocol's identification (with its loop as sized),
-            // refused by its own gates, with what the lower levels gave.
+        let limit = if goes_up {
+            IDENT_LEVEL_DOUBLINGS
+        } else {
+            IDENT_LEVEL_HALVINGS
+        };
+        if !(down || goes_up) || misses.len() as u32 > limit {
+            // No other level fits: the protocol's identification (with its loop as sized),
+            // refused by its own gates, with what the other levels gave.
             let back = IdentifyOptions {
                 amplitude_v: o.amplitude_v,
                 ..at.clone()
@@ -439,12 +466,14 @@ pub fn identify_adapted(
                 made.notes.push(loop_note(&resized, at.loop_kp_v_per_m));
             }
             made.notes.push(format!(
-                "lower excitation levels did not give a design either: {}",
+                "{} excitation levels did not give a design either: {}",
+                if up { "higher" } else { "lower" },
                 misses[1..].join("; ")
             ));
             return Ok(made);
         }
-        at.amplitude_v /= 2.0;
+        up = goes_up;
+        at.amplitude_v *= if goes_up { 2.0 } else { 0.5 };
     }
 }
 
