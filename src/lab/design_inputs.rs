@@ -326,8 +326,9 @@ pub const IDENT_LEVEL_DOUBLINGS: u32 = 2;
 /// nobody tuned for (session 25: a 2.9e-4 m³/(s·V) valve on a 0.82e-3 m² piston) the
 /// protocol's 0.5 V gave fit errors 0.17 (limit 0.15) and the design was refused; at
 /// 0.25 V they fit to 0.085 and ATTC ran at 5.7 % (DFCS 6.5 %). A gate on coherence is
-/// not a reason to lower the level (less drive, less coherence): it is left to refuse.
-/// Its centring loop is sized to the table too (see [`identify_adapted`]).
+/// not a reason to lower the level (less drive, less coherence): where only coherence
+/// gates fail the level is doubled instead ([`IDENT_LEVEL_DOUBLINGS`] times). Its
+/// centring loop is sized to the table too (see [`identify_adapted`]).
 pub fn identify_at_a_linear_level(
     p: &SceneParams,
     fidelity: Fidelity,
@@ -339,7 +340,8 @@ pub fn identify_at_a_linear_level(
 /// What the protocol adapts to the table from what it measured.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Adapt {
-    /// Halve the level while only the fit-error gates fail.
+    /// Halve the level while only the fit-error gates fail, or double it while only the
+    /// coherence gates do.
     pub level: bool,
     /// Lower the centring loop's gain where its measured gain margin is short of
     /// [`super::CENTRING_MIN_GAIN_MARGIN_DB`] or it did not hold the table (see
@@ -365,7 +367,6 @@ pub fn identify_adapted(
 ) -> super::LabResult<CompensatedIdentification> {
     let mut at = o.clone();
     let mut misses: Vec<String> = Vec::new();
-    let size_loop = adapt.loop_gain;
     let mut resized: Vec<String> = Vec::new();
     let mut up = false;
     let loop_note = |resized: &[String], kp: f64| {
@@ -380,7 +381,7 @@ pub fn identify_adapted(
             Ok(m) => m,
             // A compensated chain that failed may have failed for its centring loop:
             // judge the loop on a plain identification before giving up.
-            Err(e) if size_loop && resized.len() < CENTRING_RESIZINGS => {
+            Err(e) if adapt.loop_gain && resized.len() < CENTRING_RESIZINGS => {
                 let plain = identify(p, fidelity, &plain_options(&at))?;
                 let c = centring_loop(&plain);
                 match c.resized_kp() {
@@ -394,7 +395,7 @@ pub fn identify_adapted(
             }
             Err(e) => return Err(e),
         };
-        if size_loop && resized.len() < CENTRING_RESIZINGS {
+        if adapt.loop_gain && resized.len() < CENTRING_RESIZINGS {
             let c = centring_loop(&made.id);
             if let Some(kp) = c.resized_kp() {
                 resized.push(c.describe());
