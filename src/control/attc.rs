@@ -193,7 +193,7 @@ impl AttcParams {
     fn lower_to_margin(&mut self) {
         let want = self.settings.min_gain_margin_db + MARGIN_ROOM_DB;
         for _ in 0..LOWERING_PASSES {
-            let gm = self.margins().gain_margin_db;
+            let gm = self.loop_scan().gain_margin_db;
             if !gm.is_finite() || gm >= self.settings.min_gain_margin_db {
                 return;
             }
@@ -237,11 +237,16 @@ impl AttcParams {
     /// Nyquist, and the spectral radius of the discrete closed loop on the Kalman
     /// filter's own model of the plant.
     pub fn margins(&self) -> super::margins::LoopMargins {
-        let k = self.kalman.responder(self.dt_s);
-        let l = |f: f64| self.loop_gain_with(&k, |f| self.h_xu.eval(jw(f)), f);
-        let mut m = super::margins::loop_margins(l, 0.01, 0.49 / self.dt_s, 4000);
+        let mut m = self.loop_scan();
         m.closed_loop_spectral_radius = self.closed_loop_spectral_radius();
         m
+    }
+
+    /// The gain and phase margins of [`AttcParams::margins`] alone (no eigenvalues).
+    fn loop_scan(&self) -> super::margins::LoopMargins {
+        let k = self.kalman.responder(self.dt_s);
+        let l = |f: f64| self.loop_gain_with(&k, |f| self.h_xu.eval(jw(f)), f);
+        super::margins::loop_margins(l, 0.01, 0.49 / self.dt_s, 4000)
     }
 
     /// Largest |eigenvalue| of the closed loop: plant = the Kalman model, the filter, the

@@ -345,17 +345,20 @@ pub fn identify(
         )));
     }
     let (mut frfs, mut pfs) = (Vec::new(), Vec::new());
+    let skip = skip_periods * period;
+    fn segment(v: &[f64], j: usize, len: usize) -> &[f64] {
+        &v[j * len..(j + 1) * len]
+    }
     for j in 0..n {
-        let seg = |v: &[f64]| v[j * len..(j + 1) * len].to_vec();
+        let seg = |v| segment(v, j, len);
         let (rj, uj, aj) = (seg(&r), seg(&outer), seg(&data.table_acceleration));
-        let skip = skip_periods * period;
         let x = seg(&data.actuator_displacement);
-        frfs.push(estimate_frf(&rj, &uj, &x, &aj, fs, period, skip, o.band_hz));
+        frfs.push(estimate_frf(rj, uj, x, aj, fs, period, skip, o.band_hz));
         pfs.push(estimate_frf(
-            &rj,
-            &uj,
-            &seg(&p_l),
-            &aj,
+            rj,
+            uj,
+            seg(&p_l),
+            aj,
             fs,
             period,
             skip,
