@@ -186,6 +186,7 @@ fn flow_chain_steps_its_level_down_where_the_law_rings_the_oil_column() {
         Adapt {
             level: true,
             loop_gain: false,
+            realizations: true,
         },
     )
     .expect("identification at the protocol's loop");

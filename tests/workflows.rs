@@ -431,8 +431,9 @@ const SHORT_MARGIN_TABLE: [(&str, &str); 6] = [
 /// nonlinearly, the fits missed at every level (0.15–0.19) and no controller was designed
 /// (session 25's refused random table). The loop must be sized from what it measured, say
 /// so, `bench identify` must make the same identification, and the design must run.
-/// Measured (synthetic, 3story): K_p 3.3 V/m, fits 0.090 / 0.100, ATTC 20.0 %, DFCS
-/// 35.5 %. Limits: ATTC ≤ 22 % and below DFCS.
+/// Measured (synthetic, 3story): K_p 3.3 V/m, fits 0.090 / 0.100 (averaged over four
+/// realisations since: 0.047 / 0.056), ATTC 20.0 % (19.8 %), DFCS 35.5 % (32.6 %).
+/// Limits: ATTC ≤ 22 % and below DFCS.
 #[test]
 fn the_centring_loop_is_sized_where_the_protocols_gain_leaves_no_margin() {
     adapted_table_designs_and_runs(
@@ -489,6 +490,83 @@ fn adapted_table_designs_and_runs(spec: &str, sets: &[(&str, &str)], note: &str,
     );
     let from_file = prepare(&p, Fidelity::Nonlinear, 1, Some(file.as_path())).expect("file design");
     assert_eq!(from_file.h_au, d.h_au, "the file's fit must be the run's");
+}
+
+/// A table nobody tuned for (session 26's draw 4, every key at once): 1.7 t on a
+/// 1.3e-3 m² piston with 9 ms of valve dead time and 2.7 × the guides' friction.
+const HEAVY_TABLE: [(&str, &str); 12] = [
+    ("table_mass_kg", "1710"),
+    ("piston_area_m2", "0.001307"),
+    ("valve_gain_m3_per_s_per_v", "8.006e-05"),
+    ("supply_pressure_pa", "2.062e+07"),
+    ("bulk_modulus_pa", "1.341e+09"),
+    ("chamber_volume_m3", "0.0007238"),
+    ("stroke_m", "0.1212"),
+    ("rated_velocity_m_per_s", "0.8416"),
+    ("valve_time_constant_s", "0.00643"),
+    ("valve_dead_time_s", "0.008997"),
+    ("base_stiffness_n_per_m", "1.47e+08"),
+    ("guide_friction_coefficient", "0.007967"),
+];
+
+/// Why: on [`HEAVY_TABLE`] with the 3story one realisation of the protocol's excitation
+/// fits only the paper's 3/5 (error 0.127) and misses the specimen's modes: the table's
+/// periodic nonlinear distortion, which every period of one realisation repeats. The
+/// protocol must identify over four there (and say so, and `bench identify` alike), and
+/// the designs must be the better for it. Measured (synthetic motion, 30 s at fit): fits
+/// 0.052 / 0.049 (7/9); ATTC 13.1 % (one realisation 14.4 %), DFCS 18.9 % (21.0 %);
+/// flow,friction 2.71 % against 5.38 % from `bench identify --realizations 1`. Limits:
+/// ATTC ≤ 14 % and below DFCS; flow,friction ≤ 3.2 % and ≤ 0.7 × one realisation's.
+#[test]
+fn a_table_whose_one_realisation_misses_its_fits_is_identified_over_four() {
+    use shakebench::lab::{Compensation, execute, prepare_compensated};
+    adapted_table_designs_and_runs(
+        "3story",
+        &HEAVY_TABLE,
+        "identified over 4 realisations",
+        14.0,
+    );
+    let p = scene("3story", &HEAVY_TABLE);
+    let comp = Compensation::parse("flow,friction").expect("compensation");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let one = dir.path().join("one.h5");
+    let mut args: Vec<String> = ["identify", "--specimen", "3story", "--realizations", "1"]
+        .map(String::from)
+        .into();
+    for (k, v) in HEAVY_TABLE {
+        args.push("--set".into());
+        args.push(format!("{k}={v}"));
+    }
+    args.extend(["--compensation".into(), comp.name().into(), "--out".into()]);
+    args.push(one.display().to_string());
+    let out = bench().args(&args).output().expect("bench identify");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success() && !text.contains("identified over"),
+        "an explicit --realizations 1 must be kept: {text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut cfg = RunConfig::new(
+        "synthetic",
+        "3story",
+        ControllerChoice::Attc(AttcSettings::default()),
+        "unused.h5",
+    )
+    .expect("config");
+    cfg.scene = p.clone();
+    cfg.compensation = comp;
+    let d_one = prepare_compensated(&p, Fidelity::Nonlinear, 1, Some(one.as_path()), comp)
+        .expect("one realisation's design");
+    let j_one = execute_with(&cfg, Some(d_one))
+        .expect("run")
+        .metrics
+        .tracking
+        .j2_nrmse_pct;
+    let j_avg = execute(&cfg).expect("run").metrics.tracking.j2_nrmse_pct;
+    assert!(
+        j_avg <= 3.2 && j_avg <= 0.7 * j_one,
+        "flow,friction: protocol {j_avg:.2} %, one realisation {j_one:.2} %"
+    );
 }
 
 /// Why: one realisation's FRF carries the periodic distortion its periods repeat, which

@@ -41,8 +41,9 @@ fn fnv(bytes: &[u8], mut h: u64) -> u64 {
 /// the flow law that weighs the cross-port leakage off mid stroke, and without the pressure
 /// feedback closed (it acts on the deviation from the expected load pressure); 4: the
 /// transducers keep their noise density at control rates other than 4096 Hz (an entry
-/// identified at another rate before holds other noise).
-const CACHE_FORMAT: u64 = 4;
+/// identified at another rate before holds other noise); 5: where one realisation's fits
+/// miss, identified over several (an entry from before holds the one).
+const CACHE_FORMAT: u64 = 5;
 
 /// The cache key of an identification: FNV-1a of everything that shapes it.
 pub fn cache_key(

@@ -337,6 +337,17 @@ pub fn identify_at_a_linear_level(
     identify_adapted(p, fidelity, o, Adapt::PROTOCOL)
 }
 
+/// Fit error (relative, per line, of either channel) above which the protocol identifies
+/// again over [`AVERAGED_REALIZATIONS`] realisations of the excitation. Why: on the shipped
+/// table every fit is ≤ 0.059 (bare, 1story, 3story, plain and compensated); on random
+/// tables of session 26 one realisation fitted a 1.7 t table with a 3story only to 0.127,
+/// missing the specimen's 3 and 8 Hz modes (the table's periodic nonlinear distortion,
+/// which every period of one realisation repeats), and four fitted it to 0.049.
+pub const AVERAGE_ABOVE_FIT_ERROR: f64 = 0.08;
+/// Realisations averaged where one realisation's fits miss [`AVERAGE_ABOVE_FIT_ERROR`]
+/// (4 × the identification's cost on the tables it fires on).
+pub const AVERAGED_REALIZATIONS: usize = 4;
+
 /// What the protocol adapts to the table from what it measured.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Adapt {
@@ -347,19 +358,87 @@ pub struct Adapt {
     /// [`super::CENTRING_MIN_GAIN_MARGIN_DB`] or it did not hold the table (see
     /// [`super::centring_loop`]).
     pub loop_gain: bool,
+    /// Average [`AVERAGED_REALIZATIONS`] realisations where one realisation (the
+    /// protocol's) fits worse than [`AVERAGE_ABOVE_FIT_ERROR`].
+    pub realizations: bool,
 }
 
 impl Adapt {
-    /// Both, as every design inside run, tf, compare, report and sweep identifies.
+    /// All three, as every design inside run, tf, compare, report and sweep identifies.
     pub const PROTOCOL: Self = Self {
         level: true,
         loop_gain: true,
+        realizations: true,
     };
 }
 
 /// [`identify_compensated`] with what `adapt` asks adapted to the table; each change is
-/// named in a note the identification keeps.
+/// named in a note the identification keeps. The level and the centring loop first (see
+/// [`identify_at_a_linear_level`], [`super::centring_loop`]); then, where the fits of the
+/// identification so made miss [`AVERAGE_ABOVE_FIT_ERROR`], the same identification over
+/// [`AVERAGED_REALIZATIONS`] realisations, kept where it fits better.
 pub fn identify_adapted(
+    p: &SceneParams,
+    fidelity: Fidelity,
+    o: &IdentifyOptions,
+    adapt: Adapt,
+) -> super::LabResult<CompensatedIdentification> {
+    let made = identify_stepped(p, fidelity, o, adapt)?;
+    if !adapt.realizations || o.realizations != 1 {
+        return Ok(made);
+    }
+    let res = made.id.resolution_hz(p.control_rate_hz);
+    let worst = |f: &(RationalModel, RationalModel)| f.0.fit_error.max(f.1.fit_error);
+    let Some(fits) = made
+        .fits
+        .clone()
+        .or_else(|| fit_models(&made.id.frf, res).ok())
+    else {
+        return Ok(made);
+    };
+    let one = worst(&fits);
+    if one <= AVERAGE_ABOVE_FIT_ERROR {
+        return Ok(CompensatedIdentification {
+            fits: Some(fits),
+            ..made
+        });
+    }
+    // The same identification (the level and loop gain it was made at) over more
+    // realisations: the mean is the best linear approximation.
+    let again = IdentifyOptions {
+        amplitude_v: made.id.options.amplitude_v,
+        loop_kp_v_per_m: made.id.options.loop_kp_v_per_m,
+        realizations: AVERAGED_REALIZATIONS,
+        ..o.clone()
+    };
+    let Ok(mut avg) = identify_compensated(p, fidelity, &again) else {
+        return Ok(made);
+    };
+    let Ok(avg_fits) = fit_models(&avg.id.frf, avg.id.resolution_hz(p.control_rate_hz)) else {
+        return Ok(made);
+    };
+    let many = worst(&avg_fits);
+    if many >= one {
+        return Ok(made);
+    }
+    let mut notes = made.notes;
+    for n in avg.notes.drain(..) {
+        if !notes.contains(&n) {
+            notes.push(n);
+        }
+    }
+    notes.push(format!(
+        "identified over {AVERAGED_REALIZATIONS} realisations of the excitation, not the protocol's 1: one realisation's fits missed by {one:.3} (above {AVERAGE_ABOVE_FIT_ERROR}: the table's periodic nonlinear distortion, which every period of one realisation repeats), their mean fits to {many:.3}"
+    ));
+    Ok(CompensatedIdentification {
+        notes,
+        fits: Some(avg_fits),
+        ..avg
+    })
+}
+
+/// [`identify_adapted`]'s level and centring-loop steps.
+fn identify_stepped(
     p: &SceneParams,
     fidelity: Fidelity,
     o: &IdentifyOptions,

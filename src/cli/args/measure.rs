@@ -26,8 +26,8 @@ pub struct IdentifyArgs {
     pub amplitude_v: Option<f64>,
     /// Realisations of the excitation (independent random phases), each --duration long;
     /// the FRFs are their mean, which averages out the table's periodic nonlinear
-    /// distortion that one realisation's periods repeat [default: the protocol's 1; a
-    /// level whose fits miss is averaged over more, as a run's identification does].
+    /// distortion that one realisation's periods repeat [default: the protocol's 1, or 4
+    /// where one realisation's fits miss by more than 0.08, as a run's identification does].
     #[arg(long)]
     pub realizations: Option<usize>,
     /// Gain of the centring displacement loop, V/m [default: the protocol's 20 V/m].

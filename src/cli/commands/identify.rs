@@ -63,6 +63,7 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
     let adapt = Adapt {
         level: a.amplitude_v.is_none(),
         loop_gain: a.loop_kp.is_none(),
+        realizations: a.realizations.is_none(),
     };
     let id = identify_adapted(&p, fidelity, &o, adapt);
     spin.finish_and_clear();
