@@ -537,14 +537,18 @@ fn a_table_whose_one_realisation_misses_its_fits_is_identified_over_four() {
         args.push("--set".into());
         args.push(format!("{k}={v}"));
     }
-    args.extend(["--compensation".into(), comp.name().into(), "--out".into()]);
-    args.push(one.display().to_string());
+    args.extend(["--compensation".into(), comp.name().into(), "--json".into()]);
+    args.extend(["--out".into(), one.display().to_string()]);
     let out = bench().args(&args).output().expect("bench identify");
-    let text = String::from_utf8_lossy(&out.stdout);
     assert!(
-        out.status.success() && !text.contains("identified over"),
-        "an explicit --realizations 1 must be kept: {text}{}",
+        out.status.success(),
+        "{}",
         String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(
+        v["identified"]["realizations"], 1,
+        "an explicit --realizations 1 must be kept: {v}"
     );
     let mut cfg = RunConfig::new(
         "synthetic",

@@ -113,6 +113,12 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
             "lvdt_noise_m": lvdt,
             "model": { "acceleration": models.0, "displacement": models.1 },
             "protocol": o,
+            // What the protocol adapted to the table (level, loop gain, realisations).
+            "identified": {
+                "amplitude_v": id.options.amplitude_v,
+                "loop_kp_v_per_m": id.options.loop_kp_v_per_m,
+                "realizations": id.options.realizations,
+            },
             "quality": { "pass": quality.pass(), "gates": quality.gates },
             "compensation": id.options.compensation.name(),
             "notes": notes,
