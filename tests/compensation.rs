@@ -440,6 +440,52 @@ fn dp_feedback_damps_the_oil_column_as_designed() {
         dp.peak_ratio_after
     );
     assert!(dp.modulus_margin >= lim.min_modulus_margin);
+    assert!(
+        dp.damps() && !made.notes.iter().any(|n| n.contains("does not damp")),
+        "{:?}",
+        made.notes
+    );
+}
+
+/// A table nobody tuned for (session 27's draw 6, every key at once): 9.2 ms of valve lag
+/// and 8.4 ms of dead time against an oil column at 27.5 Hz (a 3.3e-3 m² piston).
+const SLOW_VALVE_TABLE: [(&str, &str); 12] = [
+    ("table_mass_kg", "822.6"),
+    ("piston_area_m2", "0.003268"),
+    ("valve_gain_m3_per_s_per_v", "9.304e-05"),
+    ("supply_pressure_pa", "1.502e+07"),
+    ("bulk_modulus_pa", "5.954e+08"),
+    ("chamber_volume_m3", "0.0008723"),
+    ("stroke_m", "0.0832"),
+    ("rated_velocity_m_per_s", "0.7426"),
+    ("valve_time_constant_s", "0.009193"),
+    ("valve_dead_time_s", "0.008422"),
+    ("base_stiffness_n_per_m", "2.343e+08"),
+    ("guide_friction_coefficient", "0.007321"),
+];
+
+/// Why: where the valve answers the load pressure too late to damp the oil column, no
+/// pressure-feedback gain lowers its peak; the design made one anyway and said nothing,
+/// and flow,dp ran as flow did (Loma Prieta SLC360 bare 20 s: 5.31 % against plain ATTC's
+/// 5.41 %; flow,friction 1.53 %). The design must say so, with the figures. Measured: peak
+/// 5.38× → 5.41× at 27.5 Hz.
+#[test]
+fn a_pressure_feedback_that_cannot_damp_the_oil_column_says_so() {
+    let p = scene("bare", &SLOW_VALVE_TABLE);
+    let o = IdentifyOptions {
+        compensation: Compensation::parse("dp").expect("compensation"),
+        ..IdentifyOptions::for_seed(1)
+    };
+    let made = identify_compensated(&p, Fidelity::Nonlinear, &o).expect("identify");
+    let dp = made.dp.expect("a dp design");
+    assert!(!dp.damps(), "{dp:?}");
+    assert!(
+        made.notes
+            .iter()
+            .any(|n| n.contains("does not damp") && n.contains("flow,friction")),
+        "{:?}",
+        made.notes
+    );
 }
 
 /// `bench iterate RECORD --specimen SPEC --duration 20 --json --out DIR EXTRA…`, its JSON.

@@ -626,7 +626,7 @@ pub fn identify_compensated(
     // the timed law, as the run will. The identification with the timed law on (and no
     // pressure feedback) is the design's when the law was designed here; the pressure
     // feedback, which damps the oil column the timed law leaves, is designed from it too.
-    let (id0, oil_column, flow, timed, notes, level) = if design_flow_first {
+    let (id0, oil_column, flow, timed, mut notes, level) = if design_flow_first {
         let c = flow_chain(p, fidelity, &first)?;
         (
             c.id0,
@@ -656,6 +656,15 @@ pub fn identify_compensated(
     } else {
         None
     };
+    if let Some(d) = dp.as_ref().filter(|d| !d.damps()) {
+        notes.push(format!(
+            "the pressure feedback does not damp this table: no gain with a modulus margin ≥ {1} lowers the velocity response's peak at {0:.1} Hz by 10 % ({2:.2}× → {3:.2}× its low-frequency level at best: the valve's lag and dead time reach the oil column too late, or the peak is a mode the load pressure hardly moves); dp leaves the table as it is, `--compensation flow,friction` removes what rings the column",
+            d.oil_column_hz,
+            DpDesignLimits::default().min_modulus_margin,
+            d.peak_ratio_before,
+            d.peak_ratio_after,
+        ));
+    }
     let o = IdentifyOptions {
         dp: dp
             .as_ref()

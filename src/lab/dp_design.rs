@@ -56,6 +56,21 @@ pub struct DpDesign {
     pub modulus_margin: f64,
 }
 
+/// Predicted peak ratio after/before above which a design is taken as not damping the
+/// column. Why: the shipped 3story's design predicts 6.73 → 5.02× (0.75); on a random
+/// table of session 27 (9 ms of valve lag and 8 ms of dead time against a 27.5 Hz column)
+/// the best gain predicted 5.90 → 5.93× and flow,dp ran at 5.31 % against plain ATTC's
+/// 5.41 % (flow,friction 1.53 %).
+pub const DP_DAMPS_BELOW_RATIO: f64 = 0.9;
+
+impl DpDesign {
+    /// Whether the design lowers the predicted oil-column peak by more than
+    /// [`DP_DAMPS_BELOW_RATIO`].
+    pub fn damps(&self) -> bool {
+        self.peak_ratio_after < DP_DAMPS_BELOW_RATIO * self.peak_ratio_before
+    }
+}
+
 /// Upper median (the element at len/2 when sorted; NaN when empty).
 pub(super) fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
