@@ -348,6 +348,9 @@ pub const AVERAGE_ABOVE_FIT_ERROR: f64 = 0.08;
 /// (4 × the identification's cost on the tables it fires on).
 pub const AVERAGED_REALIZATIONS: usize = 4;
 
+/// How the note on a pressure feedback that cannot damp the table begins.
+const DP_DOES_NOT_DAMP: &str = "the pressure feedback does not damp this table";
+
 /// What the protocol adapts to the table from what it measured.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Adapt {
@@ -421,7 +424,12 @@ pub fn identify_adapted(
     if many >= one {
         return Ok(made);
     }
-    let mut notes = made.notes;
+    // The pressure feedback is designed again from the mean: its note is the new one.
+    let mut notes: Vec<String> = made
+        .notes
+        .into_iter()
+        .filter(|n| !n.starts_with(DP_DOES_NOT_DAMP))
+        .collect();
     for n in avg.notes.drain(..) {
         if !notes.contains(&n) {
             notes.push(n);
@@ -658,7 +666,7 @@ pub fn identify_compensated(
     };
     if let Some(d) = dp.as_ref().filter(|d| !d.damps()) {
         notes.push(format!(
-            "the pressure feedback does not damp this table: no gain with a modulus margin ≥ {1} lowers the velocity response's peak at {0:.1} Hz by 10 % ({2:.2}× → {3:.2}× its low-frequency level at best: through the valve's lag and dead time the feedback reaches the oil column too late, or raises one peak as it lowers another); dp leaves the table as it is, `--compensation flow,friction` removes what rings the column",
+            "{DP_DOES_NOT_DAMP}: no gain with a modulus margin ≥ {1} lowers the velocity response's peak at {0:.1} Hz by 10 % ({2:.2}× → {3:.2}× its low-frequency level at best: through the valve's lag and dead time the feedback reaches the oil column too late, or raises one peak as it lowers another); dp leaves the table as it is, `--compensation flow,friction` removes what rings the column",
             d.oil_column_hz,
             DpDesignLimits::default().min_modulus_margin,
             d.peak_ratio_before,
