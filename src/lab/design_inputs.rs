@@ -347,6 +347,16 @@ pub const AVERAGE_ABOVE_FIT_ERROR: f64 = 0.08;
 /// Realisations averaged where one realisation's fits miss [`AVERAGE_ABOVE_FIT_ERROR`]
 /// (4 × the identification's cost on the tables it fires on).
 pub const AVERAGED_REALIZATIONS: usize = 4;
+/// The mean of the realisations is kept where its worst fit error is at most this
+/// fraction of one realisation's. Why: were one realisation's miss all distortion that
+/// changes from realisation to realisation, the mean of four would halve it; at 2/3 about
+/// three quarters of its squared error was such distortion. Above it most of the miss is a
+/// structure the fit does not take, and a richer fit to the mean did not design better: on
+/// a random bare table of session 27 one realisation fitted 3/5 at 0.111, the mean 5/7 at
+/// 0.080 (0.72 ×, a second pole pair at 16.1 Hz beside the 16.8 Hz one) and flow,friction
+/// went 2.34 → 3.41 %; on the five tables where the mean fitted to 0.41–0.65 × one
+/// realisation's, every design gained but plain ATTC on two (≤ 0.1 point).
+pub const AVERAGE_KEEP_RATIO: f64 = 2.0 / 3.0;
 
 /// How the note on a pressure feedback that cannot damp the table begins.
 const DP_DOES_NOT_DAMP: &str = "the pressure feedback does not damp this table";
@@ -379,7 +389,8 @@ impl Adapt {
 /// named in a note the identification keeps. The level and the centring loop first (see
 /// [`identify_at_a_linear_level`], [`super::centring_loop`]); then, where the fits of the
 /// identification so made miss [`AVERAGE_ABOVE_FIT_ERROR`], the same identification over
-/// [`AVERAGED_REALIZATIONS`] realisations, kept where it fits better.
+/// [`AVERAGED_REALIZATIONS`] realisations, kept where it fits to at most
+/// [`AVERAGE_KEEP_RATIO`] × one realisation's error.
 pub fn identify_adapted(
     p: &SceneParams,
     fidelity: Fidelity,
@@ -421,8 +432,15 @@ pub fn identify_adapted(
         return Ok(made);
     };
     let many = worst(&avg_fits);
-    if many >= one {
-        return Ok(made);
+    if many > AVERAGE_KEEP_RATIO * one {
+        let mut made = made;
+        made.notes.push(format!(
+            "identified over one realisation of the excitation: its fits miss by {one:.3} (above {AVERAGE_ABOVE_FIT_ERROR}), but the mean of {AVERAGED_REALIZATIONS} fits to {many:.3}, not below {AVERAGE_KEEP_RATIO:.2} × that: the miss is not distortion that averaging removes"
+        ));
+        return Ok(CompensatedIdentification {
+            fits: Some(fits),
+            ..made
+        });
     }
     // The pressure feedback is designed again from the mean: its note is the new one.
     let mut notes: Vec<String> = made

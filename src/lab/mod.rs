@@ -53,9 +53,10 @@ pub use compare::{CompareColumn, Designs, common_scale, compare, interrupted, ta
 pub use config::{RunConfig, StorePolicy, check_output, partial_out, record_name};
 pub use controller::{ControllerChoice, ControllerFactory, build_controller};
 pub use design_inputs::{
-    AVERAGE_ABOVE_FIT_ERROR, AVERAGED_REALIZATIONS, Adapt, CompensatedIdentification, DesignInputs,
-    FIT_BAND_HZ, check_design_margins, fit_models, identification_quality, identify_adapted,
-    identify_at_a_linear_level, identify_compensated, prepare, prepare_compensated,
+    AVERAGE_ABOVE_FIT_ERROR, AVERAGE_KEEP_RATIO, AVERAGED_REALIZATIONS, Adapt,
+    CompensatedIdentification, DesignInputs, FIT_BAND_HZ, check_design_margins, fit_models,
+    identification_quality, identify_adapted, identify_at_a_linear_level, identify_compensated,
+    prepare, prepare_compensated,
 };
 pub use diagnosis::{LINEAR_DESIGN_TARGET_PCT, linear_design_hint};
 pub use dp_design::{DP_DAMPS_BELOW_RATIO, DpDesign, DpDesignLimits, design_dp};
