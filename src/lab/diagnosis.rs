@@ -14,6 +14,10 @@ pub const LINEAR_DESIGN_TARGET_PCT: f64 = 8.0;
 /// sensor's delay in it: today's figure is lower still) and `flow,friction` leaves 7.4 %.
 const TABLE_SHARE: f64 = 0.9;
 
+/// Velocity-response peak (× its 1 Hz level) from which a resonance in the band of a miss
+/// is named (the shipped table's oil column: 6.7× bare).
+pub const RESONANCE_PEAK_RATIO: f64 = 3.0;
+
 /// A sentence saying what limits plain ATTC's run and what takes it out, or `None`
 /// when the run meets [`LINEAR_DESIGN_TARGET_PCT`], when the accelerometer makes the
 /// error, or when the largest band is one no compensation addresses (< 2 Hz, > 35 Hz).
@@ -28,17 +32,27 @@ const TABLE_SHARE: f64 = 0.9;
 /// `flow` 3.4 %, `flow,friction` 1.6 %; the embedded `white-noise` test on the bare table
 /// at fit, 67 mm stroke: 22.6 %, with either removed 14.2 / 20.5 %, `flow` 2.1 %).
 ///
+/// `resonance` is the identification's highest velocity-response peak (Hz, and its ratio
+/// to the 1 Hz level; [`super::velocity_peak`]): where one of at least
+/// [`RESONANCE_PEAK_RATIO`] sits in 2–10 Hz and that band holds the miss, the hint names
+/// it and the pressure feedback that damps it (session 27: a 1.8 t table on a 0.87e-3 m²
+/// piston has its oil column at 5.2 Hz, 5.0×; plain ATTC 24.3 %, all of it at 2–10 Hz;
+/// flow,friction 4.8 %, flow,dp 1.8 %, flow,dp,friction 1.4 %). At 10–35 Hz the column is
+/// named as before and flow,friction stays the advice: there the valve's lag limits what
+/// the pressure feedback damps, and on the shipped table flow,friction is the better.
+///
 /// ```
 /// use shakebench::lab::linear_design_hint;
-/// let h = linear_design_hint(15.2, 15.5, &[1.0, 3.6, 11.7, 7.7, 4.2], true).unwrap_or_default();
+/// let h = linear_design_hint(15.2, 15.5, &[1.0, 3.6, 11.7, 7.7, 4.2], true, None).unwrap_or_default();
 /// assert!(h.contains("10–20 Hz") && h.contains("--compensation flow"));
-/// assert!(linear_design_hint(6.4, 6.3, &[1.6, 4.2, 1.4, 3.9, 2.0], true).is_none());
+/// assert!(linear_design_hint(6.4, 6.3, &[1.6, 4.2, 1.4, 3.9, 2.0], true, None).is_none());
 /// ```
 pub fn linear_design_hint(
     j2_pct: f64,
     j2_true_pct: f64,
     bands_pct: &[f64],
     specimen: bool,
+    resonance: Option<(f64, f64)>,
 ) -> Option<String> {
     if !(j2_pct > LINEAR_DESIGN_TARGET_PCT && j2_true_pct >= TABLE_SHARE * j2_pct) {
         return None;
@@ -61,6 +75,18 @@ pub fn linear_design_hint(
             "the oil column (the table's mass on the oil), a lightly damped resonance",
         )
     };
+    if let Some((f, ratio)) = resonance.filter(|(f, r)| {
+        (lo..hi).contains(f) && *r >= RESONANCE_PEAK_RATIO && lo >= 2.0 && hi <= 10.0
+    }) {
+        let what = if specimen {
+            "the oil column, or a specimen's mode coupled to it"
+        } else {
+            "the oil column, the table's mass on the oil"
+        };
+        return Some(format!(
+            "J2 {j2_pct:.1} % is the table's (noise-free {j2_true_pct:.1} %), most of it at {lo:.0}–{hi:.0} Hz ({share:.1} % of σ(r)), where the identification has a lightly damped resonance at {f:.1} Hz (its velocity response {ratio:.1}× the 1 Hz level: {what}), which the feed-forward inverts and the valve's square-root flow moves; `--compensation flow,dp,friction` (differential-pressure stabilisation damps it, with the flow linearisation and the guide-friction feed-forward) or `bench iterate` takes most of it out"
+        ));
+    }
     let cause = if lo >= 2.0 && hi <= 10.0 {
         format!("the valve's square-root flow under {load} (its gain moves with the load pressure)")
     } else if lo >= 10.0 && hi <= 35.0 {
@@ -83,7 +109,7 @@ mod tests {
     /// the table's — a run within target, or one the accelerometer makes, gets none.
     #[test]
     fn a_hint_names_the_band_of_a_miss_that_is_the_tables() {
-        let h = |j2, t, b: &[f64; 5]| linear_design_hint(j2, t, b, true);
+        let h = |j2, t, b: &[f64; 5]| linear_design_hint(j2, t, b, true, None);
         let m = h(9.9, 9.8, &[1.0, 8.2, 2.0, 4.0, 1.5]).expect("2–10 Hz miss");
         assert!(
             m.contains("2–10 Hz") && m.contains("specimen's load"),
@@ -106,8 +132,32 @@ mod tests {
     #[test]
     fn a_bare_tables_hint_names_no_specimen() {
         for bands in [[0.4, 9.0, 2.0, 2.0, 1.0], [0.4, 1.9, 6.8, 24.5, 1.2]] {
-            let m = linear_design_hint(25.5, 25.9, &bands, false).expect("a miss");
+            let m = linear_design_hint(25.5, 25.9, &bands, false, None).expect("a miss");
             assert!(!m.contains("specimen") && m.contains("table"), "{m}");
         }
+    }
+
+    /// Why: where the band that holds the miss holds a lightly damped resonance (an oil
+    /// column at 5 Hz), the pressure feedback is what takes it out (flow,dp,friction 1.4 %
+    /// against flow,friction's 4.8 % on the table measured); one outside the band, or too
+    /// weak to matter, changes nothing.
+    #[test]
+    fn a_resonance_in_the_band_of_the_miss_is_named_with_the_pressure_feedback() {
+        let b = [1.5, 24.2, 0.9, 0.5, 0.7];
+        let m = linear_design_hint(24.3, 24.3, &b, true, Some((5.2, 5.0))).expect("a miss");
+        assert!(
+            m.contains("5.2 Hz") && m.contains("flow,dp,friction") && m.contains("2–10 Hz"),
+            "{m}"
+        );
+        let plain = linear_design_hint(24.3, 24.3, &b, true, None);
+        for other in [(26.7, 6.7), (5.2, 2.0)] {
+            assert_eq!(linear_design_hint(24.3, 24.3, &b, true, Some(other)), plain);
+        }
+        // A column in the 20–35 Hz band of a miss keeps the advice of flow,friction.
+        let b = [1.2, 2.2, 3.0, 9.6, 2.7];
+        assert_eq!(
+            linear_design_hint(10.7, 10.8, &b, true, Some((26.7, 6.7))),
+            linear_design_hint(10.7, 10.8, &b, true, None)
+        );
     }
 }

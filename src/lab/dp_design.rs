@@ -12,6 +12,7 @@
 use super::protocol::Identification;
 use super::{LabError, LabResult};
 use crate::control::DpParams;
+use crate::ident::Frf;
 use num_complex::Complex64;
 
 /// Targets of the pressure-feedback design.
@@ -79,6 +80,35 @@ pub(super) fn median(mut v: Vec<f64>) -> f64 {
     } else {
         v[v.len() / 2]
     }
+}
+
+/// The highest peak of the identified velocity response u → v = H_au/(jω) over
+/// `lim.oil_band_hz`, as (Hz, ratio to its median over `lim.level_band_hz`), on the lines
+/// whose acceleration coherence reaches `lim.min_coherence`: where the pressure feedback's
+/// design looks for the oil column (`None` without coherent lines in either band).
+pub fn velocity_peak(frf: &Frf, lim: &DpDesignLimits) -> Option<(f64, f64)> {
+    let mut level = Vec::new();
+    let (mut peak, mut at) = (0.0f64, f64::NAN);
+    for (i, &f) in frf.frequency_hz.iter().enumerate() {
+        if frf
+            .coherence_acceleration
+            .get(i)
+            .is_none_or(|c| *c < lim.min_coherence)
+            || f <= 0.0
+        {
+            continue;
+        }
+        let v = frf.valve_to_acceleration[i].norm() / (std::f64::consts::TAU * f);
+        if f >= lim.level_band_hz.0 && f <= lim.level_band_hz.1 {
+            level.push(v);
+        }
+        if f >= lim.oil_band_hz.0 && f <= lim.oil_band_hz.1 && v > peak {
+            peak = v;
+            at = f;
+        }
+    }
+    let ratio = peak / median(level);
+    (ratio.is_finite() && at.is_finite()).then_some((at, ratio))
 }
 
 /// The first-order high-pass of `Compensated`, at frequency f (bilinear, period dt).

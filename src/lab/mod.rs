@@ -58,8 +58,8 @@ pub use design_inputs::{
     identification_quality, identify_adapted, identify_at_a_linear_level, identify_compensated,
     prepare, prepare_compensated,
 };
-pub use diagnosis::{LINEAR_DESIGN_TARGET_PCT, linear_design_hint};
-pub use dp_design::{DP_DAMPS_BELOW_RATIO, DpDesign, DpDesignLimits, design_dp};
+pub use diagnosis::{LINEAR_DESIGN_TARGET_PCT, RESONANCE_PEAK_RATIO, linear_design_hint};
+pub use dp_design::{DP_DAMPS_BELOW_RATIO, DpDesign, DpDesignLimits, design_dp, velocity_peak};
 pub use drive::Drive;
 pub use ensemble::{
     DesignMode, EnsembleOptions, EnsembleRow, EnsembleSummary, Stats, Vary, ensemble,

@@ -268,6 +268,9 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
             o.metrics.j2_nrmse_true_pct,
             &t.j2_band_pct,
             cfg.scene.stories() > 0 || cfg.scene.has_block(),
+            o.design_inputs.as_ref().and_then(|d| {
+                crate::lab::velocity_peak(&d.frf, &crate::lab::DpDesignLimits::default())
+            }),
         )
     })
     .flatten();
