@@ -61,9 +61,9 @@ fn attc_j2(record: &str, spec: &str, comp: &str) -> f64 {
 
 /// Why: each compensation must keep earning its place. Measured J2 (40 s of KJM000 at
 /// --scale fit): bare 3.35 % plain → 2.31 % with flow (0.69×); 3story 6.34 % → 3.16 % with
-/// flow (0.50×), 6.27 % with dp (0.99×: on the deviation from the expected pressure it
-/// damps the oil column's ringing, not the valve law's error) and 2.96 % with flow,dp
-/// (0.47×, 0.94× flow alone); the friction feed-forward: 6.01 % alone (0.95× plain) and
+/// flow (0.50×), 6.09 % with dp (0.96×: on the deviation from the expected pressure it
+/// damps the oil column's ringing, not the valve law's error; 6.27 % before its lead) and
+/// 2.62 % with flow,dp (0.41×, 0.83× flow alone; 2.96 % before the lead); the friction feed-forward: 6.01 % alone (0.95× plain) and
 /// 1.46 % with flow (0.46× flow alone). Limits: 0.80×, 0.60×, dp never worse, 0.55× and
 /// 0.98× flow, 0.98×, 0.60×, and flow,friction ≤ 2 % (issue #15 asks ≤ 3 %).
 #[test]
@@ -106,7 +106,7 @@ fn each_compensation_beats_plain_attc_on_the_same_run() {
 /// Why: the embedded broadband test (flat to 30 Hz, where the oil column sits) is the
 /// input furthest from a linear design's reach; the flow linearisation with the ΔP loop
 /// must still take its error out. Measured (`white-noise`, bare, --scale fit): plain ATTC
-/// 22.6 % (20–35 Hz 21.5 %), flow,dp 1.65 %. Limits: plain above 15 % (so the test keeps
+/// 22.6 % (20–35 Hz 21.5 %), flow,dp 1.43 % (1.65 % before the ΔP loop's lead). Limits: plain above 15 % (so the test keeps
 /// meaning what it says), flow,dp ≤ 2.2 % and below 0.1 × plain.
 #[test]
 fn flow_dp_takes_the_broadband_tests_oil_column_error_out() {
@@ -241,7 +241,9 @@ fn flow_chain_steps_its_level_down_where_the_law_rings_the_oil_column() {
 /// sits lower (the random tables of session 25: 7 Hz with the 1story) it took the
 /// specimen's coupled mode for it, put the high-pass above the column and a gain that did
 /// nothing (peak 0.80 → 0.81×); flow,dp was worse than plain ATTC there (10.5 against
-/// 10.0 %; with the column found 6.4 %). Measured here: column 6.9 Hz, peak 8.6× → 1.25×.
+/// 10.0 %; with the column found 6.4 %). Measured here: column 6.6 Hz, peak 8.6× → 1.37×
+/// (1.25× before the design held the loop's sensitivity above the column, session 28; the
+/// run was equal: flow,dp Kobe KJM000 20 s 1.490 → 1.489 %). Limit 1.45×.
 #[test]
 fn dp_design_finds_an_oil_column_below_10_hz() {
     let p = scene("1story", &RINGING_TABLE);
@@ -252,7 +254,7 @@ fn dp_design_finds_an_oil_column_below_10_hz() {
     let made = identify_compensated(&p, Fidelity::Nonlinear, &o).expect("identify");
     let dp = made.dp.expect("a dp design");
     assert!(
-        (5.0..9.0).contains(&dp.oil_column_hz) && dp.peak_ratio_after <= 1.3,
+        (5.0..9.0).contains(&dp.oil_column_hz) && dp.peak_ratio_after <= 1.45,
         "{dp:?}"
     );
 }
@@ -464,13 +466,53 @@ const SLOW_VALVE_TABLE: [(&str, &str); 12] = [
     ("guide_friction_coefficient", "0.007321"),
 ];
 
-/// Why: where the valve answers the load pressure too late to damp the oil column, no
-/// pressure-feedback gain lowers its peak; the design made one anyway and said nothing,
-/// and flow,dp ran as flow did (Loma Prieta SLC360 bare 20 s: 5.31 % against plain ATTC's
-/// 5.41 %; flow,friction 1.53 %). The design must say so, with the figures. Measured: peak
-/// 5.38× → 5.41× at 27.5 Hz.
+/// The slow-valve table with a valve slower still (15 ms of lag, 12 ms of dead time).
+fn slower_valve_table() -> Vec<(&'static str, &'static str)> {
+    SLOW_VALVE_TABLE
+        .iter()
+        .map(|&(k, v)| match k {
+            "valve_time_constant_s" => (k, "0.015"),
+            "valve_dead_time_s" => (k, "0.012"),
+            _ => (k, v),
+        })
+        .collect()
+}
+
+/// Why: where the valve answers the load pressure too late for any gain or lead to damp
+/// the oil column, the design must say so, with the figures, and name flow,friction (it
+/// once made a design anyway and said nothing: session 27's slow-valve table, flow,dp
+/// 5.31 % against plain ATTC's 5.41 %). Measured on that table with 15 ms of valve lag and
+/// 12 ms of dead time: peak 3.61× → 3.61× at 27.4 Hz, the lead none.
 #[test]
 fn a_pressure_feedback_that_cannot_damp_the_oil_column_says_so() {
+    let p = scene("bare", &slower_valve_table());
+    let o = IdentifyOptions {
+        compensation: Compensation::parse("dp").expect("compensation"),
+        ..IdentifyOptions::for_seed(1)
+    };
+    let made = identify_compensated(&p, Fidelity::Nonlinear, &o).expect("identify");
+    let dp = made.dp.expect("a dp design");
+    assert!(!dp.damps() && dp.params.lead_deg == 0.0, "{dp:?}");
+    assert!(
+        made.notes
+            .iter()
+            .any(|n| n.contains("does not damp") && n.contains("flow,friction")),
+        "{:?}",
+        made.notes
+    );
+}
+
+/// Why: a phase lead at the oil column gives back what a late valve takes, so the ΔP loop
+/// damps a column no gain alone could; the run must gain by it. Measured on session 27's
+/// slow-valve table (9.2 ms of lag, 8.4 ms of dead time, column 27.5 Hz): without the lead
+/// the best gain predicted 5.38× → 5.41×; with it 5.38× → 3.96× (60°), and Loma Prieta
+/// SLC360 bare 20 s flow,dp 5.31 → 4.65 % (flow alone 5.31 %). Limits: a lead, the peak
+/// below 0.8 × before, flow,dp below 0.93 × flow.
+#[test]
+fn a_lead_lets_the_pressure_feedback_damp_a_late_valve() {
+    if !records_available("a_lead_lets_the_pressure_feedback_damp_a_late_valve") {
+        return;
+    }
     let p = scene("bare", &SLOW_VALVE_TABLE);
     let o = IdentifyOptions {
         compensation: Compensation::parse("dp").expect("compensation"),
@@ -478,13 +520,27 @@ fn a_pressure_feedback_that_cannot_damp_the_oil_column_says_so() {
     };
     let made = identify_compensated(&p, Fidelity::Nonlinear, &o).expect("identify");
     let dp = made.dp.expect("a dp design");
-    assert!(!dp.damps(), "{dp:?}");
     assert!(
-        made.notes
-            .iter()
-            .any(|n| n.contains("does not damp") && n.contains("flow,friction")),
-        "{:?}",
-        made.notes
+        dp.params.lead_deg > 0.0 && dp.peak_ratio_after < 0.8 * dp.peak_ratio_before,
+        "{dp:?}"
+    );
+    let j2 = |comp: &str| {
+        let mut cfg = RunConfig::new(
+            "RSN787_LOMAP_SLC360.AT2",
+            "bare",
+            ControllerChoice::Attc(AttcSettings::default()),
+            "unused.h5",
+        )
+        .expect("config");
+        cfg.scene = p.clone();
+        cfg.condition.duration_s = Some(20.0);
+        cfg.compensation = Compensation::parse(comp).expect("compensation");
+        execute(&cfg).expect("run").metrics.tracking.j2_nrmse_pct
+    };
+    let (flow, flow_dp) = (j2("flow"), j2("flow,dp"));
+    assert!(
+        flow_dp < 0.93 * flow,
+        "flow,dp {flow_dp:.2} % vs flow {flow:.2} %"
     );
 }
 

@@ -9,13 +9,15 @@
 //!   would ask for more opening than the valve has. In a run the roots are taken where
 //!   the valve will act on the command, its lag inverted and each chamber's volume
 //!   weighed ([`FlowParams::linearise_chambers`]).
-//! * **dp**: differential-pressure (force) stabilisation, u ← u − K_dp·HP(P_L − P_e), a
+//! * **dp**: differential-pressure (force) stabilisation, u ← u − K_dp·C·HP(P_L − P_e), a
 //!   high-passed feedback of the load pressure's deviation from the pressure P_e the
 //!   reference needs (previewed from the identified u → P_L and u → a; without a preview
 //!   P_e = 0). In the paper's linear model it adds K_dp·k_v to
 //!   the leakage coefficient k_e, so the oil-column mode's damping ratio grows by
 //!   K_dp·k_v/(2k₁ω_h), while the high-pass keeps the static stiffness. Its gain is
-//!   designed from the identified u → P_L and u → a FRFs (`lab::design_dp`).
+//!   designed from the identified u → P_L and u → a FRFs (`lab::design_dp`), with a
+//!   first-order phase lead at the oil column where the valve's lag and dead time put the
+//!   feedback behind the column's velocity.
 //!
 //! * **friction**: guide-friction feed-forward (`friction`): the flow that builds the
 //!   friction's load pressure ahead of each reversal, from the reference velocity.
@@ -27,6 +29,7 @@
 use super::flow::{FlowInputs, FlowParams, FlowState};
 use super::friction::FrictionFeedforward;
 use super::traits::{ControlInput, ControlOutput, Controller};
+use num_complex::Complex64;
 use serde::Serialize;
 
 /// Which compensations are on (`--compensation flow,dp`).
@@ -100,8 +103,50 @@ pub struct DpParams {
     pub gain_v_per_pa: f64,
     /// First-order high-pass corner on P_L, Hz.
     pub highpass_hz: f64,
+    /// Phase lead, degrees, of a first-order lead after the high-pass (0: none): it
+    /// gives back at the oil column part of what the valve's lag and dead time take, so
+    /// the feedback acts on the column's velocity, not behind it.
+    pub lead_deg: f64,
+    /// Where the lead's phase peaks (its gain is 1 there), Hz.
+    pub lead_center_hz: f64,
     /// Control period, s.
     pub dt_s: f64,
+}
+
+impl DpParams {
+    /// The lead's difference equation y = b0·x + b1·x₋₁ − a1·y₋₁ (bilinear, from
+    /// (1/√α)·(s/ω_z + 1)/(s/ω_p + 1), α = (1 + sin φ)/(1 − sin φ), ω_z = ω_c/√α,
+    /// ω_p = ω_c·√α: unit gain and phase φ at ω_c), or `None` without a lead.
+    pub fn lead_coefficients(&self) -> Option<(f64, f64, f64)> {
+        let phi = self.lead_deg.to_radians();
+        if !(phi > 0.0 && phi < 1.5 && self.lead_center_hz > 0.0 && self.dt_s > 0.0) {
+            return None;
+        }
+        let alpha = (1.0 + phi.sin()) / (1.0 - phi.sin());
+        let wc = std::f64::consts::TAU * self.lead_center_hz;
+        let (wz, wp) = (wc / alpha.sqrt(), wc * alpha.sqrt());
+        let k = 2.0 / self.dt_s;
+        let g = 1.0 / alpha.sqrt();
+        let d0 = k / wp + 1.0;
+        Some((
+            g * (k / wz + 1.0) / d0,
+            g * (1.0 - k / wz) / d0,
+            (1.0 - k / wp) / d0,
+        ))
+    }
+
+    /// The feedback's filter (high-pass, then lead) at `f_hz`, as the controller
+    /// realises it: what the design assesses.
+    pub fn filter_response(&self, f_hz: f64) -> Complex64 {
+        let zi = Complex64::from_polar(1.0, -std::f64::consts::TAU * f_hz * self.dt_s);
+        let w = std::f64::consts::TAU * self.highpass_hz * self.dt_s;
+        let (a, b) = ((2.0 - w) / (2.0 + w), 2.0 / (2.0 + w));
+        let hp = b * (1.0 - zi) / (1.0 - a * zi);
+        match self.lead_coefficients() {
+            Some((b0, b1, a1)) => hp * (b0 + b1 * zi) / (1.0 + a1 * zi),
+            None => hp,
+        }
+    }
 }
 
 /// What the compensations know of the run ahead, one value per tick: the load pressure
@@ -130,6 +175,9 @@ pub struct Compensated {
     /// High-pass state: previous P_L and output.
     hp_in: f64,
     hp_out: f64,
+    /// Lead state: previous input (the high-pass's output) and output.
+    lead_in: f64,
+    lead_out: f64,
     primed: bool,
 }
 
@@ -144,6 +192,8 @@ impl Compensated {
             flow_state: FlowState::default(),
             hp_in: 0.0,
             hp_out: 0.0,
+            lead_in: 0.0,
+            lead_out: 0.0,
             primed: false,
         }
     }
@@ -189,6 +239,17 @@ impl Compensated {
         self.hp_out = y;
         y
     }
+
+    /// The lead on the high-passed pressure (the input itself without one), Pa.
+    fn lead(&mut self, p: &DpParams, x: f64) -> f64 {
+        let Some((b0, b1, a1)) = p.lead_coefficients() else {
+            return x;
+        };
+        let y = b0 * x + b1 * self.lead_in - a1 * self.lead_out;
+        self.lead_in = x;
+        self.lead_out = y;
+        y
+    }
 }
 
 impl Controller for Compensated {
@@ -210,6 +271,7 @@ impl Controller for Compensated {
             // leaves the plant the feed-forward inverts as identified.
             let p_e = self.preview.load_pressure_pa.get(k).copied().unwrap_or(0.0);
             let hp = self.highpass(&dp, p_l - p_f - p_e);
+            let hp = self.lead(&dp, hp);
             u -= dp.gain_v_per_pa * hp;
         }
         // The friction's flow goes through the flow linearisation like any demand.
@@ -250,6 +312,8 @@ impl Controller for Compensated {
         self.inner.reset();
         self.hp_in = 0.0;
         self.hp_out = 0.0;
+        self.lead_in = 0.0;
+        self.lead_out = 0.0;
         self.primed = false;
         self.flow_state = FlowState::default();
     }
@@ -282,6 +346,8 @@ mod tests {
         let dp = DpParams {
             gain_v_per_pa: 1.0,
             highpass_hz: 2.0,
+            lead_deg: 0.0,
+            lead_center_hz: 0.0,
             dt_s: 1.0 / 4096.0,
         };
         let mut c = Compensated::new(Box::new(Zero), None, Some(dp.clone()));
@@ -300,6 +366,57 @@ mod tests {
             }
         }
         assert!((peak - 1.0).abs() < 0.01, "30 Hz gain {peak}");
+    }
+
+    /// Why: the lead must give the oil column the phase the design assessed, at unit gain
+    /// there (analytic: φ and 1 at ω_c, 1/√α at DC), and the realised filter must be the
+    /// one `filter_response` reports, or the design predicts another loop.
+    #[test]
+    fn dp_lead_gives_its_phase_at_unit_gain_where_the_design_put_it() {
+        let dp = DpParams {
+            gain_v_per_pa: 1.0,
+            highpass_hz: 6.7,
+            lead_deg: 45.0,
+            lead_center_hz: 26.7,
+            dt_s: 1.0 / 4096.0,
+        };
+        let mut c = Compensated::new(Box::new(Zero), None, Some(dp.clone()));
+        let w = std::f64::consts::TAU * dp.lead_center_hz;
+        // In-phase and quadrature parts of the steady-state output over whole periods.
+        let n0 = 4096;
+        let period = (4096.0 / dp.lead_center_hz).round() as usize;
+        let n = 20 * period;
+        let f = 4096.0 / period as f64;
+        let (mut i_sum, mut q_sum) = (0.0, 0.0);
+        for k in 0..n0 + n {
+            let t = k as f64 * dp.dt_s;
+            let y = c.lead(&dp, (std::f64::consts::TAU * f * t).sin());
+            if k >= n0 {
+                i_sum += y * (std::f64::consts::TAU * f * t).sin();
+                q_sum += y * (std::f64::consts::TAU * f * t).cos();
+            }
+        }
+        let (gain, phase) = (
+            2.0 * (i_sum * i_sum + q_sum * q_sum).sqrt() / n as f64,
+            q_sum.atan2(i_sum).to_degrees(),
+        );
+        assert!((f - dp.lead_center_hz).abs() < 0.1, "{f}");
+        assert!((gain - 1.0).abs() < 0.01, "gain at the centre {gain}");
+        assert!((phase - 45.0).abs() < 0.5, "phase at the centre {phase}°");
+        let no_lead = DpParams {
+            lead_deg: 0.0,
+            ..dp.clone()
+        };
+        let ratio = dp.filter_response(f) / no_lead.filter_response(f);
+        assert!(
+            (ratio.norm() - gain).abs() < 1e-3 && (ratio.arg().to_degrees() - phase).abs() < 0.1,
+            "filter_response {ratio} vs realised {gain} ∠{phase}°"
+        );
+        let alpha: f64 = (1.0 + 45f64.to_radians().sin()) / (1.0 - 45f64.to_radians().sin());
+        let dc = dp.filter_response(0.01 * w / std::f64::consts::TAU)
+            / no_lead.filter_response(0.01 * w / std::f64::consts::TAU);
+        assert!((dc.norm() * alpha.sqrt() - 1.0).abs() < 0.01, "DC {dc}");
+        assert!(no_lead.lead_coefficients().is_none());
     }
 
     struct Zero;

@@ -42,8 +42,9 @@ fn fnv(bytes: &[u8], mut h: u64) -> u64 {
 /// feedback closed (it acts on the deviation from the expected load pressure); 4: the
 /// transducers keep their noise density at control rates other than 4096 Hz (an entry
 /// identified at another rate before holds other noise); 5: where one realisation's fits
-/// miss, identified over several (an entry from before holds the one).
-const CACHE_FORMAT: u64 = 5;
+/// miss, identified over several (an entry from before holds the one); 6: the pressure
+/// feedback's design may put a lead at the oil column (an entry from before has none).
+const CACHE_FORMAT: u64 = 6;
 
 /// The cache key of an identification: FNV-1a of everything that shapes it.
 pub fn cache_key(

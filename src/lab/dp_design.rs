@@ -1,13 +1,25 @@
 //! Designing the differential-pressure feedback from identification, as a lab tunes its
 //! ΔP-stabilisation: from the measured FRFs u → a and u → P_L (taken with the flow
 //! linearisation on when it is asked for), predict the loop with the pressure feedback
-//! closed, H_au' = H_au / (1 + K·HP·H_pu), and take the smallest gain K whose velocity
+//! closed, H_au' = H_au / (1 + K·C·HP·H_pu), and take the smallest gain K whose velocity
 //! response u → v = H_au'/(jω) has its oil-column peak no higher than
 //! [`DpDesignLimits::max_peak_ratio`] times its level at low frequency (≈ ζ ≥ 0.45 for a
 //! second-order mode), keeping the pressure loop's modulus margin min |1 + L| above
-//! [`DpDesignLimits::min_modulus_margin`] on every measured line. The high-pass corner is
+//! [`DpDesignLimits::min_modulus_margin`] on every measured line and above
+//! [`DpDesignLimits::min_modulus_margin_above`] above the column. The high-pass corner is
 //! a quarter of the measured oil-column frequency: the static stiffness and the specimen's
 //! low modes are left to the outer controller.
+//!
+//! Where the valve's lag and dead time put the feedback behind the column's velocity (the
+//! shipped table's u → P_L is at −82° at its 26.7 Hz column), a first-order lead C at the
+//! column (unit gain there) gives the phase back: leads of 0, 15, …, 60° are tried, the
+//! first that meets the peak target is taken, else the one with the least peak. Measured
+//! on the 3story twin: 6.73× → 5.02× without, → 2.92× with 45°; the run's J2 (Kobe KJM000,
+//! 40 s, flow,dp) 2.96 → 2.62 %, lower on all 18 shared cases (mean 2.71 → 2.49 %). The
+//! margin above the column holds the sensitivity 1/|1 + L| there at ≤ 1.25: with 0.5 alone
+//! the lead's loop reached 1.95 at 50–80 Hz, where it amplified what disturbs the table,
+//! and the J2 rose on 16 of the 18 (the 20–35 Hz band down, > 35 Hz up); 0.7, 0.8, 0.85,
+//! 0.9 gave 3.09, 3.01, 3.02, 3.08 % mean J2 on three of them.
 
 use super::protocol::Identification;
 use super::{LabError, LabResult};
@@ -30,7 +42,17 @@ pub struct DpDesignLimits {
     pub level_band_hz: (f64, f64),
     /// Lines with a coherence below this are not trusted.
     pub min_coherence: f64,
+    /// Lower bound of min |1 + L(jω)| above the oil column (1.3 × it): there the loop's
+    /// sensitivity 1/|1 + L| multiplies what disturbs the table (the guides' friction),
+    /// and a lead that damps the column moves it there.
+    pub min_modulus_margin_above: f64,
+    /// Most phase lead, degrees, the design may put at the oil column (tried in
+    /// [`LEAD_STEP_DEG`] steps from none).
+    pub max_lead_deg: f64,
 }
+
+/// Step of the leads the design tries, degrees.
+pub const LEAD_STEP_DEG: f64 = 15.0;
 
 impl Default for DpDesignLimits {
     fn default() -> Self {
@@ -40,6 +62,8 @@ impl Default for DpDesignLimits {
             oil_band_hz: (3.0, 150.0),
             level_band_hz: (0.5, 1.5),
             min_coherence: 0.8,
+            min_modulus_margin_above: 0.8,
+            max_lead_deg: 60.0,
         }
     }
 }
@@ -111,32 +135,30 @@ pub fn velocity_peak(frf: &Frf, lim: &DpDesignLimits) -> Option<(f64, f64)> {
     (ratio.is_finite() && at.is_finite()).then_some((at, ratio))
 }
 
-/// The first-order high-pass of `Compensated`, at frequency f (bilinear, period dt).
-fn highpass(f_hz: f64, corner_hz: f64, dt: f64) -> Complex64 {
-    let w = std::f64::consts::TAU * corner_hz * dt;
-    let z = Complex64::from_polar(1.0, std::f64::consts::TAU * f_hz * dt);
-    let zi = z.inv();
-    let (a, b) = ((2.0 - w) / (2.0 + w), 2.0 / (2.0 + w));
-    b * (1.0 - zi) / (1.0 - a * zi)
-}
+/// Lines above this multiple of the oil column are where the loop's sensitivity is held.
+const ABOVE_COLUMN: f64 = 1.3;
 
-/// Peak ratio and modulus margin of the velocity response with gain `k`.
+/// Peak ratio, modulus margin and peak frequency of the velocity response with the
+/// feedback `p` closed (its gain 0: the table as identified), and the modulus margin
+/// above [`ABOVE_COLUMN`] × the column.
 fn assess(
     id: &Identification,
     lines: &[usize],
-    corner_hz: f64,
-    dt: f64,
-    k: f64,
+    p: &DpParams,
     lim: &DpDesignLimits,
-) -> (f64, f64, f64) {
+) -> (f64, f64, f64, f64) {
     let f = &id.frf.frequency_hz;
     let mut level = Vec::new();
     let (mut peak, mut at) = (0.0f64, f64::NAN);
     let mut margin = f64::INFINITY;
+    let mut margin_above = f64::INFINITY;
     for &i in lines {
-        let l = k * highpass(f[i], corner_hz, dt) * id.valve_to_load_pressure[i];
+        let l = p.gain_v_per_pa * p.filter_response(f[i]) * id.valve_to_load_pressure[i];
         let s = Complex64::new(1.0, 0.0) + l;
         margin = margin.min(s.norm());
+        if p.lead_center_hz > 0.0 && f[i] > ABOVE_COLUMN * p.lead_center_hz {
+            margin_above = margin_above.min(s.norm());
+        }
         let v = (id.frf.valve_to_acceleration[i] / s).norm() / (std::f64::consts::TAU * f[i]);
         if f[i] >= lim.level_band_hz.0 && f[i] <= lim.level_band_hz.1 {
             level.push(v);
@@ -146,7 +168,7 @@ fn assess(
             at = f[i];
         }
     }
-    (peak / median(level), margin, at)
+    (peak / median(level), margin, at, margin_above)
 }
 
 /// Design the pressure feedback from an identification made without it.
@@ -162,14 +184,20 @@ pub fn design_dp(id: &Identification, fs_hz: f64, lim: &DpDesignLimits) -> LabRe
                     .is_some_and(|c| *c >= lim.min_coherence)
         })
         .collect();
-    let (ratio0, _, f_oil) = assess(id, &lines, 1.0, dt, 0.0, lim);
+    let table = DpParams {
+        gain_v_per_pa: 0.0,
+        highpass_hz: 1.0,
+        lead_deg: 0.0,
+        lead_center_hz: 0.0,
+        dt_s: dt,
+    };
+    let (ratio0, _, f_oil, _) = assess(id, &lines, &table, lim);
     if !(ratio0.is_finite() && f_oil.is_finite()) {
         return Err(LabError::QualityGate(format!(
             "dp design: the identification has no coherent lines in {:?} Hz and {:?} Hz (coherence ≥ {}): raise the excitation amplitude or lengthen the period",
             lim.level_band_hz, lim.oil_band_hz, lim.min_coherence
         )));
     }
-    let corner = 0.25 * f_oil;
     // The gain scale: 1/|H_pu| at the oil column (a loop gain of one there).
     let i_oil = lines
         .iter()
@@ -180,34 +208,55 @@ pub fn design_dp(id: &Identification, fs_hz: f64, lim: &DpDesignLimits) -> LabRe
         / id.valve_to_load_pressure[i_oil]
             .norm()
             .max(f64::MIN_POSITIVE);
-    let mut best: Option<(f64, f64, f64)> = None;
-    for j in 0..=80 {
-        // Loop gains 0.01 … 100 at the oil column, in 0.05-decade steps.
-        let k = unit * 10f64.powf(-2.0 + 0.05 * j as f64);
-        let (ratio, margin, _) = assess(id, &lines, corner, dt, k, lim);
-        if margin < lim.min_modulus_margin {
-            break;
+    // For each lead (none first), the gain as before: the least that meets the peak
+    // target, else the one with the least peak; the first lead that meets the target is
+    // taken (less lead, less of the transducer's noise at high frequency), else the least
+    // peak of all.
+    let mut best: Option<(DpParams, f64, f64)> = None;
+    let leads = (lim.max_lead_deg.max(0.0) / LEAD_STEP_DEG + 1e-9).floor() as usize;
+    for step in 0..=leads {
+        let lead = LEAD_STEP_DEG * step as f64;
+        let mut at_lead: Option<(DpParams, f64, f64)> = None;
+        for j in 0..=80 {
+            // Loop gains 0.01 … 100 at the oil column, in 0.05-decade steps.
+            let p = DpParams {
+                gain_v_per_pa: unit * 10f64.powf(-2.0 + 0.05 * j as f64),
+                highpass_hz: 0.25 * f_oil,
+                lead_deg: lead,
+                lead_center_hz: f_oil,
+                dt_s: dt,
+            };
+            let (ratio, margin, _, above) = assess(id, &lines, &p, lim);
+            if margin < lim.min_modulus_margin || above < lim.min_modulus_margin_above {
+                break;
+            }
+            let met = ratio <= lim.max_peak_ratio;
+            if met || at_lead.as_ref().is_none_or(|b| ratio < b.1) {
+                at_lead = Some((p, ratio, margin));
+            }
+            if met {
+                break;
+            }
         }
-        if best.is_none_or(|b| ratio < b.1) {
-            best = Some((k, ratio, margin));
-        }
-        if ratio <= lim.max_peak_ratio {
-            best = Some((k, ratio, margin));
-            break;
+        if let Some(c) = at_lead {
+            let met = c.1 <= lim.max_peak_ratio;
+            // A lead must lower the peak by 1 % to be taken: where none damps, none.
+            if best.as_ref().is_none_or(|b| c.1 < 0.99 * b.1) {
+                best = Some(c);
+            }
+            if met {
+                break;
+            }
         }
     }
-    let (k, ratio, margin) = best.ok_or_else(|| {
+    let (params, ratio, margin) = best.ok_or_else(|| {
         LabError::QualityGate(format!(
             "dp design: no pressure-feedback gain keeps the modulus margin ≥ {} on the measured FRF",
             lim.min_modulus_margin
         ))
     })?;
     Ok(DpDesign {
-        params: DpParams {
-            gain_v_per_pa: k,
-            highpass_hz: corner,
-            dt_s: dt,
-        },
+        params,
         oil_column_hz: f_oil,
         peak_ratio_before: ratio0,
         peak_ratio_after: ratio,

@@ -63,7 +63,7 @@ pub(super) type FileCompensation = (
 const FLOW_LAW: &str = "oil-column test: flow-path compliance C_h/k_v at mid stroke and at ±offset_m; oil_half_length_m = offset_m/sqrt(1 − mean(plus, minus)/mid) (0: no stiffening seen, chambers equal); the flow linearisation weighs the chambers by 1/V, V = A·(L ± x), with the reference's velocity a horizon ahead and the fitted cross-port leakage";
 
 /// The pressure feedback's law as a file states it (`/identification/dp` `law`).
-const DP_LAW: &str = "u ← u − gain_v_per_pa · HP(P₁ − P₂ − P_e), P_e the load pressure the reference needs (the identified u → P_L over u → a applied to its acceleration), HP a bilinear first-order high-pass at highpass_hz; identified open";
+const DP_LAW: &str = "u ← u − gain_v_per_pa · HP(P₁ − P₂ − P_e), P_e the load pressure the reference needs (the identified u → P_L over u → a applied to its acceleration), HP a bilinear first-order high-pass at highpass_hz followed by a first-order lead of lead_deg degrees (unit gain) at lead_center_hz (0: none); identified open";
 
 pub(super) fn read_compensation(path: &Path) -> super::LabResult<FileCompensation> {
     let name = crate::io::read_attr_string(path, "/identification", "compensation")
@@ -84,6 +84,8 @@ pub(super) fn read_compensation(path: &Path) -> super::LabResult<FileCompensatio
         Some(DpParams {
             gain_v_per_pa: read_attr_f64(path, g, "gain_v_per_pa")?,
             highpass_hz: read_attr_f64(path, g, "highpass_hz")?,
+            lead_deg: read_attr_f64(path, g, "lead_deg")?,
+            lead_center_hz: read_attr_f64(path, g, "lead_center_hz")?,
             dt_s: read_attr_f64(path, g, "dt_s")?,
         })
     } else {
@@ -360,6 +362,8 @@ pub fn write_compensation(
             &[
                 ("gain_v_per_pa", dp.gain_v_per_pa),
                 ("highpass_hz", dp.highpass_hz),
+                ("lead_deg", dp.lead_deg),
+                ("lead_center_hz", dp.lead_center_hz),
                 ("dt_s", dp.dt_s),
             ],
             DP_LAW,

@@ -124,6 +124,7 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
             "notes": notes,
             "dp": dp.as_ref().map(|d| serde_json::json!({
                 "gain_v_per_pa": d.params.gain_v_per_pa, "highpass_hz": d.params.highpass_hz,
+                "lead_deg": d.params.lead_deg, "lead_center_hz": d.params.lead_center_hz,
                 "oil_column_hz": d.oil_column_hz, "peak_ratio_before": d.peak_ratio_before,
                 "peak_ratio_after": d.peak_ratio_after, "modulus_margin": d.modulus_margin,
             })),
@@ -176,9 +177,11 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
         }
         if let Some(d) = &dp {
             println!(
-                "dp design: K_dp {:.3e} V/Pa, high-pass {:.1} Hz; oil column at {:.1} Hz, velocity-response peak {:.2}× → {:.2}× its 1 Hz level, modulus margin {:.2}",
+                "dp design: K_dp {:.3e} V/Pa, high-pass {:.1} Hz, lead {:.0}° at {:.1} Hz; oil column at {:.1} Hz, velocity-response peak {:.2}× → {:.2}× its 1 Hz level, modulus margin {:.2}",
                 d.params.gain_v_per_pa,
                 d.params.highpass_hz,
+                d.params.lead_deg,
+                d.params.lead_center_hz,
                 d.oil_column_hz,
                 d.peak_ratio_before,
                 d.peak_ratio_after,
