@@ -63,7 +63,8 @@ fn attc_j2(record: &str, spec: &str, comp: &str) -> f64 {
 /// --scale fit): bare 3.35 % plain → 2.31 % with flow (0.69×); 3story 6.34 % → 3.16 % with
 /// flow (0.50×), 6.09 % with dp (0.96×: on the deviation from the expected pressure it
 /// damps the oil column's ringing, not the valve law's error; 6.27 % before its lead) and
-/// 2.62 % with flow,dp (0.41×, 0.83× flow alone; 2.96 % before the lead); the friction feed-forward: 6.01 % alone (0.95× plain) and
+/// 2.62 % with flow,dp (0.41×, 0.83× flow alone; 2.96 % before the lead); the friction
+/// feed-forward: 6.01 % alone (0.95× plain) and
 /// 1.46 % with flow (0.46× flow alone). Limits: 0.80×, 0.60×, dp never worse, 0.55× and
 /// 0.98× flow, 0.98×, 0.60×, and flow,friction ≤ 2 % (issue #15 asks ≤ 3 %).
 #[test]
@@ -106,7 +107,8 @@ fn each_compensation_beats_plain_attc_on_the_same_run() {
 /// Why: the embedded broadband test (flat to 30 Hz, where the oil column sits) is the
 /// input furthest from a linear design's reach; the flow linearisation with the ΔP loop
 /// must still take its error out. Measured (`white-noise`, bare, --scale fit): plain ATTC
-/// 22.6 % (20–35 Hz 21.5 %), flow,dp 1.43 % (1.65 % before the ΔP loop's lead). Limits: plain above 15 % (so the test keeps
+/// 22.6 % (20–35 Hz 21.5 %), flow,dp 1.43 % (1.65 % before the ΔP loop's lead).
+/// Limits: plain above 15 % (so the test keeps
 /// meaning what it says), flow,dp ≤ 2.2 % and below 0.1 × plain.
 #[test]
 fn flow_dp_takes_the_broadband_tests_oil_column_error_out() {
@@ -241,9 +243,7 @@ fn flow_chain_steps_its_level_down_where_the_law_rings_the_oil_column() {
 /// sits lower (the random tables of session 25: 7 Hz with the 1story) it took the
 /// specimen's coupled mode for it, put the high-pass above the column and a gain that did
 /// nothing (peak 0.80 → 0.81×); flow,dp was worse than plain ATTC there (10.5 against
-/// 10.0 %; with the column found 6.4 %). Measured here: column 6.6 Hz, peak 8.6× → 1.37×
-/// (1.25× before the design held the loop's sensitivity above the column, session 28; the
-/// run was equal: flow,dp Kobe KJM000 20 s 1.490 → 1.489 %). Limit 1.45×.
+/// 10.0 %; with the column found 6.4 %). Measured here: column 6.9 Hz, peak 8.6× → 1.25×.
 #[test]
 fn dp_design_finds_an_oil_column_below_10_hz() {
     let p = scene("1story", &RINGING_TABLE);
@@ -254,7 +254,7 @@ fn dp_design_finds_an_oil_column_below_10_hz() {
     let made = identify_compensated(&p, Fidelity::Nonlinear, &o).expect("identify");
     let dp = made.dp.expect("a dp design");
     assert!(
-        (5.0..9.0).contains(&dp.oil_column_hz) && dp.peak_ratio_after <= 1.45,
+        (5.0..9.0).contains(&dp.oil_column_hz) && dp.peak_ratio_after <= 1.3,
         "{dp:?}"
     );
 }
@@ -542,6 +542,31 @@ fn a_lead_lets_the_pressure_feedback_damp_a_late_valve() {
         flow_dp < 0.93 * flow,
         "flow,dp {flow_dp:.2} % vs flow {flow:.2} %"
     );
+}
+
+/// Why: the lead's bound on the loop's sensitivity is held where the records hold little
+/// (above 35 Hz and 1.3 × the column); held from 1.3 × a low column on, it also held back
+/// the gain that damps the column, and flow,dp lost to the design without a lead. Measured
+/// on a 1.7 t table with its column at 12.8 Hz (Loma Prieta SLC360 bare 20 s): without a
+/// lead 5.03 %, with the bound from 1.3 × the column 5.71 %, as it is 4.84 % (30°).
+/// Limit 4.95 %.
+#[test]
+fn a_lead_on_a_low_oil_column_keeps_the_gain_that_damps_it() {
+    if !records_available("a_lead_on_a_low_oil_column_keeps_the_gain_that_damps_it") {
+        return;
+    }
+    let mut cfg = RunConfig::new(
+        "RSN787_LOMAP_SLC360.AT2",
+        "bare",
+        ControllerChoice::Attc(AttcSettings::default()),
+        "unused.h5",
+    )
+    .expect("config");
+    cfg.scene = scene("bare", &crate::workflows::HEAVY_TABLE);
+    cfg.condition.duration_s = Some(20.0);
+    cfg.compensation = Compensation::parse("flow,dp").expect("compensation");
+    let j2 = execute(&cfg).expect("run").metrics.tracking.j2_nrmse_pct;
+    assert!(j2 <= 4.95, "flow,dp {j2:.2} % on the heavy table");
 }
 
 /// `bench iterate RECORD --specimen SPEC --duration 20 --json --out DIR EXTRA…`, its JSON.

@@ -494,7 +494,7 @@ fn adapted_table_designs_and_runs(spec: &str, sets: &[(&str, &str)], note: &str,
 
 /// A table nobody tuned for (session 26's draw 4, every key at once): 1.7 t on a
 /// 1.3e-3 m² piston with 9 ms of valve dead time and 2.7 × the guides' friction.
-const HEAVY_TABLE: [(&str, &str); 12] = [
+pub(crate) const HEAVY_TABLE: [(&str, &str); 12] = [
     ("table_mass_kg", "1710"),
     ("piston_area_m2", "0.001307"),
     ("valve_gain_m3_per_s_per_v", "8.006e-05"),

@@ -12,14 +12,22 @@
 //!
 //! Where the valve's lag and dead time put the feedback behind the column's velocity (the
 //! shipped table's u → P_L is at −82° at its 26.7 Hz column), a first-order lead C at the
-//! column (unit gain there) gives the phase back: leads of 0, 15, …, 60° are tried, the
-//! first that meets the peak target is taken, else the one with the least peak. Measured
-//! on the 3story twin: 6.73× → 5.02× without, → 2.92× with 45°; the run's J2 (Kobe KJM000,
-//! 40 s, flow,dp) 2.96 → 2.62 %, lower on all 18 shared cases (mean 2.71 → 2.49 %). The
-//! margin above the column holds the sensitivity 1/|1 + L| there at ≤ 1.25: with 0.5 alone
-//! the lead's loop reached 1.95 at 50–80 Hz, where it amplified what disturbs the table,
-//! and the J2 rose on 16 of the 18 (the 20–35 Hz band down, > 35 Hz up); 0.7, 0.8, 0.85,
-//! 0.9 gave 3.09, 3.01, 3.02, 3.08 % mean J2 on three of them.
+//! column (unit gain there) gives the phase back. The gain alone is tried first, as
+//! before; where it does not meet the peak target, leads of 15, 30, 45, 60° are tried,
+//! each holding the loop's modulus margin ≥ [`DpDesignLimits::min_modulus_margin_above`]
+//! on the lines above 1.3 × the column and 35 Hz; the first that meets the target is taken,
+//! else the least peak (a lead only where it lowers the peak by 1 %). Measured on the
+//! 3story twin: 6.73× → 5.02× without, → 2.92× with 45°; the run's J2 (Kobe KJM000, 40 s,
+//! flow,dp) 2.96 → 2.62 %, lower on all 18 shared cases (mean 2.71 → 2.49 %). Without the
+//! bound above the column the lead's loop reached a sensitivity 1/|1 + L| of 1.95 at
+//! 50–80 Hz, where it amplified what disturbs the table, and the J2 rose on 16 of the 18
+//! (the 20–35 Hz band down, > 35 Hz up); 0.7, 0.8, 0.85, 0.9 gave 3.09, 3.01, 3.02, 3.08 %
+//! mean J2 on three of them (3.32 % without a lead). Held above 1.3 × the column alone
+//! (not 35 Hz) and on the gain alone too, the bound cost a 1.7 t table with its column at
+//! 13 Hz 0.1–0.7 points and a table with it at 6.6 Hz 0.5–1.6 (the gain alone damped that
+//! column, and the bound held it back); as it is, the first gains 0.05–0.38 points (one of
+//! its six runs loses 0.12) and the second keeps its design (flow,dp, 20 s, Loma Prieta
+//! SLC360 and Kobe KJM000, bare, 1story, 3story).
 
 use super::protocol::Identification;
 use super::{LabError, LabResult};
@@ -42,9 +50,10 @@ pub struct DpDesignLimits {
     pub level_band_hz: (f64, f64),
     /// Lines with a coherence below this are not trusted.
     pub min_coherence: f64,
-    /// Lower bound of min |1 + L(jω)| above the oil column (1.3 × it): there the loop's
-    /// sensitivity 1/|1 + L| multiplies what disturbs the table (the guides' friction),
-    /// and a lead that damps the column moves it there.
+    /// Lower bound of min |1 + L(jω)| on the lines above 1.3 × the oil column and above
+    /// 35 Hz, for a design with a lead: there the loop's sensitivity 1/|1 + L| multiplies
+    /// what disturbs the table (the guides' friction, the transducers' noise), and a lead
+    /// that damps the column moves it there.
     pub min_modulus_margin_above: f64,
     /// Most phase lead, degrees, the design may put at the oil column (tried in
     /// [`LEAD_STEP_DEG`] steps from none).
@@ -135,8 +144,12 @@ pub fn velocity_peak(frf: &Frf, lim: &DpDesignLimits) -> Option<(f64, f64)> {
     (ratio.is_finite() && at.is_finite()).then_some((at, ratio))
 }
 
-/// Lines above this multiple of the oil column are where the loop's sensitivity is held.
+/// Lines above this multiple of the oil column, and above [`ABOVE_HZ`], are where the
+/// loop's sensitivity is held.
 const ABOVE_COLUMN: f64 = 1.3;
+/// Above this the records hold little (a record sampled at 0.02 s stops at 25 Hz; J2's
+/// top band): there the loop's sensitivity only multiplies what disturbs the table.
+const ABOVE_HZ: f64 = 35.0;
 
 /// Peak ratio, modulus margin and peak frequency of the velocity response with the
 /// feedback `p` closed (its gain 0: the table as identified), and the modulus margin
@@ -156,7 +169,7 @@ fn assess(
         let l = p.gain_v_per_pa * p.filter_response(f[i]) * id.valve_to_load_pressure[i];
         let s = Complex64::new(1.0, 0.0) + l;
         margin = margin.min(s.norm());
-        if p.lead_center_hz > 0.0 && f[i] > ABOVE_COLUMN * p.lead_center_hz {
+        if p.lead_center_hz > 0.0 && f[i] > (ABOVE_COLUMN * p.lead_center_hz).max(ABOVE_HZ) {
             margin_above = margin_above.min(s.norm());
         }
         let v = (id.frf.valve_to_acceleration[i] / s).norm() / (std::f64::consts::TAU * f[i]);
@@ -208,14 +221,21 @@ pub fn design_dp(id: &Identification, fs_hz: f64, lim: &DpDesignLimits) -> LabRe
         / id.valve_to_load_pressure[i_oil]
             .norm()
             .max(f64::MIN_POSITIVE);
-    // For each lead (none first), the gain as before: the least that meets the peak
-    // target, else the one with the least peak; the first lead that meets the target is
-    // taken (less lead, less of the transducer's noise at high frequency), else the least
-    // peak of all.
+    // The gain alone first, as before the lead: the least that meets the peak target,
+    // else the one with the least peak (a table whose column it damps so keeps its
+    // design). Then each lead, its gain chosen the same way but holding the loop's
+    // modulus margin at `min_modulus_margin_above` above the column and 35 Hz; a lead is
+    // taken where it lowers the peak by 1 %, and the first that meets the target ends the
+    // search.
     let mut best: Option<(DpParams, f64, f64)> = None;
     let leads = (lim.max_lead_deg.max(0.0) / LEAD_STEP_DEG + 1e-9).floor() as usize;
     for step in 0..=leads {
         let lead = LEAD_STEP_DEG * step as f64;
+        let bound_above = if step == 0 {
+            0.0
+        } else {
+            lim.min_modulus_margin_above
+        };
         let mut at_lead: Option<(DpParams, f64, f64)> = None;
         for j in 0..=80 {
             // Loop gains 0.01 … 100 at the oil column, in 0.05-decade steps.
@@ -227,7 +247,7 @@ pub fn design_dp(id: &Identification, fs_hz: f64, lim: &DpDesignLimits) -> LabRe
                 dt_s: dt,
             };
             let (ratio, margin, _, above) = assess(id, &lines, &p, lim);
-            if margin < lim.min_modulus_margin || above < lim.min_modulus_margin_above {
+            if margin < lim.min_modulus_margin || above < bound_above {
                 break;
             }
             let met = ratio <= lim.max_peak_ratio;
@@ -238,13 +258,12 @@ pub fn design_dp(id: &Identification, fs_hz: f64, lim: &DpDesignLimits) -> LabRe
                 break;
             }
         }
-        if let Some(c) = at_lead {
-            let met = c.1 <= lim.max_peak_ratio;
+        if let Some((p, ratio, margin)) = at_lead {
             // A lead must lower the peak by 1 % to be taken: where none damps, none.
-            if best.as_ref().is_none_or(|b| c.1 < 0.99 * b.1) {
-                best = Some(c);
+            if best.as_ref().is_none_or(|b| ratio < 0.99 * b.1) {
+                best = Some((p, ratio, margin));
             }
-            if met {
+            if ratio <= lim.max_peak_ratio {
                 break;
             }
         }
