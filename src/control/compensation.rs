@@ -114,6 +114,12 @@ pub struct DpParams {
 }
 
 impl DpParams {
+    /// The high-pass's difference equation y = a·y₋₁ + b·(x − x₋₁) (bilinear).
+    pub fn highpass_coefficients(&self) -> (f64, f64) {
+        let w = std::f64::consts::TAU * self.highpass_hz * self.dt_s;
+        ((2.0 - w) / (2.0 + w), 2.0 / (2.0 + w))
+    }
+
     /// The lead's difference equation y = b0·x + b1·x₋₁ − a1·y₋₁ (bilinear, from
     /// (1/√α)·(s/ω_z + 1)/(s/ω_p + 1), α = (1 + sin φ)/(1 − sin φ), ω_z = ω_c/√α,
     /// ω_p = ω_c·√α: unit gain and phase φ at ω_c), or `None` without a lead.
@@ -139,8 +145,7 @@ impl DpParams {
     /// realises it: what the design assesses.
     pub fn filter_response(&self, f_hz: f64) -> Complex64 {
         let zi = Complex64::from_polar(1.0, -std::f64::consts::TAU * f_hz * self.dt_s);
-        let w = std::f64::consts::TAU * self.highpass_hz * self.dt_s;
-        let (a, b) = ((2.0 - w) / (2.0 + w), 2.0 / (2.0 + w));
+        let (a, b) = self.highpass_coefficients();
         let hp = b * (1.0 - zi) / (1.0 - a * zi);
         match self.lead_coefficients() {
             Some((b0, b1, a1)) => hp * (b0 + b1 * zi) / (1.0 + a1 * zi),
@@ -231,9 +236,7 @@ impl Compensated {
             self.primed = true;
             return 0.0;
         }
-        let w = std::f64::consts::TAU * p.highpass_hz * p.dt_s;
-        let a = (2.0 - w) / (2.0 + w);
-        let b = 2.0 / (2.0 + w);
+        let (a, b) = p.highpass_coefficients();
         let y = a * self.hp_out + b * (p_l - self.hp_in);
         self.hp_in = p_l;
         self.hp_out = y;

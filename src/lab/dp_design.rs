@@ -5,10 +5,10 @@
 //! response u → v = H_au'/(jω) has its oil-column peak no higher than
 //! [`DpDesignLimits::max_peak_ratio`] times its level at low frequency (≈ ζ ≥ 0.45 for a
 //! second-order mode), keeping the pressure loop's modulus margin min |1 + L| above
-//! [`DpDesignLimits::min_modulus_margin`] on every measured line and above
-//! [`DpDesignLimits::min_modulus_margin_above`] above the column. The high-pass corner is
-//! a quarter of the measured oil-column frequency: the static stiffness and the specimen's
-//! low modes are left to the outer controller.
+//! [`DpDesignLimits::min_modulus_margin`] on every measured line (and, with a lead,
+//! above [`DpDesignLimits::min_modulus_margin_above`] above the column, below). The
+//! high-pass corner is a quarter of the measured oil-column frequency: the static
+//! stiffness and the specimen's low modes are left to the outer controller.
 //!
 //! Where the valve's lag and dead time put the feedback behind the column's velocity (the
 //! shipped table's u → P_L is at −82° at its 26.7 Hz column), a first-order lead C at the
@@ -152,8 +152,8 @@ const ABOVE_COLUMN: f64 = 1.3;
 const ABOVE_HZ: f64 = 35.0;
 
 /// Peak ratio, modulus margin and peak frequency of the velocity response with the
-/// feedback `p` closed (its gain 0: the table as identified), and the modulus margin
-/// above [`ABOVE_COLUMN`] × the column.
+/// feedback `p` closed (its gain 0: the table as identified), and the modulus margin on
+/// the lines above [`ABOVE_COLUMN`] × the lead's centre and [`ABOVE_HZ`].
 fn assess(
     id: &Identification,
     lines: &[usize],
