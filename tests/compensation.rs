@@ -42,6 +42,23 @@ fn flow_at(p: &ActuatorParams, spool: f64, p1: f64, p2: f64) -> f64 {
 
 /// ATTC on a 40 s window of a shared record at `--scale fit`, seed 1, with `comp`.
 fn attc_run(record: &str, spec: &str, comp: &str) -> shakebench::lab::RunOutcome {
+    attc_on(None, record, spec, Some(40.0), comp)
+}
+
+/// Its J2, %.
+fn attc_j2(record: &str, spec: &str, comp: &str) -> f64 {
+    attc_run(record, spec, comp).metrics.tracking.j2_nrmse_pct
+}
+
+/// ATTC on the table `p` (the shipped one with `spec`: `None`), `duration_s` of `record`
+/// (all of it: `None`) at `--scale fit`, seed 1, with `comp`.
+fn attc_on(
+    p: Option<&shakebench::scene::SceneParams>,
+    record: &str,
+    spec: &str,
+    duration_s: Option<f64>,
+    comp: &str,
+) -> shakebench::lab::RunOutcome {
     let mut cfg = RunConfig::new(
         record,
         spec,
@@ -49,14 +66,12 @@ fn attc_run(record: &str, spec: &str, comp: &str) -> shakebench::lab::RunOutcome
         "unused.h5",
     )
     .expect("config");
-    cfg.condition.duration_s = Some(40.0);
+    if let Some(p) = p {
+        cfg.scene = p.clone();
+    }
+    cfg.condition.duration_s = duration_s;
     cfg.compensation = Compensation::parse(comp).expect("compensation");
     execute(&cfg).expect("run")
-}
-
-/// Its J2, %.
-fn attc_j2(record: &str, spec: &str, comp: &str) -> f64 {
-    attc_run(record, spec, comp).metrics.tracking.j2_nrmse_pct
 }
 
 /// Why: each compensation must keep earning its place. Measured J2 (40 s of KJM000 at
@@ -197,18 +212,7 @@ fn flow_chain_steps_its_level_down_where_the_law_rings_the_oil_column() {
         "the chain must say it stepped down to 0.125 V: {:?}",
         kept.notes
     );
-    let run = |comp: &str| {
-        let mut cfg = RunConfig::new(
-            "synthetic",
-            "1story",
-            ControllerChoice::Attc(AttcSettings::default()),
-            "unused.h5",
-        )
-        .expect("config");
-        cfg.scene = p.clone();
-        cfg.compensation = Compensation::parse(comp).expect("compensation");
-        execute(&cfg).expect("run")
-    };
+    let run = |comp: &str| attc_on(Some(&p), "synthetic", "1story", None, comp);
     let plain = run("none").metrics.tracking.j2_nrmse_pct;
     let comp = run("flow,friction");
     let notes = comp
@@ -239,6 +243,18 @@ fn flow_chain_steps_its_level_down_where_the_law_rings_the_oil_column() {
     );
 }
 
+/// The protocol's identification of `p` with `--compensation dp` (seed 1), its ΔP design
+/// made from it.
+fn identified_with_dp(
+    p: &shakebench::scene::SceneParams,
+) -> shakebench::lab::CompensatedIdentification {
+    let o = IdentifyOptions {
+        compensation: Compensation::parse("dp").expect("compensation"),
+        ..IdentifyOptions::for_seed(1)
+    };
+    identify_compensated(p, Fidelity::Nonlinear, &o).expect("identify")
+}
+
 /// Why: the ΔP design looked for the oil column above 10 Hz only; on a table whose column
 /// sits lower (the random tables of session 25: 7 Hz with the 1story) it took the
 /// specimen's coupled mode for it, put the high-pass above the column and a gain that did
@@ -247,11 +263,7 @@ fn flow_chain_steps_its_level_down_where_the_law_rings_the_oil_column() {
 #[test]
 fn dp_design_finds_an_oil_column_below_10_hz() {
     let p = scene("1story", &RINGING_TABLE);
-    let o = IdentifyOptions {
-        compensation: Compensation::parse("dp").expect("compensation"),
-        ..IdentifyOptions::for_seed(1)
-    };
-    let made = identify_compensated(&p, Fidelity::Nonlinear, &o).expect("identify");
+    let made = identified_with_dp(&p);
     let dp = made.dp.expect("a dp design");
     assert!(
         (5.0..9.0).contains(&dp.oil_column_hz) && dp.peak_ratio_after <= 1.3,
@@ -486,11 +498,7 @@ fn slower_valve_table() -> Vec<(&'static str, &'static str)> {
 #[test]
 fn a_pressure_feedback_that_cannot_damp_the_oil_column_says_so() {
     let p = scene("bare", &slower_valve_table());
-    let o = IdentifyOptions {
-        compensation: Compensation::parse("dp").expect("compensation"),
-        ..IdentifyOptions::for_seed(1)
-    };
-    let made = identify_compensated(&p, Fidelity::Nonlinear, &o).expect("identify");
+    let made = identified_with_dp(&p);
     let dp = made.dp.expect("a dp design");
     assert!(!dp.damps() && dp.params.lead_deg == 0.0, "{dp:?}");
     assert!(
@@ -514,28 +522,23 @@ fn a_lead_lets_the_pressure_feedback_damp_a_late_valve() {
         return;
     }
     let p = scene("bare", &SLOW_VALVE_TABLE);
-    let o = IdentifyOptions {
-        compensation: Compensation::parse("dp").expect("compensation"),
-        ..IdentifyOptions::for_seed(1)
-    };
-    let made = identify_compensated(&p, Fidelity::Nonlinear, &o).expect("identify");
+    let made = identified_with_dp(&p);
     let dp = made.dp.expect("a dp design");
     assert!(
         dp.params.lead_deg > 0.0 && dp.peak_ratio_after < 0.8 * dp.peak_ratio_before,
         "{dp:?}"
     );
     let j2 = |comp: &str| {
-        let mut cfg = RunConfig::new(
+        attc_on(
+            Some(&p),
             "RSN787_LOMAP_SLC360.AT2",
             "bare",
-            ControllerChoice::Attc(AttcSettings::default()),
-            "unused.h5",
+            Some(20.0),
+            comp,
         )
-        .expect("config");
-        cfg.scene = p.clone();
-        cfg.condition.duration_s = Some(20.0);
-        cfg.compensation = Compensation::parse(comp).expect("compensation");
-        execute(&cfg).expect("run").metrics.tracking.j2_nrmse_pct
+        .metrics
+        .tracking
+        .j2_nrmse_pct
     };
     let (flow, flow_dp) = (j2("flow"), j2("flow,dp"));
     assert!(
@@ -555,17 +558,17 @@ fn a_lead_on_a_low_oil_column_keeps_the_gain_that_damps_it() {
     if !records_available("a_lead_on_a_low_oil_column_keeps_the_gain_that_damps_it") {
         return;
     }
-    let mut cfg = RunConfig::new(
+    let p = scene("bare", &crate::workflows::HEAVY_TABLE);
+    let j2 = attc_on(
+        Some(&p),
         "RSN787_LOMAP_SLC360.AT2",
         "bare",
-        ControllerChoice::Attc(AttcSettings::default()),
-        "unused.h5",
+        Some(20.0),
+        "flow,dp",
     )
-    .expect("config");
-    cfg.scene = scene("bare", &crate::workflows::HEAVY_TABLE);
-    cfg.condition.duration_s = Some(20.0);
-    cfg.compensation = Compensation::parse("flow,dp").expect("compensation");
-    let j2 = execute(&cfg).expect("run").metrics.tracking.j2_nrmse_pct;
+    .metrics
+    .tracking
+    .j2_nrmse_pct;
     assert!(j2 <= 4.95, "flow,dp {j2:.2} % on the heavy table");
 }
 
