@@ -180,6 +180,8 @@ pub struct Compensated {
     /// High-pass state: previous P_L and output.
     hp_in: f64,
     hp_out: f64,
+    /// The lead's coefficients, from `dp` once ([`DpParams::lead_coefficients`]).
+    lead_coefficients: Option<(f64, f64, f64)>,
     /// Lead state: previous input (the high-pass's output) and output.
     lead_in: f64,
     lead_out: f64,
@@ -188,6 +190,7 @@ pub struct Compensated {
 
 impl Compensated {
     pub fn new(inner: Box<dyn Controller>, flow: Option<FlowParams>, dp: Option<DpParams>) -> Self {
+        let lead_coefficients = dp.as_ref().and_then(DpParams::lead_coefficients);
         Self {
             inner,
             flow,
@@ -197,6 +200,7 @@ impl Compensated {
             flow_state: FlowState::default(),
             hp_in: 0.0,
             hp_out: 0.0,
+            lead_coefficients,
             lead_in: 0.0,
             lead_out: 0.0,
             primed: false,
@@ -244,8 +248,8 @@ impl Compensated {
     }
 
     /// The lead on the high-passed pressure (the input itself without one), Pa.
-    fn lead(&mut self, p: &DpParams, x: f64) -> f64 {
-        let Some((b0, b1, a1)) = p.lead_coefficients() else {
+    fn lead(&mut self, x: f64) -> f64 {
+        let Some((b0, b1, a1)) = self.lead_coefficients else {
             return x;
         };
         let y = b0 * x + b1 * self.lead_in - a1 * self.lead_out;
@@ -274,7 +278,7 @@ impl Controller for Compensated {
             // leaves the plant the feed-forward inverts as identified.
             let p_e = self.preview.load_pressure_pa.get(k).copied().unwrap_or(0.0);
             let hp = self.highpass(&dp, p_l - p_f - p_e);
-            let hp = self.lead(&dp, hp);
+            let hp = self.lead(hp);
             u -= dp.gain_v_per_pa * hp;
         }
         // The friction's flow goes through the flow linearisation like any demand.
@@ -393,7 +397,7 @@ mod tests {
         let (mut i_sum, mut q_sum) = (0.0, 0.0);
         for k in 0..n0 + n {
             let t = k as f64 * dp.dt_s;
-            let y = c.lead(&dp, (std::f64::consts::TAU * f * t).sin());
+            let y = c.lead((std::f64::consts::TAU * f * t).sin());
             if k >= n0 {
                 i_sum += y * (std::f64::consts::TAU * f * t).sin();
                 q_sum += y * (std::f64::consts::TAU * f * t).cos();
