@@ -1109,3 +1109,52 @@ fn averaged_realisations_give_the_best_linear_tf() {
     assert!(se > 0.0 && se < 0.03, "standard error {se}");
     assert!(one.acceleration_spread.is_empty());
 }
+
+/// A table nobody tuned for (session 29's draw 108, every key at once): 384 kg on a
+/// 1.98e-3 m² piston with 2.8 ms of valve lag and dead time, its column at 23.4 Hz with
+/// the 3story.
+const LIGHT_TABLE: [(&str, &str); 12] = [
+    ("table_mass_kg", "384.3"),
+    ("piston_area_m2", "0.001977"),
+    ("stroke_m", "0.1237"),
+    ("chamber_volume_m3", "0.0007921"),
+    ("bulk_modulus_pa", "5.656e+08"),
+    ("valve_gain_m3_per_s_per_v", "8.224e-05"),
+    ("supply_pressure_pa", "1.481e+07"),
+    ("valve_time_constant_s", "0.002826"),
+    ("valve_dead_time_s", "0.002768"),
+    ("rated_velocity_m_per_s", "0.8386"),
+    ("guide_friction_coefficient", "0.001487"),
+    ("base_stiffness_n_per_m", "7.424e+07"),
+];
+
+/// Why: a pressure gain the modulus margin of 0.5 alone bounds feeds the transducers'
+/// noise into the valve, amplified above the oil column, and flow,dp lost to flow alone
+/// on this table (the gain alone, unbound above the column until session 29: K_dp
+/// 3.8e-7 V/Pa, 8 × the shipped table's; Loma Prieta CLS000 3story 20 s: 2.79 % against
+/// flow's 1.56 %). Held at 0.8 above the column and 35 Hz, as a lead is, the design takes a
+/// 30° lead at less than half the gain: 1.78 %. Limits: 2.1 % and 1.3 × flow.
+#[test]
+fn a_pressure_gain_holds_its_margin_above_the_oil_column() {
+    if !records_available("a_pressure_gain_holds_its_margin_above_the_oil_column") {
+        return;
+    }
+    let p = scene("3story", &LIGHT_TABLE);
+    let j2 = |comp: &str| {
+        attc_on(
+            Some(&p),
+            "RSN753_LOMAP_CLS000.AT2",
+            "3story",
+            Some(20.0),
+            comp,
+        )
+        .metrics
+        .tracking
+        .j2_nrmse_pct
+    };
+    let (flow, flow_dp) = (j2("flow"), j2("flow,dp"));
+    assert!(
+        flow_dp <= 2.1 && flow_dp <= 1.3 * flow,
+        "flow,dp {flow_dp:.2} % vs flow {flow:.2} %"
+    );
+}

@@ -43,8 +43,9 @@ fn fnv(bytes: &[u8], mut h: u64) -> u64 {
 /// transducers keep their noise density at control rates other than 4096 Hz (an entry
 /// identified at another rate before holds other noise); 5: where one realisation's fits
 /// miss, identified over several (an entry from before holds the one); 6: the pressure
-/// feedback's design may put a lead at the oil column (an entry from before has none).
-const CACHE_FORMAT: u64 = 6;
+/// feedback's design may put a lead at the oil column (an entry from before has none); 7:
+/// its gain alone holds the margin above the column too (an entry from before may not).
+const CACHE_FORMAT: u64 = 7;
 
 /// The cache key of an identification: FNV-1a of everything that shapes it.
 pub fn cache_key(

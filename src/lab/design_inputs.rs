@@ -684,11 +684,12 @@ pub fn identify_compensated(
     };
     if let Some(d) = dp.as_ref().filter(|d| !d.damps()) {
         notes.push(format!(
-            "{DP_DOES_NOT_DAMP}: no gain with a modulus margin ≥ {1} lowers the velocity response's peak at {0:.1} Hz by 10 % ({2:.2}× → {3:.2}× its low-frequency level at best: through the valve's lag and dead time the feedback reaches the oil column too late, or raises one peak as it lowers another); dp leaves the table as it is, `--compensation flow,friction` removes what rings the column",
+            "{DP_DOES_NOT_DAMP}: no gain with a modulus margin ≥ {1} (≥ {4} above the column) lowers the velocity response's peak at {0:.1} Hz by 10 % ({2:.2}× → {3:.2}× its low-frequency level at best: through the valve's lag and dead time the feedback reaches the oil column too late, or raises one peak as it lowers another); dp leaves the table as it is, `--compensation flow,friction` removes what rings the column",
             d.oil_column_hz,
             DpDesignLimits::default().min_modulus_margin,
             d.peak_ratio_before,
             d.peak_ratio_after,
+            DpDesignLimits::default().min_modulus_margin_above,
         ));
     }
     let o = IdentifyOptions {

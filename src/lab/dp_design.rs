@@ -5,16 +5,16 @@
 //! response u → v = H_au'/(jω) has its oil-column peak no higher than
 //! [`DpDesignLimits::max_peak_ratio`] times its level at low frequency (≈ ζ ≥ 0.45 for a
 //! second-order mode), keeping the pressure loop's modulus margin min |1 + L| above
-//! [`DpDesignLimits::min_modulus_margin`] on every measured line (and, with a lead,
-//! above [`DpDesignLimits::min_modulus_margin_above`] above the column, below). The
+//! [`DpDesignLimits::min_modulus_margin`] on every measured line and above
+//! [`DpDesignLimits::min_modulus_margin_above`] above the column (below). The
 //! high-pass corner is a quarter of the measured oil-column frequency: the static
 //! stiffness and the specimen's low modes are left to the outer controller.
 //!
 //! Where the valve's lag and dead time put the feedback behind the column's velocity (the
 //! shipped table's u → P_L is at −82° at its 26.7 Hz column), a first-order lead C at the
-//! column (unit gain there) gives the phase back. The gain alone is tried first, as
-//! before; where it does not meet the peak target, leads of 15, 30, 45, 60° are tried,
-//! each holding the loop's modulus margin ≥ [`DpDesignLimits::min_modulus_margin_above`]
+//! column (unit gain there) gives the phase back. The gain alone is tried first; where it
+//! does not meet the peak target, leads of 15, 30, 45, 60° are tried, each, like the gain
+//! alone, holding the loop's modulus margin ≥ [`DpDesignLimits::min_modulus_margin_above`]
 //! on the lines above 1.3 × the column and 35 Hz; the first that meets the target is taken,
 //! else the least peak (a lead only where it lowers the peak by 1 %). Measured on the
 //! 3story twin: 6.73× → 5.02× without, → 2.92× with 45°; the run's J2 (Kobe KJM000, 40 s,
@@ -25,9 +25,18 @@
 //! mean J2 on three of them (3.32 % without a lead). Held above 1.3 × the column alone
 //! (not 35 Hz) and on the gain alone too, the bound cost a 1.7 t table with its column at
 //! 13 Hz 0.1–0.7 points and a table with it at 6.6 Hz 0.5–1.6 (the gain alone damped that
-//! column, and the bound held it back); as it is, the first gains 0.05–0.38 points (one of
-//! its six runs loses 0.12) and the second keeps its design (flow,dp, 20 s, Loma Prieta
-//! SLC360 and Kobe KJM000, bare, 1story, 3story).
+//! column, and the bound held it back); held above 35 Hz too, the first gains 0.05–0.38
+//! points (one of its six runs loses 0.12) and the second keeps its design (flow,dp, 20 s,
+//! Loma Prieta SLC360 and Kobe KJM000, bare, 1story, 3story).
+//!
+//! Until session 29 the gain alone was left unbound above the column. On random tables
+//! whose best gain alone reached the 0.5 margin (a 384 kg table on a 2e-3 m² piston with
+//! the 3story: K_dp 3.8e-7 V/Pa, 8 × the shipped table's) the loop fed that much more of
+//! the pressure transducers' noise into the valve, amplified above the column, and flow,dp
+//! lost to flow alone (Loma Prieta CLS000 40 s: 3.46 against 1.74 %). Bound, that table
+//! takes a 30° lead at half the gain (2.14 %, noise-free 1.45 %); over 16 random tables
+//! flow,dp is lower on 7, equal on 8 and higher on one (0.35 points), and every design on
+//! the shipped table, the heavy table and session 25's ringing table is unchanged.
 
 use super::protocol::Identification;
 use super::{LabError, LabResult};
@@ -51,9 +60,9 @@ pub struct DpDesignLimits {
     /// Lines with a coherence below this are not trusted.
     pub min_coherence: f64,
     /// Lower bound of min |1 + L(jω)| on the lines above 1.3 × the oil column and above
-    /// 35 Hz, for a design with a lead: there the loop's sensitivity 1/|1 + L| multiplies
-    /// what disturbs the table (the guides' friction, the transducers' noise), and a lead
-    /// that damps the column moves it there.
+    /// 35 Hz: there the loop's sensitivity 1/|1 + L| multiplies what disturbs the table
+    /// (the guides' friction, the transducers' noise), and a gain or a lead that damps
+    /// the column moves it there.
     pub min_modulus_margin_above: f64,
     /// Most phase lead, degrees, the design may put at the oil column (tried in
     /// [`LEAD_STEP_DEG`] steps from none).
@@ -153,7 +162,7 @@ const ABOVE_HZ: f64 = 35.0;
 
 /// Peak ratio, modulus margin and peak frequency of the velocity response with the
 /// feedback `p` closed (its gain 0: the table as identified), and the modulus margin on
-/// the lines above [`ABOVE_COLUMN`] × the lead's centre and [`ABOVE_HZ`].
+/// the lines above [`ABOVE_COLUMN`] × the column (`p.lead_center_hz`) and [`ABOVE_HZ`].
 fn assess(
     id: &Identification,
     lines: &[usize],
@@ -221,21 +230,15 @@ pub fn design_dp(id: &Identification, fs_hz: f64, lim: &DpDesignLimits) -> LabRe
         / id.valve_to_load_pressure[i_oil]
             .norm()
             .max(f64::MIN_POSITIVE);
-    // The gain alone first, as before the lead: the least that meets the peak target,
-    // else the one with the least peak (a table whose column it damps so keeps its
-    // design). Then each lead, its gain chosen the same way but holding the loop's
-    // modulus margin at `min_modulus_margin_above` above the column and 35 Hz; a lead is
-    // taken where it lowers the peak by 1 %, and the first that meets the target ends the
-    // search.
+    // The gain alone first: the least that meets the peak target, else the one with the
+    // least peak (a table whose column it damps so keeps its design). Then each lead, its
+    // gain chosen the same way; every one holds the loop's modulus margin at
+    // `min_modulus_margin_above` above the column and 35 Hz. A lead is taken where it
+    // lowers the peak by 1 %, and the first that meets the target ends the search.
     let mut best: Option<(DpParams, f64, f64)> = None;
     let leads = (lim.max_lead_deg.max(0.0) / LEAD_STEP_DEG + 1e-9).floor() as usize;
     for step in 0..=leads {
         let lead = LEAD_STEP_DEG * step as f64;
-        let bound_above = if step == 0 {
-            0.0
-        } else {
-            lim.min_modulus_margin_above
-        };
         let mut at_lead: Option<(DpParams, f64, f64)> = None;
         for j in 0..=80 {
             // Loop gains 0.01 … 100 at the oil column, in 0.05-decade steps.
@@ -247,7 +250,7 @@ pub fn design_dp(id: &Identification, fs_hz: f64, lim: &DpDesignLimits) -> LabRe
                 dt_s: dt,
             };
             let (ratio, margin, _, above) = assess(id, &lines, &p, lim);
-            if margin < lim.min_modulus_margin || above < bound_above {
+            if margin < lim.min_modulus_margin || above < lim.min_modulus_margin_above {
                 break;
             }
             let met = ratio <= lim.max_peak_ratio;
