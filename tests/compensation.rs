@@ -7,7 +7,7 @@ use shakebench::control::AttcSettings;
 use shakebench::control::FlowParams;
 use shakebench::lab::{
     Adapt, Compensation, ControllerChoice, DpDesignLimits, Fidelity, IdentifyOptions, RunConfig,
-    execute, identify, identify_adapted, identify_compensated,
+    execute, execute_with, identify, identify_adapted, identify_compensated,
 };
 use shakebench::plant::hydraulics::{ActuatorParams, NonlinearActuator};
 
@@ -1157,4 +1157,99 @@ fn a_pressure_gain_holds_its_margin_above_the_oil_column() {
         flow_dp <= 2.1 && flow_dp <= 1.3 * flow,
         "flow,dp {flow_dp:.2} % vs flow {flow:.2} %"
     );
+}
+
+/// Why: the run leaves the pressure feedback open where the noise it feeds into the valve
+/// would be a share of the reference that its damping cannot buy back, so that prediction
+/// must be the table motion the transducers' noise makes. The same design (shipped bare
+/// table, flow,dp), Loma Prieta SLC360 20 s, run with the scene's pressure noise and with
+/// none (every other noise drawn alike): measured 2.83 mm/s² rms of true table
+/// acceleration between the two, predicted 3.02 (7–10 % apart on 40 s runs of the shipped
+/// 3story and two random tables, each identified with and without the noise). Limit ±20 %.
+#[test]
+fn the_pressure_feedbacks_noise_is_the_table_motion_it_predicts() {
+    if !records_available("the_pressure_feedbacks_noise_is_the_table_motion_it_predicts") {
+        return;
+    }
+    let mut cfg = RunConfig::new(
+        "RSN787_LOMAP_SLC360.AT2",
+        "bare",
+        ControllerChoice::Attc(AttcSettings::default()),
+        "unused.h5",
+    )
+    .expect("config");
+    cfg.condition.duration_s = Some(20.0);
+    cfg.compensation = Compensation::parse("flow,dp").expect("compensation");
+    let d = shakebench::lab::prepare_for(&cfg).expect("design");
+    let noisy = execute_with(&cfg, Some(d.clone())).expect("run");
+    let (predicted, _) = shakebench::lab::dp_noise_on(&d, &noisy.reference).expect("predicted");
+    cfg.scene.pressure_noise_pa = 0.0;
+    let quiet = execute_with(&cfg, Some(d)).expect("run");
+    let (a, b) = (
+        &noisy.data.table_acceleration_true,
+        &quiet.data.table_acceleration_true,
+    );
+    let measured =
+        (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt();
+    assert!(
+        (measured / predicted - 1.0).abs() < 0.2,
+        "measured {measured:.3e} against predicted {predicted:.3e} m/s²"
+    );
+}
+
+/// A table nobody tuned for (session 29's draw 102, every key at once): 397 kg on a
+/// 1.53e-3 m² piston with ±39 mm of stroke, so a record at fit is weak (Loma Prieta
+/// SLC360: 0.08 g).
+const SHORT_STROKE_TABLE: [(&str, &str); 12] = [
+    ("table_mass_kg", "397.4"),
+    ("piston_area_m2", "0.001533"),
+    ("stroke_m", "0.03942"),
+    ("chamber_volume_m3", "0.0002718"),
+    ("bulk_modulus_pa", "8.566e+08"),
+    ("valve_gain_m3_per_s_per_v", "0.0001114"),
+    ("supply_pressure_pa", "2.148e+07"),
+    ("valve_time_constant_s", "0.004975"),
+    ("valve_dead_time_s", "0.002144"),
+    ("rated_velocity_m_per_s", "0.5679"),
+    ("guide_friction_coefficient", "0.003627"),
+    ("base_stiffness_n_per_m", "1.473e+08"),
+];
+
+/// Why: on a record this weak the pressure feedback's own noise costs more than its
+/// damping gives back (flow,dp 4.82 % against flow's 3.87 %, 20 s; with the transducers'
+/// noise set to 0 flow,dp wins, 4.65 against 4.88 % over 40 s), so the run must leave it
+/// open and say so (predicted 5.1 mm/s², 3.7 % of the reference's rms; limit 3 %).
+/// Limits: the note, and flow,dp within 0.01 points of flow.
+#[test]
+fn a_pressure_feedback_is_left_open_where_its_noise_would_cost_more() {
+    if !records_available("a_pressure_feedback_is_left_open_where_its_noise_would_cost_more") {
+        return;
+    }
+    let p = scene("bare", &SHORT_STROKE_TABLE);
+    let run = |comp: &str| {
+        attc_on(
+            Some(&p),
+            "RSN787_LOMAP_SLC360.AT2",
+            "bare",
+            Some(20.0),
+            comp,
+        )
+    };
+    let (flow, flow_dp) = (run("flow"), run("flow,dp"));
+    let notes = flow_dp
+        .design_inputs
+        .as_ref()
+        .map(|d| d.notes.clone())
+        .unwrap_or_default();
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.contains("left open") && n.contains("flow,friction")),
+        "{notes:?}"
+    );
+    let (a, b) = (
+        flow.metrics.tracking.j2_nrmse_pct,
+        flow_dp.metrics.tracking.j2_nrmse_pct,
+    );
+    assert!(b <= a + 0.01, "flow,dp {b:.2} % vs flow {a:.2} %");
 }

@@ -52,6 +52,10 @@ fn identify_file_gives_the_internal_design_bit_for_bit() {
         assert_eq!(from_file.h_au, internal.h_au, "{spec}: u→a fits differ");
         assert_eq!(from_file.h_xu, internal.h_xu, "{spec}: u→x fits differ");
         assert_eq!(from_file.lvdt_noise_m, internal.lvdt_noise_m);
+        assert_eq!(
+            from_file.load_pressure_noise_pa,
+            internal.load_pressure_noise_pa
+        );
         assert_eq!(from_file.frf, internal.frf);
     }
     // Given where a run or a drive is asked for, the file is named for what it is.

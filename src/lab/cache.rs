@@ -44,7 +44,8 @@ fn fnv(bytes: &[u8], mut h: u64) -> u64 {
 /// identified at another rate before holds other noise); 5: where one realisation's fits
 /// miss, identified over several (an entry from before holds the one); 6: the pressure
 /// feedback's design may put a lead at the oil column (an entry from before has none); 7:
-/// its gain alone holds the margin above the column too (an entry from before may not).
+/// its gain alone holds the margin above the column too (an entry from before may not),
+/// and the load pressure's noise at rest is kept (an entry from before has none).
 const CACHE_FORMAT: u64 = 7;
 
 /// The cache key of an identification: FNV-1a of everything that shapes it.

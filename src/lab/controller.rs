@@ -169,12 +169,14 @@ pub fn build_controller(
             Box::new(Dfcs::new(p))
         }
     };
-    // The compensations the identification was made with close around the design.
+    // The compensations the identification was made with close around the design (the
+    // pressure feedback left open where its noise alone would miss the target).
     Ok(match d {
         Some(d) => compensated(
             built,
             d.compensation,
-            d.dp.clone(),
+            d.dp.clone()
+                .filter(|_| dp_left_open(d, reference).is_none()),
             d.friction
                 .as_ref()
                 .map(|f| f.feedforward(&reference.velocity, reference.fs_hz)),
@@ -182,6 +184,61 @@ pub fn build_controller(
             preview(d, reference),
         ),
         None => built,
+    })
+}
+
+/// The pressure feedback's noise on the table along `reference`, as predicted from the
+/// identification: (the table acceleration its transducers' noise makes, rms m/s²; that as
+/// a share of the reference acceleration's rms, %). `None` without a pressure feedback, its
+/// u → P_L FRF, or its reading's measured noise (a file made before it was stored).
+pub fn dp_noise_on(d: &DesignInputs, reference: &Reference) -> Option<(f64, f64)> {
+    let dp = d.dp.as_ref().filter(|_| d.compensation.dp)?;
+    let lp = d.load_pressure.as_ref()?;
+    if d.load_pressure_noise_pa.is_nan() || d.load_pressure_noise_pa <= 0.0 {
+        return None;
+    }
+    let a = super::dp_noise_acceleration(
+        &d.frf,
+        lp,
+        dp,
+        d.load_pressure_noise_pa,
+        reference.fs_hz,
+        super::DpDesignLimits::default().min_coherence,
+    );
+    let r = &reference.acceleration;
+    let rms = (r.iter().map(|v| v * v).sum::<f64>() / r.len().max(1) as f64).sqrt();
+    (rms > 0.0).then_some((a, 100.0 * a / rms))
+}
+
+/// Share of the reference acceleration's rms (%) that the pressure feedback's predicted
+/// noise on the table ([`dp_noise_on`]) may reach; above it the feedback is left open.
+/// Why 3 %: that noise alone is then the whole J2 that flow,dp is held to (issue #15), and
+/// where it was, flow,dp lost to flow alone. Measured (40 s at fit, seed 1): the
+/// prediction is within 10 % of the true table acceleration that the transducers' noise
+/// makes (the run with and without it); on 16 random tables one reached it, a 397 kg bare
+/// table with ±39 mm of stroke on Loma Prieta SLC360 (5.0 %: flow,dp 6.39 % against flow's
+/// 4.91 %; at half and a quarter of the gain 5.30 and 4.98 %); the others and the shipped
+/// table's 18 cases predict 0.02–1.7 % (1.6 % on SLC360 3story, where flow,dp gains 0.7
+/// points on flow; 1.7 % on a random table where it loses 0.4: the share alone does not
+/// tell those two apart).
+pub const DP_NOISE_MAX_SHARE_PCT: f64 = 3.0;
+
+/// Where the pressure feedback is left open for `reference` (its predicted noise on the
+/// table above [`DP_NOISE_MAX_SHARE_PCT`] of the reference's rms): the note that says so.
+pub fn dp_left_open(d: &DesignInputs, reference: &Reference) -> Option<String> {
+    let (a, pct) = dp_noise_on(d, reference)?;
+    (pct > DP_NOISE_MAX_SHARE_PCT).then(|| {
+        format!(
+            "the pressure feedback is left open on this reference: its transducers' noise ({:.1} kPa at rest) would move the table by {:.1} mm/s² rms, {pct:.1} % of the reference's {:.1} mm/s² (limit {DP_NOISE_MAX_SHARE_PCT} %), more than its damping of the oil column gives back on a motion this weak; the run compensates as `--compensation {}` does; `--compensation flow,friction` takes out what rings the column without feeding the pressure's noise back",
+            1e-3 * d.load_pressure_noise_pa,
+            1e3 * a,
+            1e3 * a / (pct / 100.0),
+            crate::control::Compensation {
+                dp: false,
+                ..d.compensation
+            }
+            .name(),
+        )
     })
 }
 

@@ -15,7 +15,7 @@ use super::ident_file::{
     read_compensation, read_design_inputs, read_load_pressure, read_notes, read_stored_fits,
     scene_differences, spacing,
 };
-use super::protocol::{Identification, IdentifyOptions, identify, measure_lvdt_noise};
+use super::protocol::{Identification, IdentifyOptions, identify, measure_rest_noise};
 use crate::control::{Compensation, DpParams, FlowParams, FrictionParams};
 use crate::ident::{
     FitOptions, Frf, JointChannel, QualityLimits, QualityReport, RationalModel, combined_fit_error,
@@ -31,6 +31,9 @@ use std::path::Path;
 pub struct DesignInputs {
     pub frf: Frf,
     pub lvdt_noise_m: f64,
+    /// Noise σ of the load-pressure reading measured at rest, Pa (0 from a file made
+    /// before it was stored: the pressure feedback's noise is then not predicted).
+    pub load_pressure_noise_pa: f64,
     pub h_au: RationalModel,
     pub h_xu: RationalModel,
     /// FRF line spacing, Hz.
@@ -749,7 +752,7 @@ pub(super) fn prepare_from(
     let t0 = std::time::Instant::now();
     let (
         frf,
-        lvdt,
+        (lvdt, load_pressure_noise_pa),
         resolution_hz,
         source,
         dp,
@@ -789,9 +792,13 @@ pub(super) fn prepare_from(
                 .ok()
                 .filter(|r| r.is_finite() && *r > 0.0)
                 .unwrap_or_else(|| spacing(&frf.frequency_hz));
+            let p_noise = read_attr_f64(path, "/identification", "load_pressure_noise_pa")
+                .ok()
+                .filter(|v| v.is_finite() && *v >= 0.0)
+                .unwrap_or(0.0);
             (
                 frf,
-                lvdt,
+                (lvdt, p_noise),
                 res,
                 path.display().to_string(),
                 file_dp,
@@ -808,13 +815,13 @@ pub(super) fn prepare_from(
                 ..IdentifyOptions::for_seed(seed)
             };
             let made = identify_at_a_linear_level(p, fidelity, &o)?;
-            let lvdt = measure_lvdt_noise(p, fidelity, seed, made.id.options.loop_kp_v_per_m)?;
+            let rest = measure_rest_noise(p, fidelity, seed, made.id.options.loop_kp_v_per_m)?;
             let res = made.id.resolution_hz(p.control_rate_hz);
             let lp = made.id.load_pressure();
             let oil = made.id.options.oil_column.clone();
             (
                 made.id.frf,
-                lvdt,
+                (rest.lvdt_m, rest.load_pressure_pa),
                 res,
                 "identified before the run".to_string(),
                 made.dp.map(|d| d.params),
@@ -877,6 +884,7 @@ pub(super) fn prepare_from(
     Ok(DesignInputs {
         frf,
         lvdt_noise_m: lvdt,
+        load_pressure_noise_pa,
         h_au,
         h_xu,
         resolution_hz,

@@ -285,3 +285,95 @@ pub fn design_dp(id: &Identification, fs_hz: f64, lim: &DpDesignLimits) -> LabRe
         modulus_margin: margin,
     })
 }
+
+/// The table acceleration, rms (m/s²), that the pressure feedback `p` makes of its
+/// reading's noise: a white noise of σ `noise_pa` per sample at `fs_hz` (one-sided density
+/// 2σ²/fs) fed back as u = −K·F(f)·n, through the table as identified with the loop closed,
+/// a = H_au/(1 + K·F·H_pu)·u, summed over the FRF's lines where both coherences reach
+/// `min_coherence` (each line its spacing's share of the density). Why: the loop moves the
+/// table by its transducers' noise whatever the record; on a weak record that is a share
+/// of σ(r) the loop's damping does not buy back (`execute`'s dp noise check).
+pub fn dp_noise_acceleration(
+    frf: &Frf,
+    lp: &super::LoadPressureFrf,
+    p: &DpParams,
+    noise_pa: f64,
+    fs_hz: f64,
+    min_coherence: f64,
+) -> f64 {
+    let f = &frf.frequency_hz;
+    let n = f.len();
+    if n < 2 || !(noise_pa > 0.0 && fs_hz > 0.0) {
+        return 0.0;
+    }
+    let df = (f[n - 1] - f[0]) / (n - 1) as f64;
+    let density = 2.0 * noise_pa * noise_pa / fs_hz;
+    let mut power = 0.0;
+    for (i, &fi) in f.iter().enumerate() {
+        let (Some(h_pu), Some(c_pu), Some(h_au), Some(c_au)) = (
+            lp.valve_to_load_pressure.get(i),
+            lp.coherence.get(i),
+            frf.valve_to_acceleration.get(i),
+            frf.coherence_acceleration.get(i),
+        ) else {
+            continue;
+        };
+        if *c_au < min_coherence || *c_pu < min_coherence {
+            continue;
+        }
+        let c = p.gain_v_per_pa * p.filter_response(fi);
+        let a = h_au * c / (Complex64::new(1.0, 0.0) + c * h_pu);
+        power += a.norm_sqr() * density * df;
+    }
+    power.sqrt()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Why: the run's check on the pressure feedback's noise rests on this figure; through a
+    /// flat table response G with no loop back (H_pu = 0) and a flat filter (no lead, a
+    /// high-pass far below the lines), a white noise of σ per sample at f_s is σ·√(2B/f_s)
+    /// in a band B, so the table moves by K·G·σ·√(2B/f_s).
+    #[test]
+    fn dp_noise_is_the_white_noise_of_its_band_through_the_loop() {
+        let fs = 4096.0;
+        let n = 1601; // 0.125 Hz lines, 0 … 200 Hz
+        let f: Vec<f64> = (0..n).map(|i| 0.125 * i as f64).collect();
+        let g = Complex64::new(0.0, 3.0); // m/s² per V
+        let frf = Frf {
+            frequency_hz: f.clone(),
+            valve_to_displacement: vec![Complex64::new(0.0, 0.0); n],
+            valve_to_acceleration: vec![g; n],
+            coherence_displacement: vec![1.0; n],
+            coherence_acceleration: vec![1.0; n],
+            error_displacement: Vec::new(),
+            error_acceleration: Vec::new(),
+        };
+        let lp = super::super::LoadPressureFrf {
+            valve_to_load_pressure: vec![Complex64::new(0.0, 0.0); n],
+            coherence: vec![1.0; n],
+        };
+        let p = DpParams {
+            gain_v_per_pa: 2e-7,
+            highpass_hz: 1e-6,
+            lead_deg: 0.0,
+            lead_center_hz: 0.0,
+            dt_s: 1.0 / fs,
+        };
+        let sigma = 2.0e4;
+        let got = dp_noise_acceleration(&frf, &lp, &p, sigma, fs, 0.8);
+        // n lines of spacing 0.125 Hz: a band of n × 0.125 Hz.
+        let want = 2e-7 * 3.0 * sigma * (2.0 * n as f64 * 0.125 / fs).sqrt();
+        assert!((got / want - 1.0).abs() < 0.01, "{got} against {want}");
+        // Lines below the coherence limit do not count; no noise, no motion.
+        let half = Frf {
+            coherence_acceleration: (0..n).map(|i| if i < n / 2 { 1.0 } else { 0.1 }).collect(),
+            ..frf.clone()
+        };
+        let got_half = dp_noise_acceleration(&half, &lp, &p, sigma, fs, 0.8);
+        assert!((got_half / got - 0.5f64.sqrt()).abs() < 0.01, "{got_half}");
+        assert_eq!(dp_noise_acceleration(&frf, &lp, &p, 0.0, fs, 0.8), 0.0);
+    }
+}

@@ -278,7 +278,7 @@ fn execute_reference_then<T>(
         d
     };
     let td = std::time::Instant::now();
-    let design_inputs = match design {
+    let mut design_inputs = match design {
         Some(d) => Some(d),
         None if cfg.controller.needs_identification() => {
             observer.phase(&Phase::Identifying {
@@ -294,6 +294,11 @@ fn execute_reference_then<T>(
         phases.fit_s = (prepared - phases.identify_s).max(0.0);
     }
     let given = drive.as_ref().unwrap_or(&reference);
+    if let Some(d) = design_inputs.as_mut()
+        && let Some(note) = super::dp_left_open(d, given)
+    {
+        d.notes.push(note);
+    }
     let controller = build_controller(&cfg.controller, design_inputs.as_ref(), given)?;
     phases.design_s = lap();
     let design_time_s = td.elapsed().as_secs_f64();

@@ -295,6 +295,11 @@ fn write_quality(w: &H5Writer, q: &QualityReport) -> super::LabResult<()> {
 pub fn write_design_inputs(w: &H5Writer, d: &DesignInputs) -> super::LabResult<()> {
     w.attr_str("/identification", "source", &d.source)?;
     w.attr_f64("/identification", "lvdt_noise_m", d.lvdt_noise_m)?;
+    w.attr_f64(
+        "/identification",
+        "load_pressure_noise_pa",
+        d.load_pressure_noise_pa,
+    )?;
     w.attr_f64("/identification", "resolution_hz", d.resolution_hz)?;
     write_frf(w, &d.frf)?;
     if let Some(lp) = &d.load_pressure {
@@ -450,7 +455,7 @@ pub fn write_identification(
     path: &Path,
     p: &SceneParams,
     id: &Identification,
-    lvdt_noise_m: f64,
+    rest: &super::RestNoise,
     models: &(RationalModel, RationalModel),
     quality: &QualityReport,
     notes: &[String],
@@ -471,7 +476,12 @@ pub fn write_identification(
         id.options.friction.as_ref(),
         id.options.oil_column.as_ref(),
     )?;
-    w.attr_f64("/identification", "lvdt_noise_m", lvdt_noise_m)?;
+    w.attr_f64("/identification", "lvdt_noise_m", rest.lvdt_m)?;
+    w.attr_f64(
+        "/identification",
+        "load_pressure_noise_pa",
+        rest.load_pressure_pa,
+    )?;
     w.attr_str("/", "command", "identify")?;
     w.attr_str("/", "scene", &p.scene)?;
     w.attr_str("/", "specimen", &p.specimen)?;

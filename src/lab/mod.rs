@@ -51,7 +51,10 @@ pub use centring::{
 };
 pub use compare::{CompareColumn, Designs, common_scale, compare, interrupted, table_rows};
 pub use config::{RunConfig, StorePolicy, check_output, partial_out, record_name};
-pub use controller::{ControllerChoice, ControllerFactory, build_controller};
+pub use controller::{
+    ControllerChoice, ControllerFactory, DP_NOISE_MAX_SHARE_PCT, build_controller, dp_left_open,
+    dp_noise_on,
+};
 pub use design_inputs::{
     AVERAGE_ABOVE_FIT_ERROR, AVERAGE_KEEP_RATIO, AVERAGED_REALIZATIONS, Adapt,
     CompensatedIdentification, DesignInputs, FIT_BAND_HZ, check_design_margins, fit_models,
@@ -59,7 +62,9 @@ pub use design_inputs::{
     prepare, prepare_compensated,
 };
 pub use diagnosis::{LINEAR_DESIGN_TARGET_PCT, RESONANCE_PEAK_RATIO, linear_design_hint};
-pub use dp_design::{DP_DAMPS_BELOW_RATIO, DpDesign, DpDesignLimits, design_dp, velocity_peak};
+pub use dp_design::{
+    DP_DAMPS_BELOW_RATIO, DpDesign, DpDesignLimits, design_dp, dp_noise_acceleration, velocity_peak,
+};
 pub use drive::Drive;
 pub use ensemble::{
     DesignMode, EnsembleOptions, EnsembleRow, EnsembleSummary, Stats, Vary, ensemble,
@@ -89,8 +94,8 @@ pub use iterate::{DEFAULT_GAIN, IterateOptions, IterateOutcome, IterationRow, it
 pub use observer::{Both, NoObserver, Observer, Phase};
 pub use perf::{AllInTiming, median, time_all_in};
 pub use protocol::{
-    ALIGNMENT, IDENT_SEED_OFFSET, Identification, IdentifyOptions, LVDT_SEED_OFFSET, SETTLE_S,
-    compensated, identify, measure_lvdt_noise,
+    ALIGNMENT, IDENT_SEED_OFFSET, Identification, IdentifyOptions, LVDT_SEED_OFFSET, RestNoise,
+    SETTLE_S, compensated, identify, measure_rest_noise,
 };
 pub use run_file::{execute_and_write, write_run};
 pub use sweep::{

@@ -385,15 +385,35 @@ pub fn identify(
     })
 }
 
-/// LVDT noise σ measured on the twin at rest (centring loop only, no excitation), from
-/// first differences so slow drift does not count: σ = std(Δy)/√2. `seed` is the run's
-/// (see [`LVDT_SEED_OFFSET`]); `loop_kp_v_per_m` the identification's centring gain.
-pub fn measure_lvdt_noise(
+/// The transducers' noise, measured at rest.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RestNoise {
+    /// LVDT noise σ, m.
+    pub lvdt_m: f64,
+    /// Noise σ of the load-pressure reading P₁ − P₂, Pa (what the pressure feedback feeds
+    /// into the valve).
+    pub load_pressure_pa: f64,
+}
+
+/// σ of a white noise on `y` from its first differences, so slow drift does not count:
+/// std(Δy)/√2.
+fn difference_noise(y: &[f64]) -> f64 {
+    let dy: Vec<f64> = y.windows(2).map(|w| w[1] - w[0]).collect();
+    let m = dy.iter().sum::<f64>() / dy.len().max(1) as f64;
+    let var = dy.iter().map(|v| (v - m).powi(2)).sum::<f64>() / dy.len().max(1) as f64;
+    (var / 2.0).sqrt()
+}
+
+/// The LVDT's and the load-pressure reading's noise σ measured on the twin at rest
+/// (centring loop only, no excitation), each from first differences (σ = std(Δy)/√2).
+/// `seed` is the run's (see [`LVDT_SEED_OFFSET`]); `loop_kp_v_per_m` the identification's
+/// centring gain.
+pub fn measure_rest_noise(
     p: &SceneParams,
     fidelity: Fidelity,
     seed: u64,
     loop_kp_v_per_m: f64,
-) -> super::LabResult<f64> {
+) -> super::LabResult<RestNoise> {
     let n = (p.control_rate_hz as usize).max(1024);
     let twin = Twin::new(
         p,
@@ -426,12 +446,18 @@ pub fn measure_lvdt_noise(
         },
         |_, _, _| {},
     )?;
-    let y = &d.actuator_displacement;
-    let dy: Vec<f64> = y.windows(2).map(|w| w[1] - w[0]).collect();
-    let m = dy.iter().sum::<f64>() / dy.len().max(1) as f64;
-    let var = dy.iter().map(|v| (v - m).powi(2)).sum::<f64>() / dy.len().max(1) as f64;
-    // A noise-free (linear) plant still gets a floor so the Kalman filter is well posed.
-    Ok((var / 2.0).sqrt().max(1e-7))
+    let p_l: Vec<f64> = d
+        .pressure_1_measured
+        .iter()
+        .zip(&d.pressure_2_measured)
+        .map(|(a, b)| a - b)
+        .collect();
+    Ok(RestNoise {
+        // A noise-free (linear) plant still gets a floor so the Kalman filter is well
+        // posed.
+        lvdt_m: difference_noise(&d.actuator_displacement).max(1e-7),
+        load_pressure_pa: difference_noise(&p_l),
+    })
 }
 
 /// `inner` with the compensations of `c` on its command (`dp` is the designed pressure

@@ -7,7 +7,7 @@ use crate::cli::exit::BadInput;
 use crate::lab::Fidelity;
 use crate::lab::{
     Adapt, IdentifyOptions, fit_models, identification_quality, identify_adapted,
-    measure_lvdt_noise, write_identification,
+    measure_rest_noise, write_identification,
 };
 
 /// Parse `LO:HI`.
@@ -75,7 +75,8 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
         fits,
     } = id?;
     crate::cli::signals::check(&sig, "during the identification")?;
-    let lvdt = measure_lvdt_noise(&p, fidelity, a.seed, id.options.loop_kp_v_per_m)?;
+    let rest = measure_rest_noise(&p, fidelity, a.seed, id.options.loop_kp_v_per_m)?;
+    let lvdt = rest.lvdt_m;
     let res = id.resolution_hz(p.control_rate_hz);
     let models = match fits {
         Some(m) => m,
@@ -83,7 +84,7 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
     };
     let quality = identification_quality(&id.frf, &models.0, &models.1, res);
     crate::cli::signals::check(&sig, "before writing the identification")?;
-    write_identification(&a.out, &p, &id, lvdt, &models, &quality, &notes)?;
+    write_identification(&a.out, &p, &id, &rest, &models, &quality, &notes)?;
     let png = super::figures::png_beside(&a.out, "");
     super::figures::fig4(
         &png,
@@ -97,6 +98,18 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
         &models.0,
     )?;
     let wall = t0.elapsed().as_secs_f64();
+    // What the pressure feedback's transducers' noise moves the table by, whatever the
+    // record (a run says what share of its reference that is).
+    let dp_noise = dp.as_ref().map(|d| {
+        crate::lab::dp_noise_acceleration(
+            &id.frf,
+            &id.load_pressure(),
+            &d.params,
+            rest.load_pressure_pa,
+            p.control_rate_hz,
+            crate::lab::DpDesignLimits::default().min_coherence,
+        )
+    });
     let f = &id.frf;
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
     if a.json {
@@ -111,6 +124,7 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
             "mean_coherence_acceleration": mean(&f.coherence_acceleration),
             "wall_time_s": wall,
             "lvdt_noise_m": lvdt,
+            "load_pressure_noise_pa": rest.load_pressure_pa,
             "model": { "acceleration": models.0, "displacement": models.1 },
             "protocol": o,
             // What the protocol adapted to the table (level, loop gain, realisations).
@@ -127,6 +141,7 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
                 "lead_deg": d.params.lead_deg, "lead_center_hz": d.params.lead_center_hz,
                 "oil_column_hz": d.oil_column_hz, "peak_ratio_before": d.peak_ratio_before,
                 "peak_ratio_after": d.peak_ratio_after, "modulus_margin": d.modulus_margin,
+                "noise_acceleration_m_per_s2": dp_noise,
             })),
             "friction": friction.as_ref().map(|f| serde_json::json!({
                 "params": f.params, "viscous_pa_s_per_m": f.viscous_pa_s_per_m,
@@ -168,7 +183,11 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
                 m.fit_error
             );
         }
-        println!("LVDT noise at rest: {:.1} µm", 1e6 * lvdt);
+        println!(
+            "noise at rest: LVDT {:.1} µm, load pressure {:.1} kPa",
+            1e6 * lvdt,
+            1e-3 * rest.load_pressure_pa
+        );
         if !id.options.compensation.is_none() {
             println!(
                 "identified with --compensation {}",
@@ -177,7 +196,7 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
         }
         if let Some(d) = &dp {
             println!(
-                "dp design: K_dp {:.3e} V/Pa, high-pass {:.1} Hz, lead {:.0}° at {:.1} Hz; oil column at {:.1} Hz, velocity-response peak {:.2}× → {:.2}× its 1 Hz level, modulus margin {:.2}",
+                "dp design: K_dp {:.3e} V/Pa, high-pass {:.1} Hz, lead {:.0}° at {:.1} Hz; oil column at {:.1} Hz, velocity-response peak {:.2}× → {:.2}× its 1 Hz level, modulus margin {:.2}; the transducers' noise through it moves the table by {:.1} mm/s² rms",
                 d.params.gain_v_per_pa,
                 d.params.highpass_hz,
                 d.params.lead_deg,
@@ -185,7 +204,8 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
                 d.oil_column_hz,
                 d.peak_ratio_before,
                 d.peak_ratio_after,
-                d.modulus_margin
+                d.modulus_margin,
+                1e3 * dp_noise.unwrap_or(0.0)
             );
         }
         if let (Some(c), Some(f)) = (&id.options.oil_column, &id.options.flow) {

@@ -168,6 +168,13 @@ fn print_design(o: &RunOutcome) {
     for n in &d.notes {
         eprintln!("note: {n}");
     }
+    if let Some((a, pct)) = crate::lab::dp_noise_on(d, &o.reference) {
+        println!(
+            "  pressure feedback: its transducers' noise moves the table by {:.1} mm/s² rms, {pct:.1} % of the reference's rms (predicted; left open above {} %)",
+            1e3 * a,
+            crate::lab::DP_NOISE_MAX_SHARE_PCT
+        );
+    }
     show("u→a", &d.h_au);
     show("u→x", &d.h_xu);
     let g = &o.design;
@@ -295,6 +302,7 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
             "design_source": o.design_inputs.as_ref().map(|d| d.source.clone()),
             "design_notes": o.design_inputs.as_ref().map(|d| d.notes.clone()).unwrap_or_default(),
             "diagnosis": diagnosis,
+            "dp_noise": o.design_inputs.as_ref().and_then(|d| crate::lab::dp_noise_on(d, &o.reference)).map(|(a, pct)| serde_json::json!({"acceleration_m_per_s2": a, "share_pct": pct})),
         });
         println!("{v}");
         return tripped(&o, &cfg);
