@@ -74,6 +74,14 @@ fn attc_on(
     execute(&cfg).expect("run")
 }
 
+/// J2 (%) of [`attc_on`] over the first 20 s of `record`.
+fn j2_20s(p: &shakebench::scene::SceneParams, record: &str, spec: &str, comp: &str) -> f64 {
+    attc_on(Some(p), record, spec, Some(20.0), comp)
+        .metrics
+        .tracking
+        .j2_nrmse_pct
+}
+
 /// Why: each compensation must keep earning its place. Measured J2 (40 s of KJM000 at
 /// --scale fit): bare 3.35 % plain → 2.31 % with flow (0.69×); 3story 6.34 % → 3.16 % with
 /// flow (0.50×), 6.09 % with dp (0.96×: on the deviation from the expected pressure it
@@ -528,18 +536,7 @@ fn a_lead_lets_the_pressure_feedback_damp_a_late_valve() {
         dp.params.lead_deg > 0.0 && dp.peak_ratio_after < 0.8 * dp.peak_ratio_before,
         "{dp:?}"
     );
-    let j2 = |comp: &str| {
-        attc_on(
-            Some(&p),
-            "RSN787_LOMAP_SLC360.AT2",
-            "bare",
-            Some(20.0),
-            comp,
-        )
-        .metrics
-        .tracking
-        .j2_nrmse_pct
-    };
+    let j2 = |comp: &str| j2_20s(&p, "RSN787_LOMAP_SLC360.AT2", "bare", comp);
     let (flow, flow_dp) = (j2("flow"), j2("flow,dp"));
     assert!(
         flow_dp < 0.93 * flow,
@@ -559,16 +556,7 @@ fn a_lead_on_a_low_oil_column_keeps_the_gain_that_damps_it() {
         return;
     }
     let p = scene("bare", &crate::workflows::HEAVY_TABLE);
-    let j2 = attc_on(
-        Some(&p),
-        "RSN787_LOMAP_SLC360.AT2",
-        "bare",
-        Some(20.0),
-        "flow,dp",
-    )
-    .metrics
-    .tracking
-    .j2_nrmse_pct;
+    let j2 = j2_20s(&p, "RSN787_LOMAP_SLC360.AT2", "bare", "flow,dp");
     assert!(j2 <= 4.95, "flow,dp {j2:.2} % on the heavy table");
 }
 
@@ -1140,18 +1128,7 @@ fn a_pressure_gain_holds_its_margin_above_the_oil_column() {
         return;
     }
     let p = scene("3story", &LIGHT_TABLE);
-    let j2 = |comp: &str| {
-        attc_on(
-            Some(&p),
-            "RSN753_LOMAP_CLS000.AT2",
-            "3story",
-            Some(20.0),
-            comp,
-        )
-        .metrics
-        .tracking
-        .j2_nrmse_pct
-    };
+    let j2 = |comp: &str| j2_20s(&p, "RSN753_LOMAP_CLS000.AT2", "3story", comp);
     let (flow, flow_dp) = (j2("flow"), j2("flow,dp"));
     assert!(
         flow_dp <= 2.1 && flow_dp <= 1.3 * flow,

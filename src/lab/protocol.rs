@@ -322,12 +322,7 @@ pub fn identify(
             .collect()
     };
     // The same estimator on the load-pressure reading (the displacement slot carries it).
-    let p_l: Vec<f64> = data
-        .pressure_1_measured
-        .iter()
-        .zip(&data.pressure_2_measured)
-        .map(|(a, b)| a - b)
-        .collect();
+    let p_l = data.load_pressure_measured();
     let len = period * periods;
     let n = o.realizations.max(1);
     if [
@@ -446,17 +441,11 @@ pub fn measure_rest_noise(
         },
         |_, _, _| {},
     )?;
-    let p_l: Vec<f64> = d
-        .pressure_1_measured
-        .iter()
-        .zip(&d.pressure_2_measured)
-        .map(|(a, b)| a - b)
-        .collect();
     Ok(RestNoise {
         // A noise-free (linear) plant still gets a floor so the Kalman filter is well
         // posed.
         lvdt_m: difference_noise(&d.actuator_displacement).max(1e-7),
-        load_pressure_pa: difference_noise(&p_l),
+        load_pressure_pa: difference_noise(&d.load_pressure_measured()),
     })
 }
 

@@ -109,6 +109,16 @@ pub struct RunData {
 }
 
 impl RunData {
+    /// The load-pressure reading P₁ − P₂ (Pa), sample by sample, from the measured chamber
+    /// pressures.
+    pub fn load_pressure_measured(&self) -> Vec<f64> {
+        self.pressure_1_measured
+            .iter()
+            .zip(&self.pressure_2_measured)
+            .map(|(a, b)| a - b)
+            .collect()
+    }
+
     pub fn with_capacity(n: usize, floors: usize, fs_hz: f64) -> Self {
         let v = || Vec::with_capacity(n);
         Self {
