@@ -34,9 +34,10 @@
 //! the 3story: K_dp 3.8e-7 V/Pa, 8 × the shipped table's) the loop fed that much more of
 //! the pressure transducers' noise into the valve, amplified above the column, and flow,dp
 //! lost to flow alone (Loma Prieta CLS000 40 s: 3.46 against 1.74 %). Bound, that table
-//! takes a 30° lead at half the gain (2.14 %, noise-free 1.45 %); over 16 random tables
-//! flow,dp is lower on 7, equal on 8 and higher on one (0.35 points), and every design on
-//! the shipped table, the heavy table and session 25's ringing table is unchanged.
+//! takes a 30° lead at less than half the gain (2.14 %, noise-free 1.45 %); over 16 random
+//! tables flow,dp is lower on 8, equal on 7 and higher on one (0.35 points), and every
+//! design on the shipped table, the heavy table and session 25's ringing table is
+//! unchanged.
 
 use super::protocol::Identification;
 use super::{LabError, LabResult};
