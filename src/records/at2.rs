@@ -53,6 +53,32 @@ fn parse_npts_dt(line: &str) -> Option<(usize, f64)> {
 }
 
 /// Parse AT2 text. `file` names the source in errors.
+/// The values in one whitespace-separated token: the token itself, or, where it does not
+/// read as a number, the fields a fixed-width Fortran format ran together (`E13.6` leaves no
+/// blank before a minus sign: `-.1416764E-03-.1418977E-03`), split before each sign that
+/// follows a digit or a point (a sign after an exponent letter stays). A wrong split cannot
+/// pass silently: the values are counted against NPTS.
+fn fixed_width_fields(tok: &str) -> Vec<&str> {
+    if parse_value(tok).is_some() {
+        return vec![tok];
+    }
+    let b = tok.as_bytes();
+    let mut fields = Vec::new();
+    let mut start = 0;
+    for i in 1..b.len() {
+        if matches!(b[i], b'-' | b'+') && (b[i - 1].is_ascii_digit() || b[i - 1] == b'.') {
+            fields.push(&tok[start..i]);
+            start = i;
+        }
+    }
+    fields.push(&tok[start..]);
+    if fields.len() > 1 && fields.iter().all(|f| parse_value(f).is_some()) {
+        fields
+    } else {
+        vec![tok]
+    }
+}
+
 pub fn parse_at2(text: &str, file: &str, name: &str) -> Result<Record, RecordError> {
     let lines: Vec<&str> = text.lines().map(|l| l.trim_end_matches('\r')).collect();
     let fmt = |line: usize, message: String| RecordError::Format {
@@ -127,7 +153,7 @@ pub fn parse_at2(text: &str, file: &str, name: &str) -> Result<Record, RecordErr
     // Every value takes at least two characters: never reserve more than the text holds.
     let mut acc = Vec::with_capacity(npts.min(text.len() / 2 + 1));
     for (i, line) in lines.iter().enumerate().skip(4) {
-        for tok in line.split_whitespace() {
+        for tok in line.split_whitespace().flat_map(fixed_width_fields) {
             let v = parse_value(tok).ok_or_else(|| RecordError::BadValue {
                 file: file.to_string(),
                 line: i + 1,
@@ -179,6 +205,24 @@ mod tests {
     use super::*;
 
     const WEST2: &str = "PEER NGA STRONG MOTION DATABASE RECORD\r\nKobe Japan, 1/16/1995, KJMA, 0\r\nACCELERATION TIME SERIES IN UNITS OF G\r\nNPTS=      6, DT=   .0200 SEC,\r\n  .1E-01  .2E-01 -.3E-01\r\n  .4E-01  .5E-01  .6E-01\r\n";
+
+    /// Why: a fixed-width Fortran format leaves no blank before a minus sign; those values
+    /// must read as the same numbers, and a token that is not numbers must still be named.
+    #[test]
+    fn values_run_together_by_a_fixed_width_format_read_as_the_same_values() {
+        let spaced = parse_at2(WEST2, "e", "e").expect("spaced");
+        let tight = WEST2.replace("  .4E-01  .5E-01  .6E-01", " .4E-01+.5E-01-.6E-01");
+        let tight = tight.replace(" .2E-01 -.3E-01", " .2E-01-.3E-01");
+        let t = parse_at2(&tight, "t", "t").expect("run together");
+        let mut want = spaced.acceleration_m_per_s2.clone();
+        want[5] = -want[5];
+        assert_eq!(t.acceleration_m_per_s2, want);
+        let bad = WEST2.replace(" .2E-01 -.3E-01", " .2E-01-.3E-01x");
+        assert!(matches!(
+            parse_at2(&bad, "b", "b"),
+            Err(RecordError::BadValue { line: 5, .. })
+        ));
+    }
 
     /// Older processing codes write Fortran double exponents (`.1D-01`): the same numbers.
     #[test]
