@@ -1230,3 +1230,64 @@ fn a_pressure_feedback_is_left_open_where_its_noise_would_cost_more() {
     );
     assert!(b <= a + 0.01, "flow,dp {b:.2} % vs flow {a:.2} %");
 }
+
+/// A table nobody tuned for (session 29's draw 103, every key at once): 1.9 t on a
+/// 1.25e-3 m² piston over soft oil (0.52 GPa), its column at 8.5 Hz, with a small valve
+/// and 0.6 % guide friction, so the identification's excitation moves it slowly and the
+/// friction, linearised at that velocity, is a third of the inertia's pressure at 2 Hz.
+const SLOW_HEAVY_TABLE: [(&str, &str); 12] = [
+    ("table_mass_kg", "1922"),
+    ("piston_area_m2", "0.001251"),
+    ("stroke_m", "0.09541"),
+    ("chamber_volume_m3", "0.000549"),
+    ("bulk_modulus_pa", "5.236e+08"),
+    ("valve_gain_m3_per_s_per_v", "6.803e-05"),
+    ("supply_pressure_pa", "2.126e+07"),
+    ("valve_time_constant_s", "0.002434"),
+    ("valve_dead_time_s", "0.0037"),
+    ("rated_velocity_m_per_s", "0.8756"),
+    ("guide_friction_coefficient", "0.006132"),
+    ("base_stiffness_n_per_m", "6.4e+07"),
+];
+
+/// Why: the pressure feedback acts on the load pressure's deviation from what the
+/// reference needs; the guides' friction as the identification linearised it is not
+/// that (it belongs to the excitation's velocity, not the record's), and with it in the
+/// expected pressure the loop pushed the table below its high-pass corner. Kobe KJM090,
+/// bare, 40 s: flow,dp's < 2 Hz band was 2.6 % against flow's 0.8 (J2 6.46 %); without the
+/// term 1.0 % (J2 5.25 %). On these 20 s: with the term 2.56 against 0.82 % (3.1 ×), J2
+/// 5.80 %; without it 0.92 against 0.76 % (1.2 ×), J2 4.24 %. Limits: the < 2 Hz band
+/// within 1.5 × flow's, and J2 ≤ 4.8 %.
+#[test]
+fn the_pressure_feedback_leaves_the_identifications_friction_out_of_its_reference() {
+    if !records_available(
+        "the_pressure_feedback_leaves_the_identifications_friction_out_of_its_reference",
+    ) {
+        return;
+    }
+    let p = scene("bare", &SLOW_HEAVY_TABLE);
+    let run = |comp: &str| {
+        attc_on(
+            Some(&p),
+            "RSN1106_KOBE_KJM090.AT2",
+            "bare",
+            Some(20.0),
+            comp,
+        )
+        .metrics
+        .tracking
+    };
+    let (flow, flow_dp) = (run("flow"), run("flow,dp"));
+    let low = |t: &shakebench::signal::TrackingMetrics| t.j2_band_pct[0];
+    assert!(
+        low(&flow_dp) <= 1.5 * low(&flow),
+        "< 2 Hz: flow,dp {:.2} % vs flow {:.2} %",
+        low(&flow_dp),
+        low(&flow)
+    );
+    assert!(
+        flow_dp.j2_nrmse_pct <= 4.8,
+        "flow,dp {:.2} %",
+        flow_dp.j2_nrmse_pct
+    );
+}

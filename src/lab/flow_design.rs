@@ -294,9 +294,77 @@ fn preview_through(lines: &[(f64, Complex64)], x: &[f64], fs: f64) -> Vec<f64> {
     })
 }
 
-/// Pressure-per-acceleration lines (frequency, H_pu/H_au) coherent in both FRFs, within
-/// 0.3–100 Hz.
+/// Where the guides' friction, as the identification linearised it, is read (Hz): two
+/// bands below the specimens' first modes (the shipped 3story's is at 3 Hz), whose
+/// medians must agree (see [`identified_friction_term`]).
+const FRICTION_TERM_BANDS_HZ: [(f64, f64); 2] = [(0.3, 0.75), (0.75, 1.5)];
+
+/// Least lines a band needs for its median to be read.
+const FRICTION_TERM_MIN_LINES: usize = 4;
+
+/// Most the two bands' medians may differ (ratio) for the term to be the friction's.
+const FRICTION_TERM_MAX_SPREAD: f64 = 2.0;
+
+/// The guides' friction as the identification's excitation linearised it, as pressure per
+/// velocity q = c_eq/A, Pa·s/m (0 where the lines show none).
+///
+/// Coulomb friction F_c·sgn(v) under a random excitation acts on the FRF as a viscous term
+/// c_eq = F_c·√(2/π)/σ_v (statistical linearisation), the same on every line: H_pu/H_au =
+/// M(ω)/A + q/(jω), so −Im(H_pu/H_au)·ω = q below the specimen's modes. c_eq belongs to
+/// the identification's velocity σ_v, not to a run's: on a 1.9 t table with 0.6 %
+/// friction on a small valve (random table 103) the term was a third of the inertia's
+/// pressure at 2 Hz (−17.7°), while the record, at 10–20 × the velocity, needs a tenth of
+/// it. Read as the smaller of two low bands' medians, and only where they agree within
+/// [`FRICTION_TERM_MAX_SPREAD`], so that a specimen mode in one band is not taken for it.
+pub fn identified_friction_term(lines: &[(f64, Complex64)]) -> f64 {
+    let mut medians = Vec::with_capacity(FRICTION_TERM_BANDS_HZ.len());
+    for (lo, hi) in FRICTION_TERM_BANDS_HZ {
+        let q: Vec<f64> = lines
+            .iter()
+            .filter(|(f, _)| (lo..=hi).contains(f))
+            .map(|(f, r)| -r.im * std::f64::consts::TAU * f)
+            .collect();
+        if q.len() < FRICTION_TERM_MIN_LINES {
+            return 0.0;
+        }
+        medians.push(super::dp_design::median(q));
+    }
+    let (lo, hi) = medians
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &m| {
+            (a.min(m), b.max(m))
+        });
+    if lo > 0.0 && hi <= FRICTION_TERM_MAX_SPREAD * lo {
+        lo
+    } else {
+        0.0
+    }
+}
+
+/// Pressure-per-acceleration lines (frequency, H_pu/H_au) the preview uses: the identified
+/// ones without the friction's linearised term ([`identified_friction_term`]), so the
+/// expected load pressure is what the reference's motion needs (the inertia, the specimen)
+/// and the friction a run meets stays in the deviation the pressure feedback reads, or in
+/// the friction feed-forward's pressure where that is on. With the term left in, the
+/// pressure feedback acted on its excess below its high-pass corner: random table 103
+/// (bare, Kobe KJM090, 40 s) flow,dp 6.46 %, < 2 Hz band 0.8 → 2.6 % against flow alone;
+/// without it 5.25 % (< 2 Hz 1.0 %); flow,dp,friction 5.3 → 2.5 %. Over the 32 random
+/// tables of the README flow,dp is lower on 11 (by up to 1.21 points), within 0.005 on 15
+/// and higher on 6 (by 0.02–0.12, weak records where the excitation's velocity is near
+/// the record's). The shipped table's term is a tenth of the inertia's pressure at 1 Hz;
+/// its 18 flow,dp figures move by ≤ 0.01 points (KJM000 3story 2.6247 → 2.6239 %).
 fn pressure_per_acceleration(frf: &Frf, lp: &LoadPressureFrf) -> Vec<(f64, Complex64)> {
+    let lines = pressure_per_acceleration_identified(frf, lp);
+    let q = identified_friction_term(&lines);
+    lines
+        .into_iter()
+        .map(|(f, r)| (f, r + Complex64::new(0.0, q / (std::f64::consts::TAU * f))))
+        .collect()
+}
+
+/// Pressure-per-acceleration lines (frequency, H_pu/H_au) coherent in both FRFs, within
+/// 0.3–100 Hz, as identified.
+fn pressure_per_acceleration_identified(frf: &Frf, lp: &LoadPressureFrf) -> Vec<(f64, Complex64)> {
     (0..frf.frequency_hz.len())
         .filter(|&i| {
             let f = frf.frequency_hz[i];
@@ -430,6 +498,63 @@ mod tests {
             (p.leakage_v_per_pa / (LEAK / kv) - 1.0).abs() < 0.02,
             "{p:?}"
         );
+    }
+
+    /// Why: the guides' friction, linearised at the identification's level (a viscous
+    /// term q/(jω) in H_pu/H_au), belongs to that excitation, not to a run: the preview
+    /// must leave it out and give the inertia's pressure (with it, 17 % too much at 2 Hz).
+    #[test]
+    fn the_identifications_friction_term_is_left_out_of_the_expected_pressure() {
+        let m = 3000.0;
+        let q = 5.0e6;
+        let (frf, mut lp) = mass_on_valve(m, 0.005, 0.00525);
+        for (p, (a, f)) in lp
+            .valve_to_load_pressure
+            .iter_mut()
+            .zip(frf.valve_to_acceleration.iter().zip(&frf.frequency_hz))
+        {
+            *p += q * a / Complex64::new(0.0, std::f64::consts::TAU * f);
+        }
+        let found = identified_friction_term(&pressure_per_acceleration_identified(&frf, &lp));
+        assert!((found / q - 1.0).abs() < 0.01, "q {found:e} against {q:e}");
+        let fs = 4096.0;
+        let a: Vec<f64> = (0..16384)
+            .map(|k| 3.0 * (std::f64::consts::TAU * 2.0 * k as f64 / fs).sin())
+            .collect();
+        let p = load_pressure_preview(&frf, &lp, &a, fs);
+        let want = m / 1.3e-3;
+        let err = p
+            .iter()
+            .zip(&a)
+            .skip(4096)
+            .take(8192)
+            .fold(0.0f64, |e, (p, a)| e.max((p - want * a).abs()));
+        assert!(err < 0.01 * 3.0 * want, "preview error {err} Pa");
+    }
+
+    /// Why: a term the two low bands disagree on (a specimen's mode in one of them) or
+    /// one that feeds energy in is not the friction's, and the lines are left as measured.
+    #[test]
+    fn a_term_the_low_bands_disagree_on_is_not_taken_for_friction() {
+        let lines = |q_of: &dyn Fn(f64) -> f64| -> Vec<(f64, Complex64)> {
+            (5..=40)
+                .map(|i| {
+                    let f = 0.0625 * i as f64;
+                    (
+                        f,
+                        Complex64::new(2.0e6, -q_of(f) / (std::f64::consts::TAU * f)),
+                    )
+                })
+                .collect()
+        };
+        let flat = identified_friction_term(&lines(&|_| 3.0e5));
+        assert!((flat / 3.0e5 - 1.0).abs() < 1e-9, "{flat}");
+        assert_eq!(
+            identified_friction_term(&lines(&|f| if f < 0.75 { 3.0e5 } else { 9.0e5 })),
+            0.0
+        );
+        assert_eq!(identified_friction_term(&lines(&|_| -3.0e5)), 0.0);
+        assert_eq!(identified_friction_term(&lines(&|_| 3.0e5)[..6]), 0.0);
     }
 
     /// Why: for a rigid mass the preview must be the inertia's pressure m·a/A.
