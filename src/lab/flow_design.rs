@@ -517,18 +517,7 @@ mod tests {
         }
         let found = identified_friction_term(&pressure_per_acceleration_identified(&frf, &lp));
         assert!((found / q - 1.0).abs() < 0.01, "q {found:e} against {q:e}");
-        let fs = 4096.0;
-        let a: Vec<f64> = (0..16384)
-            .map(|k| 3.0 * (std::f64::consts::TAU * 2.0 * k as f64 / fs).sin())
-            .collect();
-        let p = load_pressure_preview(&frf, &lp, &a, fs);
-        let want = m / 1.3e-3;
-        let err = p
-            .iter()
-            .zip(&a)
-            .skip(4096)
-            .take(8192)
-            .fold(0.0f64, |e, (p, a)| e.max((p - want * a).abs()));
+        let (err, want) = preview_error_on_a_sine(&frf, &lp, m, 2.0);
         assert!(err < 0.01 * 3.0 * want, "preview error {err} Pa");
     }
 
@@ -562,11 +551,18 @@ mod tests {
     fn preview_of_a_rigid_mass_is_its_inertia_pressure() {
         let m = 3000.0;
         let (frf, lp) = mass_on_valve(m, 0.005, 0.00525);
+        let (err, want) = preview_error_on_a_sine(&frf, &lp, m, 7.0);
+        assert!(err < 0.01 * 3.0 * want, "preview error {err} Pa");
+    }
+
+    /// The preview's largest error (Pa) from the inertia's pressure m·a/A on a 3 m/s² sine
+    /// at `f_hz` (away from its ends), and m/A.
+    fn preview_error_on_a_sine(frf: &Frf, lp: &LoadPressureFrf, m: f64, f_hz: f64) -> (f64, f64) {
         let fs = 4096.0;
         let a: Vec<f64> = (0..16384)
-            .map(|k| 3.0 * (std::f64::consts::TAU * 7.0 * k as f64 / fs).sin())
+            .map(|k| 3.0 * (std::f64::consts::TAU * f_hz * k as f64 / fs).sin())
             .collect();
-        let p = load_pressure_preview(&frf, &lp, &a, fs);
+        let p = load_pressure_preview(frf, lp, &a, fs);
         let want = m / 1.3e-3;
         let err = p
             .iter()
@@ -574,6 +570,6 @@ mod tests {
             .skip(4096)
             .take(8192)
             .fold(0.0f64, |e, (p, a)| e.max((p - want * a).abs()));
-        assert!(err < 0.01 * 3.0 * want, "preview error {err} Pa");
+        (err, want)
     }
 }
