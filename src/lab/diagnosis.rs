@@ -2,7 +2,7 @@
 //! J2 and the band split, so that `bench run` can say what to change when the paper's
 //! ATTC (a linear design) misses the 8 % it is held to.
 
-use crate::signal::J2_BANDS_HZ;
+use crate::signal::{J2_BANDS_HZ, band_rms};
 
 /// J2 (%) above which plain ATTC's run is said to miss (issue target: ≤ 8 % on any
 /// real record).
@@ -101,9 +101,102 @@ pub fn linear_design_hint(
     ))
 }
 
+/// Share of the reference's rms above the last band's corner (35 Hz), %, from which a
+/// run's error held there is put down to the record's own content.
+pub const HIGH_CONTENT_PCT: f64 = 20.0;
+
+/// The rms of `x` (sampled at `fs` Hz) above 35 Hz (the last band of [`J2_BANDS_HZ`]), %
+/// of its whole rms (mean removed; 0 for a constant).
+pub fn share_above_35_hz_pct(x: &[f64], fs: f64) -> f64 {
+    let b = band_rms(x, fs);
+    let total = b.iter().map(|v| v * v).sum::<f64>().sqrt();
+    if total > 0.0 {
+        100.0 * b[b.len() - 1] / total
+    } else {
+        0.0
+    }
+}
+
+/// A sentence for a run (any controller) whose J2 misses [`LINEAR_DESIGN_TARGET_PCT`] with
+/// most of its error above 35 Hz, where the reference itself holds at least
+/// [`HIGH_CONTENT_PCT`] of its rms; `None` otherwise.
+///
+/// Earthquake records hold little there (the shared ones 0.0–1 %), and the band's error is
+/// then the table's ringing or the accelerometer's noise. A record sampled fast with
+/// content past the oil column (a 45 Hz sine at fit: plain ATTC 22.4 %, all of it above
+/// 35 Hz; a Kobe record with its time axis compressed 200 ×: 99.5 %) asks the table for
+/// motion where its response falls off through the oil column and the valve, and where the
+/// feed-forward inverts the least certain part of the fits; nothing said so.
+/// `reference_above_pct` is the reference's rms above 35 Hz, % of its whole rms;
+/// `oil_column_hz` the identification's velocity-response peak, where known.
+///
+/// ```
+/// use shakebench::lab::high_frequency_content_hint;
+/// let h = high_frequency_content_hint(22.4, &[0.0, 0.0, 0.0, 0.1, 22.4], 99.0, Some(26.7));
+/// assert!(h.unwrap_or_default().contains("above 35 Hz"));
+/// assert!(high_frequency_content_hint(9.9, &[1.5, 8.2, 3.2, 4.1, 1.1], 0.4, None).is_none());
+/// ```
+pub fn high_frequency_content_hint(
+    j2_pct: f64,
+    bands_pct: &[f64],
+    reference_above_pct: f64,
+    oil_column_hz: Option<f64>,
+) -> Option<String> {
+    let last = bands_pct.len().checked_sub(1)?;
+    let top = bands_pct
+        .iter()
+        .copied()
+        .enumerate()
+        .filter(|(_, b)| b.is_finite())
+        .max_by(|a, b| a.1.total_cmp(&b.1))?;
+    if !(j2_pct > LINEAR_DESIGN_TARGET_PCT
+        && top.0 == last
+        && reference_above_pct >= HIGH_CONTENT_PCT)
+    {
+        return None;
+    }
+    let (lo, _) = *J2_BANDS_HZ.get(last)?;
+    let column = oil_column_hz
+        .map(|f| format!(" (at {f:.1} Hz as identified)"))
+        .unwrap_or_default();
+    Some(format!(
+        "J2 {j2_pct:.1} % is mostly above {lo:.0} Hz ({:.1} % of σ(r)), where the reference itself holds {reference_above_pct:.0} % of its rms: past the table's oil column{column} its response falls off through the oil and the valve, and the feed-forward inverts the least certain part of the fits; if that content is not wanted, low-pass the record (e.g. at 30 Hz) before running it",
+        top.1
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Why: the record's share above 35 Hz decides the hint: a 45 Hz sine is all there,
+    /// a 5 Hz one none of it.
+    #[test]
+    fn a_sines_share_above_35_hz_is_all_or_none_of_it() {
+        let fs = 4096.0;
+        let sine = |f: f64| -> Vec<f64> {
+            (0..8192)
+                .map(|k| (std::f64::consts::TAU * f * k as f64 / fs).sin())
+                .collect()
+        };
+        assert!(share_above_35_hz_pct(&sine(45.0), fs) > 99.0);
+        assert!(share_above_35_hz_pct(&sine(5.0), fs) < 1.0);
+        assert_eq!(share_above_35_hz_pct(&[1.0; 64], fs), 0.0);
+    }
+
+    /// Why: a miss above 35 Hz is put down to the record only where the record holds
+    /// content there; an earthquake record's miss there (ringing, sensor noise) is not.
+    #[test]
+    fn a_miss_above_35_hz_is_put_down_to_the_record_only_where_it_holds_content_there() {
+        let b = [0.0, 0.1, 0.1, 0.3, 99.5];
+        let m = high_frequency_content_hint(99.5, &b, 99.0, Some(26.7)).expect("content");
+        assert!(m.contains("above 35 Hz") && m.contains("at 26.7 Hz"), "{m}");
+        assert!(high_frequency_content_hint(99.5, &b, 5.0, None).is_none());
+        assert!(high_frequency_content_hint(7.5, &b, 99.0, None).is_none());
+        let low = [1.0, 9.0, 1.0, 1.0, 5.0];
+        assert!(high_frequency_content_hint(10.8, &low, 99.0, None).is_none());
+        assert!(high_frequency_content_hint(10.0, &[], 99.0, None).is_none());
+    }
 
     /// Why: the hint must name the band that holds the error, and only for a miss that is
     /// the table's — a run within target, or one the accelerometer makes, gets none.

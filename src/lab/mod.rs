@@ -61,7 +61,10 @@ pub use design_inputs::{
     identification_quality, identify_adapted, identify_at_a_linear_level, identify_compensated,
     prepare, prepare_compensated,
 };
-pub use diagnosis::{LINEAR_DESIGN_TARGET_PCT, RESONANCE_PEAK_RATIO, linear_design_hint};
+pub use diagnosis::{
+    HIGH_CONTENT_PCT, LINEAR_DESIGN_TARGET_PCT, RESONANCE_PEAK_RATIO, high_frequency_content_hint,
+    linear_design_hint, share_above_35_hz_pct,
+};
 pub use dp_design::{
     DP_DAMPS_BELOW_RATIO, DpDesign, DpDesignLimits, design_dp, dp_noise_acceleration, velocity_peak,
 };

@@ -280,7 +280,20 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
             }),
         )
     })
-    .flatten();
+    .flatten()
+    .or_else(|| {
+        // Any controller: a miss above 35 Hz that is the record's own content.
+        let t = &o.metrics.tracking;
+        crate::lab::high_frequency_content_hint(
+            t.j2_nrmse_pct,
+            &t.j2_band_pct,
+            crate::lab::share_above_35_hz_pct(&o.reference.acceleration, o.reference.fs_hz),
+            o.design_inputs.as_ref().and_then(|d| {
+                crate::lab::velocity_peak(&d.frf, &crate::lab::DpDesignLimits::default())
+                    .map(|(f, _)| f)
+            }),
+        )
+    });
     if a.json {
         let v = serde_json::json!({
             "record": cfg.record_name,
