@@ -313,8 +313,11 @@ const FRICTION_TERM_MAX_SPREAD: f64 = 2.0;
 /// M(ω)/A + q/(jω), so −Im(H_pu/H_au)·ω = q below the specimen's modes. c_eq belongs to
 /// the identification's velocity σ_v, not to a run's: on a 1.9 t table with 0.6 %
 /// friction on a small valve (random table 103) the term was a third of the inertia's
-/// pressure at 2 Hz (−17.7°), while the record, at 10–20 × the velocity, needs a tenth of
-/// it. Read as the smaller of two low bands' medians, and only where they agree within
+/// pressure at 2 Hz (−17.7°): c_eq 6.8 kN·s/m, so σ_v ≈ 0.014 m/s with the scene's
+/// 116 N, while Kobe KJM090 at fit moves it at 0.041 m/s, where the same linearisation is a
+/// third of it. Left out whole, not scaled to the run, since the friction a run meets does
+/// best in the deviation the pressure feedback reads (halving the term: flow,dp 5.6 %,
+/// leaving it out: 5.25 %). Read as the smaller of two low bands' medians, and only where they agree within
 /// [`FRICTION_TERM_MAX_SPREAD`], so that a specimen mode in one band is not taken for it.
 pub fn identified_friction_term(lines: &[(f64, Complex64)]) -> f64 {
     let mut medians = Vec::with_capacity(FRICTION_TERM_BANDS_HZ.len());
