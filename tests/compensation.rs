@@ -1098,22 +1098,40 @@ fn averaged_realisations_give_the_best_linear_tf() {
     assert!(one.acceleration_spread.is_empty());
 }
 
+/// The twelve keys `docs/random_tables.py` draws at once, in its order.
+const DRAWN_KEYS: [&str; 12] = [
+    "table_mass_kg",
+    "piston_area_m2",
+    "stroke_m",
+    "chamber_volume_m3",
+    "bulk_modulus_pa",
+    "valve_gain_m3_per_s_per_v",
+    "supply_pressure_pa",
+    "valve_time_constant_s",
+    "valve_dead_time_s",
+    "rated_velocity_m_per_s",
+    "guide_friction_coefficient",
+    "base_stiffness_n_per_m",
+];
+
+/// A drawn table's scene: `values` in the order of [`DRAWN_KEYS`] (kg, m², m, m³, Pa,
+/// m³/(s·V); Pa, s, s, m/s, 1, N/m).
+fn drawn_scene(specimen: &str, values: &[&str; 12]) -> shakebench::scene::SceneParams {
+    let sets: Vec<(&str, &str)> = DRAWN_KEYS
+        .iter()
+        .copied()
+        .zip(values.iter().copied())
+        .collect();
+    scene(specimen, &sets)
+}
+
 /// A table nobody tuned for (session 29's draw 108, every key at once): 384 kg on a
 /// 1.98e-3 m² piston with 2.8 ms of valve lag and dead time, its column at 23.4 Hz with
 /// the 3story.
-const LIGHT_TABLE: [(&str, &str); 12] = [
-    ("table_mass_kg", "384.3"),
-    ("piston_area_m2", "0.001977"),
-    ("stroke_m", "0.1237"),
-    ("chamber_volume_m3", "0.0007921"),
-    ("bulk_modulus_pa", "5.656e+08"),
-    ("valve_gain_m3_per_s_per_v", "8.224e-05"),
-    ("supply_pressure_pa", "1.481e+07"),
-    ("valve_time_constant_s", "0.002826"),
-    ("valve_dead_time_s", "0.002768"),
-    ("rated_velocity_m_per_s", "0.8386"),
-    ("guide_friction_coefficient", "0.001487"),
-    ("base_stiffness_n_per_m", "7.424e+07"),
+#[rustfmt::skip]
+const LIGHT_TABLE: [&str; 12] = [
+    "384.3", "0.001977", "0.1237", "0.0007921", "5.656e+08", "8.224e-05",
+    "1.481e+07", "0.002826", "0.002768", "0.8386", "0.001487", "7.424e+07",
 ];
 
 /// Why: a pressure gain the modulus margin of 0.5 alone bounds feeds the transducers'
@@ -1127,7 +1145,7 @@ fn a_pressure_gain_holds_its_margin_above_the_oil_column() {
     if !records_available("a_pressure_gain_holds_its_margin_above_the_oil_column") {
         return;
     }
-    let p = scene("3story", &LIGHT_TABLE);
+    let p = drawn_scene("3story", &LIGHT_TABLE);
     let j2 = |comp: &str| j2_20s(&p, "RSN753_LOMAP_CLS000.AT2", "3story", comp);
     let (flow, flow_dp) = (j2("flow"), j2("flow,dp"));
     assert!(
@@ -1177,19 +1195,10 @@ fn the_pressure_feedbacks_noise_is_the_table_motion_it_predicts() {
 /// A table nobody tuned for (session 29's draw 102, every key at once): 397 kg on a
 /// 1.53e-3 m² piston with ±39 mm of stroke, so a record at fit is weak (Loma Prieta
 /// SLC360: 0.08 g).
-const SHORT_STROKE_TABLE: [(&str, &str); 12] = [
-    ("table_mass_kg", "397.4"),
-    ("piston_area_m2", "0.001533"),
-    ("stroke_m", "0.03942"),
-    ("chamber_volume_m3", "0.0002718"),
-    ("bulk_modulus_pa", "8.566e+08"),
-    ("valve_gain_m3_per_s_per_v", "0.0001114"),
-    ("supply_pressure_pa", "2.148e+07"),
-    ("valve_time_constant_s", "0.004975"),
-    ("valve_dead_time_s", "0.002144"),
-    ("rated_velocity_m_per_s", "0.5679"),
-    ("guide_friction_coefficient", "0.003627"),
-    ("base_stiffness_n_per_m", "1.473e+08"),
+#[rustfmt::skip]
+const SHORT_STROKE_TABLE: [&str; 12] = [
+    "397.4", "0.001533", "0.03942", "0.0002718", "8.566e+08", "0.0001114",
+    "2.148e+07", "0.004975", "0.002144", "0.5679", "0.003627", "1.473e+08",
 ];
 
 /// Why: on a record this weak the pressure feedback's own noise costs more than its
@@ -1202,7 +1211,7 @@ fn a_pressure_feedback_is_left_open_where_its_noise_would_cost_more() {
     if !records_available("a_pressure_feedback_is_left_open_where_its_noise_would_cost_more") {
         return;
     }
-    let p = scene("bare", &SHORT_STROKE_TABLE);
+    let p = drawn_scene("bare", &SHORT_STROKE_TABLE);
     let run = |comp: &str| {
         attc_on(
             Some(&p),
@@ -1235,19 +1244,10 @@ fn a_pressure_feedback_is_left_open_where_its_noise_would_cost_more() {
 /// 1.25e-3 m² piston over soft oil (0.52 GPa), its column at 8.5 Hz, with a small valve
 /// and 0.6 % guide friction, so the identification's excitation moves it slowly and the
 /// friction, linearised at that velocity, is a third of the inertia's pressure at 2 Hz.
-const SLOW_HEAVY_TABLE: [(&str, &str); 12] = [
-    ("table_mass_kg", "1922"),
-    ("piston_area_m2", "0.001251"),
-    ("stroke_m", "0.09541"),
-    ("chamber_volume_m3", "0.000549"),
-    ("bulk_modulus_pa", "5.236e+08"),
-    ("valve_gain_m3_per_s_per_v", "6.803e-05"),
-    ("supply_pressure_pa", "2.126e+07"),
-    ("valve_time_constant_s", "0.002434"),
-    ("valve_dead_time_s", "0.0037"),
-    ("rated_velocity_m_per_s", "0.8756"),
-    ("guide_friction_coefficient", "0.006132"),
-    ("base_stiffness_n_per_m", "6.4e+07"),
+#[rustfmt::skip]
+const SLOW_HEAVY_TABLE: [&str; 12] = [
+    "1922", "0.001251", "0.09541", "0.000549", "5.236e+08", "6.803e-05",
+    "2.126e+07", "0.002434", "0.0037", "0.8756", "0.006132", "6.4e+07",
 ];
 
 /// Why: the pressure feedback acts on the load pressure's deviation from what the
@@ -1265,7 +1265,7 @@ fn the_pressure_feedback_leaves_the_identifications_friction_out_of_its_referenc
     ) {
         return;
     }
-    let p = scene("bare", &SLOW_HEAVY_TABLE);
+    let p = drawn_scene("bare", &SLOW_HEAVY_TABLE);
     let run = |comp: &str| {
         attc_on(
             Some(&p),
