@@ -351,10 +351,9 @@ pub fn identified_friction_term(lines: &[(f64, Complex64)]) -> f64 {
 /// the friction feed-forward's pressure where that is on. With the term left in, the
 /// pressure feedback acted on its excess below its high-pass corner: random table 103
 /// (bare, Kobe KJM090, 40 s) flow,dp 6.46 %, < 2 Hz band 0.8 → 2.6 % against flow alone;
-/// without it 5.25 % (< 2 Hz 1.0 %); flow,dp,friction 5.3 → 2.5 %. Over the 32 random
+/// without it 5.25 % (< 2 Hz 1.0 %); flow,dp,friction 5.3 → 2.58 %. Over the 32 random
 /// tables of the README flow,dp is lower on 11 (by up to 1.21 points), within 0.005 on 15
-/// and higher on 6 (by 0.02–0.12, weak records where the excitation's velocity is near
-/// the record's). The shipped table's term is a tenth of the inertia's pressure at 1 Hz;
+/// and higher on 6 (by 0.02–0.12; the most on Loma Prieta SLC360, bare). The shipped table's term is a tenth of the inertia's pressure at 1 Hz;
 /// its 18 flow,dp figures move by ≤ 0.01 points (KJM000 3story 2.6247 → 2.6239 %).
 fn pressure_per_acceleration(frf: &Frf, lp: &LoadPressureFrf) -> Vec<(f64, Complex64)> {
     let lines = pressure_per_acceleration_identified(frf, lp);
