@@ -1,4 +1,5 @@
-//! Two-column text records: `time_s acceleration` per line (spaces, tabs or commas), `#`
+//! Two-column text records: `time_s acceleration` per line (spaces, tabs, commas or
+//! semicolons), `#`
 //! comments. Acceleration is in g unless a comment line says `# units: m/s2` (or `cm/s2`,
 //! `gal`, `mm/s2`), or a header line before the first sample names the unit in its second column
 //! (`time_s,accel_m/s2`; a header without a unit keeps g).
@@ -61,7 +62,7 @@ pub fn parse_two_column(text: &str, file: &str, name: &str) -> Result<Record, Re
             continue;
         }
         let cols: Vec<&str> = line
-            .split(|c: char| c.is_whitespace() || c == ',')
+            .split(|c: char| c.is_whitespace() || c == ',' || c == ';')
             .filter(|s| !s.is_empty())
             .collect();
         // A header: the first line that is not a comment, with no field a number.
@@ -84,8 +85,13 @@ pub fn parse_two_column(text: &str, file: &str, name: &str) -> Result<Record, Re
                 file: file.into(),
                 line: i + 1,
                 message: format!(
-                    "expected two columns (time, acceleration), found {}",
-                    cols.len()
+                    "expected two columns (time, acceleration), found {}{}",
+                    cols.len(),
+                    if line.contains(';') && line.contains(',') {
+                        " (decimal commas? write the numbers with decimal points)"
+                    } else {
+                        ""
+                    }
                 ),
             });
         }
@@ -199,6 +205,19 @@ mod tests {
             parse_two_column("time acc\nmore words\n0 1\n0.01 2\n", "f", "f"),
             Err(RecordError::BadValue { line: 2, .. })
         ));
+    }
+
+    /// Why: a spreadsheet saved where the comma is the decimal mark separates by semicolons;
+    /// those files read as the same record, and decimal commas get a hint, not a misreading.
+    #[test]
+    fn semicolon_separated_columns_read_and_decimal_commas_are_named() {
+        let a = parse_two_column("# units: m/s2\n0 1\n0.01 2\n", "f", "f").expect("spaces");
+        let b = parse_two_column("# units: m/s2\n0;1\n0.01;2\n", "f", "f").expect("semicolons");
+        assert_eq!(a.acceleration_m_per_s2, b.acceleration_m_per_s2);
+        let e = parse_two_column("# units: m/s2\n0;1,5\n0,01;2,5\n", "f", "f")
+            .expect_err("decimal commas")
+            .to_string();
+        assert!(e.contains("decimal commas") && e.contains("f:2"), "{e}");
     }
 
     /// Units default to g; `# units: m/s2` switches; uneven time steps are rejected.
