@@ -52,16 +52,12 @@ fn parse_npts_dt(line: &str) -> Option<(usize, f64)> {
     None
 }
 
-/// Parse AT2 text. `file` names the source in errors.
-/// The values in one whitespace-separated token: the token itself, or, where it does not
-/// read as a number, the fields a fixed-width Fortran format ran together (`E13.6` leaves no
-/// blank before a minus sign: `-.1416764E-03-.1418977E-03`), split before each sign that
-/// follows a digit or a point (a sign after an exponent letter stays). A wrong split cannot
-/// pass silently: the values are counted against NPTS.
-fn fixed_width_fields(tok: &str) -> Vec<&str> {
-    if parse_value(tok).is_some() {
-        return vec![tok];
-    }
+/// The values (and their text) a fixed-width Fortran format ran together in one token that
+/// does not read as a number (`E13.6` leaves no blank before a minus sign:
+/// `-.1416764E-03-.1418977E-03`): split before each sign that follows a digit or a point (a
+/// sign after an exponent letter stays); `None` unless that gives two or more numbers. A
+/// wrong split cannot pass silently: the values are counted against NPTS.
+fn run_together(tok: &str) -> Option<Vec<(f64, &str)>> {
     let b = tok.as_bytes();
     let mut fields = Vec::new();
     let mut start = 0;
@@ -72,13 +68,16 @@ fn fixed_width_fields(tok: &str) -> Vec<&str> {
         }
     }
     fields.push(&tok[start..]);
-    if fields.len() > 1 && fields.iter().all(|f| parse_value(f).is_some()) {
-        fields
-    } else {
-        vec![tok]
+    if fields.len() < 2 {
+        return None;
     }
+    fields
+        .into_iter()
+        .map(|f| parse_value(f).map(|v| (v, f)))
+        .collect()
 }
 
+/// Parse AT2 text. `file` names the source in errors.
 pub fn parse_at2(text: &str, file: &str, name: &str) -> Result<Record, RecordError> {
     let lines: Vec<&str> = text.lines().map(|l| l.trim_end_matches('\r')).collect();
     let fmt = |line: usize, message: String| RecordError::Format {
@@ -153,22 +152,32 @@ pub fn parse_at2(text: &str, file: &str, name: &str) -> Result<Record, RecordErr
     // Every value takes at least two characters: never reserve more than the text holds.
     let mut acc = Vec::with_capacity(npts.min(text.len() / 2 + 1));
     for (i, line) in lines.iter().enumerate().skip(4) {
-        for tok in line.split_whitespace().flat_map(fixed_width_fields) {
-            let v = parse_value(tok).ok_or_else(|| RecordError::BadValue {
-                file: file.to_string(),
-                line: i + 1,
-                value: tok.to_string(),
-            })?;
+        let mut push = |v: f64, text: &str| {
             if v.abs() > 20.0 {
                 return Err(RecordError::Format {
                     file: file.to_string(),
                     line: i + 1,
                     message: format!(
-                        "value {tok} g is beyond ±20 g, more than any ground motion (is the file in g?)"
+                        "value {text} g is beyond ±20 g, more than any ground motion (is the file in g?)"
                     ),
                 });
             }
             acc.push(v * G);
+            Ok(())
+        };
+        for tok in line.split_whitespace() {
+            if let Some(v) = parse_value(tok) {
+                push(v, tok)?;
+                continue;
+            }
+            let fields = run_together(tok).ok_or_else(|| RecordError::BadValue {
+                file: file.to_string(),
+                line: i + 1,
+                value: tok.to_string(),
+            })?;
+            for (v, text) in fields {
+                push(v, text)?;
+            }
         }
     }
     if acc.len() != npts {
