@@ -74,12 +74,21 @@ fn attc_on(
     execute(&cfg).expect("run")
 }
 
-/// J2 (%) of [`attc_on`] over the first 20 s of `record`.
-fn j2_20s(p: &shakebench::scene::SceneParams, record: &str, spec: &str, comp: &str) -> f64 {
+/// The tracking metrics of [`attc_on`] over the first 20 s of `record`.
+fn tracking_20s(
+    p: &shakebench::scene::SceneParams,
+    record: &str,
+    spec: &str,
+    comp: &str,
+) -> shakebench::signal::TrackingMetrics {
     attc_on(Some(p), record, spec, Some(20.0), comp)
         .metrics
         .tracking
-        .j2_nrmse_pct
+}
+
+/// J2 (%) of [`attc_on`] over the first 20 s of `record`.
+fn j2_20s(p: &shakebench::scene::SceneParams, record: &str, spec: &str, comp: &str) -> f64 {
+    tracking_20s(p, record, spec, comp).j2_nrmse_pct
 }
 
 /// Why: each compensation must keep earning its place. Measured J2 (40 s of KJM000 at
@@ -1266,17 +1275,7 @@ fn the_pressure_feedback_leaves_the_identifications_friction_out_of_its_referenc
         return;
     }
     let p = drawn_scene("bare", &SLOW_HEAVY_TABLE);
-    let run = |comp: &str| {
-        attc_on(
-            Some(&p),
-            "RSN1106_KOBE_KJM090.AT2",
-            "bare",
-            Some(20.0),
-            comp,
-        )
-        .metrics
-        .tracking
-    };
+    let run = |comp: &str| tracking_20s(&p, "RSN1106_KOBE_KJM090.AT2", "bare", comp);
     let (flow, flow_dp) = (run("flow"), run("flow,dp"));
     let low = |t: &shakebench::signal::TrackingMetrics| t.j2_band_pct[0];
     assert!(
