@@ -518,6 +518,7 @@ fn a_pressure_feedback_that_cannot_damp_the_oil_column_says_so() {
     let made = identified_with_dp(&p);
     let dp = made.dp.expect("a dp design");
     assert!(!dp.damps() && dp.params.lead_deg == 0.0, "{dp:?}");
+    assert_eq!(dp.loop_params().gain_v_per_pa, 0.0, "the loop left open");
     assert!(
         made.notes
             .iter()
@@ -1288,5 +1289,56 @@ fn the_pressure_feedback_leaves_the_identifications_friction_out_of_its_referenc
         flow_dp.j2_nrmse_pct <= 4.8,
         "flow,dp {:.2} %",
         flow_dp.j2_nrmse_pct
+    );
+}
+
+/// A table nobody tuned for (session 31's draw 139, every key at once): 301 kg bare on a
+/// 1.7e-3 m² piston over stiff oil (1.3 GPa), its oil column at 50 Hz.
+#[rustfmt::skip]
+const HIGH_COLUMN_TABLE: [&str; 12] = [
+    "300.9", "0.001696", "0.07141", "0.0006513", "1.299e+09", "0.0001727",
+    "2.353e+07", "0.004825", "0.004662", "0.8748", "0.004847", "1.035e+08",
+];
+
+/// Why: where the best ΔP loop takes less than a fifth off the oil column's peak, it feeds
+/// the transducers' noise into the valve for damping that does not pay, and must be left
+/// open. Here the best, a 60° lead at 50 Hz, predicts 3.42 → 2.97×; closed, it ran Loma
+/// Prieta CLS090 (20 s) at 2.34 % against flow's 2.00 and plain ATTC's 2.36 (40 s: 2.80
+/// against 2.18 and 2.51); open, flow,dp is flow's run bit for bit. Limits: the note,
+/// flow,dp equal to flow, and below 0.9 × plain ATTC.
+#[test]
+fn a_pressure_feedback_that_takes_little_off_the_column_is_left_open() {
+    if !records_available("a_pressure_feedback_that_takes_little_off_the_column_is_left_open") {
+        return;
+    }
+    let p = drawn_scene("bare", &HIGH_COLUMN_TABLE);
+    let run = |comp: &str| {
+        attc_on(
+            Some(&p),
+            "RSN753_LOMAP_CLS090.AT2",
+            "bare",
+            Some(20.0),
+            comp,
+        )
+    };
+    let (plain, flow, flow_dp) = (run("none"), run("flow"), run("flow,dp"));
+    let notes = flow_dp
+        .design_inputs
+        .as_ref()
+        .map(|d| d.notes.clone())
+        .unwrap_or_default();
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.contains("does not damp") && n.contains("left open")),
+        "{notes:?}"
+    );
+    let j2 = |r: &shakebench::lab::RunOutcome| r.metrics.tracking.j2_nrmse_pct;
+    assert_eq!(j2(&flow_dp), j2(&flow), "flow,dp against flow");
+    assert!(
+        j2(&flow_dp) < 0.9 * j2(&plain),
+        "flow,dp {:.2} % vs plain {:.2} %",
+        j2(&flow_dp),
+        j2(&plain)
     );
 }

@@ -45,8 +45,10 @@ fn fnv(bytes: &[u8], mut h: u64) -> u64 {
 /// miss, identified over several (an entry from before holds the one); 6: the pressure
 /// feedback's design may put a lead at the oil column (an entry from before has none); 7:
 /// its gain alone holds the margin above the column too (an entry from before may not),
-/// and the load pressure's noise at rest is kept (an entry from before has none).
-const CACHE_FORMAT: u64 = 7;
+/// and the load pressure's noise at rest is kept (an entry from before has none); 8: a
+/// pressure feedback that takes less than a fifth off the column's peak is left open (an
+/// entry from before may close one).
+const CACHE_FORMAT: u64 = 8;
 
 /// The cache key of an identification: FNV-1a of everything that shapes it.
 pub fn cache_key(

@@ -687,7 +687,7 @@ pub fn identify_compensated(
     };
     if let Some(d) = dp.as_ref().filter(|d| !d.damps()) {
         notes.push(format!(
-            "{DP_DOES_NOT_DAMP}: no gain with a modulus margin ≥ {1} (≥ {4} above the column) lowers the velocity response's peak at {0:.1} Hz by 10 % ({2:.2}× → {3:.2}× its low-frequency level at best: through the valve's lag and dead time the feedback reaches the oil column too late, or raises one peak as it lowers another); dp leaves the table as it is, `--compensation flow,friction` removes what rings the column",
+            "{DP_DOES_NOT_DAMP}: no gain with a modulus margin ≥ {1} (≥ {4} above the column) lowers the velocity response's peak at {0:.1} Hz by a fifth ({2:.2}× → {3:.2}× its low-frequency level at best: through the valve's lag and dead time the feedback reaches the oil column too late, or raises one peak as it lowers another), and the transducers' noise it would feed into the valve is not worth that; the loop is left open (K_dp 0: the run is the one without dp), `--compensation flow,friction` removes what rings the column",
             d.oil_column_hz,
             DpDesignLimits::default().min_modulus_margin,
             d.peak_ratio_before,
@@ -698,7 +698,7 @@ pub fn identify_compensated(
     let o = IdentifyOptions {
         dp: dp
             .as_ref()
-            .map(|d| d.params.clone())
+            .map(DpDesign::loop_params)
             .or_else(|| o.dp.clone()),
         friction: friction.as_ref().map(|f| f.params.clone()),
         oil_column,
@@ -824,7 +824,7 @@ pub(super) fn prepare_from(
                 (rest.lvdt_m, rest.load_pressure_pa),
                 res,
                 "identified before the run".to_string(),
-                made.dp.map(|d| d.params),
+                made.dp.map(|d| d.loop_params()),
                 made.friction.map(|f| f.params),
                 Some(lp),
                 oil,

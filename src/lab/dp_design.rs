@@ -16,7 +16,8 @@
 //! does not meet the peak target, leads of 15, 30, 45, 60° are tried, each, like the gain
 //! alone, holding the loop's modulus margin ≥ [`DpDesignLimits::min_modulus_margin_above`]
 //! on the lines above 1.3 × the column and 35 Hz; the first that meets the target is taken,
-//! else the least peak (a lead only where it lowers the peak by 1 %). Measured on the
+//! else the least peak (a lead only where it lowers the peak by 1 %); one that takes less
+//! than a fifth off the peak leaves the loop open ([`DP_DAMPS_BELOW_RATIO`]). Measured on the
 //! 3story twin: 6.73× → 5.02× without, → 2.92× with 45°; the run's J2 (Kobe KJM000, 40 s,
 //! flow,dp) 2.96 → 2.62 %, lower on all 18 shared cases (mean 2.71 → 2.49 %). Without the
 //! bound above the column the lead's loop reached a sensitivity 1/|1 + L| of 1.95 at
@@ -101,17 +102,39 @@ pub struct DpDesign {
 }
 
 /// Predicted peak ratio after/before above which a design is taken as not damping the
-/// column. Why: the shipped 3story's design predicts 6.73 → 5.02× (0.75); on a random
+/// column, and the loop is left open ([`DpDesign::loop_params`]). Why: a loop that takes
+/// less than a fifth off the column's peak feeds the pressure transducers' noise into the
+/// valve, and spends the margin its lead buys, for damping that does not pay. On a random
 /// table of session 27 (9 ms of valve lag and 8 ms of dead time against a 27.5 Hz column)
 /// the best gain predicted 5.90 → 5.93× and flow,dp ran at 5.31 % against plain ATTC's
-/// 5.41 % (flow,friction 1.53 %).
-pub const DP_DAMPS_BELOW_RATIO: f64 = 0.9;
+/// 5.41 % (flow,friction 1.53 %). On a random table of session 31 (300 kg bare on a
+/// 1.7e-3 m² piston over stiff oil, its column at 50 Hz) the best, a 60° lead, predicted
+/// 3.42 → 2.97× (0.87) and moved the table by 7.8 mm/s² of the transducers' noise: flow,dp
+/// 2.80 % against flow's 2.18 and plain ATTC's 2.51 (Loma Prieta CLS090, 40 s). Every
+/// other design on the shipped table and the 40 random tables takes 0.21–0.91 of the peak
+/// off (the shipped 3story 6.73 → 2.92×; the session-27 table's lead 5.38 → 3.96×); the
+/// two others this leaves open predicted 0.97 and 0.99 of the peak and ran within 0.01
+/// points of flow alone.
+pub const DP_DAMPS_BELOW_RATIO: f64 = 0.8;
 
 impl DpDesign {
-    /// Whether the design lowers the predicted oil-column peak by more than
-    /// [`DP_DAMPS_BELOW_RATIO`].
+    /// Whether the design lowers the predicted oil-column peak below
+    /// [`DP_DAMPS_BELOW_RATIO`] × the table's.
     pub fn damps(&self) -> bool {
         self.peak_ratio_after < DP_DAMPS_BELOW_RATIO * self.peak_ratio_before
+    }
+
+    /// The feedback the run closes: the design's, or its gain at 0 (the loop open, the
+    /// run as without `dp`) where it does not [`damp`](Self::damps) the column.
+    pub fn loop_params(&self) -> DpParams {
+        DpParams {
+            gain_v_per_pa: if self.damps() {
+                self.params.gain_v_per_pa
+            } else {
+                0.0
+            },
+            ..self.params.clone()
+        }
     }
 }
 
@@ -332,6 +355,33 @@ pub fn dp_noise_acceleration(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Why: a loop that takes less than a fifth off the column's peak is left open (its
+    /// noise costs more than that damping gives back); one that takes more keeps the
+    /// designed gain, and either way the filter is the design's.
+    #[test]
+    fn a_design_that_does_not_damp_leaves_the_loop_open() {
+        let design = |after: f64| DpDesign {
+            params: DpParams {
+                gain_v_per_pa: 4.0e-8,
+                highpass_hz: 6.7,
+                lead_deg: 45.0,
+                lead_center_hz: 26.7,
+                dt_s: 1.0 / 4096.0,
+            },
+            oil_column_hz: 26.7,
+            peak_ratio_before: 5.0,
+            peak_ratio_after: after,
+            modulus_margin: 0.8,
+        };
+        let damps = design(3.9);
+        assert!(damps.damps());
+        assert_eq!(damps.loop_params(), damps.params);
+        let open = design(4.1);
+        assert!(!open.damps());
+        assert_eq!(open.loop_params().gain_v_per_pa, 0.0);
+        assert_eq!(open.loop_params().lead_deg, 45.0);
+    }
 
     /// Why: the run's check on the pressure feedback's noise rests on this figure; through a
     /// flat table response G with no loop back (H_pu = 0) and a flat filter (no lead, a

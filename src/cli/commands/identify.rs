@@ -104,7 +104,7 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
         crate::lab::dp_noise_acceleration(
             &id.frf,
             &id.load_pressure(),
-            &d.params,
+            &d.loop_params(),
             rest.load_pressure_pa,
             p.control_rate_hz,
             crate::lab::DpDesignLimits::default().min_coherence,
@@ -137,7 +137,8 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
             "compensation": id.options.compensation.name(),
             "notes": notes,
             "dp": dp.as_ref().map(|d| serde_json::json!({
-                "gain_v_per_pa": d.params.gain_v_per_pa, "highpass_hz": d.params.highpass_hz,
+                "gain_v_per_pa": d.loop_params().gain_v_per_pa, "highpass_hz": d.params.highpass_hz,
+                "damps": d.damps(), "best_gain_v_per_pa": d.params.gain_v_per_pa,
                 "lead_deg": d.params.lead_deg, "lead_center_hz": d.params.lead_center_hz,
                 "oil_column_hz": d.oil_column_hz, "peak_ratio_before": d.peak_ratio_before,
                 "peak_ratio_after": d.peak_ratio_after, "modulus_margin": d.modulus_margin,
@@ -194,7 +195,16 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
                 id.options.compensation.name()
             );
         }
-        if let Some(d) = &dp {
+        if let Some(d) = dp.as_ref().filter(|d| !d.damps()) {
+            println!(
+                "dp design: left open (K_dp 0): the best gain, {:.3e} V/Pa with a {:.0}° lead, takes the oil column's velocity-response peak at {:.1} Hz only {:.2}× → {:.2}× its 1 Hz level (less than a fifth off)",
+                d.params.gain_v_per_pa,
+                d.params.lead_deg,
+                d.oil_column_hz,
+                d.peak_ratio_before,
+                d.peak_ratio_after,
+            );
+        } else if let Some(d) = &dp {
             println!(
                 "dp design: K_dp {:.3e} V/Pa, high-pass {:.1} Hz, lead {:.0}° at {:.1} Hz; oil column at {:.1} Hz, velocity-response peak {:.2}× → {:.2}× its 1 Hz level, modulus margin {:.2}; the transducers' noise through it moves the table by {:.1} mm/s² rms",
                 d.params.gain_v_per_pa,
