@@ -101,6 +101,9 @@ pub struct RunOutcome {
     /// The pre-test check of the reference as run (`None` where the caller checked it,
     /// [`execute_reference`]).
     pub envelope: Option<EnvelopeReport>,
+    /// Where the window asked ran past the record's end, what ran instead (`None` where it
+    /// fit, or where the caller conditioned the reference, [`execute_reference`]).
+    pub window_note: Option<String>,
     pub data: RunData,
     pub metrics: RunMetrics,
     pub peaks: RunPeaks,
@@ -227,6 +230,7 @@ pub(crate) fn execute_observed_then<T>(
     )
     .map(|(mut o, made)| {
         o.envelope = Some(envelope);
+        o.window_note = crate::records::window_past_end(&rec, &cfg.condition);
         (o, made)
     })
 }
@@ -368,6 +372,7 @@ fn execute_reference_then<T>(
         drive,
         scale_reason,
         envelope: None,
+        window_note: None,
         metrics,
         peaks,
         design: ctrl.design(),

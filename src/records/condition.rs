@@ -153,6 +153,21 @@ impl ConditionParams {
     }
 }
 
+/// What a window asked past the record's end runs instead (`--duration` beyond it is
+/// the record to its end, not an error): `None` where the window fits. Why: a user who
+/// asks 60 s of a 40 s record should be told the run is 40 s, not find it in the file.
+pub fn window_past_end(rec: &Record, p: &ConditionParams) -> Option<String> {
+    let d = p.duration_s?;
+    let record_s = rec.acceleration_m_per_s2.len() as f64 * rec.dt_s;
+    let left = record_s - p.start_s;
+    (p.start_s + d > record_s + 0.5 * rec.dt_s && left > 0.0).then(|| {
+        format!(
+            "window: --duration {d} s from {0} s runs past the record's end at {record_s:.2} s: the run is the record from {0} s to its end, {left:.2} s",
+            p.start_s
+        )
+    })
+}
+
 /// Condition `rec` into a reference sampled at `fs_out` Hz.
 pub fn condition(rec: &Record, fs_out: f64, p: &ConditionParams) -> Result<Reference, RecordError> {
     Conditioner::new(rec, fs_out, p)?.at(p.scale)
@@ -372,6 +387,37 @@ pub fn baseline_correct(a: &mut [f64], v: &mut [f64], d: &mut [f64], dt: f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Why: a window asked past the record's end runs the record to its end; the run must
+    /// say so, and say nothing where the window fits.
+    #[test]
+    fn a_window_past_the_records_end_is_named() {
+        let rec = Record {
+            name: "r".into(),
+            source: "r.at2".into(),
+            description: String::new(),
+            dt_s: 0.01,
+            acceleration_m_per_s2: vec![0.0; 4000], // 40 s
+        };
+        let at = |start_s: f64, duration_s: Option<f64>| {
+            window_past_end(
+                &rec,
+                &ConditionParams {
+                    start_s,
+                    duration_s,
+                    ..ConditionParams::default()
+                },
+            )
+        };
+        assert_eq!(at(0.0, None), None);
+        assert_eq!(at(0.0, Some(40.0)), None);
+        assert_eq!(at(10.0, Some(30.0)), None);
+        let note = at(10.0, Some(60.0)).expect("a note");
+        assert!(
+            note.contains("40.00 s") && note.contains("30.00 s"),
+            "{note}"
+        );
+    }
 
     fn sine_record(f: f64, fs: f64, secs: f64) -> Record {
         let n = (secs * fs) as usize;

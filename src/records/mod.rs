@@ -13,6 +13,7 @@ mod white_noise;
 pub use at2::parse_at2;
 pub use condition::{
     ConditionParams, Conditioner, MAX_SCALE, Reference, baseline_correct, condition,
+    window_past_end,
 };
 pub use error::RecordError;
 pub use lookup::{
