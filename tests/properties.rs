@@ -43,6 +43,7 @@ proptest! {
         let rec = Record {
             name: "p".into(), source: "p".into(), description: String::new(), dt_s: 0.01,
             acceleration_m_per_s2: (0..600).map(|_| rng.normal()).collect(),
+            note: None,
         };
         let p1 = ConditionParams { pad_s: 2.0, ..Default::default() };
         let one = condition(&rec, 1000.0, &p1).expect("condition");
@@ -129,6 +130,7 @@ proptest! {
         let rec = Record {
             name: "p".into(), source: "p".into(), description: String::new(), dt_s: dt,
             acceleration_m_per_s2: vals.iter().map(|v| v * shakebench::records::G).collect(),
+            note: None,
         };
         let c = ConditionParams { highpass_hz: hp, scale, pad_s: pad, ..Default::default() };
         let (p, _) = load_scene("jhu", "3story", &[]).expect("scene");

@@ -101,9 +101,10 @@ pub struct RunOutcome {
     /// The pre-test check of the reference as run (`None` where the caller checked it,
     /// [`execute_reference`]).
     pub envelope: Option<EnvelopeReport>,
-    /// Where the window asked ran past the record's end, what ran instead (`None` where it
-    /// fit, or where the caller conditioned the reference, [`execute_reference`]).
-    pub window_note: Option<String>,
+    /// What the user should know of the record as read and windowed: what its reader
+    /// assumed (a two-column file's unit), and a window asked past its end (empty where
+    /// nothing, or where the caller conditioned the reference, [`execute_reference`]).
+    pub record_notes: Vec<String>,
     pub data: RunData,
     pub metrics: RunMetrics,
     pub peaks: RunPeaks,
@@ -230,7 +231,12 @@ pub(crate) fn execute_observed_then<T>(
     )
     .map(|(mut o, made)| {
         o.envelope = Some(envelope);
-        o.window_note = crate::records::window_past_end(&rec, &cfg.condition);
+        o.record_notes = rec
+            .note
+            .iter()
+            .cloned()
+            .chain(crate::records::window_past_end(&rec, &cfg.condition))
+            .collect();
         (o, made)
     })
 }
@@ -372,7 +378,7 @@ fn execute_reference_then<T>(
         drive,
         scale_reason,
         envelope: None,
-        window_note: None,
+        record_notes: Vec::new(),
         metrics,
         peaks,
         design: ctrl.design(),

@@ -193,6 +193,7 @@ pub fn parse_at2(text: &str, file: &str, name: &str) -> Result<Record, RecordErr
         description: lines[1].trim().to_string(),
         dt_s: dt,
         acceleration_m_per_s2: acc,
+        note: None,
     })
 }
 

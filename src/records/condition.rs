@@ -162,7 +162,7 @@ pub fn window_past_end(rec: &Record, p: &ConditionParams) -> Option<String> {
     let left = record_s - p.start_s;
     (p.start_s + d > record_s + 0.5 * rec.dt_s && left > 0.0).then(|| {
         format!(
-            "window: --duration {d} s from {0} s runs past the record's end at {record_s:.2} s: the run is the record from {0} s to its end, {left:.2} s",
+            "--duration {d} s from {0} s runs past the record's end at {record_s:.2} s: the run is the record from {0} s to its end, {left:.2} s",
             p.start_s
         )
     })
@@ -398,6 +398,7 @@ mod tests {
             description: String::new(),
             dt_s: 0.01,
             acceleration_m_per_s2: vec![0.0; 4000], // 40 s
+            note: None,
         };
         let at = |start_s: f64, duration_s: Option<f64>| {
             window_past_end(
@@ -429,6 +430,7 @@ mod tests {
             acceleration_m_per_s2: (0..n)
                 .map(|i| (std::f64::consts::TAU * f * i as f64 / fs).sin())
                 .collect(),
+            note: None,
         }
     }
 

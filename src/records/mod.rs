@@ -36,6 +36,9 @@ pub struct Record {
     pub dt_s: f64,
     /// Acceleration, m/s².
     pub acceleration_m_per_s2: Vec<f64>,
+    /// What the reader assumed that the file does not say (a two-column file that names no
+    /// unit is read as g), for the run to tell the user; `None` where nothing was assumed.
+    pub note: Option<String>,
 }
 
 /// A number as record files write it: Rust's float syntax, and also the Fortran double

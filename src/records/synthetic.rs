@@ -96,6 +96,7 @@ pub fn synthetic_motion(p: &SyntheticParams) -> Record {
         ),
         dt_s: 1.0 / p.fs_hz,
         acceleration_m_per_s2: a,
+        note: None,
     }
 }
 

@@ -70,6 +70,7 @@ pub fn parse_two_column(text: &str, file: &str, name: &str) -> Result<Record, Re
         seen_line = true;
         if first && cols.iter().all(|c| super::parse_value(c).is_none()) {
             if !units_given && let Some(k) = unit_in_header(line) {
+                units_given = true;
                 scale = k.map_err(|w| RecordError::Format {
                     file: file.into(),
                     line: i + 1,
@@ -161,6 +162,11 @@ pub fn parse_two_column(text: &str, file: &str, name: &str) -> Result<Record, Re
         description: format!("two-column record {file}"),
         dt_s: dt,
         acceleration_m_per_s2: a,
+        note: (!units_given).then(|| {
+            format!(
+                "{file} names no unit: its accelerations were read as g (state it with a `# units: m/s2` line, or `cm/s2`, `mm/s2`, `g`)"
+            )
+        }),
     })
 }
 
@@ -220,13 +226,19 @@ mod tests {
         assert!(e.contains("decimal commas") && e.contains("f:2"), "{e}");
     }
 
-    /// Units default to g; `# units: m/s2` switches; uneven time steps are rejected.
+    /// Units default to g, and the record says it assumed them (a file in m/s² read as g
+    /// is ten times too strong); `# units: m/s2` or a header's unit switches and assumes
+    /// nothing; uneven time steps are rejected.
     #[test]
     fn two_column_units_and_uniform_sampling() {
         let r = parse_two_column("0 0.1\n0.01 0.2\n0.02 -0.1\n", "f", "f").expect("ok");
         assert!((r.acceleration_m_per_s2[1] - 0.2 * G).abs() < 1e-12);
+        assert!(r.note.as_deref().is_some_and(|n| n.contains("read as g")));
         let r = parse_two_column("# units: m/s2\n0,1\n0.01,2\n", "f", "f").expect("ok");
         assert_eq!(r.acceleration_m_per_s2, vec![1.0, 2.0]);
+        assert_eq!(r.note, None);
+        let r = parse_two_column("time_s,accel_g\n0,0.1\n0.01,0.2\n", "f", "f").expect("ok");
+        assert_eq!(r.note, None);
         assert!(parse_two_column("0 1\n0.01 2\n0.03 3\n", "f", "f").is_err());
         assert!(matches!(
             parse_two_column("0 1\n0.01 x\n", "f", "f"),

@@ -80,6 +80,7 @@ pub fn white_noise_motion(p: &WhiteNoiseParams) -> Record {
         ),
         dt_s: 1.0 / p.fs_hz,
         acceleration_m_per_s2: a,
+        note: None,
     }
 }
 

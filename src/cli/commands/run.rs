@@ -303,7 +303,7 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
             "plant": cfg.fidelity.name(),
             "scale": o.reference.scale,
             "scale_reason": o.scale_reason,
-            "window_note": o.window_note,
+            "record_notes": o.record_notes,
             "seed": cfg.seed,
             "out": cfg.out.display().to_string(),
             "duration_s": sim_s,
@@ -341,8 +341,8 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
         }
     }
     println!("  scale {:.3}: {}", o.reference.scale, o.scale_reason);
-    if let Some(w) = &o.window_note {
-        println!("  {w}");
+    for n in &o.record_notes {
+        println!("  note: {n}");
     }
     // Where the load is high enough for the valve law to show in a linear design's error
     // (plain ATTC's 2–10 Hz band is ≥ 5 % of σ(r) from about 12 % load on this table).
