@@ -74,16 +74,32 @@ fn attc_on(
     execute(&cfg).expect("run")
 }
 
-/// The tracking metrics of [`attc_on`] over the first 20 s of `record`.
+/// [`attc_on`] over the first 20 s of `record`.
+fn run_20s(
+    p: &shakebench::scene::SceneParams,
+    record: &str,
+    spec: &str,
+    comp: &str,
+) -> shakebench::lab::RunOutcome {
+    attc_on(Some(p), record, spec, Some(20.0), comp)
+}
+
+/// The tracking metrics of [`run_20s`].
 fn tracking_20s(
     p: &shakebench::scene::SceneParams,
     record: &str,
     spec: &str,
     comp: &str,
 ) -> shakebench::signal::TrackingMetrics {
-    attc_on(Some(p), record, spec, Some(20.0), comp)
-        .metrics
-        .tracking
+    run_20s(p, record, spec, comp).metrics.tracking
+}
+
+/// The notes of the design a run was made with.
+fn design_notes(o: &shakebench::lab::RunOutcome) -> Vec<String> {
+    o.design_inputs
+        .as_ref()
+        .map(|d| d.notes.clone())
+        .unwrap_or_default()
 }
 
 /// J2 (%) of [`attc_on`] over the first 20 s of `record`.
@@ -232,11 +248,7 @@ fn flow_chain_steps_its_level_down_where_the_law_rings_the_oil_column() {
     let run = |comp: &str| attc_on(Some(&p), "synthetic", "1story", None, comp);
     let plain = run("none").metrics.tracking.j2_nrmse_pct;
     let comp = run("flow,friction");
-    let notes = comp
-        .design_inputs
-        .as_ref()
-        .map(|d| d.notes.clone())
-        .unwrap_or_default();
+    let notes = design_notes(&comp);
     assert!(
         notes
             .iter()
@@ -1222,21 +1234,9 @@ fn a_pressure_feedback_is_left_open_where_its_noise_would_cost_more() {
         return;
     }
     let p = drawn_scene("bare", &SHORT_STROKE_TABLE);
-    let run = |comp: &str| {
-        attc_on(
-            Some(&p),
-            "RSN787_LOMAP_SLC360.AT2",
-            "bare",
-            Some(20.0),
-            comp,
-        )
-    };
+    let run = |comp: &str| run_20s(&p, "RSN787_LOMAP_SLC360.AT2", "bare", comp);
     let (flow, flow_dp) = (run("flow"), run("flow,dp"));
-    let notes = flow_dp
-        .design_inputs
-        .as_ref()
-        .map(|d| d.notes.clone())
-        .unwrap_or_default();
+    let notes = design_notes(&flow_dp);
     assert!(
         notes
             .iter()
@@ -1312,21 +1312,9 @@ fn a_pressure_feedback_that_takes_little_off_the_column_is_left_open() {
         return;
     }
     let p = drawn_scene("bare", &HIGH_COLUMN_TABLE);
-    let run = |comp: &str| {
-        attc_on(
-            Some(&p),
-            "RSN753_LOMAP_CLS090.AT2",
-            "bare",
-            Some(20.0),
-            comp,
-        )
-    };
+    let run = |comp: &str| run_20s(&p, "RSN753_LOMAP_CLS090.AT2", "bare", comp);
     let (plain, flow, flow_dp) = (run("none"), run("flow"), run("flow,dp"));
-    let notes = flow_dp
-        .design_inputs
-        .as_ref()
-        .map(|d| d.notes.clone())
-        .unwrap_or_default();
+    let notes = design_notes(&flow_dp);
     assert!(
         notes
             .iter()
