@@ -231,12 +231,7 @@ pub(crate) fn execute_observed_then<T>(
     )
     .map(|(mut o, made)| {
         o.envelope = Some(envelope);
-        o.record_notes = rec
-            .note
-            .iter()
-            .cloned()
-            .chain(crate::records::window_past_end(&rec, &cfg.condition))
-            .collect();
+        o.record_notes = crate::records::record_notes(&rec, &cfg.condition);
         (o, made)
     })
 }

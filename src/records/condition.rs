@@ -168,6 +168,16 @@ pub fn window_past_end(rec: &Record, p: &ConditionParams) -> Option<String> {
     })
 }
 
+/// What the user should know of `rec` as read and as `p` windows it: what its reader
+/// assumed ([`Record::note`]) and a window past its end ([`window_past_end`]).
+pub fn record_notes(rec: &Record, p: &ConditionParams) -> Vec<String> {
+    rec.note
+        .iter()
+        .cloned()
+        .chain(window_past_end(rec, p))
+        .collect()
+}
+
 /// Condition `rec` into a reference sampled at `fs_out` Hz.
 pub fn condition(rec: &Record, fs_out: f64, p: &ConditionParams) -> Result<Reference, RecordError> {
     Conditioner::new(rec, fs_out, p)?.at(p.scale)

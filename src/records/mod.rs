@@ -12,7 +12,7 @@ mod white_noise;
 
 pub use at2::parse_at2;
 pub use condition::{
-    ConditionParams, Conditioner, MAX_SCALE, Reference, baseline_correct, condition,
+    ConditionParams, Conditioner, MAX_SCALE, Reference, baseline_correct, condition, record_notes,
     window_past_end,
 };
 pub use error::RecordError;

@@ -46,12 +46,7 @@ pub fn command(a: CheckArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string(&rep)?);
     } else {
         println!("{}", format_report(&rec.name, &rep));
-        for n in rec
-            .note
-            .iter()
-            .cloned()
-            .chain(crate::records::window_past_end(&rec, &base))
-        {
+        for n in crate::records::record_notes(&rec, &base) {
             println!("note: {n}");
         }
     }
