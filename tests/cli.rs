@@ -480,6 +480,25 @@ fn bad_input_exits_2_with_a_clear_message_and_no_file() {
             vec!["--set".into(), "table_mass_kg=1e30".into()],
             "`table_mass_kg` = 1e30:",
         ),
+        // A scale that puts the reference below what the accelerometer resolves ran into
+        // a NaN correlation (× 1e-320) or a J2 of 1e14 % (× 1e-12).
+        (
+            vec!["--scale".into(), "1e-320".into()],
+            "below what the accelerometer resolves",
+        ),
+        (
+            vec!["--scale".into(), "1e-12".into()],
+            "the least scale it reads is",
+        ),
+        // The viewer's flags are checked without a viewer too, not ignored.
+        (
+            vec!["--rerun-rate-hz".into(), "3".into()],
+            "--rerun-rate-hz 3: must divide the control rate",
+        ),
+        (
+            vec!["--exaggeration".into(), "nan".into()],
+            "--exaggeration",
+        ),
         // A window that holds almost no motion: --scale fit would scale it × 76 000.
         (vec!["--duration".into(), "0.05".into()], "almost no motion"),
         // A block stands on the bare table, with finite, positive sizes.

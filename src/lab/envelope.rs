@@ -51,6 +51,7 @@ pub fn fit_reference(
     let prepared = Conditioner::new(rec, p.control_rate_hz, c)?;
     let reference = prepared.at(c.scale)?;
     if !fit {
+        require_readable(rec, p, c.scale, &reference)?;
         return Ok((reference, format!("--scale {} as given", c.scale)));
     }
     let first = check_reference(p, &reference);
@@ -86,6 +87,46 @@ pub fn fit_reference(
         )));
     }
     Ok((prepared.at(wanted)?, why))
+}
+
+/// The least peak acceleration a test may ask for, m/s², whatever the transducer: below
+/// it the metrics' variances underflow (a `--scale 1e-320` ran into a NaN correlation).
+pub const MIN_REFERENCE_PEAK_M_PER_S2: f64 = 1e-6;
+
+/// What the table's accelerometer resolves, m/s²: its noise (rms) or one step of its
+/// ADC, whichever is larger, and never less than [`MIN_REFERENCE_PEAK_M_PER_S2`].
+pub fn accelerometer_floor(p: &SceneParams) -> f64 {
+    let lsb = if p.adc_bits >= 1.0 {
+        2.0 * p.accelerometer_range_m_per_s2 / p.adc_bits.min(52.0).exp2()
+    } else {
+        0.0
+    };
+    p.accelerometer_noise_m_per_s2
+        .max(lsb)
+        .max(MIN_REFERENCE_PEAK_M_PER_S2)
+}
+
+/// Refuse an explicit `--scale` whose reference peaks below what the accelerometer
+/// resolves: the run would measure the transducer, not the table (at × 1e-12 its J2 came
+/// out 1e14 %, at × 1e-320 NaN). Names the least scale the table's accelerometer reads.
+fn require_readable(rec: &Record, p: &SceneParams, scale: f64, r: &Reference) -> LabResult<()> {
+    let peak = r.acceleration.iter().fold(0.0f64, |m, a| m.max(a.abs()));
+    let floor = accelerometer_floor(p);
+    if peak >= floor {
+        return Ok(());
+    }
+    let least = if peak > 0.0 {
+        format!(
+            "; the least scale it reads is × {:.2e}",
+            scale * floor / peak
+        )
+    } else {
+        String::new()
+    };
+    Err(LabError::InvalidInput(format!(
+        "{}: --scale {scale:e} puts the reference's peak at {peak:.2e} m/s², below what the accelerometer resolves ({floor:.2e} m/s²: its noise or one ADC step): the run would measure the transducer, not the table{least}, or use --scale fit",
+        rec.source,
+    )))
 }
 
 /// Refuse a reference beyond the envelope (unless `force`), with the whole report.
@@ -227,5 +268,21 @@ mod tests {
         assert!(note.contains("-13 / +11 %"), "{note}");
         assert!(valve_law_note(&report_with_force(0.2e3, 26.7e3)).is_none());
         assert!(valve_law_note(&report_with_force(46.9e3, 26.7e3)).is_none());
+    }
+
+    /// Why: the floor is what the accelerometer resolves: its noise where that is larger
+    /// than an ADC step (the jhu scene: 0.02 m/s² against 2·98.1/2¹⁶ = 3.0e-3), the step
+    /// where the noise is off, and the absolute floor for a perfect transducer.
+    #[test]
+    fn the_accelerometer_floor_is_its_noise_or_one_adc_step() {
+        let (mut p, _) = crate::scene::load_scene("jhu", "bare", &[]).expect("jhu");
+        p.accelerometer_noise_m_per_s2 = 0.02;
+        p.accelerometer_range_m_per_s2 = 98.1;
+        p.adc_bits = 16.0;
+        assert_eq!(accelerometer_floor(&p), 0.02);
+        p.accelerometer_noise_m_per_s2 = 0.0;
+        assert!((accelerometer_floor(&p) - 2.0 * 98.1 / 65536.0).abs() < 1e-15);
+        p.adc_bits = 0.0;
+        assert_eq!(accelerometer_floor(&p), MIN_REFERENCE_PEAK_M_PER_S2);
     }
 }

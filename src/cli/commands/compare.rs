@@ -105,17 +105,20 @@ pub fn command(a: CompareArgs) -> anyhow::Result<()> {
         .iter()
         .map(|(l, c)| LaneSpec::from_scene(l, &c.scene))
         .collect();
-    let live = match target(&a.rerun)? {
+    let target = target(&a.rerun)?;
+    // Checked whether or not a viewer is asked for: a bad flag is refused, never ignored.
+    let view = super::live::ViewOpts::new(
+        a.rerun.exaggeration,
+        a.rerun.rerun_rate_hz,
+        cfgs.first()
+            .map_or(4096.0, |(_, c)| c.scene.control_rate_hz),
+    )?;
+    let live = match target {
         Some(t) => Live::open(
             &t,
             &format!("compare {rec_name}: {}", seen.join(" vs ")),
             &lanes,
-            &super::live::ViewOpts::new(
-                a.rerun.exaggeration,
-                a.rerun.rerun_rate_hz,
-                cfgs.first()
-                    .map_or(4096.0, |(_, c)| c.scene.control_rate_hz),
-            )?,
+            &view,
         )?,
         None => None,
     };

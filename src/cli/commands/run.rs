@@ -218,6 +218,12 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
     let mut cfg = config(&a)?;
     cfg.interrupt = crate::cli::signals::install();
     let target = super::live::target(&a.rerun)?;
+    // Checked whether or not a viewer is asked for: a bad flag is refused, never ignored.
+    let view = super::live::ViewOpts::new(
+        a.rerun.exaggeration,
+        a.rerun.rerun_rate_hz,
+        cfg.scene.control_rate_hz,
+    )?;
     let live = match &target {
         Some(t) => super::live::Live::open(
             t,
@@ -231,11 +237,7 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
                 cfg.controller.name(),
                 &cfg.scene,
             )],
-            &super::live::ViewOpts::new(
-                a.rerun.exaggeration,
-                a.rerun.rerun_rate_hz,
-                cfg.scene.control_rate_hz,
-            )?,
+            &view,
         )?,
         None => None,
     };
