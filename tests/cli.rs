@@ -1271,3 +1271,64 @@ fn the_checks_valve_law_load_is_the_runs_measured_load() {
         "predicted {predicted} %, measured {measured:.2} %"
     );
 }
+
+/// Why: an output of the wrong kind (a folder where a file is written, a file where a
+/// folder is made) and a list naming a controller twice are bad input, refused at once with
+/// exit 2: `identify --out DIR` used to identify for a minute and then fail with exit 1,
+/// and `sweep --out FILE` said only "File exists (os error 17)".
+#[test]
+fn outputs_of_the_wrong_kind_are_refused_before_any_work() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let file = dir.path().join("taken");
+    std::fs::write(&file, b"precious").expect("write");
+    let d = dir.path().display().to_string();
+    let f = file.display().to_string();
+    for (args, needle) in [
+        (
+            vec!["identify", "--out", &d],
+            "is a directory; name the file",
+        ),
+        (vec!["tf", "--out", &d], "is a directory; name the file"),
+        (
+            vec!["tf", "--controller", "attc,attc", "--out", "tf.h5"],
+            "attc is listed twice",
+        ),
+        (
+            vec!["sweep", "--records", "synthetic", "--out", &f],
+            "is a file; name a folder",
+        ),
+        (
+            vec![
+                "sweep",
+                "--records",
+                "synthetic",
+                "--specimens",
+                "bare,bare",
+                "--out",
+                &d,
+            ],
+            "bare is listed twice",
+        ),
+        (
+            vec![
+                "ensemble",
+                "synthetic",
+                "--vary",
+                "table_mass_kg=±2%",
+                "--out",
+                &f,
+            ],
+            "is a file; name a folder",
+        ),
+        (
+            vec!["report", "synthetic", "--out", &f],
+            "is a file; name a folder",
+        ),
+    ] {
+        let o = bench().args(&args).output().expect("runs");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+    assert_eq!(std::fs::read(&file).expect("kept"), b"precious");
+}

@@ -130,6 +130,7 @@ pub fn emit_ensemble(
         return Err(BadInput(format!("--emit {engine}: the engine is slurm")).into());
     }
     let dir = abs(Path::new(dir))?;
+    super::make_out_dir("--emit slurm", &dir, "the manifest, scripts and logs")?;
     std::fs::create_dir_all(dir.join("logs"))
         .map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;
     let (cfgs, values) = ensemble_configs(base, opts, &dir)?;
@@ -223,6 +224,7 @@ fn write_manifest(dir: &Path, m: &Manifest, name: &str) -> anyhow::Result<()> {
 /// local sweep does), each run reading its specimen's identification file.
 pub fn emit_sweep(dir: &Path, jobs: &[(crate::lab::SweepJob, RunArgs)]) -> anyhow::Result<()> {
     let dir = abs(dir)?;
+    super::make_out_dir("--emit slurm", &dir, "the manifest, scripts and logs")?;
     std::fs::create_dir_all(dir.join("logs"))
         .map_err(|e| anyhow::anyhow!("creating {}: {e}", dir.display()))?;
     let mut idents: std::collections::BTreeMap<usize, PathBuf> = Default::default();

@@ -141,8 +141,7 @@ pub fn command(a: EnsembleArgs) -> anyhow::Result<()> {
     if let Some(e) = &a.emit {
         return super::cluster::emit_ensemble(&a, &base, &opts, e);
     }
-    std::fs::create_dir_all(&a.out)
-        .map_err(|e| anyhow::anyhow!("creating {}: {e}", a.out.display()))?;
+    super::make_out_dir("--out", &a.out, "the ensemble's run files and summary")?;
     let sig = crate::cli::signals::install();
     base.interrupt = sig.clone();
     let t0 = std::time::Instant::now();

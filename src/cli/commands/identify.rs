@@ -28,6 +28,7 @@ pub fn parse_band(s: &str) -> Result<(f64, f64), BadInput> {
 
 /// `bench identify`.
 pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
+    super::require_out_file("--out", &a.out, "ident.h5")?;
     let (p, _) = resolve_scene(&a.scene)?;
     let fidelity = match a.plant {
         PlantArg::Linear => Fidelity::Linear,

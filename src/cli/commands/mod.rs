@@ -116,6 +116,44 @@ pub fn split_list(s: &str) -> Vec<String> {
         .collect()
 }
 
+/// Refuse an output file name that is a folder (`flag` names the option, `example` the
+/// file to suggest), before any work: `identify --out DIR` used to identify for a
+/// minute and then fail to create it, exit 1.
+pub fn require_out_file(flag: &str, p: &std::path::Path, example: &str) -> Result<(), BadInput> {
+    if p.is_dir() {
+        return Err(BadInput(format!(
+            "{flag} {}: is a directory; name the file (e.g. {})",
+            p.display(),
+            p.join(example).display()
+        )));
+    }
+    Ok(())
+}
+
+/// Make the output folder `p` of `flag` (and its parents); a file of that name is bad
+/// input (exit 2) naming what the folder is for, not "File exists (os error 17)".
+pub fn make_out_dir(flag: &str, p: &std::path::Path, what: &str) -> anyhow::Result<()> {
+    if p.exists() && !p.is_dir() {
+        return Err(BadInput(format!(
+            "{flag} {}: is a file; name a folder for {what}",
+            p.display()
+        ))
+        .into());
+    }
+    std::fs::create_dir_all(p).map_err(|e| anyhow::anyhow!("creating {}: {e}", p.display()))
+}
+
+/// A comma list with no name twice (`attc,attc` is refused, as `compare` does).
+pub fn split_unique(flag: &str, s: &str) -> Result<Vec<String>, BadInput> {
+    let v = split_list(s);
+    for (i, x) in v.iter().enumerate() {
+        if v[..i].contains(x) {
+            return Err(BadInput(format!("{flag} {s}: {x} is listed twice")));
+        }
+    }
+    Ok(v)
+}
+
 /// Resolve the scene arguments.
 pub fn resolve_scene(a: &SceneArgs) -> anyhow::Result<(SceneParams, SceneSource)> {
     let sets = parse_sets(&a.sets)?;

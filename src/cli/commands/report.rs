@@ -26,8 +26,7 @@ pub fn command(a: ReportArgs) -> anyhow::Result<()> {
     let (p, _) = crate::scene::load_scene(&a.scene, &a.specimen, &sets)?;
     let fid = fidelity(a.run.plant);
     let sig = crate::cli::signals::install();
-    std::fs::create_dir_all(&a.out)
-        .map_err(|e| anyhow::anyhow!("creating {}: {e}", a.out.display()))?;
+    super::make_out_dir("--out", &a.out, "the report's figures and tables")?;
     // Resolve every run first, so a bad record name fails before the long work.
     let mut cfgs: Vec<(String, Vec<RunConfig>)> = Vec::new();
     let tf_opts = TfOptions {

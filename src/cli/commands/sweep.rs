@@ -92,8 +92,8 @@ pub fn command(a: SweepArgs) -> anyhow::Result<()> {
         }
         records = files.iter().map(|p| p.display().to_string()).collect();
     }
-    let controllers = super::split_list(&a.controllers);
-    let specimens = super::split_list(&a.specimens);
+    let controllers = super::split_unique("--controllers", &a.controllers)?;
+    let specimens = super::split_unique("--specimens", &a.specimens)?;
     if records.is_empty() || controllers.is_empty() || specimens.is_empty() || a.seeds == 0 {
         return Err(BadInput(
             "--records, --controllers, --specimens and --seeds must each name at least one".into(),
@@ -161,8 +161,7 @@ pub fn command(a: SweepArgs) -> anyhow::Result<()> {
         return super::cluster::emit_sweep(std::path::Path::new(dir), &jobs);
     }
     let mut jobs: Vec<SweepJob> = jobs.into_iter().map(|(j, _)| j).collect();
-    std::fs::create_dir_all(&a.out)
-        .map_err(|e| anyhow::anyhow!("creating {}: {e}", a.out.display()))?;
+    super::make_out_dir("--out", &a.out, "the sweep's run files and summary")?;
     let sig = crate::cli::signals::install();
     for j in jobs.iter_mut() {
         j.cfg.interrupt = sig.clone();

@@ -9,6 +9,7 @@ use crate::lab::{ControllerChoice, TfOptions, closed_loop_tf, worst_deviation, w
 
 /// `bench tf`.
 pub fn command(a: TfArgs) -> anyhow::Result<()> {
+    super::require_out_file("--out", &a.out, "tf.h5")?;
     let (p, _) = resolve_scene(&a.scene)?;
     let sig = crate::cli::signals::install();
     let fidelity = fidelity(a.plant);
@@ -23,9 +24,14 @@ pub fn command(a: TfArgs) -> anyhow::Result<()> {
     opts.validate(p.control_rate_hz)?;
     let compensation =
         crate::lab::Compensation::parse(&a.compensation).map_err(crate::cli::exit::BadInput)?;
+    // Every name resolved before the first measurement: `attc,bogus` is refused at once,
+    // not after measuring ATTC.
+    let choices = super::split_unique("--controller", &a.controller)?
+        .iter()
+        .map(|name| ControllerChoice::from_name(name, p.dt()))
+        .collect::<Result<Vec<_>, _>>()?;
     let mut results = Vec::new();
-    for name in super::split_list(&a.controller) {
-        let choice = ControllerChoice::from_name(&name, p.dt())?;
+    for choice in choices {
         crate::cli::signals::check(&sig, "between the controllers' measurements")?;
         results.push(closed_loop_tf(
             &p,
