@@ -58,9 +58,9 @@ pub struct RerunArgs {
     #[arg(long, default_value_t = 10.0)]
     pub exaggeration: f64,
     /// Sample rate of the viewer's time series, Hz (a divisor of the control rate; the run
-    /// file keeps every tick).
-    #[arg(long, default_value_t = 1024.0)]
-    pub rerun_rate_hz: f64,
+    /// file keeps every tick) [default: the control rate's largest divisor ≤ 1024 Hz].
+    #[arg(long)]
+    pub rerun_rate_hz: Option<f64>,
 }
 
 impl Default for RerunArgs {
@@ -71,7 +71,7 @@ impl Default for RerunArgs {
             rerun_connect: None,
             rerun_save: None,
             exaggeration: 10.0,
-            rerun_rate_hz: 1024.0,
+            rerun_rate_hz: None,
         }
     }
 }

@@ -85,9 +85,10 @@ pub struct ViewArgs {
     pub connect: Option<String>,
     #[arg(long, default_value_t = 10.0)]
     pub exaggeration: f64,
-    /// Sample rate of the viewer's time series, Hz (a divisor of the control rate).
-    #[arg(long, default_value_t = 1024.0)]
-    pub rerun_rate_hz: f64,
+    /// Sample rate of the viewer's time series, Hz (a divisor of the control rate)
+    /// [default: the control rate's largest divisor ≤ 1024 Hz].
+    #[arg(long)]
+    pub rerun_rate_hz: Option<f64>,
 }
 
 #[derive(Args, Debug)]

@@ -59,7 +59,7 @@ pub fn command(a: IterateArgs) -> anyhow::Result<()> {
             save: Some(rrd.clone()),
             connect: None,
             exaggeration: 10.0,
-            rerun_rate_hz: 1024.0,
+            rerun_rate_hz: None,
         })?;
     }
     if a.json {

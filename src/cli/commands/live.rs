@@ -38,6 +38,9 @@ impl LaneSpec {
     }
 }
 
+/// The viewer's series rate when `--rerun-rate-hz` is not given (at most), Hz.
+pub const DEFAULT_SERIES_RATE_HZ: f64 = 1024.0;
+
 /// How the recording looks.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ViewOpts {
@@ -48,13 +51,17 @@ pub struct ViewOpts {
 }
 
 impl ViewOpts {
-    /// From `--exaggeration` and `--rerun-rate-hz` at control rate `fs_hz`.
-    pub fn new(exaggeration: f64, rate_hz: f64, fs_hz: f64) -> Result<Self, BadInput> {
+    /// From `--exaggeration` and `--rerun-rate-hz` at control rate `fs_hz`; without a
+    /// rate, the largest divisor of the control rate up to [`DEFAULT_SERIES_RATE_HZ`]
+    /// (1024 Hz at 4096 Hz, 1000 Hz at 20 kHz, 300 Hz at 300 Hz).
+    pub fn new(exaggeration: f64, rate_hz: Option<f64>, fs_hz: f64) -> Result<Self, BadInput> {
         if !(exaggeration.is_finite() && exaggeration > 0.0) {
             return Err(BadInput(format!(
                 "--exaggeration {exaggeration}: must be > 0"
             )));
         }
+        let rate_hz =
+            rate_hz.unwrap_or_else(|| fs_hz / (fs_hz / DEFAULT_SERIES_RATE_HZ).ceil().max(1.0));
         let stride = (fs_hz / rate_hz).round();
         if !(rate_hz.is_finite() && rate_hz > 0.0)
             || stride < 1.0
@@ -156,6 +163,20 @@ mod display_tests {
             "WAYLAND_DISPLAY",
             "wayland-0"
         )])));
+    }
+
+    /// Why: a fixed 1024 Hz default refused every control rate it does not divide (a
+    /// 20 kHz or 300 Hz table could not be viewed without naming a rate); the default is
+    /// the control rate's largest divisor up to 1024 Hz, and a rate given is still checked.
+    #[test]
+    fn the_default_series_rate_divides_any_control_rate() {
+        let stride = |fs: f64| super::ViewOpts::new(10.0, None, fs).map(|v| v.series_stride);
+        assert_eq!(stride(4096.0).ok(), Some(4));
+        assert_eq!(stride(20_000.0).ok(), Some(20));
+        assert_eq!(stride(300.0).ok(), Some(1));
+        assert_eq!(stride(1024.0).ok(), Some(1));
+        assert!(super::ViewOpts::new(10.0, Some(1024.0), 20_000.0).is_err());
+        assert!(super::ViewOpts::new(10.0, Some(2048.0), 4096.0).is_ok());
     }
 }
 

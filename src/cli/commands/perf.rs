@@ -203,7 +203,7 @@ fn rerun_extra(
         &Target::Save(rrd.clone()),
         "perf",
         &[LaneSpec::from_scene(cfg.controller.name(), &cfg.scene)],
-        &super::live::ViewOpts::new(10.0, 1024.0, cfg.scene.control_rate_hz)?,
+        &super::live::ViewOpts::new(10.0, None, cfg.scene.control_rate_hz)?,
     )?;
     let mut viewer = super::live::Viewer::new(live);
     let o = crate::lab::execute_observed(cfg, design, &mut viewer)?;
