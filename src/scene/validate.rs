@@ -333,6 +333,66 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
         );
     }
     stiffness_within_step(p, &fail)?;
+    damping_within_step(p, &fail)?;
+    Ok(())
+}
+
+/// Share of the damped step's stability bound a scene may use (see
+/// [`damping_within_step`]).
+pub const DAMPING_STEP_MARGIN: f64 = 0.8;
+
+/// The fastest damper must be resolved by the physics substep too. Dampers act through
+/// the extrapolated velocity 1.5·v_{n−½} − 0.5·v_{n−3/2} (`plant::twin`), which for a mode
+/// of damping rate λ (s⁻¹) and frequency ω is stable to h·λ ≤ 1 − (ω·h)²/4 (1 undamped,
+/// 0.75 at ω·h = 1); a scene may use [`DAMPING_STEP_MARGIN`] of that. A story's damper acts
+/// on both its floors, λ ≤ 4c/m (as ω ≤ 2·sqrt(k/m)); the base's on the base mass. A
+/// uniform 100-floor building of 3 kg floors (`shear-100`: c = 9259 N·s/m) has
+/// h·λ = 1.51 at 4096 Hz × 2 and diverged within 0.2 s.
+fn damping_within_step(
+    p: &SceneParams,
+    fail: &dyn Fn(&str, String, &str) -> Result<(), SceneError>,
+) -> Result<(), SceneError> {
+    let h = 1.0 / (p.control_rate_hz * p.physics_substeps);
+    let base = (
+        "base_damping_ns_per_m",
+        p.base_damping_ns_per_m,
+        p.base_damping_ns_per_m / p.base_mass_kg,
+        (p.base_stiffness_n_per_m / p.base_mass_kg).sqrt(),
+        format!("base_mass_kg = {}", num(p.base_mass_kg)),
+        "c/m",
+    );
+    let stories = p
+        .story_damping_ns_per_m
+        .iter()
+        .zip(&p.story_stiffness_n_per_m)
+        .zip(&p.story_mass_kg)
+        .map(|((&c, &k), &m)| {
+            (
+                "story_damping_ns_per_m",
+                c,
+                4.0 * c / m,
+                2.0 * (k / m).sqrt(),
+                format!("story_mass_kg = {}", num(m)),
+                "4c/m",
+            )
+        });
+    for (key, c, rate, w, mass, form) in std::iter::once(base).chain(stories) {
+        let bound = DAMPING_STEP_MARGIN * (1.0 - 0.25 * (w * h).powi(2));
+        if rate * h > bound {
+            return fail(
+                key,
+                num(c),
+                &format!(
+                    "with {mass} gives a damping rate {form} = {} s⁻¹, too fast for the physics step ({:.0} Hz × {} substeps): h·{form} = {} > {} ({DAMPING_STEP_MARGIN} of the dampers' bound 1 − (ω·h)²/4); raise physics_substeps or control_rate_hz",
+                    num_sig(rate, 4),
+                    p.control_rate_hz,
+                    p.physics_substeps,
+                    num_sig(rate * h, 3),
+                    num_sig(bound, 3)
+                ),
+            );
+        }
+    }
     Ok(())
 }
 
@@ -435,6 +495,71 @@ mod tests {
         .map(|k| (k.to_string(), many.clone()))
         .collect();
         assert!(load_scene("jhu", "bare", &sets).is_err());
+    }
+
+    /// Why: the dampers act through the extrapolated velocity 1.5·v_{n−½} − 0.5·v_{n−3/2}
+    /// with the springs on x_n and the symplectic step; for one mode (h = 1, damping rate
+    /// a, frequency b) that recurrence's spectral radius passes 1 at a = 1 − b²/4, the
+    /// bound `damping_within_step` takes 0.8 of. Checked here by bisection on the
+    /// recurrence's companion matrix (its characteristic polynomial, via the Jury test).
+    #[test]
+    fn the_extrapolated_dampers_bound_is_one_minus_a_quarter_of_omega_h_squared() {
+        // State (x_n, v_{n−½}, v_{n−3/2}); v⁺ = v − b²x − a(1.5v − 0.5v₋), x⁺ = x + v⁺.
+        let stable = |a: f64, b: f64| {
+            // Characteristic polynomial z³ + c2 z² + c1 z + c0 of the update.
+            let m = [
+                [1.0 - b * b, 1.0 - 1.5 * a, 0.5 * a],
+                [-b * b, 1.0 - 1.5 * a, 0.5 * a],
+                [0.0, 1.0, 0.0],
+            ];
+            let tr = m[0][0] + m[1][1] + m[2][2];
+            let minors = m[0][0] * m[1][1] - m[0][1] * m[1][0] + m[0][0] * m[2][2]
+                - m[0][2] * m[2][0]
+                + m[1][1] * m[2][2]
+                - m[1][2] * m[2][1];
+            let det = m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+                - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+                + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0]);
+            let (c2, c1, c0) = (-tr, minors, -det);
+            // Jury conditions for a monic cubic: all roots strictly inside the unit circle.
+            let p1 = 1.0 + c2 + c1 + c0;
+            let pm1 = -1.0 + c2 - c1 + c0;
+            p1 > 0.0 && pm1 < 0.0 && c0.abs() < 1.0 && (c0 * c0 - 1.0).abs() > (c0 * c2 - c1).abs()
+        };
+        for b in [0.05f64, 0.29, 0.5, 1.0] {
+            let (mut lo, mut hi) = (0.01, 2.0);
+            assert!(stable(lo, b) && !stable(hi, b), "b = {b}");
+            for _ in 0..60 {
+                let mid = 0.5 * (lo + hi);
+                if stable(mid, b) { lo = mid } else { hi = mid }
+            }
+            let want = 1.0 - 0.25 * b * b;
+            assert!(
+                (lo - want).abs() < 0.01,
+                "b = {b}: bound {lo:.4}, formula {want:.4}"
+            );
+        }
+    }
+
+    /// Why: `shear-100` (3 kg floors, c = 9259 N·s/m: h·4c/m = 1.51 at 4096 Hz × 2)
+    /// diverged within 0.2 s of a run; it is refused naming the damper and the remedy, and
+    /// runs with more substeps. `shear-72`, the tallest generated building within the
+    /// bound at the default step, and every shipped specimen pass.
+    #[test]
+    fn a_damper_too_fast_for_the_physics_step_is_refused() {
+        match load_scene("jhu", "shear-100", &[]) {
+            Err(SceneError::Invalid { key, reason, .. }) => {
+                assert_eq!(key, "story_damping_ns_per_m");
+                assert!(reason.contains("physics_substeps"), "{reason}");
+            }
+            other => panic!("{other:?}"),
+        }
+        let more = vec![("physics_substeps".to_string(), "4".to_string())];
+        assert!(load_scene("jhu", "shear-100", &more).is_ok());
+        for s in ["shear-72", "bare", "1story", "3story", "3story-bw", "block"] {
+            assert!(load_scene("jhu", s, &[]).is_ok(), "{s}");
+        }
+        assert!(load_scene("jhu", "shear-73", &[]).is_err());
     }
 
     /// A zero control rate is an error, not a division by zero later.
