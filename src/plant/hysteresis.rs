@@ -42,21 +42,48 @@ impl BoucWenParams {
     }
 }
 
+/// Largest drift increment of one midpoint step, as a share of the yield drift: the
+/// rule is stable and does not overshoot z's bound while |dδ| ≤ δ_y/4.
+pub const MAX_STEP_PER_YIELD_DRIFT: f64 = 0.25;
+
+/// Most midpoint steps one drift increment is split into; beyond, z is held to its bound.
+pub const MAX_PIECES: usize = 256;
+
+impl BoucWenParams {
+    /// The bound of |z|, m: δ_y/(β+γ)^{1/n}, where ż vanishes on loading.
+    pub fn z_bound_m(&self) -> f64 {
+        self.yield_drift_m / (self.beta + self.gamma).powf(1.0 / self.n)
+    }
+}
+
 impl BoucWen {
-    /// Advance over a drift increment `dd` (m): midpoint rule in the drift, and the
-    /// dissipation ∫(1−α)k·z dδ minus the change of the stored ½(1−α)k·z².
+    /// Advance over a drift increment `dd` (m): midpoint rule in the drift, split into
+    /// pieces of at most [`MAX_STEP_PER_YIELD_DRIFT`] × δ_y (a story yielding at 1e-7 m
+    /// took 600 δ_y in one step and diverged), z held within its bound, and the
+    /// dissipation ∫(1−α)k·z dδ minus the change of the stored ½(1−α)k·z². A shipped
+    /// specimen's increments are far below δ_y/4: one piece, as before.
     pub fn step(&mut self, p: &BoucWenParams, dd: f64) {
         if dd == 0.0 {
             return;
         }
-        let z0 = self.z;
-        let zm = z0 + 0.5 * dd * p.zdot_per_ddelta(z0, dd);
-        let z1 = z0 + dd * p.zdot_per_ddelta(zm, dd);
+        let pieces = (dd.abs() / (MAX_STEP_PER_YIELD_DRIFT * p.yield_drift_m))
+            .ceil()
+            .clamp(1.0, MAX_PIECES as f64) as usize;
+        let d = dd / pieces as f64;
+        let bound = p.z_bound_m();
         let kh = (1.0 - p.alpha) * p.stiffness_n_per_m;
-        let work = kh * 0.5 * (z0 + z1) * dd;
-        let stored = 0.5 * kh * (z1 * z1 - z0 * z0);
+        let z_start = self.z;
+        let mut work = 0.0;
+        let mut z0 = z_start;
+        for _ in 0..pieces {
+            let zm = z0 + 0.5 * d * p.zdot_per_ddelta(z0, d);
+            let z1 = (z0 + d * p.zdot_per_ddelta(zm, d)).clamp(-bound, bound);
+            work += kh * 0.5 * (z0 + z1) * d;
+            z0 = z1;
+        }
+        let stored = 0.5 * kh * (z0 * z0 - z_start * z_start);
         self.dissipated_j += work - stored;
-        self.z = z1;
+        self.z = z0;
     }
 }
 
@@ -98,6 +125,36 @@ mod tests {
             }
         }
         (w, s.dissipated_j - d0, s)
+    }
+
+    /// Why: a story yielding at 1e-7 m, stepped 6e-5 m of drift at a time (0.5 m/s at the
+    /// default substep, 600 δ_y), diverged the twin within 0.6 s; split into pieces and held
+    /// to its bound, z stays within ±δ_y/(β+γ)^{1/n}, and a cycle's loop work is still the
+    /// energy it dissipates.
+    #[test]
+    fn a_drift_step_far_beyond_the_yield_drift_stays_bounded() {
+        let p = BoucWenParams {
+            yield_drift_m: 1e-7,
+            ..params()
+        };
+        let mut s = BoucWen::default();
+        let (mut w, mut delta) = (0.0, 0.0);
+        let n = 400;
+        for i in 1..=n {
+            let next = 6e-5 * n as f64 / std::f64::consts::TAU
+                * (std::f64::consts::TAU * i as f64 / n as f64).sin();
+            let f0 = p.force(&s, delta);
+            s.step(&p, next - delta);
+            assert!(s.z.abs() <= p.z_bound_m(), "z = {}", s.z);
+            w += 0.5 * (f0 + p.force(&s, next)) * (next - delta);
+            delta = next;
+        }
+        assert!(w > 0.0 && s.dissipated_j.is_finite());
+        assert!(
+            (w - s.dissipated_j).abs() < 1e-2 * w,
+            "loop work {w} J vs dissipated {} J",
+            s.dissipated_j
+        );
     }
 
     /// Why: at small drift the story must be the linear one (the FRFs of the yielding
