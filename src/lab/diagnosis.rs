@@ -165,9 +165,86 @@ pub fn high_frequency_content_hint(
     ))
 }
 
+/// Peak slip of a block relative to the table, m, from which it is said to have slid (a
+/// block that sticks creeps ≈ 3 µm in rapier's contact over a run).
+pub const BLOCK_SLIP_M: f64 = 1e-3;
+
+/// Rotation, rad, from which a block is said to have overturned (its centre past the
+/// corner it pivots on is at atan(b/h) ≤ 45°; a block past 45° does not come back).
+pub const BLOCK_OVERTURN_RAD: f64 = std::f64::consts::FRAC_PI_4;
+
+/// A sentence for a run (any controller) whose free-standing block slid, rocked or
+/// overturned, or `None` when it stood (or there is none). The design holds the block to
+/// the table (identification restrains it, as a lab does): while it moves the table carries
+/// less than that rigid mass, and each rocking impact is a jolt no feed-forward
+/// anticipates. This, not the oil column, is what a moving block's run misses by: the
+/// shipped block on Kobe KJM000 (whole record, fit) rocks (5.2 mrad, lifted 0.16 % of the
+/// ticks) for J2 11.7 %, and at μ = 0 it slides 67 mm on the synthetic motion for J2 63.6 %,
+/// where the other notes named the oil column and advised `flow,friction`.
+///
+/// `slip_m`, `rotation_rad` and `uplift` are the run's block series (empty without a block).
+///
+/// ```
+/// use shakebench::lab::block_motion_hint;
+/// let slid = block_motion_hint(&[0.0, 0.02, 0.067], &[0.0; 3], &[0.0; 3]).unwrap_or_default();
+/// assert!(slid.contains("slid up to 67.0 mm"), "{slid}");
+/// assert!(block_motion_hint(&[0.0, 2e-6], &[0.0, 1e-4], &[0.0, 0.0]).is_none());
+/// ```
+pub fn block_motion_hint(slip_m: &[f64], rotation_rad: &[f64], uplift: &[f64]) -> Option<String> {
+    let first = *slip_m.first()?;
+    let slip = slip_m.iter().fold(0.0f64, |m, s| m.max((s - first).abs()));
+    let rot = rotation_rad.iter().fold(0.0f64, |m, r| m.max(r.abs()));
+    let lifted = uplift.iter().filter(|u| **u > 0.5).count();
+    let lifted_pct = 100.0 * lifted as f64 / uplift.len().max(1) as f64;
+    let slid = slip >= BLOCK_SLIP_M;
+    let what = if rot >= BLOCK_OVERTURN_RAD {
+        format!(
+            "the block overturned (rotation up to {:.0}°) and fell on the table: its impact swamps every metric",
+            rot.to_degrees()
+        )
+    } else if lifted > 0 {
+        format!(
+            "the block rocked (up to {:.1} mrad, lifted in {lifted_pct:.2} % of the ticks){}: each impact is a jolt on the table that no feed-forward anticipates, and while it moves the table carries less than the rigid mass the design holds it as",
+            1e3 * rot,
+            if slid {
+                format!(" and slid up to {:.1} mm", 1e3 * slip)
+            } else {
+                String::new()
+            }
+        )
+    } else if slid {
+        format!(
+            "the block slid up to {:.1} mm: while it slides the table carries only its friction, not the rigid mass the design holds it as",
+            1e3 * slip
+        )
+    } else {
+        return None;
+    };
+    Some(format!(
+        "{what}; no compensation takes that out (the identification restrains the block, as a lab does: see the README's block section)"
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Why: a block's motion decides the note: a 3 µm creep and a 0.1 mrad tilt are a block
+    /// that stands (none), a lifted tick is rocking, past 45° is overturning.
+    #[test]
+    fn a_blocks_note_says_whether_it_slid_rocked_or_overturned() {
+        assert!(block_motion_hint(&[], &[], &[]).is_none());
+        assert!(block_motion_hint(&[1e-3, 1e-3 + 3e-6], &[0.0, 1e-4], &[0.0, 0.0]).is_none());
+        let rocked =
+            block_motion_hint(&[0.0, 2.6e-3], &[0.0, 5.2e-3], &[0.0, 1.0]).unwrap_or_default();
+        assert!(
+            rocked.contains("rocked (up to 5.2 mrad, lifted in 50.00 %")
+                && rocked.contains("slid up to 2.6 mm"),
+            "{rocked}"
+        );
+        let over = block_motion_hint(&[0.0, 0.6], &[0.0, 1.57], &[0.0, 1.0]).unwrap_or_default();
+        assert!(over.contains("overturned (rotation up to 90°)"), "{over}");
+    }
 
     /// Why: the record's share above 35 Hz decides the hint: a 45 Hz sine is all there,
     /// a 5 Hz one none of it.
