@@ -37,6 +37,7 @@ mod iterate;
 mod observer;
 mod perf;
 mod protocol;
+mod run_diagnosis;
 mod run_file;
 mod sweep;
 mod tf;
@@ -100,6 +101,7 @@ pub use protocol::{
     ALIGNMENT, IDENT_SEED_OFFSET, Identification, IdentifyOptions, LVDT_SEED_OFFSET, RestNoise,
     SETTLE_S, compensated, identify, measure_rest_noise,
 };
+pub use run_diagnosis::run_diagnosis;
 pub use run_file::{execute_and_write, write_run};
 pub use sweep::{
     Quiet, SweepJob, SweepObserver, SweepRow, csv, file_label, markdown, max_threads,

@@ -265,45 +265,7 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
         println!("  wrote {}", rrd.display());
     }
     let sim_s = o.data.len() as f64 / o.reference.fs_hz;
-    // A block that moved: that, not the table, is what the run misses by (any controller).
-    // Else plain ATTC's miss that is the table's: what limits it and what takes it out
-    // (DFCS's misses are its own loop's lag and LVDT noise, which no compensation removes).
-    let diagnosis = crate::lab::block_motion_hint(
-        &o.data.block_slip,
-        &o.data.block_rotation,
-        &o.data.block_uplift,
-    )
-    .or_else(|| {
-        (cfg.compensation.is_none()
-            && cfg.drive.is_none()
-            && matches!(cfg.controller, ControllerChoice::Attc(_)))
-        .then(|| {
-            let t = &o.metrics.tracking;
-            crate::lab::linear_design_hint(
-                t.j2_nrmse_pct,
-                o.metrics.j2_nrmse_true_pct,
-                &t.j2_band_pct,
-                cfg.scene.stories() > 0 || cfg.scene.has_block(),
-                o.design_inputs.as_ref().and_then(|d| {
-                    crate::lab::velocity_peak(&d.frf, &crate::lab::DpDesignLimits::default())
-                }),
-            )
-        })
-        .flatten()
-        .or_else(|| {
-            // Any controller: a miss above 35 Hz that is the record's own content.
-            let t = &o.metrics.tracking;
-            crate::lab::high_frequency_content_hint(
-                t.j2_nrmse_pct,
-                &t.j2_band_pct,
-                crate::lab::share_above_35_hz_pct(&o.reference.acceleration, o.reference.fs_hz),
-                o.design_inputs.as_ref().and_then(|d| {
-                    crate::lab::velocity_peak(&d.frf, &crate::lab::DpDesignLimits::default())
-                        .map(|(f, _)| f)
-                }),
-            )
-        })
-    });
+    let diagnosis = crate::lab::run_diagnosis(&cfg, &o);
     if a.json {
         let v = serde_json::json!({
             "record": cfg.record_name,
