@@ -8,29 +8,46 @@
 fn unit_scale(u: &str) -> Option<f64> {
     match u {
         "g" => Some(G),
-        "m/s2" | "m/s^2" | "m/s/s" | "m/s²" | "mps2" => Some(1.0),
-        "cm/s2" | "cm/s^2" | "cm/s/s" | "cm/s²" | "gal" => Some(0.01),
-        "mm/s2" | "mm/s^2" | "mm/s/s" | "mm/s²" => Some(0.001),
+        "m/s2" | "m/s^2" | "m/s/s" | "m/s²" | "m/s**2" | "mps2" | "m.s-2" | "m.s^-2" | "ms-2" => {
+            Some(1.0)
+        }
+        "cm/s2" | "cm/s^2" | "cm/s/s" | "cm/s²" | "cm/s**2" | "cm.s-2" | "cms-2" | "gal" => {
+            Some(0.01)
+        }
+        "mm/s2" | "mm/s^2" | "mm/s/s" | "mm/s²" | "mm/s**2" | "mm.s-2" => Some(0.001),
         _ => None,
     }
 }
 
-/// The unit a header line names as a word of its own, if any (`accel_m/s2`, `acc (gal)`,
-/// `a [cm/s^2]`, `accel_g`); `signal` or `gauge` name none. A word that reads as an
-/// acceleration unit (`…/s2`, `…/s^2`, `…/s/s`, `…/s²`) but is not one this reader knows
-/// (`ft/s2`, `in/s/s`) is `Err(word)`: reading it as g would be silently wrong.
+/// The unit a header line names as a word of its own or as a word's `_`-joined tail, if
+/// any (`accel_m/s2`, `acc (gal)`, `a [cm/s^2]`, `accel_g`, and the identifier-safe
+/// `accel_m_s2`, `acc_cm_s2` a spreadsheet or pandas writes, `_` standing for `/`: until
+/// session 33 those were read as g); `signal` or `gauge` name none. A word that reads as
+/// an acceleration unit (`…/s2`, `…/s^2`, `…/s/s`, `…/s²`) but is not one this reader
+/// knows (`ft/s2`, `in/s/s`, `accel_ft_s2`) is `Err(word)`: reading it as g would be
+/// silently wrong.
 fn unit_in_header(line: &str) -> Option<Result<f64, String>> {
-    line.to_ascii_lowercase()
-        .split(|c: char| c.is_whitespace() || ",;:()[]{}_".contains(c))
-        .find_map(|w| match unit_scale(w) {
-            Some(k) => Some(Ok(k)),
-            None if ["/s2", "/s^2", "/s/s", "/s²", "/sec2", "/sec/sec", "/sec^2"]
-                .iter()
-                .any(|e| w.ends_with(e)) =>
-            {
-                Some(Err(w.to_string()))
+    const UNIT_LIKE: [&str; 7] = ["/s2", "/s^2", "/s/s", "/s²", "/sec2", "/sec/sec", "/sec^2"];
+    let lower = line.to_ascii_lowercase();
+    lower
+        .split(|c: char| c.is_whitespace() || ",;:()[]{}".contains(c))
+        .filter(|w| !w.is_empty())
+        .find_map(|w| {
+            // The word, then each tail after one of its `_`, the other `_` read as `/`.
+            let candidates: Vec<String> = std::iter::once(w.to_string())
+                .chain(
+                    w.char_indices()
+                        .filter(|(_, c)| *c == '_')
+                        .map(|(i, _)| w[i + 1..].replace('_', "/")),
+                )
+                .collect();
+            if let Some(k) = candidates.iter().find_map(|c| unit_scale(c)) {
+                return Some(Ok(k));
             }
-            None => None,
+            candidates
+                .iter()
+                .any(|c| UNIT_LIKE.iter().any(|e| c.ends_with(e)))
+                .then(|| Err(w.to_string()))
         })
 }
 
@@ -186,8 +203,25 @@ mod tests {
         assert_eq!(r.acceleration_m_per_s2, vec![1.0, 2.0]);
         let r = parse_two_column("t [s]  a [mm/s^2]\n0 1000\n0.01 2000\n", "f", "f").expect("mm");
         assert_eq!(r.acceleration_m_per_s2, vec![1.0, 2.0]);
+        // Why: the identifier-safe headers spreadsheets and pandas write (`_` for `/`) were
+        // read as g, 9.81 × too strong.
+        for (header, k) in [
+            ("time_s,accel_m_s2", 1.0),
+            ("t,acc_cm_s2", 0.01),
+            ("t a_x_mm_s2", 0.001),
+            ("t a (m.s-2)", 1.0),
+        ] {
+            let r = parse_two_column(&format!("{header}\n0 1\n0.01 2\n"), "f", "f").expect(header);
+            assert_eq!(r.acceleration_m_per_s2, vec![k, 2.0 * k], "{header}");
+            assert!(r.note.is_none(), "{header}");
+        }
         // Why: an acceleration unit it does not know was read as g, silently.
-        for unknown in ["time,acc_ft/s2", "t a(in/s/s)", "time accel_km/sec2"] {
+        for unknown in [
+            "time,acc_ft/s2",
+            "t a(in/s/s)",
+            "time accel_km/sec2",
+            "time,accel_ft_s2",
+        ] {
             match parse_two_column(&format!("{unknown}\n0 1\n0.01 2\n"), "f", "f") {
                 Err(RecordError::Format {
                     line: 1, message, ..
