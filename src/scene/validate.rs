@@ -241,8 +241,11 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
             "chamber_volume_m3",
             num(p.chamber_volume_m3),
             &format!(
-                "total volume must exceed twice the swept volume A·stroke = {swept:.3e} m³ \
-                 (each chamber keeps oil at end of stroke)"
+                "total volume must exceed twice the swept volume, 2 × piston_area_m2 {} × stroke_m {} = {:.3e} m³ \
+                 (each chamber keeps oil at end of stroke); raise chamber_volume_m3 with the area or stroke",
+                num(p.piston_area_m2),
+                num(p.stroke_m),
+                2.0 * swept
             ),
         );
     }
