@@ -17,6 +17,7 @@ pub mod records;
 pub mod scene;
 pub mod signal;
 pub mod sim;
+pub mod textfile;
 
 /// Version string stored in every run file.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -490,6 +490,13 @@ fn bad_input_exits_2_with_a_clear_message_and_no_file() {
             vec!["--scale".into(), "1e-12".into()],
             "the least scale it reads is",
         ),
+        // A device named as the scene was read until memory ran out; as the record it
+        // was "not found".
+        (
+            vec!["--scene".into(), "/dev/zero".into()],
+            "not a regular file",
+        ),
+        (vec!["/dev/zero".into()], "not a regular file"),
         // The viewer's flags are checked without a viewer too, not ignored.
         (
             vec!["--rerun-rate-hz".into(), "3".into()],
@@ -1331,4 +1338,73 @@ fn outputs_of_the_wrong_kind_are_refused_before_any_work() {
         assert!(err.contains(needle), "{args:?}: {err}");
     }
     assert_eq!(std::fs::read(&file).expect("kept"), b"precious");
+}
+
+/// Why: an input that is not a regular file must be refused, not opened: HDF5 opening a
+/// FIFO as `--ident` waited for a writer forever, deaf to SIGTERM, and `--scene /dev/zero`
+/// was read until memory ran out.
+#[test]
+fn inputs_that_are_not_regular_files_are_refused_without_blocking() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let mut fifos = Vec::new();
+    for name in ["f.h5", "f.toml", "f.AT2"] {
+        let p = dir.path().join(name);
+        let made = std::process::Command::new("mkfifo").arg(&p).status();
+        if !made.is_ok_and(|s| s.success()) {
+            eprintln!("skipped: no mkfifo here");
+            return;
+        }
+        fifos.push(p.display().to_string());
+    }
+    let out = dir.path().join("x.h5").display().to_string();
+    let (h5, toml, at2) = (&fifos[0], &fifos[1], &fifos[2]);
+    for args in [
+        vec![
+            "run",
+            "synthetic",
+            "--duration",
+            "5",
+            "--ident",
+            h5,
+            "--out",
+            &out,
+        ],
+        vec![
+            "run",
+            "synthetic",
+            "--duration",
+            "5",
+            "--drive",
+            h5,
+            "--out",
+            &out,
+        ],
+        vec!["view", h5],
+        vec!["scene", "show", "--scene", toml],
+        vec!["scene", "show", "--specimen", toml],
+        vec!["check", at2],
+    ] {
+        let mut child = bench()
+            .args(&args)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("spawn");
+        let t0 = std::time::Instant::now();
+        let status = loop {
+            if let Some(s) = child.try_wait().expect("wait") {
+                break s;
+            }
+            if t0.elapsed() > std::time::Duration::from_secs(60) {
+                let _ = child.kill();
+                panic!("{args:?}: still waiting after 60 s");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        };
+        let mut err = String::new();
+        std::io::Read::read_to_string(&mut child.stderr.take().expect("stderr"), &mut err)
+            .expect("read");
+        assert_eq!(status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains("not a regular file"), "{args:?}: {err}");
+    }
 }

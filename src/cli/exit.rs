@@ -46,7 +46,11 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
             || cause.is::<RecordError>()
             || matches!(
                 cause.downcast_ref::<crate::io::H5Error>(),
-                Some(crate::io::H5Error::Read { .. } | crate::io::H5Error::Missing { .. })
+                Some(
+                    crate::io::H5Error::Read { .. }
+                        | crate::io::H5Error::Missing { .. }
+                        | crate::io::H5Error::NotRegular { .. }
+                )
             )
         {
             return 2;

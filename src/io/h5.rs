@@ -28,6 +28,10 @@ pub enum H5Error {
     /// An input file that is not there (bad input).
     #[error("{file}: no such file")]
     Missing { file: String },
+    /// An input that is not a regular file: HDF5 opening a FIFO waited for a writer
+    /// forever, deaf to SIGTERM (bad input).
+    #[error("{file}: not a regular file (a device, FIFO or socket is not read)")]
+    NotRegular { file: String },
     /// An input file that is not HDF5, or lacks what is asked of it (bad input).
     #[error("cannot read {file} (not an HDF5 file written by bench, or it lacks this item)")]
     Read {
@@ -459,11 +463,15 @@ impl Drop for H5Writer {
     }
 }
 
-/// Open an input file: a missing one is named as missing, not as "not HDF5".
+/// Open an input file: a missing one is named as missing, not as "not HDF5", and anything
+/// but a regular file is refused before HDF5 opens it (a FIFO would block the open).
 pub(crate) fn open_input(path: &Path) -> Result<hdf5::File, H5Error> {
     let name = path.display().to_string();
     if !path.exists() {
         return Err(H5Error::Missing { file: name });
+    }
+    if !path.is_file() {
+        return Err(H5Error::NotRegular { file: name });
     }
     hdf5::File::open(path).map_err(|source| H5Error::Read { file: name, source })
 }
@@ -495,7 +503,7 @@ impl FileKind {
 
 /// What the file at `path` holds; `None` when it cannot be opened as HDF5 at all.
 pub fn file_kind(path: &Path) -> Option<FileKind> {
-    hdf5::File::open(path).ok().map(|f| kind_of(&f))
+    open_input(path).ok().map(|f| kind_of(&f))
 }
 
 /// What an open file holds.
@@ -537,8 +545,9 @@ pub fn read_complex(path: &Path, dataset: &str) -> Result<Vec<Complex64>, H5Erro
 /// The `status` attribute of a run file (`completed`, `tripped`, `interrupted`), if the
 /// file is an HDF5 file that has one.
 pub fn run_status(path: &Path) -> Option<String> {
-    hdf5::File::open(path)
-        .and_then(|f| f.attr("status"))
+    open_input(path)
+        .ok()?
+        .attr("status")
         .and_then(|a| a.read_scalar::<VarLenUnicode>())
         .ok()
         .map(|s| s.as_str().to_string())

@@ -70,7 +70,9 @@ impl LabError {
             | LabError::QualityGate(_)
             | LabError::Record(_)
             | LabError::Scene(_)
-            | LabError::Io(H5Error::Read { .. } | H5Error::Missing { .. }) => 2,
+            | LabError::Io(
+                H5Error::Read { .. } | H5Error::Missing { .. } | H5Error::NotRegular { .. },
+            ) => 2,
             _ => 1,
         }
     }

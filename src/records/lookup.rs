@@ -159,6 +159,11 @@ pub fn resolve_record(arg: &str, records_dir: Option<&Path>) -> Result<RecordSpe
              and a record's name; `bench sweep --records all --record-dir {arg}` runs them all).{inside}"
         )));
     }
+    if alias.is_none() && direct.exists() {
+        return Err(RecordError::NotFound(format!(
+            "record `{arg}` is not a regular file (a device, FIFO or socket is not read): pass a record file"
+        )));
+    }
     let looked = dirs
         .iter()
         .map(|d| d.display().to_string())
@@ -326,10 +331,11 @@ pub fn load_record(spec: &RecordSpec) -> Result<Record, RecordError> {
         })),
         RecordSpec::File { path, name } => {
             let file = path.display().to_string();
-            let bytes = std::fs::read(path).map_err(|source| RecordError::Io {
-                file: file.clone(),
-                source,
-            })?;
+            let bytes = crate::textfile::read_bounded(path, crate::textfile::MAX_RECORD_BYTES)
+                .map_err(|source| RecordError::Io {
+                    file: file.clone(),
+                    source,
+                })?;
             let text = String::from_utf8(bytes).map_err(|e| RecordError::Format {
                 file: file.clone(),
                 line: 1,

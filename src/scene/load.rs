@@ -162,10 +162,11 @@ fn read_named(
     }
     let p = Path::new(name);
     if p.extension().is_some_and(|e| e == "toml") || p.exists() {
-        let text = std::fs::read_to_string(p).map_err(|source| SceneError::Io {
-            file: name.to_string(),
-            source,
-        })?;
+        let text = crate::textfile::read_text_bounded(p, crate::textfile::MAX_CONFIG_BYTES)
+            .map_err(|source| SceneError::Io {
+                file: name.to_string(),
+                source,
+            })?;
         return Ok((name.to_string(), text));
     }
     Err(SceneError::UnknownName {

@@ -274,12 +274,13 @@ pub fn emit_sweep(dir: &Path, jobs: &[(crate::lab::SweepJob, RunArgs)]) -> anyho
 
 fn read_manifest(dir: &Path) -> anyhow::Result<Manifest> {
     let p = dir.join("manifest.json");
-    let text = std::fs::read_to_string(&p).map_err(|e| {
-        BadInput(format!(
-            "{}: {e} (write it with --emit slurm DIR)",
-            p.display()
-        ))
-    })?;
+    let text =
+        crate::textfile::read_text_bounded(&p, crate::textfile::MAX_CONFIG_BYTES).map_err(|e| {
+            BadInput(format!(
+                "{}: {e} (write it with --emit slurm DIR)",
+                p.display()
+            ))
+        })?;
     Ok(serde_json::from_str(&text)
         .map_err(|e| BadInput(format!("{}: not a shakebench manifest: {e}", p.display())))?)
 }
