@@ -1331,6 +1331,31 @@ fn outputs_of_the_wrong_kind_are_refused_before_any_work() {
             vec!["report", "synthetic", "--out", &f],
             "is a file; name a folder",
         ),
+        // A folder nothing can be written in: the run went the whole record, then failed.
+        (
+            vec![
+                "run",
+                "synthetic",
+                "--duration",
+                "5",
+                "--out",
+                "/proc/bench-x.h5",
+            ],
+            "cannot write in /proc",
+        ),
+        // A run list too long to build: it was built until memory ran out.
+        (
+            vec![
+                "sweep",
+                "--records",
+                "synthetic",
+                "--seeds",
+                "100000000",
+                "--out",
+                &d,
+            ],
+            "more than the 100000 a sweep may hold",
+        ),
     ] {
         let o = bench().args(&args).output().expect("runs");
         let err = String::from_utf8_lossy(&o.stderr);

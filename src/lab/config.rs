@@ -153,7 +153,44 @@ pub fn check_output(out: &Path, record: &RecordSpec, overwrite: bool) -> LabResu
             out.display()
         )));
     }
-    Ok(())
+    require_writable(out)
+}
+
+/// Refuse an output the run could not write, before the run: its folder (or the nearest
+/// folder of it that exists, the rest being made at write time) must take a new file.
+/// `--out /proc/run.h5` ran the whole record and then failed to write it, exit 1.
+fn require_writable(out: &Path) -> LabResult<()> {
+    let parent = match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let Some(existing) = parent
+        .ancestors()
+        .find(|a| a.as_os_str().is_empty() || a.exists())
+    else {
+        return Ok(());
+    };
+    let existing = if existing.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        existing
+    };
+    let probe = existing.join(format!(".bench-write-probe-{}", std::process::id()));
+    match std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&probe)
+    {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) => Err(LabError::InvalidInput(format!(
+            "--out {}: cannot write in {} ({e}); name a file in a folder you can write",
+            out.display(),
+            existing.display()
+        ))),
+    }
 }
 
 /// Where a finished run is written: `out`, unless the run did not complete and `out`

@@ -135,13 +135,17 @@ pub fn resolve(a: &EnsembleArgs) -> anyhow::Result<(RunConfig, EnsembleOptions)>
     Ok((base, opts))
 }
 
+/// What an ensemble's `--out` folder holds.
+const ENSEMBLE_OUT: &str = "the ensemble's run files and summary";
+
 /// `bench ensemble`.
 pub fn command(a: EnsembleArgs) -> anyhow::Result<()> {
+    super::require_out_dir("--out", &a.out, ENSEMBLE_OUT)?;
     let (mut base, opts) = resolve(&a)?;
     if let Some(e) = &a.emit {
         return super::cluster::emit_ensemble(&a, &base, &opts, e);
     }
-    super::make_out_dir("--out", &a.out, "the ensemble's run files and summary")?;
+    super::make_out_dir("--out", &a.out, ENSEMBLE_OUT)?;
     let sig = crate::cli::signals::install();
     base.interrupt = sig.clone();
     let t0 = std::time::Instant::now();

@@ -96,6 +96,15 @@ pub fn target(a: &RerunArgs) -> Result<Option<Target>, BadInput> {
         t.push(Target::Spawn);
     }
     if let Some(u) = &a.rerun_connect {
+        // Checked here, as bad input: Rerun itself refused it only as the run began, exit 1.
+        if !["rerun://", "rerun+http://", "rerun+https://"]
+            .iter()
+            .any(|s| u.starts_with(s))
+        {
+            return Err(BadInput(format!(
+                "--rerun-connect {u}: expected a viewer address such as rerun+http://127.0.0.1:9876/proxy"
+            )));
+        }
         t.push(Target::Connect(u.clone()));
     }
     if let Some(p) = &a.rerun_save {

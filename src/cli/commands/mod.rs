@@ -133,14 +133,19 @@ pub fn require_out_file(flag: &str, p: &std::path::Path, example: &str) -> Resul
 /// Make the output folder `p` of `flag` (and its parents); a file of that name is bad
 /// input (exit 2) naming what the folder is for, not "File exists (os error 17)".
 pub fn make_out_dir(flag: &str, p: &std::path::Path, what: &str) -> anyhow::Result<()> {
+    require_out_dir(flag, p, what)?;
+    std::fs::create_dir_all(p).map_err(|e| anyhow::anyhow!("creating {}: {e}", p.display()))
+}
+
+/// The check of [`make_out_dir`] alone, for a command to make before it resolves its runs.
+pub fn require_out_dir(flag: &str, p: &std::path::Path, what: &str) -> Result<(), BadInput> {
     if p.exists() && !p.is_dir() {
         return Err(BadInput(format!(
             "{flag} {}: is a file; name a folder for {what}",
             p.display()
-        ))
-        .into());
+        )));
     }
-    std::fs::create_dir_all(p).map_err(|e| anyhow::anyhow!("creating {}: {e}", p.display()))
+    Ok(())
 }
 
 /// A comma list with no name twice (`attc,attc` is refused, as `compare` does).

@@ -73,8 +73,16 @@ impl SweepObserver for Bars {
     }
 }
 
+/// What a sweep's `--out` folder holds.
+const SWEEP_OUT: &str = "the sweep's run files and summary";
+
+/// Most runs one sweep may hold (as an ensemble's `--samples`): `--seeds 100000000` built
+/// its run list until memory ran out.
+pub const MAX_SWEEP_RUNS: u128 = 100_000;
+
 /// `bench sweep`.
 pub fn command(a: SweepArgs) -> anyhow::Result<()> {
+    super::require_out_dir("--out", &a.out, SWEEP_OUT)?;
     let mut records = super::split_list(&a.records);
     if records.len() == 1 && records[0].eq_ignore_ascii_case("all") {
         let files = crate::records::all_records(a.run.record_dir.as_deref())
@@ -94,6 +102,18 @@ pub fn command(a: SweepArgs) -> anyhow::Result<()> {
     }
     let controllers = super::split_unique("--controllers", &a.controllers)?;
     let specimens = super::split_unique("--specimens", &a.specimens)?;
+    let runs = (records.len() * controllers.len() * specimens.len()) as u128 * u128::from(a.seeds);
+    if runs > MAX_SWEEP_RUNS {
+        return Err(BadInput(format!(
+            "--seeds {}: {runs} runs ({} records × {} controllers × {} specimens × {} seeds), more than the {MAX_SWEEP_RUNS} a sweep may hold",
+            a.seeds,
+            records.len(),
+            controllers.len(),
+            specimens.len(),
+            a.seeds
+        ))
+        .into());
+    }
     if records.is_empty() || controllers.is_empty() || specimens.is_empty() || a.seeds == 0 {
         return Err(BadInput(
             "--records, --controllers, --specimens and --seeds must each name at least one".into(),
@@ -161,7 +181,7 @@ pub fn command(a: SweepArgs) -> anyhow::Result<()> {
         return super::cluster::emit_sweep(std::path::Path::new(dir), &jobs);
     }
     let mut jobs: Vec<SweepJob> = jobs.into_iter().map(|(j, _)| j).collect();
-    super::make_out_dir("--out", &a.out, "the sweep's run files and summary")?;
+    super::make_out_dir("--out", &a.out, SWEEP_OUT)?;
     let sig = crate::cli::signals::install();
     for j in jobs.iter_mut() {
         j.cfg.interrupt = sig.clone();
