@@ -1433,3 +1433,25 @@ fn inputs_that_are_not_regular_files_are_refused_without_blocking() {
         assert!(err.contains("not a regular file"), "{args:?}: {err}");
     }
 }
+
+/// Why: an ensemble sample the scene refuses (here a piston too large for the oil volume)
+/// stopped the ensemble naming only the key a rule happened to name; it must name the
+/// sample and its values, and run nothing.
+#[test]
+fn an_ensemble_sample_the_scene_refuses_is_named_before_any_run() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("en");
+    let o = bench()
+        .args(["ensemble", "synthetic", "--duration", "5", "--samples", "6"])
+        .args(["--vary", "piston_area_m2=±90%", "--seed", "1", "--out"])
+        .arg(&out)
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("of 6 (piston_area_m2 = ") && err.contains("chamber_volume_m3"),
+        "{err}"
+    );
+    assert!(!out.join("sample-00001.h5").exists());
+}

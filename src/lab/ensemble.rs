@@ -287,7 +287,22 @@ pub fn ensemble_configs(
             .zip(u)
             .map(|(v, t)| v.lo + t * (v.hi - v.lo))
             .collect();
-        let scene = sample_scene(&base.scene, &base.source, &o.vary, &x)?;
+        // A sample the scene refuses stops the ensemble before any run, naming the sample
+        // and its values, not only the key a validation rule happened to name.
+        let scene = sample_scene(&base.scene, &base.source, &o.vary, &x).map_err(|e| {
+            let at: Vec<String> = o
+                .vary
+                .iter()
+                .zip(&x)
+                .map(|(v, x)| format!("{} = {}", v.key, crate::signal::num_sig(*x, 4)))
+                .collect();
+            LabError::InvalidInput(format!(
+                "--vary: sample {} of {} ({}) is a table the scene refuses, so nothing was run; narrow the range: {e}",
+                i + 1,
+                o.samples,
+                at.join(", ")
+            ))
+        })?;
         let mut cfg = RunConfig {
             scene,
             fit_scale: false,
