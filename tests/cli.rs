@@ -1455,3 +1455,38 @@ fn an_ensemble_sample_the_scene_refuses_is_named_before_any_run() {
     );
     assert!(!out.join("sample-00001.h5").exists());
 }
+
+/// Why: a table that moves less than its accelerometer resolves (an untuned PID loop on a
+/// valve 230 × too small) gives metrics of nothing; the run must say that is why, not only
+/// that a metric "came out NaN", and leave no file.
+#[test]
+fn a_table_the_accelerometer_cannot_see_move_is_named_as_such() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("x.h5");
+    let o = bench()
+        .args([
+            "run",
+            "synthetic",
+            "--specimen",
+            "1story",
+            "--controller",
+            "pid",
+        ])
+        .args([
+            "--duration",
+            "5",
+            "--set",
+            "accelerometer_noise_m_per_s2=0.000137",
+        ])
+        .args(["--set", "valve_gain_m3_per_s_per_v=5.447e-07", "--out"])
+        .arg(&out)
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("the accelerometer read 0 m/s² throughout"),
+        "{err}"
+    );
+    assert!(!out.exists());
+}

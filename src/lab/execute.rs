@@ -411,8 +411,23 @@ pub(crate) fn measure_with(
     if matches!(data.status, RunStatus::Completed)
         && let Some((name, v)) = non_finite_metric(&tracking)
     {
+        // Say which: an accelerometer that read one value throughout (a table moving less
+        // than one ADC step: a PID loop on a valve 230 × too small), or a diverged run.
+        let first = data.table_acceleration.first().copied().unwrap_or(0.0);
+        let constant = data.table_acceleration.iter().all(|a| *a == first);
+        let why = if constant {
+            let peak = data
+                .table_acceleration_true
+                .iter()
+                .fold(0.0f64, |m, a| m.max(a.abs()));
+            format!(
+                "the accelerometer read {first} m/s² throughout: the table moved less than the transducer resolves (its true peak {peak:.2e} m/s²); check the controller and the valve's figures"
+            )
+        } else {
+            "the run diverged without tripping".to_string()
+        };
         return Err(LabError::NonFinite(format!(
-            "metric {name} came out {v} (the table did not move, or the run diverged without tripping); no run file written"
+            "metric {name} came out {v}: {why}; no run file written"
         )));
     }
     let n = data.len().max(1) as f64;
