@@ -52,6 +52,7 @@ mod tests {
     fn each_cause_is_said_once() {
         let io = std::io::Error::new(std::io::ErrorKind::NotFound, "No such file");
         let e = anyhow::Error::new(crate::scene::SceneError::Io {
+            what: "scene",
             file: "s.toml".into(),
             source: io,
         });

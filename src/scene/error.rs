@@ -3,8 +3,10 @@ use thiserror::Error;
 /// Everything that can be wrong with a scene or specimen description.
 #[derive(Debug, Error)]
 pub enum SceneError {
-    #[error("cannot read scene file {file}: {source}")]
+    #[error("cannot read {what} file {file}: {source}")]
     Io {
+        /// "scene" or "specimen".
+        what: &'static str,
         file: String,
         #[source]
         source: std::io::Error,

@@ -164,6 +164,7 @@ fn read_named(
     if p.extension().is_some_and(|e| e == "toml") || p.exists() {
         let text = crate::textfile::read_text_bounded(p, crate::textfile::MAX_CONFIG_BYTES)
             .map_err(|source| SceneError::Io {
+                what,
                 file: name.to_string(),
                 source,
             })?;
