@@ -1490,3 +1490,59 @@ fn a_table_the_accelerometer_cannot_see_move_is_named_as_such() {
     );
     assert!(!out.exists());
 }
+
+/// Why: a drive iterated on one table and loop, replayed on another (a bare table's drive
+/// with the 1story, an ATTC drive under DFCS), was taken silently; the run must say so,
+/// and say nothing when it is replayed as iterated.
+#[test]
+fn a_drive_replayed_on_another_table_or_loop_says_so() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let it = dir.path().join("it");
+    let o = bench()
+        .args([
+            "iterate",
+            "synthetic",
+            "--controller",
+            "attc",
+            "--iterations",
+            "1",
+        ])
+        .args(["--duration", "5", "--out"])
+        .arg(&it)
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let drive = it.join("drive.h5");
+    let notes = |extra: &[&str]| -> Vec<String> {
+        let o = bench()
+            .args(["run", "synthetic", "--duration", "5", "--json", "--drive"])
+            .arg(&drive)
+            .args(extra)
+            .arg("--out")
+            .arg(dir.path().join("r.h5"))
+            .arg("--overwrite")
+            .output()
+            .expect("runs");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+        v["record_notes"]
+            .as_array()
+            .expect("notes")
+            .iter()
+            .filter_map(|n| n.as_str().map(String::from))
+            .filter(|n| n.contains("--drive"))
+            .collect()
+    };
+    assert!(notes(&[]).is_empty(), "{:?}", notes(&[]));
+    let other_table = notes(&["--specimen", "1story"]);
+    assert!(
+        other_table.len() == 1
+            && other_table[0].contains("specimen (file: \"bare\", this run: \"1story\")"),
+        "{other_table:?}"
+    );
+    let other_loop = notes(&["--controller", "dfcs"]);
+    assert!(
+        other_loop.len() == 1 && other_loop[0].contains("iterated with attc"),
+        "{other_loop:?}"
+    );
+}

@@ -67,7 +67,49 @@ impl Drive {
         }
     }
 
-    /// Refuse a drive made for another record, scale, rate or length.
+    /// What a run replaying this drive (read from `path`) should know: the table it was
+    /// iterated on differs from `scene` (a drive from the bare table replayed with the
+    /// 3story was taken silently), or another controller or compensation runs it. The drive
+    /// corrects the response of the table and loop it was iterated on, not this one's.
+    pub fn replay_notes(
+        &self,
+        path: &Path,
+        scene: &crate::scene::SceneParams,
+        controller: &str,
+        compensation: &str,
+    ) -> Vec<String> {
+        let mut notes = Vec::new();
+        let diffs = super::ident_file::scene_keys_differing(path, scene, true);
+        if !diffs.is_empty() {
+            // The first few keys, the specimen's name first where it differs.
+            let (mut named, rest): (Vec<String>, Vec<String>) =
+                diffs.into_iter().partition(|d| d.starts_with("specimen "));
+            named.extend(rest);
+            let more = named.len().saturating_sub(3);
+            named.truncate(3);
+            notes.push(format!(
+                "--drive {} was iterated on a table that differs from this run's in {}{}: it corrects that table's response, not this one's",
+                path.display(),
+                named.join(", "),
+                if more > 0 {
+                    format!(" and {more} more key(s)")
+                } else {
+                    String::new()
+                }
+            ));
+        }
+        if self.controller != controller || self.compensation != compensation {
+            notes.push(format!(
+                "--drive {} was iterated with {} (compensation {}), this run uses {controller} (compensation {compensation}): it corrects that loop's response, not this one's",
+                path.display(),
+                self.controller,
+                self.compensation
+            ));
+        }
+        notes
+    }
+
+    /// Refuse a drive made for another record, rate, scale or length.
     pub fn check_matches(
         &self,
         target: &Reference,
@@ -85,16 +127,16 @@ impl Drive {
                 self.record_name
             ));
         }
-        if (self.scale - target.scale).abs() > 1e-9 * target.scale.abs().max(1e-300) {
-            return bad(format!(
-                "made at scale {}, but this run's scale is {} (give the same --scale, --duration, --start and --pad)",
-                self.scale, target.scale
-            ));
-        }
         if self.fs_hz != target.fs_hz {
             return bad(format!(
                 "sampled at {} Hz, but the control rate is {} Hz",
                 self.fs_hz, target.fs_hz
+            ));
+        }
+        if (self.scale - target.scale).abs() > 1e-9 * target.scale.abs().max(1e-300) {
+            return bad(format!(
+                "made at scale {}, but this run's scale is {} (give the same --scale, --duration, --start and --pad)",
+                self.scale, target.scale
             ));
         }
         if self.acceleration.len() != target.len() {
@@ -107,8 +149,9 @@ impl Drive {
         Ok(())
     }
 
-    /// Write the drive file (through a temporary file and a rename).
-    pub fn write(&self, path: &Path) -> LabResult<()> {
+    /// Write the drive file (through a temporary file and a rename), with the scene of the
+    /// table it was iterated on (`scene_json`, as a run or identification file has it).
+    pub fn write(&self, path: &Path, scene: &crate::scene::SceneParams) -> LabResult<()> {
         let w = H5Writer::create(path)?;
         w.vector("/drive/acceleration", &self.acceleration, "m/s^2")?;
         w.vector("/drive/velocity", &self.velocity, "m/s")?;
@@ -126,6 +169,7 @@ impl Drive {
             "the reference handed to the controller in place of the record's (acceleration with its exact integrals); tracking is measured against the record",
         )?;
         w.attr_str("/", "command", "iterate")?;
+        w.attr_str("/", "scene_json", &serde_json::to_string(scene)?)?;
         w.attr_str("/", "shakebench_version", crate::VERSION)?;
         w.commit()?;
         Ok(())

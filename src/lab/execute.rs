@@ -102,8 +102,9 @@ pub struct RunOutcome {
     /// [`execute_reference`]).
     pub envelope: Option<EnvelopeReport>,
     /// What the user should know of the record as read and windowed: what its reader
-    /// assumed (a two-column file's unit), and a window asked past its end (empty where
-    /// nothing, or where the caller conditioned the reference, [`execute_reference`]).
+    /// assumed (a two-column file's unit), a window asked past its end, and a `--drive`
+    /// iterated on another table or loop (empty where nothing, or where the caller
+    /// conditioned the reference, [`execute_reference`]).
     pub record_notes: Vec<String>,
     pub data: RunData,
     pub metrics: RunMetrics,
@@ -204,9 +205,16 @@ pub(crate) fn execute_observed_then<T>(
     phases.load_s = clock.elapsed().as_secs_f64();
     let (reference, scale_reason) = fit_reference(&rec, &cfg.scene, &cfg.condition, cfg.fit_scale)?;
     let envelope = require_envelope(&cfg.scene, &cfg.record_name, &reference, cfg.force)?;
+    let mut drive_notes = Vec::new();
     let drive = match &cfg.drive {
         Some((path, d)) => {
             d.check_matches(&reference, &cfg.record_name, &path.display().to_string())?;
+            drive_notes = d.replay_notes(
+                path,
+                &cfg.scene,
+                cfg.controller.name(),
+                cfg.compensation.name(),
+            );
             let r = d.as_reference(&reference);
             require_envelope(
                 &cfg.scene,
@@ -232,6 +240,7 @@ pub(crate) fn execute_observed_then<T>(
     .map(|(mut o, made)| {
         o.envelope = Some(envelope);
         o.record_notes = crate::records::record_notes(&rec, &cfg.condition);
+        o.record_notes.extend(drive_notes);
         (o, made)
     })
 }

@@ -130,9 +130,14 @@ pub(super) fn read_compensation(path: &Path) -> super::LabResult<FileCompensatio
     Ok((c, dp, friction, oil))
 }
 
-/// The scene keys (other than the specimen's name) on which the table an identification
-/// file was made on differs from `p`, as one note; none if the file holds no scene.
-pub(super) fn scene_differences(path: &Path, p: &SceneParams) -> Vec<String> {
+/// The scene keys on which the table the file at `path` was made on (its `scene_json`)
+/// differs from `p`, each as `key (file: x, this run: y)`, the specimen's name among them
+/// only if `with_specimen`; none if the file holds no scene.
+pub(super) fn scene_keys_differing(
+    path: &Path,
+    p: &SceneParams,
+    with_specimen: bool,
+) -> Vec<String> {
     let Ok(theirs) = crate::io::read_attr_string(path, "/", "scene_json") else {
         return Vec::new();
     };
@@ -142,15 +147,20 @@ pub(super) fn scene_differences(path: &Path, p: &SceneParams) -> Vec<String> {
     ) else {
         return Vec::new();
     };
-    let diffs: Vec<String> = ours
-        .iter()
-        .filter(|(k, _)| k.as_str() != "specimen")
+    ours.iter()
+        .filter(|(k, _)| with_specimen || k.as_str() != "specimen")
         .filter_map(|(k, v)| match theirs.get(k) {
             Some(t) if t == v => None,
             Some(t) => Some(format!("{k} (file: {t}, this run: {v})")),
             None => Some(format!("{k} (not in the file, this run: {v})")),
         })
-        .collect();
+        .collect()
+}
+
+/// The scene keys (other than the specimen's name) on which the table an identification
+/// file was made on differs from `p`, as one note; none if the file holds no scene.
+pub(super) fn scene_differences(path: &Path, p: &SceneParams) -> Vec<String> {
+    let diffs = scene_keys_differing(path, p, false);
     if diffs.is_empty() {
         Vec::new()
     } else {

@@ -376,7 +376,7 @@ pub fn iterate(
         )
     };
     let drive_path = dir.join("drive.h5");
-    d.write(&drive_path)?;
+    d.write(&drive_path, &cfg.scene)?;
     Ok(IterateOutcome {
         rows,
         drive: d,
