@@ -148,7 +148,8 @@ pub fn require_out_dir(flag: &str, p: &std::path::Path, what: &str) -> Result<()
     Ok(())
 }
 
-/// A comma list with no name twice (`attc,attc` is refused, as `compare` does).
+/// A comma list with no name twice (`tf --controller attc,attc` is refused, as `compare`
+/// and `sweep` refuse theirs).
 pub fn split_unique(flag: &str, s: &str) -> Result<Vec<String>, BadInput> {
     let v = split_list(s);
     for (i, x) in v.iter().enumerate() {

@@ -100,8 +100,8 @@ pub fn command(a: SweepArgs) -> anyhow::Result<()> {
         }
         records = files.iter().map(|p| p.display().to_string()).collect();
     }
-    let controllers = super::split_unique("--controllers", &a.controllers)?;
-    let specimens = super::split_unique("--specimens", &a.specimens)?;
+    let controllers = super::split_list(&a.controllers);
+    let specimens = super::split_list(&a.specimens);
     let runs = (records.len() * controllers.len() * specimens.len()) as u128 * u128::from(a.seeds);
     if runs > MAX_SWEEP_RUNS {
         return Err(BadInput(format!(
