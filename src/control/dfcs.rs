@@ -25,6 +25,10 @@ use serde::Serialize;
 pub struct DfcsSettings {
     /// Gain margin of the displacement loop, dB.
     pub gain_margin_db: f64,
+    /// Least phase margin of the whole PI loop, degrees: where the gain-margin rule leaves
+    /// less (a specimen's anti-resonance dips Ĥ_xu's phase near the gain crossover), K_p
+    /// is lowered until the loop has it, as a lab detunes a loop that rings.
+    pub min_phase_margin_deg: f64,
     /// Integral corner as a fraction of the crossover frequency.
     pub integral_fraction: f64,
     pub gff_corner_hz: f64,
@@ -35,6 +39,7 @@ impl Default for DfcsSettings {
     fn default() -> Self {
         Self {
             gain_margin_db: 6.0,
+            min_phase_margin_deg: 30.0,
             integral_fraction: 0.1,
             gff_corner_hz: 80.0,
             gff_order: 6,
@@ -86,12 +91,14 @@ impl DfcsParams {
         let g = (jw(1e-4) * h_xu.eval(jw(1e-4))).norm();
         let ki_of = |kp: f64| kp * (kp * g) * s.integral_fraction;
         // The rule: K_p from Ĥ_xu alone at its phase crossover. Where the whole loop then
-        // has less than the stated margin (the PI's lag moves the crossover down: a slow
-        // valve), K_p is lowered until it has it.
+        // has less than the stated margins (the PI's lag moves the crossover down: a slow
+        // valve; a specimen's anti-resonance near the gain crossover takes its phase),
+        // K_p is lowered until it has them.
         let rule_kp = 1.0 / (gm * h_xu.eval(jw(f180)).norm());
         let meets = |kp: f64| {
-            pi_loop_margins(h_xu, kp, ki_of(kp), 1.0 / fs).gain_margin_db
-                >= s.gain_margin_db - MARGIN_TOLERANCE_DB
+            let m = pi_loop_margins(h_xu, kp, ki_of(kp), 1.0 / fs);
+            m.gain_margin_db >= s.gain_margin_db - MARGIN_TOLERANCE_DB
+                && m.phase_margin_deg >= s.min_phase_margin_deg + PHASE_ROOM_DEG
         };
         let mut kp = rule_kp;
         if !meets(kp) {
@@ -151,6 +158,8 @@ impl DfcsParams {
 /// Bracketing and bisection steps at most, and the gain margin's tolerance, dB.
 const MARGIN_ITERATIONS: usize = 30;
 const MARGIN_TOLERANCE_DB: f64 = 0.01;
+/// Phase margin a lowered loop is given above the least, degrees.
+const PHASE_ROOM_DEG: f64 = 0.05;
 
 /// Margins of the PI loop (K_p + K_i/s)·Ĥ_xu (with its delay), 0.01 Hz to Nyquist.
 fn pi_loop_margins(h_xu: &RationalModel, kp: f64, ki: f64, dt: f64) -> LoopMargins {
@@ -241,13 +250,15 @@ impl Controller for Dfcs {
 
     fn design(&self) -> serde_json::Value {
         let p = &self.params;
+        let m = pi_loop_margins(&p.h_xu, p.pid.kp_v_per_m, p.pid.ki_v_per_m_s, p.pid.dt_s);
         serde_json::json!({
             "type": "dfcs",
             "settings": p.settings,
             "pid": p.pid,
             "phase_crossover_hz": p.phase_crossover_hz,
             "rule_kp_v_per_m": p.rule_kp_v_per_m,
-            "gain_margin_db": pi_loop_margins(&p.h_xu, p.pid.kp_v_per_m, p.pid.ki_v_per_m_s, p.pid.dt_s).gain_margin_db,
+            "gain_margin_db": m.gain_margin_db,
+            "phase_margin_deg": m.phase_margin_deg,
             "h_xu": p.h_xu,
         })
     }
@@ -301,6 +312,60 @@ mod tests {
             assert!(m.closed_loop_spectral_radius < 1.0, "{m:?}");
             assert!((m.phase_crossover_hz - p.phase_crossover_hz).abs() < 1e-9);
         }
+    }
+
+    /// Ĥ_xu as fitted on random table 176 (`docs/random_tables.py` seed 176's table with a
+    /// 4-story specimen, 338 kg, its first coupled mode at 17 Hz; fit 6/11, error 0.031).
+    fn table_176() -> RationalModel {
+        RationalModel {
+            num: vec![
+                6224941125.201088,
+                823190946547.9956,
+                1908767368112120.2,
+                1.3870105849689024e+17,
+                1.5172942026431965e+20,
+                2.467257193485578e+21,
+                1.5578728307151438e+24,
+            ],
+            den: vec![
+                1.0,
+                1357.9662594860567,
+                1212879.2660738437,
+                952015453.3032687,
+                419222343687.23895,
+                193473270203680.06,
+                5.214129829609192e+16,
+                1.2803917338249413e+19,
+                2.1884411848454397e+21,
+                1.3647762184350375e+23,
+                1.775444576934907e+25,
+            ],
+            integrators: 1,
+            delay_s: 0.002197265625,
+            fit_error: 0.031,
+        }
+    }
+
+    /// A specimen's mode near the gain crossover takes the PI loop's phase: on random table
+    /// 176 the gain-margin rule alone left the loop 3.8° of phase margin, and the design was
+    /// refused by its own gate. K_p is now lowered until the loop has both margins.
+    #[test]
+    fn designed_loop_has_the_stated_phase_margin() {
+        let fs = 4096.0;
+        let h = table_176();
+        let p = DfcsParams::design(&h, &[0.0; 4096], fs, &DfcsSettings::default())
+            .expect("design");
+        let (kp, g) = (p.rule_kp_v_per_m, (jw(1e-4) * h.eval(jw(1e-4))).norm());
+        let rule = pi_loop_margins(&h, kp, kp * kp * g * 0.1, 1.0 / fs);
+        assert!(rule.phase_margin_deg < 10.0, "the rule alone: {rule:?}");
+        let m = p.margins();
+        assert!(p.pid.kp_v_per_m < 0.8 * kp, "{} of {kp}", p.pid.kp_v_per_m);
+        assert!(
+            (30.0..31.0).contains(&m.phase_margin_deg),
+            "lowered to the margin, not past it: {m:?}"
+        );
+        assert!(m.gain_margin_db >= 6.0 - 0.02, "{m:?}");
+        assert!(m.closed_loop_spectral_radius < 1.0, "{m:?}");
     }
 
     /// The discrete closed loop's spectral radius tells a stable loop from an unstable one:

@@ -201,14 +201,25 @@ fn print_design(o: &RunOutcome) {
                 g["kalman"]["states"]
             )
         }
-        Some("dfcs") => println!(
-            "  DFCS: PI K_p {:.1} V/m, K_i {:.1} V/(m·s) ({:.2} dB gain margin at {:.1} Hz), shaping by 1/T(s), G_ff {} Hz",
-            g["pid"]["kp_v_per_m"].as_f64().unwrap_or(0.0),
-            g["pid"]["ki_v_per_m_s"].as_f64().unwrap_or(0.0),
-            g["gain_margin_db"].as_f64().unwrap_or(f64::NAN),
-            g["phase_crossover_hz"].as_f64().unwrap_or(0.0),
-            g["settings"]["gff_corner_hz"]
-        ),
+        Some("dfcs") => {
+            let (kp, rule) = (
+                g["pid"]["kp_v_per_m"].as_f64().unwrap_or(0.0),
+                g["rule_kp_v_per_m"].as_f64().unwrap_or(0.0),
+            );
+            let lowered = if kp < rule {
+                format!(" (lowered from the gain-margin rule's {rule:.1} V/m to the loop's margins)")
+            } else {
+                String::new()
+            };
+            println!(
+                "  DFCS: PI K_p {kp:.1} V/m{lowered}, K_i {:.1} V/(m·s) ({:.2} dB gain margin at {:.1} Hz, {:.1}° phase margin), shaping by 1/T(s), G_ff {} Hz",
+                g["pid"]["ki_v_per_m_s"].as_f64().unwrap_or(0.0),
+                g["gain_margin_db"].as_f64().unwrap_or(f64::NAN),
+                g["phase_crossover_hz"].as_f64().unwrap_or(0.0),
+                g["phase_margin_deg"].as_f64().unwrap_or(f64::NAN),
+                g["settings"]["gff_corner_hz"]
+            )
+        }
         _ => {}
     }
 }
