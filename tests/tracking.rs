@@ -227,3 +227,51 @@ fn closed_loop_tf_attc_flat_dfcs_worse_above_10hz() {
     assert!(frac_within(&a) >= 0.95);
     assert!(worst_above_10(&b) > worst_above_10(&a));
 }
+
+/// Why: DFCS feeds the LVDT's noise straight into the valve (the paper's argument for
+/// ATTC's Kalman filter), and the run says so where that noise is most of its miss, so the
+/// design's prediction must be the table motion the noise makes. Shipped bare table,
+/// DFCS, Loma Prieta SLC360 20 s at fit, with the scene's LVDT noise and with none (every
+/// other noise drawn alike): the rms of the true table acceleration between the two
+/// against the prediction (20 s: measured 29.2 mm/s², predicted 30.1; 40 s: J2 15.58 %
+/// with the noise, 4.11 % without, predicted 15.4 % of σ(r) against √(15.58² − 4.11²) =
+/// 15.0 %). Limit ±20 %, and the run's diagnosis names the LVDT.
+#[test]
+fn the_dfcs_loops_lvdt_noise_is_the_table_motion_it_predicts() {
+    if !crate::common::records_available(
+        "the_dfcs_loops_lvdt_noise_is_the_table_motion_it_predicts",
+    ) {
+        return;
+    }
+    let mut cfg = RunConfig::new(
+        "RSN787_LOMAP_SLC360.AT2",
+        "bare",
+        ControllerChoice::Dfcs(DfcsSettings::default()),
+        "unused.h5",
+    )
+    .expect("config");
+    cfg.condition.duration_s = Some(20.0);
+    let d = shakebench::lab::prepare_for(&cfg).expect("design");
+    let noisy = execute_with(&cfg, Some(d.clone())).expect("run");
+    let predicted = noisy.design["lvdt_noise_table_acceleration_m_s2"]
+        .as_f64()
+        .expect("the design predicts the LVDT's noise on the table");
+    let hint = shakebench::lab::run_diagnosis(&cfg, &noisy).unwrap_or_default();
+    cfg.scene.lvdt_noise_m = 0.0;
+    let quiet = execute_with(&cfg, Some(d)).expect("run");
+    let (a, b) = (
+        &noisy.data.table_acceleration_true,
+        &quiet.data.table_acceleration_true,
+    );
+    let measured =
+        (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt();
+    assert!(
+        (measured / predicted - 1.0).abs() < 0.2,
+        "measured {measured:.3e} against predicted {predicted:.3e} m/s²"
+    );
+    assert!(
+        hint.contains("LVDT") && hint.contains("--controller attc"),
+        "J2 {:.2} %: {hint}",
+        noisy.metrics.tracking.j2_nrmse_pct
+    );
+}

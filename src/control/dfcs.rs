@@ -58,6 +58,9 @@ pub struct DfcsParams {
     /// the whole loop needed it.
     pub rule_kp_v_per_m: f64,
     pub h_xu: RationalModel,
+    /// The table acceleration the LVDT's noise makes through the loop, rms m/s², where the
+    /// designer predicted it ([`DfcsParams::lvdt_noise_acceleration`]).
+    pub lvdt_noise_table_acceleration_m_s2: Option<f64>,
 }
 
 fn jw(f: f64) -> Complex64 {
@@ -151,6 +154,7 @@ impl DfcsParams {
             phase_crossover_hz: f180,
             rule_kp_v_per_m: rule_kp,
             h_xu: h_xu.clone(),
+            lvdt_noise_table_acceleration_m_s2: None,
         })
     }
 }
@@ -172,6 +176,37 @@ fn pi_loop_margins(h_xu: &RationalModel, kp: f64, ki: f64, dt: f64) -> LoopMargi
 }
 
 impl DfcsParams {
+    /// The table acceleration (rms, m/s²) that the LVDT's noise makes through this loop,
+    /// as the run's metrics see it: white noise of σ `lvdt_sigma_m` at the control rate
+    /// (one-sided density 2σ²/f_s), fed back as u = −C·n/(1 + C·Ĥ_xu) and moving the table
+    /// by Ĥ_au·u, through the metrics' zero-phase 4th-order low-pass at `lowpass_hz`.
+    /// The loop has nothing between the LVDT and the valve but its PI: a stiff loop on a
+    /// light table with a large valve puts the LVDT's noise on the table (session 34,
+    /// random table 183: predicted 0.106 m/s², 141 % of a weak record's σ).
+    pub fn lvdt_noise_acceleration(
+        &self,
+        h_au: &RationalModel,
+        lvdt_sigma_m: f64,
+        lowpass_hz: f64,
+    ) -> f64 {
+        let (kp, ki, dt) = (self.pid.kp_v_per_m, self.pid.ki_v_per_m_s, self.pid.dt_s);
+        let nyquist = 0.5 / dt;
+        let density = 2.0 * lvdt_sigma_m * lvdt_sigma_m * dt;
+        // A fine linear grid: the oil column's peak is a few Hz wide.
+        let n = 20_000usize;
+        let df = nyquist / n as f64;
+        let var: f64 = (0..n)
+            .map(|i| {
+                let f = (i as f64 + 0.5) * df;
+                let c = Complex64::new(kp, 0.0) + ki / jw(f);
+                let t = c * h_au.eval(jw(f)) / (1.0 + c * self.h_xu.eval(jw(f)));
+                let g = butterworth_lowpass_gain(f, lowpass_hz, 4).powi(2);
+                t.norm_sqr() * g * g * density * df
+            })
+            .sum();
+        var.sqrt()
+    }
+
     /// Margins of the PI displacement loop C·Ĥ_xu on the fitted model (with its delay),
     /// and the spectral radius of the discrete closed loop: the fitted plant with its
     /// delay (ZOH, as the Kalman filter of ATTC has it) under the PI as the controller
@@ -259,6 +294,7 @@ impl Controller for Dfcs {
             "rule_kp_v_per_m": p.rule_kp_v_per_m,
             "gain_margin_db": m.gain_margin_db,
             "phase_margin_deg": m.phase_margin_deg,
+            "lvdt_noise_table_acceleration_m_s2": p.lvdt_noise_table_acceleration_m_s2,
             "h_xu": p.h_xu,
         })
     }
@@ -353,8 +389,7 @@ mod tests {
     fn designed_loop_has_the_stated_phase_margin() {
         let fs = 4096.0;
         let h = table_176();
-        let p = DfcsParams::design(&h, &[0.0; 4096], fs, &DfcsSettings::default())
-            .expect("design");
+        let p = DfcsParams::design(&h, &[0.0; 4096], fs, &DfcsSettings::default()).expect("design");
         let (kp, g) = (p.rule_kp_v_per_m, (jw(1e-4) * h.eval(jw(1e-4))).norm());
         let rule = pi_loop_margins(&h, kp, kp * kp * g * 0.1, 1.0 / fs);
         assert!(rule.phase_margin_deg < 10.0, "the rule alone: {rule:?}");

@@ -159,13 +159,18 @@ pub fn build_controller(
         }
         ControllerChoice::Dfcs(s) => {
             let d = need()?;
-            let p = DfcsParams::design(&d.h_xu, &reference.displacement, reference.fs_hz, s)
+            let mut p = DfcsParams::design(&d.h_xu, &reference.displacement, reference.fs_hz, s)
                 .ok_or_else(|| {
                     LabError::Design(
                         "DFCS design failed: the fitted open loop has no phase crossover".into(),
                     )
                 })?;
             check_design_margins("DFCS", &p.margins())?;
+            p.lvdt_noise_table_acceleration_m_s2 = Some(p.lvdt_noise_acceleration(
+                &d.h_au,
+                d.lvdt_noise_m,
+                super::ANALYSIS_LOWPASS_HZ,
+            ));
             Box::new(Dfcs::new(p))
         }
     };

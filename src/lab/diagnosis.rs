@@ -165,6 +165,44 @@ pub fn high_frequency_content_hint(
     ))
 }
 
+/// Share of J2 (the predicted noise's rms over σ(r), as a fraction of J2) from which a
+/// displacement loop's miss is put down to the LVDT's noise it feeds back: at half of J2
+/// the noise is a quarter of the error's variance, the largest single part of most.
+pub const LOOP_NOISE_SHARE: f64 = 0.5;
+
+/// A sentence for a displacement-feedback run (DFCS) whose J2 misses
+/// [`LINEAR_DESIGN_TARGET_PCT`] and whose loop, as designed, puts the LVDT's noise on the
+/// table at [`LOOP_NOISE_SHARE`] of J2 or more; `None` otherwise.
+///
+/// `noise_pct` is the predicted table acceleration the LVDT's noise makes through the
+/// loop, % of σ(r) ([`crate::control::DfcsParams::lvdt_noise_acceleration`]). Session 34's
+/// random table 183 (a 368 kg table on a large valve, 0.063 g of Loma Prieta SLC360, its
+/// stroke binding the scale): DFCS 141 % with K_p 585 V/m, 15.9 % with the LVDT's noise
+/// off; predicted 140 %, measured √(141² − 15.9²) = 140 %; ATTC 7.5 %.
+///
+/// ```
+/// use shakebench::lab::loop_noise_hint;
+/// let h = loop_noise_hint(141.0, 140.0, 0.106, 15.8e-6, 585.0).unwrap_or_default();
+/// assert!(h.contains("LVDT") && h.contains("--controller attc"));
+/// assert!(loop_noise_hint(12.0, 2.0, 0.01, 15.8e-6, 413.0).is_none());
+/// ```
+pub fn loop_noise_hint(
+    j2_pct: f64,
+    noise_pct: f64,
+    noise_m_s2: f64,
+    lvdt_sigma_m: f64,
+    kp_v_per_m: f64,
+) -> Option<String> {
+    if !(j2_pct > LINEAR_DESIGN_TARGET_PCT && noise_pct >= LOOP_NOISE_SHARE * j2_pct) {
+        return None;
+    }
+    Some(format!(
+        "J2 {j2_pct:.1} % is largely the displacement loop's own noise: the LVDT's {:.1} µm rms, fed back through K_p {kp_v_per_m:.0} V/m, moves the table by {:.1} mm/s² rms ({noise_pct:.1} % of σ(r), predicted from the fits), at the loop's high frequencies, where the record has nothing; DFCS has no filter between the LVDT and the valve, and on a weak record or a light table on a large valve that noise is its limit; the paper's ATTC filters the LVDT through its Kalman filter and closes its loop at 0.3 Hz (`--controller attc`)",
+        1e6 * lvdt_sigma_m,
+        1e3 * noise_m_s2
+    ))
+}
+
 /// Peak slip of a block relative to the table, m, from which it is said to have slid (a
 /// block that sticks creeps ≈ 3 µm in rapier's contact over a run).
 pub const BLOCK_SLIP_M: f64 = 1e-3;

@@ -64,7 +64,7 @@ pub use design_inputs::{
 };
 pub use diagnosis::{
     HIGH_CONTENT_PCT, LINEAR_DESIGN_TARGET_PCT, RESONANCE_PEAK_RATIO, block_motion_hint,
-    high_frequency_content_hint, linear_design_hint, share_above_35_hz_pct,
+    high_frequency_content_hint, linear_design_hint, loop_noise_hint, share_above_35_hz_pct,
 };
 pub use dp_design::{
     DP_DAMPS_BELOW_RATIO, DpDesign, DpDesignLimits, design_dp, dp_noise_acceleration, velocity_peak,

@@ -207,7 +207,9 @@ fn print_design(o: &RunOutcome) {
                 g["rule_kp_v_per_m"].as_f64().unwrap_or(0.0),
             );
             let lowered = if kp < rule {
-                format!(" (lowered from the gain-margin rule's {rule:.1} V/m to the loop's margins)")
+                format!(
+                    " (lowered from the gain-margin rule's {rule:.1} V/m to the loop's margins)"
+                )
             } else {
                 String::new()
             };
