@@ -348,9 +348,13 @@ pub const DAMPING_STEP_MARGIN: f64 = 0.8;
 /// the extrapolated velocity 1.5·v_{n−½} − 0.5·v_{n−3/2} (`plant::twin`), which for a mode
 /// of damping rate λ (s⁻¹) and frequency ω is stable to h·λ ≤ 1 − (ω·h)²/4 (1 undamped,
 /// 0.75 at ω·h = 1); a scene may use [`DAMPING_STEP_MARGIN`] of that. A story's damper acts
-/// on both its floors, λ ≤ 4c/m (as ω ≤ 2·sqrt(k/m)); the base's on the base mass. A
-/// uniform 100-floor building of 3 kg floors (`shear-100`: c = 9259 N·s/m) has
-/// h·λ = 1.51 at 4096 Hz × 2 and diverged within 0.2 s.
+/// on both its floors, so a floor's rate is bounded by its row of M⁻¹C (Gershgorin):
+/// λ ≤ 2(c_i + c_{i+1})/m_i, the dampers below and above floor i over its mass (4c/m in a
+/// uniform building, as ω ≤ 2·sqrt(k/m)); the base's on the base mass. A uniform
+/// 100-floor building of 3 kg floors (`shear-100`: c = 9259 N·s/m) has h·λ = 1.51 at
+/// 4096 Hz × 2 and diverged within 0.2 s; a 10 kg floor under a 240 kg one whose story
+/// damper is 89 150 N·s/m (session 34's fuzzing) passed the story's own 4c/m (1486 s⁻¹)
+/// and diverged at 0.55 s: on the light floor the rate is 17 800 s⁻¹.
 fn damping_within_step(
     p: &SceneParams,
     fail: &dyn Fn(&str, String, &str) -> Result<(), SceneError>,
@@ -364,21 +368,20 @@ fn damping_within_step(
         format!("base_mass_kg = {}", num(p.base_mass_kg)),
         "c/m",
     );
-    let stories = p
-        .story_damping_ns_per_m
-        .iter()
-        .zip(&p.story_stiffness_n_per_m)
-        .zip(&p.story_mass_kg)
-        .map(|((&c, &k), &m)| {
-            (
-                "story_damping_ns_per_m",
-                c,
-                4.0 * c / m,
-                2.0 * (k / m).sqrt(),
-                format!("story_mass_kg = {}", num(m)),
-                "4c/m",
-            )
-        });
+    let stories = floors(p).map(|f| {
+        (
+            "story_damping_ns_per_m",
+            f.damper_value,
+            f.damping_rate,
+            f.omega,
+            f.mass_text.clone(),
+            if f.has_above {
+                "2(c_i + c_{i+1})/m_i"
+            } else {
+                "2c/m"
+            },
+        )
+    });
     for (key, c, rate, w, mass, form) in std::iter::once(base).chain(stories) {
         let bound = DAMPING_STEP_MARGIN * (1.0 - 0.25 * (w * h).powi(2));
         if rate * h > bound {
@@ -397,6 +400,55 @@ fn damping_within_step(
         }
     }
     Ok(())
+}
+
+/// One floor's bounds on the physics step: its row sums of M⁻¹K and M⁻¹C (Gershgorin),
+/// with the story (below or above it) that dominates each, to name in a refusal.
+struct FloorBounds {
+    /// ω ≤ sqrt(2(k_i + k_{i+1})/m_i), rad/s.
+    omega: f64,
+    /// λ ≤ 2(c_i + c_{i+1})/m_i, s⁻¹.
+    damping_rate: f64,
+    /// The larger of the two springs and of the two dampers, as set.
+    spring_value: f64,
+    damper_value: f64,
+    /// `story_mass_kg = …` of this floor (and which floor, when it has a story above).
+    mass_text: String,
+    has_above: bool,
+}
+
+fn floors(p: &SceneParams) -> impl Iterator<Item = FloorBounds> + '_ {
+    let (k, c, m) = (
+        &p.story_stiffness_n_per_m,
+        &p.story_damping_ns_per_m,
+        &p.story_mass_kg,
+    );
+    (0..m.len().min(k.len()).min(c.len())).map(move |i| {
+        let (k_up, c_up) = (
+            k.get(i + 1).copied().unwrap_or(0.0),
+            c.get(i + 1).copied().unwrap_or(0.0),
+        );
+        let has_above = i + 1 < m.len();
+        let mass_text = if has_above {
+            format!(
+                "story_mass_kg = {} (floor {}, between stories {} and {})",
+                num(m[i]),
+                i + 1,
+                i + 1,
+                i + 2
+            )
+        } else {
+            format!("story_mass_kg = {}", num(m[i]))
+        };
+        FloorBounds {
+            omega: (2.0 * (k[i] + k_up) / m[i]).sqrt(),
+            damping_rate: 2.0 * (c[i] + c_up) / m[i],
+            spring_value: k[i].max(k_up),
+            damper_value: c[i].max(c_up),
+            mass_text,
+            has_above,
+        }
+    })
 }
 
 /// Most stories a specimen may have (as `shear-N`).
@@ -427,15 +479,15 @@ fn stiffness_within_step(
             format!("base_mass_kg = {}", num(p.base_mass_kg)),
         );
     }
-    for (&k, &m) in p.story_stiffness_n_per_m.iter().zip(&p.story_mass_kg) {
-        // A story between two floors: its spring acts on both, ω ≤ 2·sqrt(k/m).
-        let w = 2.0 * (k / m).sqrt();
-        if w > worst.1 {
+    for f in floors(p) {
+        // A story between two floors: its spring acts on both, so a floor's frequency is
+        // bounded by its row of M⁻¹K, ω² ≤ 2(k_i + k_{i+1})/m_i (4k/m in a uniform building).
+        if f.omega > worst.1 {
             worst = (
                 "story_stiffness_n_per_m",
-                w,
-                k,
-                format!("story_mass_kg = {}", num(m)),
+                f.omega,
+                f.spring_value,
+                f.mass_text,
             );
         }
     }
@@ -563,6 +615,34 @@ mod tests {
             assert!(load_scene("jhu", s, &[]).is_ok(), "{s}");
         }
         assert!(load_scene("jhu", "shear-73", &[]).is_err());
+    }
+
+    /// Why: a story's damper acts on both its floors, so a light floor under a heavy one
+    /// feels the damper above it at its own mass. Session 34's fuzzing: a 10 kg floor under
+    /// a 240 kg one, story 2's damper 89 150 N·s/m, passed the story's own 4c/m and
+    /// diverged at 0.55 s. It is refused naming that damper and floor 1; the same building
+    /// with the damper a tenth as strong passes, as a uniform one does.
+    #[test]
+    fn a_damper_too_fast_for_the_lighter_of_its_floors_is_refused() {
+        let sets = |c2: &str| {
+            vec![
+                ("story_mass_kg".to_string(), "10.0,240.0".to_string()),
+                (
+                    "story_stiffness_n_per_m".to_string(),
+                    "3472.0,1315.0".to_string(),
+                ),
+                ("story_damping_ns_per_m".to_string(), format!("28.0,{c2}")),
+                ("story_height_m".to_string(), "0.6".to_string()),
+            ]
+        };
+        match load_scene("jhu", "bare", &sets("89150.0")) {
+            Err(SceneError::Invalid { key, reason, .. }) => {
+                assert_eq!(key, "story_damping_ns_per_m");
+                assert!(reason.contains("floor 1"), "{reason}");
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(load_scene("jhu", "bare", &sets("8915.0")).is_ok());
     }
 
     /// A zero control rate is an error, not a division by zero later.
