@@ -127,3 +127,23 @@ pub const FOUR_TONNE_TABLE: &[(&str, &str)] = &[
     ("force_noise_n", "200"),
     ("force_range_n", "250000"),
 ];
+
+/// The true table acceleration that a transducer's noise makes (the rms difference of two
+/// runs of one design, with the noise and without, every other noise drawn alike) is the
+/// `predicted` rms (m/s²) within ±20 %.
+pub fn assert_noise_as_predicted(
+    noisy: &shakebench::lab::RunOutcome,
+    quiet: &shakebench::lab::RunOutcome,
+    predicted: f64,
+) {
+    let (a, b) = (
+        &noisy.data.table_acceleration_true,
+        &quiet.data.table_acceleration_true,
+    );
+    let measured =
+        (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt();
+    assert!(
+        (measured / predicted - 1.0).abs() < 0.2,
+        "measured {measured:.3e} against predicted {predicted:.3e} m/s²"
+    );
+}

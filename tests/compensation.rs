@@ -1202,16 +1202,7 @@ fn the_pressure_feedbacks_noise_is_the_table_motion_it_predicts() {
     let (predicted, _) = shakebench::lab::dp_noise_on(&d, &noisy.reference).expect("predicted");
     cfg.scene.pressure_noise_pa = 0.0;
     let quiet = execute_with(&cfg, Some(d)).expect("run");
-    let (a, b) = (
-        &noisy.data.table_acceleration_true,
-        &quiet.data.table_acceleration_true,
-    );
-    let measured =
-        (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt();
-    assert!(
-        (measured / predicted - 1.0).abs() < 0.2,
-        "measured {measured:.3e} against predicted {predicted:.3e} m/s²"
-    );
+    crate::common::assert_noise_as_predicted(&noisy, &quiet, predicted);
 }
 
 /// A table nobody tuned for (session 29's draw 102, every key at once): 397 kg on a

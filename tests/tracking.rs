@@ -259,16 +259,7 @@ fn the_dfcs_loops_lvdt_noise_is_the_table_motion_it_predicts() {
     let hint = shakebench::lab::run_diagnosis(&cfg, &noisy).unwrap_or_default();
     cfg.scene.lvdt_noise_m = 0.0;
     let quiet = execute_with(&cfg, Some(d)).expect("run");
-    let (a, b) = (
-        &noisy.data.table_acceleration_true,
-        &quiet.data.table_acceleration_true,
-    );
-    let measured =
-        (a.iter().zip(b).map(|(x, y)| (x - y).powi(2)).sum::<f64>() / a.len() as f64).sqrt();
-    assert!(
-        (measured / predicted - 1.0).abs() < 0.2,
-        "measured {measured:.3e} against predicted {predicted:.3e} m/s²"
-    );
+    crate::common::assert_noise_as_predicted(&noisy, &quiet, predicted);
     assert!(
         hint.contains("LVDT") && hint.contains("--controller attc"),
         "J2 {:.2} %: {hint}",

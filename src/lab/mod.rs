@@ -16,9 +16,11 @@
 //! # Ok::<(), shakebench::lab::LabError>(())
 //! ```
 
+mod adapted_ident;
 mod cache;
 mod centring;
 mod compare;
+mod compensated_ident;
 mod config;
 mod controller;
 mod correction;
@@ -42,6 +44,10 @@ mod run_file;
 mod sweep;
 mod tf;
 
+pub use adapted_ident::{
+    AVERAGE_ABOVE_FIT_ERROR, AVERAGE_KEEP_RATIO, AVERAGED_REALIZATIONS, Adapt, identify_adapted,
+    identify_at_a_linear_level,
+};
 pub use cache::{
     cache_entry, cache_key, clear_cache, default_cache_dir, prepare_cached, prepare_for,
     prepare_specimen, prepare_with_cache,
@@ -51,16 +57,15 @@ pub use centring::{
     centring_loop,
 };
 pub use compare::{CompareColumn, Designs, common_scale, compare, interrupted, table_rows};
+pub use compensated_ident::{CompensatedIdentification, identify_compensated};
 pub use config::{RunConfig, StorePolicy, check_output, partial_out, record_name};
 pub use controller::{
     ControllerChoice, ControllerFactory, DP_NOISE_MAX_SHARE_PCT, build_controller, dp_left_open,
     dp_noise_on,
 };
 pub use design_inputs::{
-    AVERAGE_ABOVE_FIT_ERROR, AVERAGE_KEEP_RATIO, AVERAGED_REALIZATIONS, Adapt,
-    CompensatedIdentification, DesignInputs, FIT_BAND_HZ, check_design_margins, fit_models,
-    identification_quality, identify_adapted, identify_at_a_linear_level, identify_compensated,
-    prepare, prepare_compensated,
+    DesignInputs, FIT_BAND_HZ, check_design_margins, fit_models, identification_quality, prepare,
+    prepare_compensated,
 };
 pub use diagnosis::{
     HIGH_CONTENT_PCT, LINEAR_DESIGN_TARGET_PCT, RESONANCE_PEAK_RATIO, block_motion_hint,

@@ -1,0 +1,296 @@
+//! The protocol's identification adapted to a table nobody tuned for: its level lowered
+//! while the fits miss (a table answering nonlinearly) or raised while only coherence
+//! fails, its centring loop sized to the table, and realisations averaged where one
+//! realisation's periodic distortion misses the fits.
+
+use super::centring::{CENTRING_RESIZINGS, centring_loop};
+use super::compensated_ident::{CompensatedIdentification, DP_DOES_NOT_DAMP, identify_compensated};
+use super::design_inputs::{fit_models, identification_quality};
+use super::protocol::{IdentifyOptions, identify};
+use crate::control::Compensation;
+use crate::ident::RationalModel;
+use crate::plant::Fidelity;
+use crate::scene::SceneParams;
+
+/// How often the protocol's identification may be halved when its fits miss (the
+/// protocol's 0.5 V → 0.125 V).
+pub const IDENT_LEVEL_HALVINGS: u32 = 2;
+/// How often it may be doubled when only its coherence fails (0.5 V → 2 V rms, peaks
+/// ≈ 8 V within the valve's ±10 V). Why: a random table of session 26 (a 1.9e-3 m² piston
+/// on a 7.4e-5 m³/(s·V) valve: little displacement per volt) had the LVDT's coherence at
+/// 0.85 of its lines (limit 0.9) and no design; at 1 V it passed, ATTC 8.75 %, DFCS 9.91 %.
+pub const IDENT_LEVEL_DOUBLINGS: u32 = 2;
+
+/// [`identify_compensated`] at the protocol's level, or at half of it (and so on,
+/// [`IDENT_LEVEL_HALVINGS`] times) while the fits fail only their fit-error gates: what a
+/// table answers nonlinearly to the excitation, as a lab lowers the drive. Why: on a table
+/// nobody tuned for (session 25: a 2.9e-4 m³/(s·V) valve on a 0.82e-3 m² piston) the
+/// protocol's 0.5 V gave fit errors 0.17 (limit 0.15) and the design was refused; at
+/// 0.25 V they fit to 0.085 and ATTC ran at 5.7 % (DFCS 6.5 %). A gate on coherence is
+/// not a reason to lower the level (less drive, less coherence): where only coherence
+/// gates fail the level is doubled instead ([`IDENT_LEVEL_DOUBLINGS`] times). Its
+/// centring loop is sized to the table too (see [`identify_adapted`]).
+pub fn identify_at_a_linear_level(
+    p: &SceneParams,
+    fidelity: Fidelity,
+    o: &IdentifyOptions,
+) -> super::LabResult<CompensatedIdentification> {
+    identify_adapted(p, fidelity, o, Adapt::PROTOCOL)
+}
+
+/// Fit error (relative, per line, of either channel) above which the protocol identifies
+/// again over [`AVERAGED_REALIZATIONS`] realisations of the excitation. Why: on the shipped
+/// table every fit is ≤ 0.059 (bare, 1story, 3story, plain and compensated); on random
+/// tables of session 26 one realisation fitted a 1.7 t table with a 3story only to 0.127,
+/// missing the specimen's 3 and 8 Hz modes (the table's periodic nonlinear distortion,
+/// which every period of one realisation repeats), and four fitted it to 0.049.
+pub const AVERAGE_ABOVE_FIT_ERROR: f64 = 0.08;
+/// Realisations averaged where one realisation's fits miss [`AVERAGE_ABOVE_FIT_ERROR`]
+/// (4 × the identification's cost on the tables it fires on).
+pub const AVERAGED_REALIZATIONS: usize = 4;
+/// The mean of the realisations is kept where its worst fit error is at most this
+/// fraction of one realisation's. Why: were one realisation's miss all distortion that
+/// changes from realisation to realisation, the mean of four would halve it; at 2/3 about
+/// three quarters of its squared error was such distortion. Above it most of the miss is a
+/// structure the fit does not take, and a richer fit to the mean did not design better: on
+/// a random bare table of session 27 one realisation fitted 3/5 at 0.111, the mean 5/7 at
+/// 0.080 (0.72 ×, a second pole pair at 16.1 Hz beside the 16.8 Hz one) and flow,friction
+/// went 2.34 → 3.41 %; on the five tables where the mean fitted to 0.41–0.65 × one
+/// realisation's, every design gained but plain ATTC on two (≤ 0.1 point).
+pub const AVERAGE_KEEP_RATIO: f64 = 2.0 / 3.0;
+
+/// How the note on a pressure feedback that cannot damp the table begins.
+
+/// What the protocol adapts to the table from what it measured.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Adapt {
+    /// Halve the level while only the fit-error gates fail, or double it while only the
+    /// coherence gates do.
+    pub level: bool,
+    /// Lower the centring loop's gain where its measured gain margin is short of
+    /// [`super::CENTRING_MIN_GAIN_MARGIN_DB`] or it did not hold the table (see
+    /// [`super::centring_loop`]).
+    pub loop_gain: bool,
+    /// Average [`AVERAGED_REALIZATIONS`] realisations where one realisation (the
+    /// protocol's) fits worse than [`AVERAGE_ABOVE_FIT_ERROR`].
+    pub realizations: bool,
+}
+
+impl Adapt {
+    /// All three, as every design inside run, tf, compare, report and sweep identifies.
+    pub const PROTOCOL: Self = Self {
+        level: true,
+        loop_gain: true,
+        realizations: true,
+    };
+}
+
+/// [`identify_compensated`] with what `adapt` asks adapted to the table; each change is
+/// named in a note the identification keeps. The level and the centring loop first (see
+/// [`identify_at_a_linear_level`], [`super::centring_loop`]); then, where the fits of the
+/// identification so made miss [`AVERAGE_ABOVE_FIT_ERROR`], the same identification over
+/// [`AVERAGED_REALIZATIONS`] realisations, kept where it fits to at most
+/// [`AVERAGE_KEEP_RATIO`] × one realisation's error.
+pub fn identify_adapted(
+    p: &SceneParams,
+    fidelity: Fidelity,
+    o: &IdentifyOptions,
+    adapt: Adapt,
+) -> super::LabResult<CompensatedIdentification> {
+    let made = identify_stepped(p, fidelity, o, adapt)?;
+    if !adapt.realizations || o.realizations != 1 {
+        return Ok(made);
+    }
+    let res = made.id.resolution_hz(p.control_rate_hz);
+    let worst = |f: &(RationalModel, RationalModel)| f.0.fit_error.max(f.1.fit_error);
+    let Some(fits) = made
+        .fits
+        .clone()
+        .or_else(|| fit_models(&made.id.frf, res).ok())
+    else {
+        return Ok(made);
+    };
+    let one = worst(&fits);
+    if one <= AVERAGE_ABOVE_FIT_ERROR {
+        return Ok(CompensatedIdentification {
+            fits: Some(fits),
+            ..made
+        });
+    }
+    // The same identification (the level and loop gain it was made at) over more
+    // realisations: the mean is the best linear approximation.
+    let again = IdentifyOptions {
+        amplitude_v: made.id.options.amplitude_v,
+        loop_kp_v_per_m: made.id.options.loop_kp_v_per_m,
+        realizations: AVERAGED_REALIZATIONS,
+        ..o.clone()
+    };
+    let Ok(mut avg) = identify_compensated(p, fidelity, &again) else {
+        return Ok(made);
+    };
+    let Ok(avg_fits) = fit_models(&avg.id.frf, avg.id.resolution_hz(p.control_rate_hz)) else {
+        return Ok(made);
+    };
+    let many = worst(&avg_fits);
+    if many > AVERAGE_KEEP_RATIO * one {
+        let mut made = made;
+        made.notes.push(format!(
+            "identified over one realisation of the excitation: its fits miss by {one:.3} (above {AVERAGE_ABOVE_FIT_ERROR}), but the mean of {AVERAGED_REALIZATIONS} fits to {many:.3}, not below {AVERAGE_KEEP_RATIO:.2} × that: the miss is not distortion that averaging removes"
+        ));
+        return Ok(CompensatedIdentification {
+            fits: Some(fits),
+            ..made
+        });
+    }
+    // The pressure feedback is designed again from the mean: its note is the new one.
+    let mut notes: Vec<String> = made
+        .notes
+        .into_iter()
+        .filter(|n| !n.starts_with(DP_DOES_NOT_DAMP))
+        .collect();
+    for n in avg.notes.drain(..) {
+        if !notes.contains(&n) {
+            notes.push(n);
+        }
+    }
+    notes.push(format!(
+        "identified over {AVERAGED_REALIZATIONS} realisations of the excitation, not the protocol's 1: one realisation's fits missed by {one:.3} (above {AVERAGE_ABOVE_FIT_ERROR}: the table's periodic nonlinear distortion, which every period of one realisation repeats), their mean fits to {many:.3}"
+    ));
+    Ok(CompensatedIdentification {
+        notes,
+        fits: Some(avg_fits),
+        ..avg
+    })
+}
+
+/// [`identify_adapted`]'s level and centring-loop steps.
+fn identify_stepped(
+    p: &SceneParams,
+    fidelity: Fidelity,
+    o: &IdentifyOptions,
+    adapt: Adapt,
+) -> super::LabResult<CompensatedIdentification> {
+    let mut at = o.clone();
+    let mut misses: Vec<String> = Vec::new();
+    let mut resized: Vec<String> = Vec::new();
+    let mut up = false;
+    let loop_note = |resized: &[String], kp: f64| {
+        format!(
+            "the centring loop identified at K_p {kp:.3} V/m, not the protocol's {} V/m: {}",
+            o.loop_kp_v_per_m,
+            resized.join("; ")
+        )
+    };
+    loop {
+        let made = match identify_compensated(p, fidelity, &at) {
+            Ok(m) => m,
+            // A compensated chain that failed may have failed for its centring loop:
+            // judge the loop on a plain identification before giving up.
+            Err(e) if adapt.loop_gain && resized.len() < CENTRING_RESIZINGS => {
+                let plain = identify(p, fidelity, &plain_options(&at))?;
+                let c = centring_loop(&plain);
+                match c.resized_kp() {
+                    Some(kp) => {
+                        resized.push(c.describe());
+                        at.loop_kp_v_per_m = kp;
+                        continue;
+                    }
+                    None => return Err(e),
+                }
+            }
+            Err(e) => return Err(e),
+        };
+        if adapt.loop_gain && resized.len() < CENTRING_RESIZINGS {
+            let c = centring_loop(&made.id);
+            if let Some(kp) = c.resized_kp() {
+                resized.push(c.describe());
+                at.loop_kp_v_per_m = kp;
+                continue;
+            }
+        }
+        let mut made = made;
+        if !resized.is_empty() {
+            made.notes.push(loop_note(&resized, at.loop_kp_v_per_m));
+        }
+        let res = made.id.resolution_hz(p.control_rate_hz);
+        let fits = fit_models(&made.id.frf, res).ok();
+        let quality = fits
+            .as_ref()
+            .map(|(a, x)| identification_quality(&made.id.frf, a, x, res));
+        let pass = quality.as_ref().is_some_and(|q| q.pass());
+        let only = |prefix: &str| {
+            quality
+                .as_ref()
+                .is_some_and(|q| !q.pass() && q.failures().all(|g| g.name.starts_with(prefix)))
+        };
+        // Fits that miss alone: the table answers the level nonlinearly, go down; coherence
+        // that fails alone: the transducers' noise beside too small a response, go up. One
+        // direction per identification.
+        let down = only("fit error") && !up;
+        let goes_up = only("coherence") && (up || misses.is_empty());
+        if pass && !misses.is_empty() {
+            made.notes.push(if up {
+                format!(
+                    "identified at {} V rms, not the protocol's {} V: below it the coherence gates failed ({}), the transducers' noise beside the table's response",
+                    at.amplitude_v,
+                    o.amplitude_v,
+                    misses.join("; ")
+                )
+            } else {
+                format!(
+                    "identified at {} V rms, not the protocol's {} V: above it the fits missed ({}), the table answering the excitation nonlinearly",
+                    at.amplitude_v,
+                    o.amplitude_v,
+                    misses.join("; ")
+                )
+            });
+        }
+        if pass || !adapt.level || misses.is_empty() && !down && !goes_up {
+            made.fits = fits;
+            return Ok(made);
+        }
+        let failing: Vec<String> = quality
+            .iter()
+            .flat_map(|q| q.failures())
+            .map(|g| format!("{} {:.3} (limit {})", g.name, g.value, g.limit))
+            .collect();
+        misses.push(format!("at {} V, {}", at.amplitude_v, failing.join(", ")));
+        let limit = if goes_up {
+            IDENT_LEVEL_DOUBLINGS
+        } else {
+            IDENT_LEVEL_HALVINGS
+        };
+        if !(down || goes_up) || misses.len() as u32 > limit {
+            // No other level fits: the protocol's identification (with its loop as sized),
+            // refused by its own gates, with what the other levels gave.
+            let back = IdentifyOptions {
+                amplitude_v: o.amplitude_v,
+                ..at.clone()
+            };
+            let mut made = identify_compensated(p, fidelity, &back)?;
+            if !resized.is_empty() {
+                made.notes.push(loop_note(&resized, at.loop_kp_v_per_m));
+            }
+            made.notes.push(format!(
+                "{} excitation levels did not give a design either: {}",
+                if up { "higher" } else { "lower" },
+                misses[1..].join("; ")
+            ));
+            return Ok(made);
+        }
+        up = goes_up;
+        at.amplitude_v *= if goes_up { 2.0 } else { 0.5 };
+    }
+}
+
+/// `o` without its compensations: the plain identification its centring loop is judged on.
+pub(super) fn plain_options(o: &IdentifyOptions) -> IdentifyOptions {
+    IdentifyOptions {
+        compensation: Compensation::NONE,
+        dp: None,
+        friction: None,
+        oil_column: None,
+        flow: None,
+        ..o.clone()
+    }
+}
