@@ -59,8 +59,6 @@ pub const AVERAGED_REALIZATIONS: usize = 4;
 /// realisation's, every design gained but plain ATTC on two (≤ 0.1 point).
 pub const AVERAGE_KEEP_RATIO: f64 = 2.0 / 3.0;
 
-/// How the note on a pressure feedback that cannot damp the table begins.
-
 /// What the protocol adapts to the table from what it measured.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Adapt {

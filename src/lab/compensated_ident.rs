@@ -15,7 +15,7 @@ use crate::ident::RationalModel;
 use crate::plant::Fidelity;
 use crate::scene::SceneParams;
 
-/// How a pressure-feedback design that cannot damp the table begins its note.
+/// How the note on a pressure feedback that cannot damp the table begins.
 pub(super) const DP_DOES_NOT_DAMP: &str = "the pressure feedback does not damp this table";
 
 /// An identification with the compensations' designs made from it.
