@@ -8,7 +8,13 @@ one of the six shared records, and runs `bench run RECORD --specimen S --duratio
     python3 docs/random_tables.py --bench target/release/bench 101 102 103
     python3 docs/random_tables.py --run attc --run flow,dp 108
     python3 docs/random_tables.py --print 108      # the table's --set arguments only
+    python3 docs/random_tables.py --specimens --run attc --run dfcs 151 152   # session 34
+    python3 docs/random_tables.py --sensors --run attc --run dfcs 1 2          # session 34
 
+`--specimens` puts a random shear building (1–5 stories, its own masses, stiffnesses and
+dampers, written to a temporary specimen file) on each table instead of the drawn
+specimen; `--sensors` keeps the shipped table and draws its LVDT and accelerometer noise,
+ADC, control rate, valve model, sensor delay, base mass and guide viscosity instead.
 The records are read from $SHAKEBENCH_RECORDS (e.g. ../shared/records).
 """
 
@@ -71,14 +77,56 @@ def set_args(p):
     return out
 
 
-def run(bench, seed, runs, duration):
-    p, specimen, record = draw(seed)
-    row = {"seed": seed, "specimen": specimen, "record": record, "set": set_args(p)}
+def draw_specimen(seed):
+    """A random shear building for table `seed` (session 34): the lines of a specimen file."""
+    r = random.Random(seed * 7919)
+    n = r.randint(1, 5)
+    m = [log_uniform(r, 30, 400 / n * 1.5) for _ in range(n)]
+    f1 = log_uniform(r, 1.5, 15)
+    zeta = log_uniform(r, 0.005, 0.05)
+    mt = sum(m)
+    k = [mt * (2 * math.pi * f1) ** 2 * log_uniform(r, 0.7, 1.5) * n for _ in range(n)]
+    c = [2 * zeta * kk / (2 * math.pi * f1) for kk in k]
+    return (f'name = "rand{seed}"\ndescription = "random"\n'
+            f"story_mass_kg = {m}\nstory_stiffness_n_per_m = {k}\n"
+            f"story_damping_ns_per_m = {c}\nstory_height_m = 0.6\n")
+
+
+def draw_sensors(seed):
+    """(scene keys, specimen, record) of session 34's sensor draw `seed` on the shipped table."""
+    r = random.Random(seed * 104729)
+    s = {"control_rate_hz": r.choice([1000, 2000, 2048, 4096, 5000, 8192])}
+    if r.random() < 0.5:
+        s["valve_model"] = "second_order"
+        s["valve_natural_frequency_hz"] = round(log_uniform(r, 30, 200), 1)
+        s["valve_damping_ratio"] = round(r.uniform(0.4, 1.0), 2)
+    s["sensor_delay_samples"] = r.choice([0, 1, 2, 4])
+    s["adc_bits"] = r.choice([12, 14, 16, 18, 24])
+    s["lvdt_noise_m"] = "%.3g" % log_uniform(r, 1e-6, 5e-5)
+    s["accelerometer_noise_m_per_s2"] = "%.3g" % log_uniform(r, 0.002, 0.05)
+    s["base_mass_kg"] = "%.4g" % log_uniform(r, 500, 10000)
+    s["guide_viscous_ns_per_m"] = "%.4g" % log_uniform(r, 10, 2000)
+    return s, r.choice(["bare", "1story", "3story"]), r.choice(RECORDS)
+
+
+def run(bench, seed, runs, duration, kind="tables"):
+    if kind == "sensors":
+        s, specimen, record = draw_sensors(seed)
+        args = [a for k, v in s.items() for a in ("--set", f"{k}={v}")]
+    else:
+        p, specimen, record = draw(seed)
+        args = set_args(p)
+    row = {"seed": seed, "specimen": specimen, "record": record, "set": args}
     with tempfile.TemporaryDirectory() as tmp:
+        if kind == "specimens":
+            specimen = os.path.join(tmp, f"rand{seed}.toml")
+            with open(specimen, "w") as f:
+                f.write(draw_specimen(seed))
+            row["specimen"] = f"rand{seed}"
         for name in runs:
             cmd = [bench, "run", record, "--specimen", specimen, "--duration", str(duration),
                    "--json", "--out", os.path.join(tmp, "run.h5"), "--overwrite"]
-            cmd += RUNS[name] + row["set"]
+            cmd += RUNS[name] + args
             pr = subprocess.run(cmd, capture_output=True, text=True)
             if pr.returncode != 0:
                 row[name] = {"exit": pr.returncode, "error": pr.stderr.strip()[-400:]}
@@ -103,14 +151,19 @@ def main():
                     help="a run to make on each table (repeatable; default: all)")
     ap.add_argument("--duration", type=float, default=40.0)
     ap.add_argument("--print", action="store_true", help="print each table's arguments only")
+    ap.add_argument("--specimens", action="store_true",
+                    help="a random shear building on each table (session 34)")
+    ap.add_argument("--sensors", action="store_true",
+                    help="the shipped table with its sensors, rate and valve drawn (session 34)")
     a = ap.parse_args()
+    kind = "sensors" if a.sensors else "specimens" if a.specimens else "tables"
     names = a.run or list(RUNS)
     for s in a.seeds:
         if a.print:
             p, specimen, record = draw(s)
             print(record, "--specimen", specimen, " ".join(set_args(p)))
         else:
-            print(json.dumps(run(a.bench, s, names, a.duration)), flush=True)
+            print(json.dumps(run(a.bench, s, names, a.duration, kind)), flush=True)
 
 
 if __name__ == "__main__":
