@@ -1191,6 +1191,41 @@ fn compare_names_files_by_the_specimen_stem_not_its_path() {
     );
 }
 
+/// Why: `compare` puts runs side by side so a user can see which is better and why; it
+/// said only the numbers, and the run's own diagnosis (what limits it) was `bench run`'s
+/// alone. Loma Prieta SLC360 bare, 20 s at fit: DFCS's miss is mostly its LVDT's noise
+/// (40 s: 15.6 % against ATTC's 3.9 %) and compare now says so under its column; ATTC,
+/// within 8 %, gets no note.
+#[test]
+fn compare_says_what_limits_each_run() {
+    if !crate::common::records_available("compare_says_what_limits_each_run") {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tmp");
+    let o = bench()
+        .args([
+            "compare",
+            "RSN787_LOMAP_SLC360.AT2",
+            "--controllers",
+            "attc,dfcs",
+            "--specimen",
+            "bare",
+            "--duration",
+            "20",
+        ])
+        .arg("--out")
+        .arg(dir.path().join("cmp"))
+        .output()
+        .expect("runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("note (dfcs): ") && out.contains("LVDT"),
+        "{out}"
+    );
+    assert!(!out.contains("note (attc)"), "{out}");
+}
+
 /// Why: on a weak record the accelerometer's noise, not the table, makes most of the
 /// measured J2, and a user would tune the controller against the sensor; `bench run`
 /// prints the noise-free J2 and says so there, and only there. Measured (synthetic, 10 s):

@@ -27,6 +27,8 @@ pub struct CompareColumn {
     pub peak_stroke_m: f64,
     pub peak_force_n: f64,
     pub peak_command_v: f64,
+    /// What limits this run, as `bench run` says it ([`super::run_diagnosis`]).
+    pub diagnosis: Option<String>,
 }
 
 impl CompareColumn {
@@ -43,6 +45,7 @@ impl CompareColumn {
             peak_stroke_m: o.peaks.actuator_displacement_m,
             peak_force_n: o.peaks.actuator_force_n,
             peak_command_v: o.peaks.valve_command_v,
+            diagnosis: super::run_diagnosis(cfg, o),
         }
     }
 }

@@ -144,6 +144,11 @@ pub fn command(a: CompareArgs) -> anyhow::Result<()> {
     println!("{rec_name}, seed {}:", a.seed);
     print_table(&seen, &table_rows(&cols));
     for c in &cols {
+        if let Some(d) = &c.diagnosis {
+            println!("note ({}): {d}", c.lane);
+        }
+    }
+    for c in &cols {
         println!("wrote {}", c.file);
     }
     if let Some(p) = rrd {
