@@ -182,7 +182,7 @@ impl DfcsParams {
     /// by Ĥ_au·u, through the metrics' zero-phase 4th-order low-pass at `lowpass_hz`.
     /// The loop has nothing between the LVDT and the valve but its PI: a stiff loop on a
     /// light table with a large valve puts the LVDT's noise on the table (session 34,
-    /// random table 183: predicted 0.106 m/s², 141 % of a weak record's σ).
+    /// random table 183: predicted 0.099 m/s², 128 % of a weak record's σ; measured 140 %).
     pub fn lvdt_noise_acceleration(
         &self,
         h_au: &RationalModel,

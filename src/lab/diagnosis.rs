@@ -178,7 +178,7 @@ pub const LOOP_NOISE_SHARE: f64 = 0.5;
 /// loop, % of σ(r) ([`crate::control::DfcsParams::lvdt_noise_acceleration`]). Session 34's
 /// random table 183 (a 368 kg table on a large valve, 0.063 g of Loma Prieta SLC360, its
 /// stroke binding the scale): DFCS 141 % with K_p 585 V/m, 15.9 % with the LVDT's noise
-/// off; predicted 140 %, measured √(141² − 15.9²) = 140 %; ATTC 7.5 %.
+/// off; predicted 128 %, measured √(141² − 15.9²) = 140 %; ATTC 7.5 %.
 ///
 /// ```
 /// use shakebench::lab::loop_noise_hint;
