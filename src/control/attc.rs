@@ -126,16 +126,16 @@ impl AttcParams {
         fs: f64,
         settings: &AttcSettings,
     ) -> Result<Self, DesignError> {
-        let s = settings.clone();
+        let s = settings;
         let gff = |f: f64| butterworth_lowpass_gain(f, s.gff_corner_hz, s.gff_order).powi(2);
         let pad = inverse_padding(h_au, fs);
         // Evaluate at a tiny frequency instead of exactly 0 (the models have poles/zeros there).
         let at = |f: f64| jw(f.max(1e-6));
         let (xr, ar) = (h_xu.without_delay(), h_au.without_delay());
         let tau_t = (h_xu.delay_s - h_au.delay_s).max(0.0) / 2.0;
-        // The feed-forward, the shaped displacement reference and the Kalman filter do not
-        // depend on each other: made side by side, each as it would be alone.
-        let (u_ff, ((x_tilde, x_hat), kalman)) = rayon::join(
+        // The feed-forward, the shaped displacement reference and the loop do not depend
+        // on each other: made side by side, each as it would be alone.
+        let (u_ff, ((x_tilde, x_hat), looped)) = rayon::join(
             || {
                 filter_offline(reference_velocity, fs, pad, |f| {
                     gff(f) * at(f) / h_au.eval(at(f))
@@ -153,10 +153,34 @@ impl AttcParams {
                         });
                         (x_tilde, x_hat)
                     },
-                    || KalmanParams::design(h_xu, 1.0 / fs, lvdt_sigma_m, s.kalman_process_sigma_v),
+                    || Self::design_loop(h_au, h_xu, lvdt_sigma_m, fs, settings),
                 )
             },
         );
+        Ok(Self {
+            u_ff,
+            x_tilde,
+            x_hat,
+            ..looped?
+        })
+    }
+
+    /// The displacement loop alone, as [`AttcParams::design`] makes it (the intentional
+    /// delay, the Kalman filter on the LVDT, K_p from the crossover, K_d, both lowered to
+    /// the gain margin), with no reference: empty feed-forward and shaped reference. What
+    /// another crossover would make of a run is read from it ([`AttcParams::sensitivity`]).
+    pub fn design_loop(
+        h_au: &RationalModel,
+        h_xu: &RationalModel,
+        lvdt_sigma_m: f64,
+        fs: f64,
+        settings: &AttcSettings,
+    ) -> Result<Self, DesignError> {
+        let s = settings.clone();
+        let xr = h_xu.without_delay();
+        let tau_t = (h_xu.delay_s - h_au.delay_s).max(0.0) / 2.0;
+        let kalman = KalmanParams::design(h_xu, 1.0 / fs, lvdt_sigma_m, s.kalman_process_sigma_v)
+            .ok_or(DesignError::Unrealisable("valve→displacement"))?;
         // Low-frequency integrator gain g = lim s·H_xu(s).
         let g = (jw(1e-4) * xr.eval(jw(1e-4))).norm();
         if !(g.is_finite() && g > 0.0) {
@@ -166,13 +190,12 @@ impl AttcParams {
         let kd = s
             .pd_zero_hz
             .map_or(0.0, |fz| kp / (std::f64::consts::TAU * fz));
-        let kalman = kalman.ok_or(DesignError::Unrealisable("valve→displacement"))?;
         let mut p = Self {
             settings: s,
             dt_s: 1.0 / fs,
-            u_ff,
-            x_tilde,
-            x_hat,
+            u_ff: Vec::new(),
+            x_tilde: Vec::new(),
+            x_hat: Vec::new(),
             kalman,
             kp_v_per_m: kp,
             kd_v_s_per_m: kd,
@@ -201,6 +224,45 @@ impl AttcParams {
             self.kp_v_per_m *= f;
             self.kd_v_s_per_m *= f;
         }
+    }
+}
+
+impl AttcParams {
+    /// The table acceleration (rms, m/s²) that the LVDT's noise makes through this loop,
+    /// as the run's metrics see it: white noise of σ `lvdt_sigma_m` at the control rate
+    /// (one-sided density 2σ²/f_s) enters the Kalman filter, x̄ = K_u·u + K_y·(Ĥ_xu·u + n),
+    /// the PD feeds it back, u = −C·K_y·n/(1 + L), and Ĥ_au moves the table by it,
+    /// through the metrics' zero-phase 4th-order low-pass at `lowpass_hz`.
+    pub fn lvdt_noise_acceleration(&self, lvdt_sigma_m: f64, lowpass_hz: f64) -> f64 {
+        let k = self.kalman.responder(self.dt_s);
+        let nyquist = 0.5 / self.dt_s;
+        let density = 2.0 * lvdt_sigma_m * lvdt_sigma_m * self.dt_s;
+        let n = 20_000usize;
+        let df = nyquist / n as f64;
+        let var: f64 = (0..n)
+            .map(|i| {
+                let f = (i as f64 + 0.5) * df;
+                let (ku, ky) = k.at(f);
+                let c = self.pd_response(f);
+                let l = c * (ku + ky * self.h_xu.eval(jw(f)));
+                let t = c * ky * self.h_au.eval(jw(f)) / (1.0 + l);
+                let g = butterworth_lowpass_gain(f, lowpass_hz, 4).powi(2);
+                t.norm_sqr() * g * g * density * df
+            })
+            .sum();
+        var.sqrt()
+    }
+
+    /// The displacement loop's sensitivity S = 1/(1 + L) on the fits at each of
+    /// `freqs_hz`: what the loop leaves of a disturbance its feed-forward does not foresee
+    /// (the valve's square-root flow, the guides' friction, the specimen's modes); where
+    /// |S| > 1 it amplifies it.
+    pub fn sensitivity(&self, freqs_hz: &[f64]) -> Vec<Complex64> {
+        let k = self.kalman.responder(self.dt_s);
+        freqs_hz
+            .iter()
+            .map(|&f| 1.0 / (1.0 + self.loop_gain_with(&k, |f| self.h_xu.eval(jw(f)), f)))
+            .collect()
     }
 }
 
@@ -369,5 +431,102 @@ impl Controller for Attc {
             "h_au": p.h_au,
             "h_xu": p.h_xu,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ident::poly_from_roots;
+
+    /// A table-like pair of fits: u → x an integrator with a 5 ms valve lag and a 26 Hz
+    /// oil column (ζ 5 %), 5.4 ms of delay; u → a = s²·(u → x) with 1 ms less.
+    fn fits() -> (RationalModel, RationalModel) {
+        let w = std::f64::consts::TAU * 26.0;
+        let tau_v = 0.005;
+        let poles = [
+            Complex64::new(-1.0 / tau_v, 0.0),
+            Complex64::new(-0.05 * w, w),
+            Complex64::new(-0.05 * w, -w),
+        ];
+        let den = poly_from_roots(&poles, 1.0);
+        let k = 0.083 / tau_v * w * w;
+        let h_xu = RationalModel {
+            num: vec![k],
+            den: den.clone(),
+            integrators: 1,
+            delay_s: 0.0054,
+            fit_error: 0.0,
+        };
+        let h_au = RationalModel {
+            num: vec![0.0, k],
+            den,
+            integrators: 0,
+            delay_s: 0.0044,
+            fit_error: 0.0,
+        };
+        (h_au, h_xu)
+    }
+
+    /// What another crossover would make of a run is read from `design_loop`: it must be
+    /// the loop `design` closes, to the bit.
+    #[test]
+    fn the_loop_alone_is_the_designs_loop() {
+        let (h_au, h_xu) = fits();
+        let r = vec![0.0; 4096];
+        let s = AttcSettings::default();
+        let full = AttcParams::design(&h_au, &h_xu, 1.6e-5, &r, &r, 4096.0, &s).expect("design");
+        let alone = AttcParams::design_loop(&h_au, &h_xu, 1.6e-5, 4096.0, &s).expect("loop");
+        assert_eq!(full.kp_v_per_m.to_bits(), alone.kp_v_per_m.to_bits());
+        assert_eq!(full.kalman.gain, alone.kalman.gain);
+        assert_eq!(full.intentional_delay_tau_s, alone.intentional_delay_tau_s);
+        assert!(alone.u_ff.is_empty() && full.u_ff.len() == r.len());
+    }
+
+    /// A loop closed at f_c on an integrator plant is L ≈ f_c/(jf) low in the band, so its
+    /// sensitivity there is |S| = f/√(f² + f_c²): 1/√2 at the crossover, f/f_c well below.
+    #[test]
+    fn the_loops_sensitivity_is_the_integrator_loops() {
+        let (h_au, h_xu) = fits();
+        let s = AttcSettings::default();
+        let p = AttcParams::design_loop(&h_au, &h_xu, 1.6e-5, 4096.0, &s).expect("loop");
+        let fc = s.feedback_crossover_hz;
+        let got = p.sensitivity(&[fc, 0.1 * fc]);
+        assert!(
+            (got[0].norm() - 0.5f64.sqrt()).abs() < 0.03,
+            "|S(f_c)| {}",
+            got[0].norm()
+        );
+        let want = 0.1 / (1.01f64).sqrt();
+        assert!(
+            (got[1].norm() / want - 1.0).abs() < 0.05,
+            "|S(f_c/10)| {}",
+            got[1].norm()
+        );
+    }
+
+    /// Above its crossover the loop is open, and the LVDT's noise reaches the table as
+    /// Ĥ_au·K_p·K_y·n, where the record's content is: four times the crossover is four
+    /// times the noise (measured on the twin, 0.3 → 1 Hz: 3.3×; 1 → 3 Hz: 3.1×). A noisier
+    /// LVDT is trusted less by the filter (K_y falls), so ten times σ is less than ten times
+    /// the noise.
+    #[test]
+    fn the_loops_lvdt_noise_grows_with_its_crossover_and_sigma() {
+        let (h_au, h_xu) = fits();
+        let at = |fc: f64, sigma: f64| {
+            let s = AttcSettings {
+                feedback_crossover_hz: fc,
+                ..AttcSettings::default()
+            };
+            AttcParams::design_loop(&h_au, &h_xu, sigma, 4096.0, &s)
+                .expect("loop")
+                .lvdt_noise_acceleration(sigma, 100.0)
+        };
+        let (low, high) = (at(0.3, 1.6e-5), at(1.2, 1.6e-5));
+        let ratio = high / low;
+        assert!((ratio / 4.0 - 1.0).abs() < 0.1, "0.3 → 1.2 Hz: ×{ratio:.2}");
+        // The Kalman gain itself depends on σ: the noise is not exactly proportional.
+        let ten = at(0.3, 1.6e-4) / low;
+        assert!((3.0..4.5).contains(&ten), "σ × 10: noise × {ten:.2}");
     }
 }
