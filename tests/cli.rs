@@ -414,6 +414,19 @@ fn bad_input_exits_2_with_a_clear_message_and_no_file() {
             ],
             "--kp -1: must be finite and ≥ 0",
         ),
+        (
+            vec!["--crossover-hz".into(), "0".into()],
+            "--crossover-hz 0: must be > 0 and ≤ 20 Hz",
+        ),
+        (
+            vec![
+                "--controller".into(),
+                "dfcs".into(),
+                "--crossover-hz".into(),
+                "2".into(),
+            ],
+            "not --controller dfcs's",
+        ),
         (vec!["--compensation".into(), "lqr".into()], "lqr"),
         (
             vec![

@@ -266,3 +266,79 @@ fn the_dfcs_loops_lvdt_noise_is_the_table_motion_it_predicts() {
         noisy.metrics.tracking.j2_nrmse_pct
     );
 }
+
+/// A plain ATTC run predicts from its own error what other displacement-loop crossovers
+/// would give (the residual its feed-forward leaves does not depend on the loop), and with
+/// a quiet LVDT it suggests the stiffer loop that puts ATTC ahead of DFCS, where the
+/// paper's 0.3 Hz loop trails it. Measured (Kobe KJM000 3story, 40 s at fit, a 1 µm
+/// LVDT): 6.35 % at 0.3 Hz, 5 Hz suggested at 6.00 % predicted, 6.05 % measured, DFCS
+/// 6.28 %. With the shipped 16 µm LVDT every stiffer loop costs, and nothing is suggested.
+/// Limits: the prediction within 0.25 point, the suggestion below both.
+#[test]
+fn a_quiet_lvdts_run_suggests_the_crossover_that_puts_attc_ahead_of_dfcs() {
+    if !crate::common::records_available(
+        "a_quiet_lvdts_run_suggests_the_crossover_that_puts_attc_ahead_of_dfcs",
+    ) {
+        return;
+    }
+    use shakebench::lab::{crossover_outlook, suggested_crossover};
+    let config = |c: ControllerChoice, lvdt: Option<f64>| {
+        let mut cfg =
+            RunConfig::new("RSN1106_KOBE_KJM000.AT2", "3story", c, "unused.h5").expect("config");
+        cfg.condition.duration_s = Some(40.0);
+        if let Some(s) = lvdt {
+            cfg.scene.lvdt_noise_m = s;
+        }
+        cfg
+    };
+    let attc = |fc: f64| {
+        ControllerChoice::Attc(AttcSettings {
+            feedback_crossover_hz: fc,
+            ..AttcSettings::default()
+        })
+    };
+    let j2 = |o: &shakebench::lab::RunOutcome| o.metrics.tracking.j2_nrmse_pct;
+
+    let cfg = config(attc(0.3), Some(1e-6));
+    let d = shakebench::lab::prepare_for(&cfg).expect("design");
+    let run = execute_with(&cfg, Some(d.clone())).expect("run");
+    let rows = crossover_outlook(&cfg, &run).expect("a plain ATTC run has an outlook");
+    let own = rows
+        .iter()
+        .find(|r| r.crossover_hz == 0.3)
+        .expect("its own row");
+    assert!(
+        (own.predicted_j2_pct - j2(&run)).abs() < 1e-9,
+        "its own row is the run"
+    );
+    let pick = suggested_crossover(&rows, 0.3, j2(&run)).expect("a quiet LVDT's suggestion");
+    let stiffer = execute_with(
+        &config(attc(pick.crossover_hz), Some(1e-6)),
+        Some(d.clone()),
+    )
+    .expect("run");
+    let dfcs = execute_with(
+        &config(ControllerChoice::Dfcs(DfcsSettings::default()), Some(1e-6)),
+        Some(d),
+    )
+    .expect("run");
+    println!(
+        "0.3 Hz {:.2} %; {} Hz predicted {:.2}, measured {:.2} %; DFCS {:.2} %",
+        j2(&run),
+        pick.crossover_hz,
+        pick.predicted_j2_pct,
+        j2(&stiffer),
+        j2(&dfcs)
+    );
+    assert!((j2(&stiffer) - pick.predicted_j2_pct).abs() < 0.25);
+    assert!(j2(&stiffer) < j2(&run) && j2(&stiffer) < j2(&dfcs));
+
+    let shipped = config(attc(0.3), None);
+    let d = shakebench::lab::prepare_for(&shipped).expect("design");
+    let run = execute_with(&shipped, Some(d)).expect("run");
+    let rows = crossover_outlook(&shipped, &run).expect("outlook");
+    assert!(
+        suggested_crossover(&rows, 0.3, j2(&run)).is_none(),
+        "the shipped LVDT's run suggests a stiffer loop: {rows:?}"
+    );
+}

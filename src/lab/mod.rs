@@ -36,6 +36,7 @@ mod flow_design;
 mod friction_design;
 mod ident_file;
 mod iterate;
+mod loop_outlook;
 mod observer;
 mod perf;
 mod protocol;
@@ -100,6 +101,10 @@ pub use ident_file::{
     write_design_inputs, write_identification, write_model,
 };
 pub use iterate::{DEFAULT_GAIN, IterateOptions, IterateOutcome, IterationRow, iterate};
+pub use loop_outlook::{
+    CrossoverOutlook, OUTLOOK_CROSSOVERS_HZ, SUGGEST_BELOW_RATIO, crossover_hint,
+    crossover_outlook, suggested_crossover,
+};
 pub use observer::{Both, NoObserver, Observer, Phase};
 pub use perf::{AllInTiming, median, time_all_in};
 pub use protocol::{

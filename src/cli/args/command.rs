@@ -148,6 +148,11 @@ pub struct RunArgs {
     /// PID derivative gain, V·s/m (`--controller pid` only).
     #[arg(long)]
     pub kd: Option<f64>,
+    /// ATTC's displacement-loop crossover, Hz (default 0.3, the paper's drift-holding
+    /// loop); a run of plain ATTC predicts, from its own error, what other crossovers
+    /// would give, and says when one would do better (`crossover_outlook` in --json).
+    #[arg(long, value_name = "HZ")]
+    pub crossover_hz: Option<f64>,
     /// Reuse an identification file (`bench identify --out FILE`) instead of identifying first.
     #[arg(long)]
     pub ident: Option<PathBuf>,

@@ -74,7 +74,12 @@ pub fn run_argv(a: &RunArgs) -> Vec<String> {
     if let Some(r) = &a.records {
         opt("--records", r.display().to_string());
     }
-    for (k, x) in [("--kp", a.kp), ("--ki", a.ki), ("--kd", a.kd)] {
+    for (k, x) in [
+        ("--kp", a.kp),
+        ("--ki", a.ki),
+        ("--kd", a.kd),
+        ("--crossover-hz", a.crossover_hz),
+    ] {
         if let Some(x) = x {
             opt(k, format!("{x}"));
         }

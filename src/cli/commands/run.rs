@@ -30,6 +30,11 @@ pub fn cache_dir(no_cache: bool) -> Option<std::path::PathBuf> {
     }
 }
 
+/// Most `--crossover-hz` takes, Hz: a quarter of the lowest oil column of the tables
+/// checked (session 25's 7 Hz column on 0.8e-3 m²), beyond which the loop is not the
+/// drift-holding loop the paper closes.
+pub const MAX_CROSSOVER_HZ: f64 = 20.0;
+
 /// Resolve and validate `bench run`'s arguments into one run configuration.
 pub fn config(a: &RunArgs) -> anyhow::Result<RunConfig> {
     let (scene, source) = resolve_scene(&a.scene)?;
@@ -55,8 +60,28 @@ pub fn config(a: &RunArgs) -> anyhow::Result<RunConfig> {
         ))
         .into());
     }
+    if let Some(f) = a.crossover_hz {
+        if a.controller != ControllerArg::Attc {
+            return Err(BadInput(format!(
+                "--crossover-hz {f}: sets ATTC's displacement-loop crossover, not --controller {}'s",
+                if a.controller == ControllerArg::Dfcs { "dfcs" } else { "pid" }
+            ))
+            .into());
+        }
+        if !(f.is_finite() && f > 0.0 && f <= MAX_CROSSOVER_HZ) {
+            return Err(BadInput(format!(
+                "--crossover-hz {f}: must be > 0 and ≤ {MAX_CROSSOVER_HZ} Hz (the loop only holds the table's drift and what the feed-forward misses low in the band; the design lowers its gain to 6 dB of margin)"
+            ))
+            .into());
+        }
+    }
     let controller = match a.controller {
-        ControllerArg::Attc => ControllerChoice::Attc(AttcSettings::default()),
+        ControllerArg::Attc => ControllerChoice::Attc(AttcSettings {
+            feedback_crossover_hz: a
+                .crossover_hz
+                .unwrap_or(AttcSettings::default().feedback_crossover_hz),
+            ..AttcSettings::default()
+        }),
         ControllerArg::Dfcs => ControllerChoice::Dfcs(DfcsSettings::default()),
         ControllerArg::Pid => {
             let d = PidParams::default();
@@ -279,6 +304,14 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
     }
     let sim_s = o.data.len() as f64 / o.reference.fs_hz;
     let diagnosis = crate::lab::run_diagnosis(&cfg, &o);
+    let outlook = crate::lab::crossover_outlook(&cfg, &o);
+    let own_crossover = match &cfg.controller {
+        ControllerChoice::Attc(s) => s.feedback_crossover_hz,
+        _ => f64::NAN,
+    };
+    let suggestion = outlook.as_deref().and_then(|rows| {
+        crate::lab::suggested_crossover(rows, own_crossover, o.metrics.tracking.j2_nrmse_pct)
+    });
     if a.json {
         let v = serde_json::json!({
             "record": cfg.record_name,
@@ -301,6 +334,8 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
             "design_source": o.design_inputs.as_ref().map(|d| d.source.clone()),
             "design_notes": o.design_inputs.as_ref().map(|d| d.notes.clone()).unwrap_or_default(),
             "diagnosis": diagnosis,
+            "crossover_outlook": outlook,
+            "suggested_crossover_hz": suggestion.map(|r| r.crossover_hz),
             "dp_noise": o.design_inputs.as_ref().and_then(|d| crate::lab::dp_noise_on(d, &o.reference)).map(|(a, pct)| serde_json::json!({"acceleration_m_per_s2": a, "share_pct": pct})),
         });
         println!("{v}");
@@ -378,6 +413,12 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
     );
     if let Some(h) = &diagnosis {
         println!("  note: {h}");
+    }
+    if let Some(r) = suggestion {
+        println!(
+            "  note: {}",
+            crate::lab::crossover_hint(r, own_crossover, m.j2_nrmse_pct)
+        );
     }
     println!("  wrote {}", cfg.out.display());
     let bench = crate::cli::program();

@@ -40,6 +40,7 @@ pub fn run_args(
         kp: None,
         ki: None,
         kd: None,
+        crossover_hz: None,
         ident: None,
         compensation: r.compensation.clone(),
         drive: None,
