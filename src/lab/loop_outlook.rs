@@ -21,7 +21,7 @@ use super::ControllerChoice;
 use super::config::RunConfig;
 use super::execute::{ANALYSIS_LOWPASS_HZ, RunOutcome};
 use crate::control::AttcParams;
-use crate::signal::{butterworth_lowpass_gain, rfft, rfft_freqs};
+use crate::signal::{butterworth_lowpass_gain, rfft, rfft_freqs, std_dev};
 use serde::Serialize;
 
 /// The crossovers, Hz, a run's outlook predicts (with the run's own, when it is not one).
@@ -78,30 +78,26 @@ pub fn crossover_outlook(cfg: &RunConfig, o: &RunOutcome) -> Option<Vec<Crossove
     }
     let e: Vec<f64> = a[..n].iter().zip(&r[..n]).map(|(a, r)| a - r).collect();
     let freqs = rfft_freqs(n, fs);
-    // The error's power per line as the metrics see it (their zero-phase low-pass).
-    let power: Vec<f64> = rfft(&e)
-        .iter()
-        .zip(&freqs)
-        .map(|(c, &f)| c.norm_sqr() * butterworth_lowpass_gain(f, ANALYSIS_LOWPASS_HZ, 4).powi(4))
-        .collect();
-    let total: f64 = power.iter().sum();
-    if total.is_nan() || total <= 0.0 {
-        return None;
-    }
-    // The power gathered into log-spaced bins from 0.01 Hz (below, every loop here has
-    // |S| → 0 alike), each bin's S taken at its centre: a bin is 0.6 % wide, finer than the
+    // The error's power per line as the metrics see it (their zero-phase low-pass),
+    // gathered into log-spaced bins from 0.01 Hz (below, every loop here has |S| → 0
+    // alike), each bin's S taken at its centre: a bin is 0.6 % wide, finer than the
     // narrowest mode a fit resolves, and the run's 300 000 lines would cost seconds.
     let top = freqs.last().copied().unwrap_or(1.0).max(0.02);
     let step = (top / 0.01).ln() / OUTLOOK_BINS as f64;
-    let mut binned = vec![0.0; OUTLOOK_BINS];
-    for (&f, w) in freqs.iter().zip(&power) {
+    let mut power = vec![0.0; OUTLOOK_BINS];
+    let mut total = 0.0;
+    for (c, &f) in rfft(&e).iter().zip(&freqs) {
+        let w = c.norm_sqr() * butterworth_lowpass_gain(f, ANALYSIS_LOWPASS_HZ, 4).powi(4);
         let i = ((f.max(0.01) / 0.01).ln() / step).floor() as usize;
-        binned[i.min(OUTLOOK_BINS - 1)] += w;
+        power[i.min(OUTLOOK_BINS - 1)] += w;
+        total += w;
+    }
+    if total.is_nan() || total <= 0.0 {
+        return None;
     }
     let lines: Vec<f64> = (0..OUTLOOK_BINS)
         .map(|i| 0.01 * ((i as f64 + 0.5) * step).exp())
         .collect();
-    let power = binned;
     let design = |f_c: f64| {
         let s = crate::control::AttcSettings {
             feedback_crossover_hz: f_c,
@@ -129,12 +125,15 @@ pub fn crossover_outlook(cfg: &RunConfig, o: &RunOutcome) -> Option<Vec<Crossove
     let rows = crossovers
         .into_iter()
         .filter_map(|f_c| {
-            let p = if f_c == settings.feedback_crossover_hz {
-                own.clone()
+            // The run's own loop is the one made above.
+            let (made, made_s);
+            let (p, s, noise) = if f_c == settings.feedback_crossover_hz {
+                (&own, &s_own, own_noise)
             } else {
-                design(f_c)?
+                made = design(f_c)?;
+                made_s = made.sensitivity(&lines);
+                (&made, &made_s, noise_share(&made))
             };
-            let s = p.sensitivity(&lines);
             let ratio2 = s
                 .iter()
                 .zip(&s_own)
@@ -142,7 +141,6 @@ pub fn crossover_outlook(cfg: &RunConfig, o: &RunOutcome) -> Option<Vec<Crossove
                 .map(|((s, s0), w)| (s / s0).norm_sqr() * w)
                 .sum::<f64>()
                 / total;
-            let noise = noise_share(&p);
             let peak = p
                 .sensitivity(&peak_band)
                 .iter()
@@ -186,9 +184,4 @@ pub fn crossover_hint(row: &CrossoverOutlook, own_hz: f64, j2_pct: f64) -> Strin
         "this run's own error, put through ATTC's displacement loop closed at {} Hz instead of {own_hz} Hz, predicts J2 {:.2} % (this run {j2_pct:.2} %; the LVDT's noise through that loop {:.2} % of σ(r)): the LVDT is quiet enough for a stiffer loop to take out more of the feed-forward's residual than it adds; try `--crossover-hz {}`",
         row.crossover_hz, row.predicted_j2_pct, row.lvdt_noise_share_pct, row.crossover_hz
     )
-}
-
-fn std_dev(x: &[f64]) -> f64 {
-    let m = x.iter().sum::<f64>() / x.len().max(1) as f64;
-    (x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / x.len().max(1) as f64).sqrt()
 }

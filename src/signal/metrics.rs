@@ -192,7 +192,8 @@ pub fn log_space(lo: f64, hi: f64, n: usize) -> Vec<f64> {
         .collect()
 }
 
-fn std_dev(x: &[f64]) -> f64 {
+/// Standard deviation about the mean (population, 1/n).
+pub fn std_dev(x: &[f64]) -> f64 {
     let n = x.len().max(1) as f64;
     let m = x.iter().sum::<f64>() / n;
     (x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / n).sqrt()
