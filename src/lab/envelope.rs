@@ -4,6 +4,7 @@
 
 use super::{LabError, LabResult};
 use crate::plant::envelope::envelope_check;
+use crate::plant::adc_lsb;
 pub use crate::plant::envelope::{EnvelopeReport, LimitCheck};
 use crate::records::{ConditionParams, Conditioner, MAX_SCALE, Record, Reference};
 use crate::scene::SceneParams;
@@ -96,11 +97,7 @@ pub const MIN_REFERENCE_PEAK_M_PER_S2: f64 = 1e-6;
 /// What the table's accelerometer resolves, m/s²: its noise (rms) or one step of its
 /// ADC, whichever is larger, and never less than [`MIN_REFERENCE_PEAK_M_PER_S2`].
 pub fn accelerometer_floor(p: &SceneParams) -> f64 {
-    let lsb = if p.adc_bits >= 1.0 {
-        2.0 * p.accelerometer_range_m_per_s2 / p.adc_bits.min(52.0).exp2()
-    } else {
-        0.0
-    };
+    let lsb = adc_lsb(p.accelerometer_range_m_per_s2, p.adc_bits as u32);
     p.accelerometer_noise_m_per_s2
         .max(lsb)
         .max(MIN_REFERENCE_PEAK_M_PER_S2)

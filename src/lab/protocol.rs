@@ -22,7 +22,7 @@ use crate::control::{
 use crate::ident::{
     ExcitationLoop, ExcitationLoopParams, ExcitationParams, Frf, estimate_frf, periodic_random,
 };
-use crate::plant::{Fidelity, Twin, TwinInit};
+use crate::plant::{Fidelity, Twin, TwinInit, adc_lsb};
 use crate::scene::SceneParams;
 use crate::signal::{derive_seed, next_fast_len};
 use crate::sim::{RunData, RunInputs, run};
@@ -441,11 +441,23 @@ pub fn measure_rest_noise(
         },
         |_, _, _| {},
     )?;
+    // A still table under a coarse ADC reads a constant: the quantiser hides a noise
+    // below about half a step, and shows it again as soon as the table moves. The step's
+    // own noise, LSB/√12, is the least a moving transducer reads (a data-acquisition
+    // setting a lab knows, not the plant's). The linear twin's transducers are ideal.
+    let quantiser = |range: f64| match fidelity {
+        Fidelity::Nonlinear => adc_lsb(range, p.adc_bits as u32) / 12f64.sqrt(),
+        Fidelity::Linear => 0.0,
+    };
     Ok(RestNoise {
         // A noise-free (linear) plant still gets a floor so the Kalman filter is well
         // posed.
-        lvdt_m: difference_noise(&d.actuator_displacement).max(1e-7),
-        load_pressure_pa: difference_noise(&d.load_pressure_measured()),
+        lvdt_m: difference_noise(&d.actuator_displacement)
+            .max(quantiser(p.lvdt_range_m))
+            .max(1e-7),
+        // P₁ − P₂: two readings, each quantised.
+        load_pressure_pa: difference_noise(&d.load_pressure_measured())
+            .max(2f64.sqrt() * quantiser(p.pressure_range_pa)),
     })
 }
 
@@ -476,4 +488,32 @@ pub fn compensated(
         w = w.with_friction(ff);
     }
     Box::new(w)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plant::{adc_lsb, noise_sigma_at_rate};
+
+    /// Under a coarse ADC a still LVDT reads a constant, yet a moving one reads at least the
+    /// step's own noise: the design must not take the still reading's near-zero for the
+    /// LVDT's (a 14-bit table's 5 Hz loop came out at 4.6 % J2 against 2.8 % predicted).
+    #[test]
+    fn a_coarse_adcs_lvdt_noise_is_never_read_below_its_step() {
+        let (mut p, _) = crate::scene::load_scene("jhu", "bare", &[]).expect("jhu");
+        p.adc_bits = 12.0;
+        p.lvdt_noise_m = 1e-6;
+        let step = adc_lsb(p.lvdt_range_m, 12) / 12f64.sqrt();
+        let rest = measure_rest_noise(&p, Fidelity::Nonlinear, 1, 300.0).expect("rest");
+        assert_eq!(rest.lvdt_m, step, "a 1 µm noise under a {step:.2e} m step");
+        // The shipped table's 16 µm noise dithers its 16-bit ADC: the reading is the noise.
+        let (p, _) = crate::scene::load_scene("jhu", "bare", &[]).expect("jhu");
+        let rest = measure_rest_noise(&p, Fidelity::Nonlinear, 1, 300.0).expect("rest");
+        let sigma = noise_sigma_at_rate(p.lvdt_noise_m, p.control_rate_hz);
+        assert!(
+            (rest.lvdt_m / sigma - 1.0).abs() < 0.1,
+            "{:.3e} m at rest against σ {sigma:.3e} m",
+            rest.lvdt_m
+        );
+    }
 }

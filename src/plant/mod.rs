@@ -15,6 +15,6 @@ pub use modal::{
     DerivedFigures, derived_figures, shear_building_frequencies_hz, shear_building_modes,
 };
 pub use sensors::{
-    Measurement, NOISE_REFERENCE_RATE_HZ, SensorParams, Sensors, noise_sigma_at_rate,
+    Measurement, NOISE_REFERENCE_RATE_HZ, SensorParams, Sensors, adc_lsb, noise_sigma_at_rate,
 };
 pub use twin::{Fidelity, PlantError, TrueState, Twin, TwinInit, actuator_params};

@@ -186,11 +186,26 @@ pub struct Sensors {
     line: VecDeque<Measurement>,
 }
 
+/// One step of a `bits`-bit ADC over ± `range` (in the range's unit); 0 for an ideal
+/// (`bits` = 0) converter.
+///
+/// ```
+/// use shakebench::plant::adc_lsb;
+/// assert_eq!(adc_lsb(0.1, 16), 0.2 / 65536.0);
+/// assert_eq!(adc_lsb(0.1, 0), 0.0);
+/// ```
+pub fn adc_lsb(range: f64, bits: u32) -> f64 {
+    if bits == 0 {
+        return 0.0;
+    }
+    2.0 * range / (1u64 << bits.min(52)) as f64
+}
+
 fn quantise(x: f64, range: f64, bits: u32) -> f64 {
     if bits == 0 {
         return x;
     }
-    let lsb = 2.0 * range / (1u64 << bits.min(52)) as f64;
+    let lsb = adc_lsb(range, bits);
     ((x / lsb).round() * lsb).clamp(-range, range)
 }
 
@@ -347,5 +362,22 @@ mod tests {
         let lsb = 0.2 / 65536.0;
         assert!((quantise(1.3 * lsb, 0.1, 16) - lsb).abs() < 1e-15);
         assert_eq!(quantise(5.0, 0.1, 16), 0.1);
+    }
+
+    /// A moving reading's quantisation error is uniform over one step, σ = LSB/√12: the
+    /// least noise a moving LVDT shows, which a still one may hide (lab::measure_rest_noise).
+    #[test]
+    fn a_moving_readings_quantisation_noise_is_a_step_over_root_twelve() {
+        let (range, bits) = (0.1, 12);
+        let lsb = adc_lsb(range, bits);
+        let err: Vec<f64> = (0..20_000)
+            .map(|k| {
+                let x = 0.05 * (k as f64 * 1.234e-3).sin();
+                quantise(x, range, bits) - x
+            })
+            .collect();
+        let sigma = (err.iter().map(|e| e * e).sum::<f64>() / err.len() as f64).sqrt();
+        let want = lsb / 12f64.sqrt();
+        assert!((sigma / want - 1.0).abs() < 0.03, "σ {sigma:.3e} against {want:.3e}");
     }
 }
