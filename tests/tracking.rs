@@ -267,6 +267,74 @@ fn the_dfcs_loops_lvdt_noise_is_the_table_motion_it_predicts() {
     );
 }
 
+/// Every crossover a run's outlook lists is one `--crossover-hz` designs: a loop that fails
+/// the stability gates on the fits is no outlook. Measured on random table 101 (session
+/// 29's draw; soft oil, 0.9e-3 m², bare, Kobe NIS090): the 5 Hz loop's discrete closed loop
+/// has a spectral radius of 1.002, and was suggested at a predicted 11.4 % before it was
+/// filtered out.
+#[test]
+fn every_crossover_the_outlook_lists_is_one_the_design_accepts() {
+    if !crate::common::records_available(
+        "every_crossover_the_outlook_lists_is_one_the_design_accepts",
+    ) {
+        return;
+    }
+    use shakebench::lab::{OUTLOOK_CROSSOVERS_HZ, crossover_outlook};
+    let config = |fc: f64| {
+        let mut cfg = RunConfig::new(
+            "KOBE_NIS090.AT2",
+            "bare",
+            ControllerChoice::Attc(AttcSettings {
+                feedback_crossover_hz: fc,
+                ..AttcSettings::default()
+            }),
+            "unused.h5",
+        )
+        .expect("config");
+        cfg.condition.duration_s = Some(20.0);
+        let p = &mut cfg.scene;
+        p.table_mass_kg = 903.5;
+        p.piston_area_m2 = 0.0008969;
+        p.stroke_m = 0.1418;
+        p.chamber_volume_m3 = 0.0007073;
+        p.bulk_modulus_pa = 7.182e8;
+        p.valve_gain_m3_per_s_per_v = 0.0001745;
+        p.supply_pressure_pa = 1.624e7;
+        p.valve_time_constant_s = 0.002858;
+        p.valve_dead_time_s = 0.003182;
+        p.rated_velocity_m_per_s = Some(0.6905);
+        p.guide_friction_coefficient = 0.001555;
+        p.base_stiffness_n_per_m = 3.767e8;
+        cfg
+    };
+    let cfg = config(0.3);
+    let d = shakebench::lab::prepare_for(&cfg).expect("design");
+    let run = execute_with(&cfg, Some(d.clone())).expect("run");
+    let rows = crossover_outlook(&cfg, &run).expect("a plain ATTC run has an outlook");
+    for r in &rows {
+        execute_with(&config(r.crossover_hz), Some(d.clone())).unwrap_or_else(|e| {
+            panic!(
+                "the outlook lists {} Hz, which the design refuses: {e}",
+                r.crossover_hz
+            )
+        });
+    }
+    let left_out: Vec<f64> = OUTLOOK_CROSSOVERS_HZ
+        .iter()
+        .copied()
+        .filter(|f| !rows.iter().any(|r| r.crossover_hz == *f))
+        .collect();
+    println!(
+        "listed {:?} Hz; left out {left_out:?} Hz",
+        rows.iter().map(|r| r.crossover_hz).collect::<Vec<_>>()
+    );
+    assert!(
+        left_out.contains(&5.0),
+        "this table's 5 Hz loop is unstable on its fits"
+    );
+    assert!(execute_with(&config(5.0), Some(d)).is_err());
+}
+
 /// A plain ATTC run predicts from its own error what other displacement-loop crossovers
 /// would give (the residual its feed-forward leaves does not depend on the loop), and with
 /// a quiet LVDT it suggests the stiffer loop that puts ATTC ahead of DFCS, where the

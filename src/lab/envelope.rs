@@ -3,8 +3,8 @@
 //! units.
 
 use super::{LabError, LabResult};
-use crate::plant::envelope::envelope_check;
 use crate::plant::adc_lsb;
+use crate::plant::envelope::envelope_check;
 pub use crate::plant::envelope::{EnvelopeReport, LimitCheck};
 use crate::records::{ConditionParams, Conditioner, MAX_SCALE, Record, Reference};
 use crate::scene::SceneParams;

@@ -105,6 +105,13 @@ pub fn crossover_outlook(cfg: &RunConfig, o: &RunOutcome) -> Option<Vec<Crossove
         };
         AttcParams::design_loop(&d.h_au, &d.h_xu, d.lvdt_noise_m, fs, &s).ok()
     };
+    // Another crossover is only an outlook where `bench run --crossover-hz` would design it:
+    // its loop passes the stability gates on the fits (a 5 Hz loop on a soft-oil table
+    // was suggested at J2 11.4 % and then refused, spectral radius 1.002).
+    let designable = |f_c: f64| {
+        design(f_c)
+            .filter(|p| super::design_inputs::check_design_margins("ATTC", &p.margins()).is_ok())
+    };
     let own = design(settings.feedback_crossover_hz)?;
     let s_own = own.sensitivity(&lines);
     let noise_share = |p: &AttcParams| {
@@ -130,7 +137,7 @@ pub fn crossover_outlook(cfg: &RunConfig, o: &RunOutcome) -> Option<Vec<Crossove
             let (p, s, noise) = if f_c == settings.feedback_crossover_hz {
                 (&own, &s_own, own_noise)
             } else {
-                made = design(f_c)?;
+                made = designable(f_c)?;
                 made_s = made.sensitivity(&lines);
                 (&made, &made_s, noise_share(&made))
             };

@@ -378,6 +378,9 @@ mod tests {
             .collect();
         let sigma = (err.iter().map(|e| e * e).sum::<f64>() / err.len() as f64).sqrt();
         let want = lsb / 12f64.sqrt();
-        assert!((sigma / want - 1.0).abs() < 0.03, "σ {sigma:.3e} against {want:.3e}");
+        assert!(
+            (sigma / want - 1.0).abs() < 0.03,
+            "σ {sigma:.3e} against {want:.3e}"
+        );
     }
 }
