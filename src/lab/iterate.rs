@@ -26,13 +26,14 @@ use super::config::RunConfig;
 use super::correction::{RUNS_T_SMOOTHING_HZ, RunsFrf, corrected, inverse_on_bins, noise_floor};
 use super::design_inputs::DesignInputs;
 use super::drive::Drive;
-use super::envelope::{check_reference, fit_reference, require_envelope};
+use super::envelope::{accelerometer_floor, check_reference, fit_reference, require_envelope};
 use super::execute::{PhaseTimes, RunOutcome, execute_reference};
 use super::observer::NoObserver;
 use super::run_file::write_run;
 use super::tf::{ClosedLoopTf, TfOptions, closed_loop_tf_designed};
 use super::{LabError, LabResult};
 use crate::records::{Reference, load_record};
+use crate::scene::SceneParams;
 use crate::signal::next_fast_len;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -144,6 +145,22 @@ fn scaled(r: &Reference, k: f64) -> Reference {
     }
 }
 
+/// Refuse a `--level` that puts the reference below what the accelerometer resolves: the
+/// reduced-level runs would measure the transducer, not the table (`--level 1e-300` ran
+/// into a NaN correlation and was reported as a diverged run).
+fn require_readable_level(p: &SceneParams, full: &Reference, level: f64) -> LabResult<()> {
+    let peak = full.acceleration.iter().fold(0.0f64, |m, a| m.max(a.abs()));
+    let floor = accelerometer_floor(p);
+    if level * peak >= floor {
+        return Ok(());
+    }
+    Err(LabError::InvalidInput(format!(
+        "--level {level:e} puts the reference's peak at {:.2e} m/s², below what the accelerometer resolves ({floor:.2e} m/s²: its noise or one ADC step): the reduced-level runs would measure the transducer, not the table; the least level it reads is {:.2e}",
+        level * peak,
+        floor / peak.max(f64::MIN_POSITIVE)
+    )))
+}
+
 /// Iterate the drive of `cfg`'s record; run files, the drive file and nothing else go to
 /// `dir`. `each` hears every finished run (progress bars).
 pub fn iterate(
@@ -159,13 +176,10 @@ pub fn iterate(
             cfg.controller.name()
         )));
     }
-    std::fs::create_dir_all(dir).map_err(|source| LabError::File {
-        context: format!("creating {}", dir.display()),
-        source,
-    })?;
     let rec = load_record(&cfg.record)?;
     let (full, scale_reason) = fit_reference(&rec, &cfg.scene, &cfg.condition, cfg.fit_scale)?;
     require_envelope(&cfg.scene, &cfg.record_name, &full, cfg.force)?;
+    require_readable_level(&cfg.scene, &full, o.level)?;
     let design: DesignInputs = prepare_for(cfg)?;
     let tf = closed_loop_tf_designed(
         &cfg.scene,
@@ -174,6 +188,11 @@ pub fn iterate(
         &o.tf,
         Some(&design),
     )?;
+    // Made once the inputs are known good: a refused iteration leaves no folder behind.
+    std::fs::create_dir_all(dir).map_err(|source| LabError::File {
+        context: format!("creating {}", dir.display()),
+        source,
+    })?;
     let interrupted = || {
         cfg.interrupt
             .as_ref()
