@@ -197,9 +197,10 @@ pub fn loop_noise_hint(
         return None;
     }
     Some(format!(
-        "J2 {j2_pct:.1} % is largely the displacement loop's own noise: the LVDT's {:.1} µm rms, fed back through K_p {kp_v_per_m:.0} V/m, moves the table by {:.1} mm/s² rms ({noise_pct:.1} % of σ(r), predicted from the fits), at the loop's high frequencies, where the record has nothing; DFCS has no filter between the LVDT and the valve, and on a weak record or a light table on a large valve that noise is its limit; the paper's ATTC filters the LVDT through its Kalman filter and closes its loop at 0.3 Hz (`--controller attc`)",
+        "J2 {j2_pct:.1} % is largely the displacement loop's own noise: the LVDT's {:.1} µm rms, fed back through K_p {kp_v_per_m:.0} V/m, moves the table by {:.1} mm/s² rms ({noise_pct:.1} % of σ(r), predicted from the fits), at the loop's high frequencies, where the record has nothing; DFCS has no filter between the LVDT and the valve, and on a weak record or a light table on a large valve that noise is its limit; the paper's ATTC filters the LVDT through its Kalman filter and closes its loop at {} Hz (`--controller attc`)",
         1e6 * lvdt_sigma_m,
-        1e3 * noise_m_s2
+        1e3 * noise_m_s2,
+        crate::control::AttcSettings::default().feedback_crossover_hz
     ))
 }
 
