@@ -1239,6 +1239,79 @@ fn compare_says_what_limits_each_run() {
     assert!(!out.contains("note (attc)"), "{out}");
 }
 
+/// Why: `compare` is where a user sees ATTC trail DFCS, so it says what `bench run` says
+/// of ATTC's loop and takes the crossover it suggests. Kobe KJM000 3story, 40 s at fit, a
+/// 1 µm LVDT: ATTC 6.35 % against DFCS 6.28, a 5 Hz loop suggested (predicted 6.00 %),
+/// compared at 5 Hz 6.05 against 6.28. `--crossover-hz` with no ATTC lane is refused.
+#[test]
+fn compare_suggests_attcs_crossover_and_compares_at_it() {
+    if !crate::common::records_available("compare_suggests_attcs_crossover_and_compares_at_it") {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tmp");
+    let compare = |extra: &[&str]| {
+        let o = bench()
+            .args([
+                "compare",
+                "RSN1106_KOBE_KJM000.AT2",
+                "--specimen",
+                "3story",
+                "--duration",
+                "40",
+                "--set",
+                "lvdt_noise_m=1e-6",
+                "--json",
+            ])
+            .args(extra)
+            .arg("--out")
+            .arg(dir.path().join("cmp"))
+            .output()
+            .expect("runs");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+        let j2 = |i: usize| {
+            v["runs"][i]["metrics"]["j2_nrmse_pct"]
+                .as_f64()
+                .expect("j2")
+        };
+        (
+            j2(0),
+            j2(1),
+            v["runs"][0]["suggested_crossover_hz"].as_f64(),
+            v,
+        )
+    };
+    let (attc, dfcs, pick, v) = compare(&[]);
+    assert_eq!(v["runs"][0]["controller"], "attc");
+    let pick = pick.unwrap_or_else(|| panic!("a quiet LVDT's suggestion: {v}"));
+    assert!(
+        v["runs"][1]["crossover_outlook"].is_null(),
+        "DFCS has no ATTC loop"
+    );
+    let (tuned, dfcs_again, _, _) = compare(&["--crossover-hz", &pick.to_string()]);
+    println!("ATTC {attc:.2} % → {tuned:.2} % at {pick} Hz; DFCS {dfcs:.2} %");
+    assert_eq!(dfcs, dfcs_again, "the crossover is ATTC's alone");
+    assert!(
+        tuned < attc && tuned < dfcs,
+        "{tuned} against {attc} and {dfcs}"
+    );
+    let o = bench()
+        .args([
+            "compare",
+            "--controllers",
+            "dfcs,pid",
+            "--crossover-hz",
+            "5",
+            "--out",
+        ])
+        .arg(dir.path().join("none"))
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no lane runs ATTC"));
+    assert!(!dir.path().join("none").exists());
+}
+
 /// Why: on a weak record the accelerometer's noise, not the table, makes most of the
 /// measured J2, and a user would tune the controller against the sensor; `bench run`
 /// prints the noise-free J2 and says so there, and only there. Measured (synthetic, 10 s):

@@ -180,7 +180,10 @@ fn iterate_task_and_collect_refuse_bad_input() {
         (vec!["--gain", "2"], "--gain"),
         (vec!["--level", "0"], "--level"),
         // Below the accelerometer: was a NaN correlation reported as a diverged run.
-        (vec!["--level", "1e-300"], "below what the accelerometer resolves"),
+        (
+            vec!["--level", "1e-300"],
+            "below what the accelerometer resolves",
+        ),
         (vec!["--iterations", "0"], "--iterations"),
     ] {
         let all: Vec<&str> = ["iterate", "synthetic", "--duration", "2"]

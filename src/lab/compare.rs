@@ -29,11 +29,25 @@ pub struct CompareColumn {
     pub peak_command_v: f64,
     /// What limits this run, as `bench run` says it ([`super::run_diagnosis`]).
     pub diagnosis: Option<String>,
+    /// A plain ATTC run's outlook on other loop crossovers ([`super::crossover_outlook`]).
+    pub crossover_outlook: Option<Vec<super::CrossoverOutlook>>,
+    /// The crossover it suggests, Hz, and what it says of it, as `bench run` does.
+    pub suggested_crossover_hz: Option<f64>,
+    pub crossover_note: Option<String>,
 }
 
 impl CompareColumn {
     /// The column of a finished run `o` of `cfg`, under the lane name `lane`.
     pub fn new(lane: String, cfg: &RunConfig, o: &RunOutcome) -> Self {
+        let outlook = super::crossover_outlook(cfg, o);
+        let j2 = o.metrics.tracking.j2_nrmse_pct;
+        let own = match &cfg.controller {
+            super::ControllerChoice::Attc(s) => s.feedback_crossover_hz,
+            _ => f64::NAN,
+        };
+        let pick = outlook
+            .as_deref()
+            .and_then(|rows| super::suggested_crossover(rows, own, j2));
         Self {
             lane,
             controller: cfg.controller.name().into(),
@@ -46,6 +60,9 @@ impl CompareColumn {
             peak_force_n: o.peaks.actuator_force_n,
             peak_command_v: o.peaks.valve_command_v,
             diagnosis: super::run_diagnosis(cfg, o),
+            suggested_crossover_hz: pick.map(|r| r.crossover_hz),
+            crossover_note: pick.map(|r| super::crossover_hint(r, own, j2)),
+            crossover_outlook: outlook,
         }
     }
 }

@@ -6,7 +6,7 @@
 
 use super::live::{LaneSpec, Live, Viewer, target};
 use super::sweep::{controller_arg, run_args};
-use crate::cli::args::CompareArgs;
+use crate::cli::args::{CompareArgs, ControllerArg};
 use crate::cli::exit::BadInput;
 use crate::cli::progress::RunProgress;
 use crate::lab::{Both, compare, file_label, table_rows};
@@ -68,6 +68,14 @@ pub fn command(a: CompareArgs) -> anyhow::Result<()> {
         }
         seen.push(lane.clone());
     }
+    if let Some(f) = a.crossover_hz
+        && !runs.iter().any(|(_, c, _, _)| c == "attc")
+    {
+        return Err(BadInput(format!(
+            "--crossover-hz {f}: sets ATTC's displacement-loop crossover, and no lane runs ATTC"
+        ))
+        .into());
+    }
     let mut cfgs = Vec::new();
     for (lane, c, spec, cv) in &runs {
         // Compensation variants add theirs to the controller's name.
@@ -84,9 +92,10 @@ pub fn command(a: CompareArgs) -> anyhow::Result<()> {
         ));
         let mut rec_args = a.run.clone();
         rec_args.compensation = cv.clone();
-        let ra = run_args(
+        let controller = controller_arg(c)?;
+        let mut ra = run_args(
             &a.record,
-            controller_arg(c)?,
+            controller,
             &a.scene.scene,
             spec,
             &a.scene.sets,
@@ -94,6 +103,9 @@ pub fn command(a: CompareArgs) -> anyhow::Result<()> {
             a.seed,
             file,
         );
+        if controller == ControllerArg::Attc {
+            ra.crossover_hz = a.crossover_hz;
+        }
         let cfg = super::run::config(&ra)?;
         cfgs.push((lane.clone(), cfg));
     }
@@ -144,7 +156,7 @@ pub fn command(a: CompareArgs) -> anyhow::Result<()> {
     println!("{rec_name}, seed {}:", a.seed);
     print_table(&seen, &table_rows(&cols));
     for c in &cols {
-        if let Some(d) = &c.diagnosis {
+        for d in c.diagnosis.iter().chain(&c.crossover_note) {
             println!("note ({}): {d}", c.lane);
         }
     }
