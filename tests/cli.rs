@@ -1241,8 +1241,8 @@ fn compare_says_what_limits_each_run() {
 
 /// Why: `compare` is where a user sees ATTC trail DFCS, so it says what `bench run` says
 /// of ATTC's loop and takes the crossover it suggests. Kobe KJM000 3story, 40 s at fit, a
-/// 1 µm LVDT: ATTC 6.35 % against DFCS 6.28, a 5 Hz loop suggested (predicted 6.00 %),
-/// compared at 5 Hz 6.05 against 6.28. `--crossover-hz` with no ATTC lane is refused.
+/// 1 µm LVDT: ATTC 6.35 % against DFCS 6.41, a 5 Hz loop suggested (predicted 6.00 %),
+/// compared at 5 Hz 6.13 against 6.41. `--crossover-hz` with no ATTC lane is refused.
 #[test]
 fn compare_suggests_attcs_crossover_and_compares_at_it() {
     if !crate::common::records_available("compare_suggests_attcs_crossover_and_compares_at_it") {

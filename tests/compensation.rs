@@ -229,10 +229,7 @@ fn flow_chain_steps_its_level_down_where_the_law_rings_the_oil_column() {
     let kept = identify_adapted(
         &p,
         Fidelity::Nonlinear,
-        &IdentifyOptions {
-            compensation: Compensation::parse("flow").expect("compensation"),
-            ..IdentifyOptions::for_seed(1)
-        },
+        &IdentifyOptions::for_run(1, Compensation::parse("flow").expect("compensation")),
         Adapt {
             level: true,
             loop_gain: false,
@@ -272,14 +269,15 @@ fn flow_chain_steps_its_level_down_where_the_law_rings_the_oil_column() {
     );
 }
 
-/// The protocol's identification of `p` with `--compensation dp` (seed 1), its ΔP design
-/// made from it.
+/// The identification of `p` with `--compensation dp` (seed 1) at the flow chain's level
+/// (0.5 V), where `flow,dp` designs its ΔP loop and these tests measured it, and its ΔP
+/// design made from it (`dp` alone identifies at the plain 0.25 V since session 36).
 fn identified_with_dp(
     p: &shakebench::scene::SceneParams,
 ) -> shakebench::lab::CompensatedIdentification {
     let o = IdentifyOptions {
-        compensation: Compensation::parse("dp").expect("compensation"),
-        ..IdentifyOptions::for_seed(1)
+        amplitude_v: shakebench::lab::COMPENSATED_AMPLITUDE_V,
+        ..IdentifyOptions::for_run(1, Compensation::parse("dp").expect("compensation"))
     };
     identify_compensated(p, Fidelity::Nonlinear, &o).expect("identify")
 }
@@ -310,10 +308,7 @@ fn dp_design_finds_an_oil_column_below_10_hz() {
 fn oil_column_test_finds_the_actuators_oil_column() {
     use shakebench::lab::{design_flow, oil_column_test};
     let p = scene("1story", &[]);
-    let o = IdentifyOptions {
-        compensation: Compensation::parse("flow").expect("compensation"),
-        ..IdentifyOptions::for_seed(1)
-    };
+    let o = IdentifyOptions::for_run(1, Compensation::parse("flow").expect("compensation"));
     let made = identify_compensated(&p, Fidelity::Nonlinear, &o).expect("identify");
     // The shipped table's law holds at the protocol's level: its numbers stay as measured.
     assert!(
@@ -376,10 +371,10 @@ fn oil_column_test_finds_the_actuators_oil_column() {
 #[test]
 fn friction_design_measures_the_guides_and_the_oil() {
     let p = scene("3story", &[]);
-    let o = IdentifyOptions {
-        compensation: Compensation::parse("flow,friction").expect("compensation"),
-        ..IdentifyOptions::for_seed(1)
-    };
+    let o = IdentifyOptions::for_run(
+        1,
+        Compensation::parse("flow,friction").expect("compensation"),
+    );
     let made = identify_compensated(&p, Fidelity::Nonlinear, &o).expect("identify");
     let f = made.friction.expect("a friction design");
     assert_eq!(made.id.options.friction.as_ref(), Some(&f.params));
@@ -442,14 +437,14 @@ fn peak_ratio(f: &[f64], h: &[num_complex::Complex64], lim: &DpDesignLimits) -> 
 #[test]
 fn dp_feedback_damps_the_oil_column_as_designed() {
     let p = scene("3story", &[]);
-    let o = IdentifyOptions {
-        compensation: Compensation {
+    let o = IdentifyOptions::for_run(
+        1,
+        Compensation {
             flow: false,
             dp: true,
             friction: false,
         },
-        ..IdentifyOptions::for_seed(1)
-    };
+    );
     let made = identify_compensated(&p, Fidelity::Nonlinear, &o).expect("identify");
     let dp = made.dp.expect("a dp design");
     // The design's identification is made open (the run's feedback acts on the deviation
@@ -788,8 +783,10 @@ fn an_iteration_starts_from_the_gain_last_accepted() {
 /// the iteration with nothing written: it counts as a rejected try, the smaller correction
 /// is tried, and the drive file is written. Measured (the 4 t table of
 /// `both_designs_pass_their_gates_on_tables_nobody_tuned` with two 2 t stories, Kobe
-/// 20 s): iteration 2 at gains 0.8 and 0.4 needs 123 % and 107 % of the valve's flow at
-/// load; at 0.2 it runs, 15.2 → 13.5 %.
+/// 20 s): iteration 2 at gains 0.8 and 0.4 needed 123 % and 107 % of the valve's flow at
+/// load, and at 0.2 it ran, 15.2 → 13.5 %; with plain ATTC identified at 0.25 V (session
+/// 36) iteration 1 runs 26.8 → 15.4 % and iteration 2 needs 126, 110 and 101.5 % at 0.8,
+/// 0.4 and 0.2: none runs, and the drive file is iteration 1's.
 #[test]
 fn a_correction_beyond_the_envelope_is_not_run_and_the_iteration_goes_on() {
     if !records_available("a_correction_beyond_the_envelope_is_not_run_and_the_iteration_goes_on") {
@@ -834,7 +831,12 @@ fn a_correction_beyond_the_envelope_is_not_run_and_the_iteration_goes_on() {
         );
     }
     let accepted = accepted_j2(rows);
-    assert_eq!(accepted.len(), 3, "{rows:?}");
+    assert!(accepted.len() >= 2, "{rows:?}");
+    let gains: Vec<f64> = refused.iter().filter_map(|r| r["gain"].as_f64()).collect();
+    assert!(
+        gains.windows(2).all(|w| w[1] < w[0]),
+        "each refused try asks for less: {gains:?}"
+    );
     assert!(accepted.windows(2).all(|w| w[1] <= w[0]), "{accepted:?}");
     assert!(dir.path().join("it").join("drive.h5").is_file());
 }
@@ -1295,8 +1297,9 @@ const HIGH_COLUMN_TABLE: [&str; 12] = [
 /// the transducers' noise into the valve for damping that does not pay, and must be left
 /// open. Here the best, a 60° lead at 50 Hz, predicts 3.42 → 2.97×; closed, it ran Loma
 /// Prieta CLS090 (20 s) at 2.34 % against flow's 2.00 and plain ATTC's 2.36 (40 s: 2.80
-/// against 2.18 and 2.51); open, flow,dp is flow's run bit for bit. Limits: the note,
-/// flow,dp equal to flow, and below 0.9 × plain ATTC.
+/// against 2.18 and 2.51); open, flow,dp is flow's run bit for bit. Plain ATTC identified
+/// at the plain protocol's 0.25 V (session 36) runs it at 2.17 %. Limits: the note,
+/// flow,dp equal to flow, and below 0.95 × plain ATTC.
 #[test]
 fn a_pressure_feedback_that_takes_little_off_the_column_is_left_open() {
     if !records_available("a_pressure_feedback_that_takes_little_off_the_column_is_left_open") {
@@ -1315,7 +1318,7 @@ fn a_pressure_feedback_that_takes_little_off_the_column_is_left_open() {
     let j2 = |r: &shakebench::lab::RunOutcome| r.metrics.tracking.j2_nrmse_pct;
     assert_eq!(j2(&flow_dp), j2(&flow), "flow,dp against flow");
     assert!(
-        j2(&flow_dp) < 0.9 * j2(&plain),
+        j2(&flow_dp) < 0.95 * j2(&plain),
         "flow,dp {:.2} % vs plain {:.2} %",
         j2(&flow_dp),
         j2(&plain)

@@ -171,26 +171,27 @@ fn attc_never_worse_than_dfcs_on_whole_shared_records() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-/// Measured ATTC J2 (%) on whole records at `--scale fit`, seed 1.
+/// Measured ATTC J2 (%) on whole records at `--scale fit`, seed 1 (identified at the plain
+/// protocol's 0.25 V, session 36).
 const MEASURED_WHOLE: [(&str, &str, f64); 18] = [
-    ("RSN1106_KOBE_KJM000.AT2", "bare", 3.92),
-    ("RSN1106_KOBE_KJM000.AT2", "1story", 4.91),
-    ("RSN1106_KOBE_KJM000.AT2", "3story", 6.62),
-    ("RSN1106_KOBE_KJM090.AT2", "bare", 4.29),
-    ("RSN1106_KOBE_KJM090.AT2", "1story", 5.04),
-    ("RSN1106_KOBE_KJM090.AT2", "3story", 6.23),
-    ("KOBE_NIS090.AT2", "bare", 3.55),
-    ("KOBE_NIS090.AT2", "1story", 5.25),
-    ("KOBE_NIS090.AT2", "3story", 4.72),
-    ("RSN753_LOMAP_CLS000.AT2", "bare", 5.00),
-    ("RSN753_LOMAP_CLS000.AT2", "1story", 7.81),
+    ("RSN1106_KOBE_KJM000.AT2", "bare", 3.67),
+    ("RSN1106_KOBE_KJM000.AT2", "1story", 4.85),
+    ("RSN1106_KOBE_KJM000.AT2", "3story", 6.63),
+    ("RSN1106_KOBE_KJM090.AT2", "bare", 4.04),
+    ("RSN1106_KOBE_KJM090.AT2", "1story", 4.94),
+    ("RSN1106_KOBE_KJM090.AT2", "3story", 6.15),
+    ("KOBE_NIS090.AT2", "bare", 3.24),
+    ("KOBE_NIS090.AT2", "1story", 5.21),
+    ("KOBE_NIS090.AT2", "3story", 4.51),
+    ("RSN753_LOMAP_CLS000.AT2", "bare", 4.78),
+    ("RSN753_LOMAP_CLS000.AT2", "1story", 7.77),
     ("RSN753_LOMAP_CLS000.AT2", "3story", 9.90),
-    ("RSN753_LOMAP_CLS090.AT2", "bare", 3.60),
-    ("RSN753_LOMAP_CLS090.AT2", "1story", 5.20),
-    ("RSN753_LOMAP_CLS090.AT2", "3story", 5.03),
-    ("RSN787_LOMAP_SLC360.AT2", "bare", 3.87),
-    ("RSN787_LOMAP_SLC360.AT2", "1story", 4.76),
-    ("RSN787_LOMAP_SLC360.AT2", "3story", 6.44),
+    ("RSN753_LOMAP_CLS090.AT2", "bare", 3.36),
+    ("RSN753_LOMAP_CLS090.AT2", "1story", 5.23),
+    ("RSN753_LOMAP_CLS090.AT2", "3story", 4.83),
+    ("RSN787_LOMAP_SLC360.AT2", "bare", 3.61),
+    ("RSN787_LOMAP_SLC360.AT2", "1story", 4.68),
+    ("RSN787_LOMAP_SLC360.AT2", "3story", 6.40),
 ];
 
 /// Why: a poor identification must never silently become a poor controller: 0.01 V of
@@ -369,14 +370,16 @@ fn both_designs_pass_their_gates_on_tables_nobody_tuned() {
 }
 
 /// Why: on a table nobody tuned for (session 25, drawn at random: a 2.9e-4 m³/(s·V) valve on
-/// a 0.82e-3 m² piston with a 9.5 ms dead time) the protocol's 0.5 V drove the table so far
-/// into its nonlinearity that both fits missed their gate (0.17 > 0.15) and no design was
-/// made; a lab lowers the drive. The identification must step down to where the fits hold,
-/// say so, and `bench identify` must make the same identification as a run. Measured
-/// (synthetic, bare, at fit): made at 0.25 V; ATTC 5.2 %, DFCS 6.4 %. Limits: ATTC ≤ 6.5 %
-/// and below DFCS.
+/// a 0.82e-3 m² piston with a 9.5 ms dead time) the protocol's 0.5 V of then drove the table
+/// so far into its nonlinearity that both fits missed their gate (0.17 > 0.15) and no
+/// design was made; a lab lowers the drive. From 0.5 V (a flow-linearised design's level) the
+/// identification must step down to where the fits hold and say so; the plain protocol's
+/// 0.25 V (session 36) is that level, designs there, and `bench identify` makes the same
+/// identification as a run. Measured (synthetic, bare, at fit): ATTC 5.2 %, DFCS 6.4 % at
+/// 0.25 V. Limits: ATTC ≤ 6.5 % and below DFCS.
 #[test]
 fn an_identification_steps_its_level_down_where_the_fits_miss() {
+    use shakebench::lab::{COMPENSATED_AMPLITUDE_V, IdentifyOptions, identify_at_a_linear_level};
     let sets = [
         ("table_mass_kg", "602.9"),
         ("piston_area_m2", "0.0008153"),
@@ -390,15 +393,31 @@ fn an_identification_steps_its_level_down_where_the_fits_miss() {
         ("valve_dead_time_s", "0.009537"),
         ("stroke_m", "0.07372"),
     ];
-    adapted_table_designs_and_runs("bare", &sets, "identified at 0.25 V rms", 6.5);
+    let p = scene("bare", &sets);
+    let o = IdentifyOptions {
+        amplitude_v: COMPENSATED_AMPLITUDE_V,
+        ..IdentifyOptions::for_seed(1)
+    };
+    let made = identify_at_a_linear_level(&p, Fidelity::Nonlinear, &o).expect("identification");
+    assert_eq!(made.id.options.amplitude_v, 0.25, "{:?}", made.notes);
+    assert!(
+        made.notes
+            .iter()
+            .any(|n| n.contains("identified at 0.25 V rms, not the protocol's 0.5 V")),
+        "{:?}",
+        made.notes
+    );
+    adapted_table_designs_and_runs("bare", &sets, "identified over 4 realisations", 6.5);
 }
 
 /// Why: on a table drawn at random in session 26 (a 1.9e-3 m² piston on a 7.4e-5 m³/(s·V)
 /// valve, 9.3 ms spool, 7 ms dead time: little displacement per volt) only the LVDT's
 /// coherence failed at the protocol's 0.5 V (0.849 of the lines ≥ 0.8, limit 0.9) and no
 /// design was made; a lab raises the drive. The identification must step up, say so, and
-/// `bench identify` make the same. Measured (synthetic, 1story): made at 1 V; ATTC 9.37 %,
-/// DFCS 10.41 %. Limits: ATTC ≤ 10 % and below DFCS.
+/// `bench identify` make the same. At the plain protocol's 0.25 V (session 36) the LVDT's
+/// coherence fails further (0.744) and one realisation's fits miss with it (0.186): noise,
+/// so the level still goes up, 0.25 → 0.5 → 1 V. Measured (synthetic, 1story): made at
+/// 1 V; ATTC 9.37 %, DFCS 10.41 %. Limits: ATTC ≤ 10 % and below DFCS.
 #[test]
 fn an_identification_steps_its_level_up_where_only_the_coherence_fails() {
     let sets = [
@@ -436,14 +455,15 @@ const SHORT_MARGIN_TABLE: [(&str, &str); 6] = [
 /// (session 25's refused random table). The loop must be sized from what it measured, say
 /// so, `bench identify` must make the same identification, and the design must run.
 /// Measured (synthetic, 3story): K_p 3.3 V/m, fits 0.090 / 0.100 (averaged over four
-/// realisations since: 0.047 / 0.056), ATTC 20.0 % (19.8 %), DFCS 35.5 % (32.6 %).
-/// Limits: ATTC ≤ 22 % and below DFCS.
+/// realisations since: 0.047 / 0.056), ATTC 20.0 % (19.8 %), DFCS 35.5 % (32.6 %); at the
+/// plain protocol's 0.25 V (session 36) the margin at 20 V/m measures 2.4 dB and the loop
+/// is sized to K_p 2.64 V/m. Limits: ATTC ≤ 22 % and below DFCS.
 #[test]
 fn the_centring_loop_is_sized_where_the_protocols_gain_leaves_no_margin() {
     adapted_table_designs_and_runs(
         "3story",
         &SHORT_MARGIN_TABLE,
-        "the centring loop identified at K_p 3.3",
+        "the centring loop identified at K_p 2.6",
         22.0,
     );
 }

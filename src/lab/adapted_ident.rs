@@ -13,13 +13,15 @@ use crate::plant::Fidelity;
 use crate::scene::SceneParams;
 
 /// How often the protocol's identification may be halved when its fits miss (the
-/// protocol's 0.5 V → 0.125 V).
+/// plain protocol's 0.25 V → 62.5 mV, a flow-linearised one's 0.5 V → 0.125 V).
 pub const IDENT_LEVEL_HALVINGS: u32 = 2;
-/// How often it may be doubled when only its coherence fails (0.5 V → 2 V rms, peaks
-/// ≈ 8 V within the valve's ±10 V). Why: a random table of session 26 (a 1.9e-3 m² piston
-/// on a 7.4e-5 m³/(s·V) valve: little displacement per volt) had the LVDT's coherence at
-/// 0.85 of its lines (limit 0.9) and no design; at 1 V it passed, ATTC 8.75 %, DFCS 9.91 %.
-pub const IDENT_LEVEL_DOUBLINGS: u32 = 2;
+/// The most the level may be doubled to when only its coherence fails, V rms (the plain
+/// protocol's 0.25 V three times, a flow-linearised one's 0.5 V twice; peaks ≈ 8 V within the
+/// valve's ±10 V). Why: a random table of session 26 (a 1.9e-3 m² piston on a
+/// 7.4e-5 m³/(s·V) valve: little displacement per volt) had the LVDT's coherence at 0.85
+/// of its lines at 0.5 V (limit 0.9) and no design; at 1 V it passed, ATTC 8.75 %, DFCS
+/// 9.91 %.
+pub const IDENT_MAX_AMPLITUDE_V: f64 = 2.0;
 
 /// [`identify_compensated`] at the protocol's level, or at half of it (and so on,
 /// [`IDENT_LEVEL_HALVINGS`] times) while the fits fail only their fit-error gates: what a
@@ -28,7 +30,7 @@ pub const IDENT_LEVEL_DOUBLINGS: u32 = 2;
 /// protocol's 0.5 V gave fit errors 0.17 (limit 0.15) and the design was refused; at
 /// 0.25 V they fit to 0.085 and ATTC ran at 5.7 % (DFCS 6.5 %). A gate on coherence is
 /// not a reason to lower the level (less drive, less coherence): where only coherence
-/// gates fail the level is doubled instead ([`IDENT_LEVEL_DOUBLINGS`] times). Its
+/// gates fail the level is doubled instead (up to [`IDENT_MAX_AMPLITUDE_V`]). Its
 /// centring loop is sized to the table too (see [`identify_adapted`]).
 pub fn identify_at_a_linear_level(
     p: &SceneParams,
@@ -222,10 +224,15 @@ fn identify_stepped(
                 .is_some_and(|q| !q.pass() && q.failures().all(|g| g.name.starts_with(prefix)))
         };
         // Fits that miss alone: the table answers the level nonlinearly, go down; coherence
-        // that fails alone: the transducers' noise beside too small a response, go up. One
-        // direction per identification.
+        // that fails: the transducers' noise beside too small a response, go up, also where
+        // the fits miss with it, the noise they took in (session 36: a table with little
+        // displacement per volt at 0.25 V, the LVDT's coherence 0.74, one realisation's
+        // fits 0.19). One direction per identification.
+        let coherence_fails = quality
+            .as_ref()
+            .is_some_and(|q| q.failures().any(|g| g.name.starts_with("coherence")));
         let down = only("fit error") && !up;
-        let goes_up = only("coherence") && (up || misses.is_empty());
+        let goes_up = coherence_fails && (up || misses.is_empty());
         if pass && !misses.is_empty() {
             made.notes.push(if up {
                 format!(
@@ -254,7 +261,10 @@ fn identify_stepped(
             .collect();
         misses.push(format!("at {} V, {}", at.amplitude_v, failing.join(", ")));
         let limit = if goes_up {
-            IDENT_LEVEL_DOUBLINGS
+            (IDENT_MAX_AMPLITUDE_V / o.amplitude_v)
+                .log2()
+                .floor()
+                .max(0.0) as u32
         } else {
             IDENT_LEVEL_HALVINGS
         };

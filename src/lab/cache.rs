@@ -62,7 +62,7 @@ pub fn cache_key(
     h = fnv(serde_json::to_string(p)?.as_bytes(), h);
     h = fnv(fidelity.name().as_bytes(), h);
     h = fnv(
-        format!("{:?}", IdentifyOptions::for_seed(seed)).as_bytes(),
+        format!("{:?}", IdentifyOptions::for_run(seed, compensation)).as_bytes(),
         h,
     );
     if !compensation.is_none() {

@@ -108,8 +108,9 @@ pub use loop_outlook::{
 pub use observer::{Both, NoObserver, Observer, Phase};
 pub use perf::{AllInTiming, median, time_all_in};
 pub use protocol::{
-    ALIGNMENT, IDENT_SEED_OFFSET, Identification, IdentifyOptions, LVDT_SEED_OFFSET, RestNoise,
-    SETTLE_S, compensated, identify, measure_rest_noise,
+    ALIGNMENT, COMPENSATED_AMPLITUDE_V, IDENT_SEED_OFFSET, Identification, IdentifyOptions,
+    LVDT_SEED_OFFSET, PLAIN_AMPLITUDE_V, RestNoise, SETTLE_S, compensated, identify,
+    measure_rest_noise,
 };
 pub use run_diagnosis::run_diagnosis;
 pub use run_file::{execute_and_write, write_run};

@@ -9,9 +9,15 @@
 //!   (0.125 Hz) leave one and the fit invents the damping;
 //! * 64 s: one period discarded (≥ 10 s of start-up transient: the 3 Hz, 2 % mode decays
 //!   with τ = 1/(ζω) ≈ 2.7 s), three averaged;
-//! * 0.5 V rms over 0.1–200 Hz: coherence ≥ 0.9 over the design band on the default table
-//!   with the LVDT's 16 µm noise; far below the valve's ±10 V so the valve stays near its
-//!   linearisation;
+//! * 0.25 V rms over 0.1–200 Hz ([`PLAIN_AMPLITUDE_V`]): coherence ≥ 0.9 over the design
+//!   band on the default table with the LVDT's 16 µm noise, and a load on the valve no
+//!   heavier than a test's: white valve drive rings the oil column, and at 0.5 V the table
+//!   moved at ≈ 0.5 g rms, so the square-root flow linearised the valve under a load
+//!   pressure no record puts on it (against the linear twin, the bare table's fitted gain
+//!   1.1–2.5 % low outside the column and 10 % low across 20–30 Hz, against 0.6–1.4 % off
+//!   and 6 % low at 0.25 V); a design with the flow
+//!   linearisation, which takes the square root out, keeps 0.5 V
+//!   ([`COMPENSATED_AMPLITUDE_V`]);
 //! * centring loop K_p = 20 V/m: crossover ≈ 0.26 Hz, below the fit band (0.3–100 Hz),
 //!   holds the open loop's integrator without shaping the measured lines.
 
@@ -37,7 +43,25 @@ pub const IDENT_SEED_OFFSET: u64 = 1000;
 /// The LVDT noise measurement at rest uses the twin seeded `s + LVDT_SEED_OFFSET`.
 pub const LVDT_SEED_OFFSET: u64 = 2000;
 
-/// Identification settings; `Default` is the protocol every design uses.
+/// The protocol's excitation for a plain design (no compensation), V rms. Why (session
+/// 36): the fits are the valve linearised at the identification's own load, and 0.5 V of
+/// white drive put ≈ 0.5 g rms on the shipped table, most of it the ringing oil column,
+/// more than the records do; at 0.25 V plain ATTC gained on 16 of the 18 shared 40 s cases
+/// (Kobe KJM000 bare 3.35 → 3.04 %, lost ≤ 0.03 on two), DFCS on 17, and with a 1 µm LVDT
+/// ATTC came out ahead of DFCS on all 18 at its default loop (5 level or behind at 0.5 V).
+/// On the shipped table the LVDT's coherence still passes (below 0.25 V it fails: 0.877 of
+/// the lines ≥ 0.8 at 0.125 V, limit 0.9), and where it fails the level steps up.
+pub const PLAIN_AMPLITUDE_V: f64 = 0.25;
+/// The protocol's excitation for a design with the flow linearisation (`--compensation
+/// flow…`), V rms: its law takes out the square root the level biased (at 0.25 V flow,dp
+/// and flow,friction moved by ≤ 0.03 points on the 18 shared 40 s cases), and its chain
+/// (oil-column test, the law's timing, the pressure feedback with it) was built and
+/// measured at 0.5 V. Without flow (dp or friction alone) the square root is there and the
+/// plain level serves (dp alone lower on 15 of the 18 at 0.25 V, friction alone on 15).
+pub const COMPENSATED_AMPLITUDE_V: f64 = 0.5;
+
+/// Identification settings; `Default` is the protocol a plain design uses
+/// ([`IdentifyOptions::for_run`] every design's).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct IdentifyOptions {
     /// Excited band, Hz.
@@ -90,7 +114,7 @@ impl Default for IdentifyOptions {
             band_hz: (0.1, 200.0),
             duration_s: 64.0,
             period_s: 16.0,
-            amplitude_v: 0.5,
+            amplitude_v: PLAIN_AMPLITUDE_V,
             realizations: 1,
             loop_kp_v_per_m: 20.0,
             seed: 1,
@@ -105,11 +129,26 @@ impl Default for IdentifyOptions {
 }
 
 impl IdentifyOptions {
-    /// The protocol for a run with `seed`.
+    /// The plain protocol for a run with `seed`.
     pub fn for_seed(seed: u64) -> Self {
         Self {
             seed,
             ..Self::default()
+        }
+    }
+
+    /// The protocol for a run with `seed` designed with `compensation`: its level is
+    /// [`COMPENSATED_AMPLITUDE_V`] with the flow linearisation, [`PLAIN_AMPLITUDE_V`]
+    /// without.
+    pub fn for_run(seed: u64, compensation: Compensation) -> Self {
+        Self {
+            compensation,
+            amplitude_v: if compensation.flow {
+                COMPENSATED_AMPLITUDE_V
+            } else {
+                PLAIN_AMPLITUDE_V
+            },
+            ..Self::for_seed(seed)
         }
     }
 

@@ -21,7 +21,7 @@ pub struct IdentifyArgs {
     /// protocol's 16 s].
     #[arg(long)]
     pub period: Option<f64>,
-    /// RMS of the valve excitation, V [default: the protocol's 0.5 V].
+    /// RMS of the valve excitation, V [default: the protocol's 0.25 V, 0.5 V with --compensation flow…].
     #[arg(long)]
     pub amplitude_v: Option<f64>,
     /// Realisations of the excitation (independent random phases), each --duration long;

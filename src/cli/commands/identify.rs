@@ -34,7 +34,8 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
         PlantArg::Linear => Fidelity::Linear,
         PlantArg::Nonlinear => Fidelity::Nonlinear,
     };
-    let d = IdentifyOptions::for_seed(a.seed);
+    let compensation = crate::lab::Compensation::parse(&a.compensation).map_err(BadInput)?;
+    let d = IdentifyOptions::for_run(a.seed, compensation);
     let o = IdentifyOptions {
         band_hz: match &a.band_hz {
             Some(b) => parse_band(b)?,
@@ -46,7 +47,6 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
         realizations: a.realizations.unwrap_or(d.realizations),
         loop_kp_v_per_m: a.loop_kp.unwrap_or(d.loop_kp_v_per_m),
         seed: a.seed,
-        compensation: crate::lab::Compensation::parse(&a.compensation).map_err(BadInput)?,
         ..d
     };
     let t0 = std::time::Instant::now();
