@@ -15,7 +15,7 @@ use crate::scene::SceneParams;
 /// How often the protocol's identification may be halved when its fits miss (the
 /// plain protocol's 0.25 V → 62.5 mV, a flow-linearised one's 0.5 V → 0.125 V).
 pub const IDENT_LEVEL_HALVINGS: u32 = 2;
-/// The most the level may be doubled to when only its coherence fails, V rms (the plain
+/// The most the level may be doubled to while its coherence fails, V rms (the plain
 /// protocol's 0.25 V three times, a flow-linearised one's 0.5 V twice; peaks ≈ 8 V within the
 /// valve's ±10 V). Why: a random table of session 26 (a 1.9e-3 m² piston on a
 /// 7.4e-5 m³/(s·V) valve: little displacement per volt) had the LVDT's coherence at 0.85

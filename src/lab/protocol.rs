@@ -46,9 +46,10 @@ pub const LVDT_SEED_OFFSET: u64 = 2000;
 /// The protocol's excitation for a plain design (no compensation), V rms. Why (session
 /// 36): the fits are the valve linearised at the identification's own load, and 0.5 V of
 /// white drive put ≈ 0.5 g rms on the shipped table, most of it the ringing oil column,
-/// more than the records do; at 0.25 V plain ATTC gained on 15 of the 18 shared 40 s cases
-/// (Kobe KJM000 bare 3.35 → 3.04 %; level on one, ≤ 0.03 up on two), DFCS on 17, and with a 1 µm LVDT
-/// ATTC came out ahead of DFCS on all 18 at its default loop (5 level or behind at 0.5 V).
+/// more than the records do; at 0.25 V plain ATTC gained on 15 of the 18 shared 40 s
+/// cases (Kobe KJM000 bare 3.35 → 3.04 %; level on one, ≤ 0.03 up on two), DFCS on 17,
+/// and with a 1 µm LVDT ATTC came out ahead of DFCS on all 18 at its default loop (5 level
+/// or behind at 0.5 V).
 /// On the shipped table the LVDT's coherence still passes (below 0.25 V it fails: 0.877 of
 /// the lines ≥ 0.8 at 0.125 V, limit 0.9), and where it fails the level steps up.
 pub const PLAIN_AMPLITUDE_V: f64 = 0.25;
