@@ -235,22 +235,13 @@ impl AttcParams {
     /// through the metrics' zero-phase 4th-order low-pass at `lowpass_hz`.
     pub fn lvdt_noise_acceleration(&self, lvdt_sigma_m: f64, lowpass_hz: f64) -> f64 {
         let k = self.kalman.responder(self.dt_s);
-        let nyquist = 0.5 / self.dt_s;
-        let density = 2.0 * lvdt_sigma_m * lvdt_sigma_m * self.dt_s;
-        let n = 20_000usize;
-        let df = nyquist / n as f64;
-        let var: f64 = (0..n)
-            .map(|i| {
-                let f = (i as f64 + 0.5) * df;
-                let (ku, ky) = k.at(f);
-                let c = self.pd_response(f);
-                let l = c * (ku + ky * self.h_xu.eval(jw(f)));
-                let t = c * ky * self.h_au.eval(jw(f)) / (1.0 + l);
-                let g = butterworth_lowpass_gain(f, lowpass_hz, 4).powi(2);
-                t.norm_sqr() * g * g * density * df
-            })
-            .sum();
-        var.sqrt()
+        let t = |f: f64| {
+            let (ku, ky) = k.at(f);
+            let c = self.pd_response(f);
+            let l = c * (ku + ky * self.h_xu.eval(jw(f)));
+            c * ky * self.h_au.eval(jw(f)) / (1.0 + l)
+        };
+        super::margins::white_noise_rms(t, lvdt_sigma_m, self.dt_s, lowpass_hz)
     }
 
     /// The displacement loop's sensitivity S = 1/(1 + L) on the fits at each of

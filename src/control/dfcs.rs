@@ -189,22 +189,12 @@ impl DfcsParams {
         lvdt_sigma_m: f64,
         lowpass_hz: f64,
     ) -> f64 {
-        let (kp, ki, dt) = (self.pid.kp_v_per_m, self.pid.ki_v_per_m_s, self.pid.dt_s);
-        let nyquist = 0.5 / dt;
-        let density = 2.0 * lvdt_sigma_m * lvdt_sigma_m * dt;
-        // A fine linear grid: the oil column's peak is a few Hz wide.
-        let n = 20_000usize;
-        let df = nyquist / n as f64;
-        let var: f64 = (0..n)
-            .map(|i| {
-                let f = (i as f64 + 0.5) * df;
-                let c = Complex64::new(kp, 0.0) + ki / jw(f);
-                let t = c * h_au.eval(jw(f)) / (1.0 + c * self.h_xu.eval(jw(f)));
-                let g = butterworth_lowpass_gain(f, lowpass_hz, 4).powi(2);
-                t.norm_sqr() * g * g * density * df
-            })
-            .sum();
-        var.sqrt()
+        let (kp, ki) = (self.pid.kp_v_per_m, self.pid.ki_v_per_m_s);
+        let t = |f: f64| {
+            let c = Complex64::new(kp, 0.0) + ki / jw(f);
+            c * h_au.eval(jw(f)) / (1.0 + c * self.h_xu.eval(jw(f)))
+        };
+        super::margins::white_noise_rms(t, lvdt_sigma_m, self.pid.dt_s, lowpass_hz)
     }
 
     /// Margins of the PI displacement loop C·Ĥ_xu on the fitted model (with its delay),

@@ -23,6 +23,31 @@ pub struct LoopMargins {
     pub closed_loop_spectral_radius: f64,
 }
 
+/// The rms, through the transfer `t(f)` and the metrics' zero-phase 4th-order low-pass at
+/// `lowpass_hz`, of a white noise of σ `sigma` per sample at the control rate 1/`dt_s`
+/// (one-sided density 2σ²·dt), summed to Nyquist on a fine linear grid: an oil column's
+/// peak is a few Hz wide. What a loop makes of its LVDT's noise (ATTC's and DFCS's
+/// `lvdt_noise_acceleration`).
+pub fn white_noise_rms(
+    t: impl Fn(f64) -> Complex64,
+    sigma: f64,
+    dt_s: f64,
+    lowpass_hz: f64,
+) -> f64 {
+    let nyquist = 0.5 / dt_s;
+    let density = 2.0 * sigma * sigma * dt_s;
+    let n = 20_000usize;
+    let df = nyquist / n as f64;
+    let var: f64 = (0..n)
+        .map(|i| {
+            let f = (i as f64 + 0.5) * df;
+            let g = crate::signal::butterworth_lowpass_gain(f, lowpass_hz, 4).powi(2);
+            t(f).norm_sqr() * g * g * density * df
+        })
+        .sum();
+    var.sqrt()
+}
+
 /// Margins of `l(f)` scanned on a log grid from `f_lo` to `f_hi` Hz (`n` points). The
 /// phase is unwrapped along the scan so crossings of −180° (mod 360°) are found.
 pub fn loop_margins(
