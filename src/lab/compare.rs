@@ -39,15 +39,7 @@ pub struct CompareColumn {
 impl CompareColumn {
     /// The column of a finished run `o` of `cfg`, under the lane name `lane`.
     pub fn new(lane: String, cfg: &RunConfig, o: &RunOutcome) -> Self {
-        let outlook = super::crossover_outlook(cfg, o);
-        let j2 = o.metrics.tracking.j2_nrmse_pct;
-        let own = match &cfg.controller {
-            super::ControllerChoice::Attc(s) => s.feedback_crossover_hz,
-            _ => f64::NAN,
-        };
-        let pick = outlook
-            .as_deref()
-            .and_then(|rows| super::suggested_crossover(rows, own, j2));
+        let advice = super::crossover_advice(cfg, o);
         Self {
             lane,
             controller: cfg.controller.name().into(),
@@ -60,9 +52,9 @@ impl CompareColumn {
             peak_force_n: o.peaks.actuator_force_n,
             peak_command_v: o.peaks.valve_command_v,
             diagnosis: super::run_diagnosis(cfg, o),
-            suggested_crossover_hz: pick.map(|r| r.crossover_hz),
-            crossover_note: pick.map(|r| super::crossover_hint(r, own, j2)),
-            crossover_outlook: outlook,
+            suggested_crossover_hz: advice.suggested.map(|r| r.crossover_hz),
+            crossover_note: advice.note,
+            crossover_outlook: advice.outlook,
         }
     }
 }

@@ -177,6 +177,34 @@ pub fn suggested_crossover(
         .filter(|r| r.predicted_j2_pct < SUGGEST_BELOW_RATIO * j2_pct)
 }
 
+/// What a run says of its loop: the outlook, the crossover it suggests and the sentence
+/// for it (`bench run` and `bench compare` alike).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct CrossoverAdvice {
+    pub outlook: Option<Vec<CrossoverOutlook>>,
+    pub suggested: Option<CrossoverOutlook>,
+    pub note: Option<String>,
+}
+
+/// The [`CrossoverAdvice`] of run `o` of `cfg` (all `None` but for a plain ATTC run).
+pub fn crossover_advice(cfg: &RunConfig, o: &RunOutcome) -> CrossoverAdvice {
+    let outlook = crossover_outlook(cfg, o);
+    let own = match &cfg.controller {
+        ControllerChoice::Attc(s) => s.feedback_crossover_hz,
+        _ => f64::NAN,
+    };
+    let j2 = o.metrics.tracking.j2_nrmse_pct;
+    let suggested = outlook
+        .as_deref()
+        .and_then(|rows| suggested_crossover(rows, own, j2))
+        .cloned();
+    CrossoverAdvice {
+        note: suggested.as_ref().map(|r| crossover_hint(r, own, j2)),
+        suggested,
+        outlook,
+    }
+}
+
 /// The sentence `bench run` prints for a suggestion.
 ///
 /// ```

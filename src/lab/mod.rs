@@ -102,8 +102,8 @@ pub use ident_file::{
 };
 pub use iterate::{DEFAULT_GAIN, IterateOptions, IterateOutcome, IterationRow, iterate};
 pub use loop_outlook::{
-    CrossoverOutlook, OUTLOOK_CROSSOVERS_HZ, SUGGEST_BELOW_RATIO, crossover_hint,
-    crossover_outlook, suggested_crossover,
+    CrossoverAdvice, CrossoverOutlook, OUTLOOK_CROSSOVERS_HZ, SUGGEST_BELOW_RATIO,
+    crossover_advice, crossover_hint, crossover_outlook, suggested_crossover,
 };
 pub use observer::{Both, NoObserver, Observer, Phase};
 pub use perf::{AllInTiming, median, time_all_in};

@@ -304,14 +304,7 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
     }
     let sim_s = o.data.len() as f64 / o.reference.fs_hz;
     let diagnosis = crate::lab::run_diagnosis(&cfg, &o);
-    let outlook = crate::lab::crossover_outlook(&cfg, &o);
-    let own_crossover = match &cfg.controller {
-        ControllerChoice::Attc(s) => s.feedback_crossover_hz,
-        _ => f64::NAN,
-    };
-    let suggestion = outlook.as_deref().and_then(|rows| {
-        crate::lab::suggested_crossover(rows, own_crossover, o.metrics.tracking.j2_nrmse_pct)
-    });
+    let advice = crate::lab::crossover_advice(&cfg, &o);
     if a.json {
         let v = serde_json::json!({
             "record": cfg.record_name,
@@ -334,8 +327,8 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
             "design_source": o.design_inputs.as_ref().map(|d| d.source.clone()),
             "design_notes": o.design_inputs.as_ref().map(|d| d.notes.clone()).unwrap_or_default(),
             "diagnosis": diagnosis,
-            "crossover_outlook": outlook,
-            "suggested_crossover_hz": suggestion.map(|r| r.crossover_hz),
+            "crossover_outlook": advice.outlook,
+            "suggested_crossover_hz": advice.suggested.as_ref().map(|r| r.crossover_hz),
             "dp_noise": o.design_inputs.as_ref().and_then(|d| crate::lab::dp_noise_on(d, &o.reference)).map(|(a, pct)| serde_json::json!({"acceleration_m_per_s2": a, "share_pct": pct})),
         });
         println!("{v}");
@@ -414,11 +407,8 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
     if let Some(h) = &diagnosis {
         println!("  note: {h}");
     }
-    if let Some(r) = suggestion {
-        println!(
-            "  note: {}",
-            crate::lab::crossover_hint(r, own_crossover, m.j2_nrmse_pct)
-        );
+    if let Some(n) = &advice.note {
+        println!("  note: {n}");
     }
     println!("  wrote {}", cfg.out.display());
     let bench = crate::cli::program();
