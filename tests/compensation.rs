@@ -108,12 +108,14 @@ fn j2_20s(p: &shakebench::scene::SceneParams, record: &str, spec: &str, comp: &s
 }
 
 /// Why: each compensation must keep earning its place. Measured J2 (40 s of KJM000 at
-/// --scale fit): bare 3.35 % plain → 2.31 % with flow (0.69×); 3story 6.34 % → 3.16 % with
+/// --scale fit; plain ATTC since session 37 identified with its emphasised drive, bare
+/// 2.87 %, 3story 6.15 %, so flow's ratios are 0.80× and 0.51×, dp alone 5.89 %):
+/// bare 3.35 % plain → 2.31 % with flow (0.69×); 3story 6.34 % → 3.16 % with
 /// flow (0.50×), 6.09 % with dp (0.96×: on the deviation from the expected pressure it
 /// damps the oil column's ringing, not the valve law's error; 6.27 % before its lead) and
 /// 2.62 % with flow,dp (0.41×, 0.83× flow alone; 2.96 % before the lead); the friction
 /// feed-forward: 6.01 % alone (0.95× plain) and
-/// 1.46 % with flow (0.46× flow alone). Limits: 0.80×, 0.60×, dp never worse, 0.55× and
+/// 1.46 % with flow (0.46× flow alone). Limits: 0.85×, 0.60×, dp never worse, 0.55× and
 /// 0.98× flow, 0.98×, 0.60×, and flow,friction ≤ 2 % (issue #15 asks ≤ 3 %).
 #[test]
 fn each_compensation_beats_plain_attc_on_the_same_run() {
@@ -124,7 +126,7 @@ fn each_compensation_beats_plain_attc_on_the_same_run() {
     let bare = attc_j2(rec, "bare", "none");
     let bare_flow = attc_j2(rec, "bare", "flow");
     assert!(
-        bare_flow < 0.80 * bare,
+        bare_flow < 0.85 * bare,
         "flow: {bare_flow:.2} % vs plain {bare:.2} % (bare)"
     );
     let s3 = attc_j2(rec, "3story", "none");
@@ -234,6 +236,7 @@ fn flow_chain_steps_its_level_down_where_the_law_rings_the_oil_column() {
             level: true,
             loop_gain: false,
             realizations: true,
+            emphasis: true,
         },
     )
     .expect("identification at the protocol's loop");
@@ -1298,8 +1301,9 @@ const HIGH_COLUMN_TABLE: [&str; 12] = [
 /// open. Here the best, a 60° lead at 50 Hz, predicts 3.42 → 2.97×; closed, it ran Loma
 /// Prieta CLS090 (20 s) at 2.34 % against flow's 2.00 and plain ATTC's 2.36 (40 s: 2.80
 /// against 2.18 and 2.51); open, flow,dp is flow's run bit for bit. Plain ATTC identified
-/// at the plain protocol's 0.25 V (session 36) runs it at 2.17 %. Limits: the note,
-/// flow,dp equal to flow, and below 0.95 × plain ATTC.
+/// at the plain protocol's 0.25 V (session 36) runs it at 2.17 %, with its emphasised drive
+/// (session 37) at 2.10 % (flow 2.00: 0.95 ×). Limits: the note, flow,dp equal to flow, and
+/// below 0.98 × plain ATTC.
 #[test]
 fn a_pressure_feedback_that_takes_little_off_the_column_is_left_open() {
     if !records_available("a_pressure_feedback_that_takes_little_off_the_column_is_left_open") {
@@ -1318,7 +1322,7 @@ fn a_pressure_feedback_that_takes_little_off_the_column_is_left_open() {
     let j2 = |r: &shakebench::lab::RunOutcome| r.metrics.tracking.j2_nrmse_pct;
     assert_eq!(j2(&flow_dp), j2(&flow), "flow,dp against flow");
     assert!(
-        j2(&flow_dp) < 0.95 * j2(&plain),
+        j2(&flow_dp) < 0.98 * j2(&plain),
         "flow,dp {:.2} % vs plain {:.2} %",
         j2(&flow_dp),
         j2(&plain)

@@ -4,6 +4,7 @@ mod cli;
 mod cluster;
 mod common;
 mod compensation;
+mod emphasis;
 mod fidelity;
 mod properties;
 mod records;

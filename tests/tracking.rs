@@ -340,11 +340,14 @@ fn every_crossover_the_outlook_lists_is_one_the_design_accepts() {
 /// A plain ATTC run predicts from its own error what other displacement-loop crossovers
 /// would give (the residual its feed-forward leaves does not depend on the loop), and with
 /// a quiet LVDT it suggests the stiffer loop that puts ATTC ahead of DFCS, where the
-/// paper's 0.3 Hz loop trailed it. Measured (Kobe KJM000 3story, 40 s at fit, a 1 µm
-/// LVDT): 6.35 % at 0.3 Hz, 5 Hz suggested at 6.00 % predicted, 6.05 % measured, DFCS
-/// 6.28 %, identified at 0.5 V; at the plain protocol's 0.25 V (session 36) 6.35, 6.00,
-/// 6.13 and DFCS 6.41. With the shipped 16 µm LVDT every stiffer loop costs, and nothing
-/// is suggested. Limits: the prediction within 0.25 point, the suggestion below both.
+/// paper's 0.3 Hz loop trailed it. Measured (Loma Prieta SLC360 3story, 40 s at fit, the
+/// sensor table of `docs/random_tables.py --sensors` seed 8: 1.2 µm LVDT, 2 kHz control, 4
+/// samples of sensor delay): 5.96 % at 0.3 Hz, 5 Hz suggested at 5.47 % predicted, 5.55 %
+/// measured, DFCS 5.74 % (session 37). Until session 36 Kobe KJM000 3story with a 1 µm
+/// LVDT (6.35 %, 5 Hz 6.13, DFCS 6.41); since the emphasised identification ATTC is ahead
+/// of DFCS there at 0.3 Hz (6.10 against 6.25 %) and nothing is suggested. With the
+/// shipped sensors every stiffer loop costs, and nothing is suggested. Limits: the
+/// prediction within 0.25 point, the suggestion below both.
 #[test]
 fn a_quiet_lvdts_run_suggests_the_crossover_that_puts_attc_ahead_of_dfcs() {
     if !crate::common::records_available(
@@ -353,12 +356,19 @@ fn a_quiet_lvdts_run_suggests_the_crossover_that_puts_attc_ahead_of_dfcs() {
         return;
     }
     use shakebench::lab::{crossover_outlook, suggested_crossover};
-    let config = |c: ControllerChoice, lvdt: Option<f64>| {
+    let config = |c: ControllerChoice, quiet: Option<f64>| {
         let mut cfg =
-            RunConfig::new("RSN1106_KOBE_KJM000.AT2", "3story", c, "unused.h5").expect("config");
+            RunConfig::new("RSN787_LOMAP_SLC360.AT2", "3story", c, "unused.h5").expect("config");
         cfg.condition.duration_s = Some(40.0);
-        if let Some(s) = lvdt {
-            cfg.scene.lvdt_noise_m = s;
+        if let Some(s) = quiet {
+            let p = &mut cfg.scene;
+            p.lvdt_noise_m = s;
+            p.control_rate_hz = 2000.0;
+            p.sensor_delay_samples = 4.0;
+            p.adc_bits = 24.0;
+            p.accelerometer_noise_m_per_s2 = 0.0136;
+            p.base_mass_kg = 647.0;
+            p.guide_viscous_ns_per_m = 94.42;
         }
         cfg
     };
@@ -370,7 +380,7 @@ fn a_quiet_lvdts_run_suggests_the_crossover_that_puts_attc_ahead_of_dfcs() {
     };
     let j2 = |o: &shakebench::lab::RunOutcome| o.metrics.tracking.j2_nrmse_pct;
 
-    let cfg = config(attc(0.3), Some(1e-6));
+    let cfg = config(attc(0.3), Some(1.17e-6));
     let d = shakebench::lab::prepare_for(&cfg).expect("design");
     let run = execute_with(&cfg, Some(d.clone())).expect("run");
     let rows = crossover_outlook(&cfg, &run).expect("a plain ATTC run has an outlook");
@@ -384,12 +394,15 @@ fn a_quiet_lvdts_run_suggests_the_crossover_that_puts_attc_ahead_of_dfcs() {
     );
     let pick = suggested_crossover(&rows, 0.3, j2(&run)).expect("a quiet LVDT's suggestion");
     let stiffer = execute_with(
-        &config(attc(pick.crossover_hz), Some(1e-6)),
+        &config(attc(pick.crossover_hz), Some(1.17e-6)),
         Some(d.clone()),
     )
     .expect("run");
     let dfcs = execute_with(
-        &config(ControllerChoice::Dfcs(DfcsSettings::default()), Some(1e-6)),
+        &config(
+            ControllerChoice::Dfcs(DfcsSettings::default()),
+            Some(1.17e-6),
+        ),
         Some(d),
     )
     .expect("run");

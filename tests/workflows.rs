@@ -171,27 +171,27 @@ fn attc_never_worse_than_dfcs_on_whole_shared_records() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-/// Measured ATTC J2 (%) on whole records at `--scale fit`, seed 1 (identified at the plain
-/// protocol's 0.25 V, session 36).
+/// Measured ATTC J2 (%) on whole records at `--scale fit`, seed 1 (identified with the plain
+/// protocol's emphasised drive, session 37).
 const MEASURED_WHOLE: [(&str, &str, f64); 18] = [
-    ("RSN1106_KOBE_KJM000.AT2", "bare", 3.67),
-    ("RSN1106_KOBE_KJM000.AT2", "1story", 4.85),
-    ("RSN1106_KOBE_KJM000.AT2", "3story", 6.63),
-    ("RSN1106_KOBE_KJM090.AT2", "bare", 4.04),
-    ("RSN1106_KOBE_KJM090.AT2", "1story", 4.94),
-    ("RSN1106_KOBE_KJM090.AT2", "3story", 6.15),
-    ("KOBE_NIS090.AT2", "bare", 3.24),
-    ("KOBE_NIS090.AT2", "1story", 5.21),
-    ("KOBE_NIS090.AT2", "3story", 4.51),
-    ("RSN753_LOMAP_CLS000.AT2", "bare", 4.78),
-    ("RSN753_LOMAP_CLS000.AT2", "1story", 7.77),
-    ("RSN753_LOMAP_CLS000.AT2", "3story", 9.90),
-    ("RSN753_LOMAP_CLS090.AT2", "bare", 3.36),
-    ("RSN753_LOMAP_CLS090.AT2", "1story", 5.23),
-    ("RSN753_LOMAP_CLS090.AT2", "3story", 4.83),
-    ("RSN787_LOMAP_SLC360.AT2", "bare", 3.61),
-    ("RSN787_LOMAP_SLC360.AT2", "1story", 4.68),
-    ("RSN787_LOMAP_SLC360.AT2", "3story", 6.40),
+    ("RSN1106_KOBE_KJM000.AT2", "bare", 3.53),
+    ("RSN1106_KOBE_KJM000.AT2", "1story", 4.68),
+    ("RSN1106_KOBE_KJM000.AT2", "3story", 6.43),
+    ("RSN1106_KOBE_KJM090.AT2", "bare", 3.93),
+    ("RSN1106_KOBE_KJM090.AT2", "1story", 4.81),
+    ("RSN1106_KOBE_KJM090.AT2", "3story", 5.98),
+    ("KOBE_NIS090.AT2", "bare", 3.01),
+    ("KOBE_NIS090.AT2", "1story", 4.85),
+    ("KOBE_NIS090.AT2", "3story", 4.31),
+    ("RSN753_LOMAP_CLS000.AT2", "bare", 4.56),
+    ("RSN753_LOMAP_CLS000.AT2", "1story", 7.40),
+    ("RSN753_LOMAP_CLS000.AT2", "3story", 9.67),
+    ("RSN753_LOMAP_CLS090.AT2", "bare", 3.14),
+    ("RSN753_LOMAP_CLS090.AT2", "1story", 4.87),
+    ("RSN753_LOMAP_CLS090.AT2", "3story", 4.65),
+    ("RSN787_LOMAP_SLC360.AT2", "bare", 3.49),
+    ("RSN787_LOMAP_SLC360.AT2", "1story", 4.57),
+    ("RSN787_LOMAP_SLC360.AT2", "3story", 6.15),
 ];
 
 /// Why: a poor identification must never silently become a poor controller: 0.01 V of
@@ -394,8 +394,12 @@ fn an_identification_steps_its_level_down_where_the_fits_miss() {
         ("stroke_m", "0.07372"),
     ];
     let p = scene("bare", &sets);
+    // A flat drive, as the level's steps were measured on (the plain protocol's emphasis
+    // at 0.5 V moves this table by 24 % of its stroke and is lowered first).
     let o = IdentifyOptions {
         amplitude_v: COMPENSATED_AMPLITUDE_V,
+        emphasis_below_hz: 0.0,
+        emphasis_gain: 1.0,
         ..IdentifyOptions::for_seed(1)
     };
     let made = identify_at_a_linear_level(&p, Fidelity::Nonlinear, &o).expect("identification");

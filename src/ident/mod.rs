@@ -12,7 +12,7 @@ mod model;
 mod quality;
 mod sk;
 
-pub use excitation::{ExcitationParams, periodic_random};
+pub use excitation::{ExcitationParams, excitation_rms, periodic_random};
 pub use fit::{FitOptions, fit_rational, fit_rational_auto, model_at};
 pub use frf::{Frf, estimate_frf};
 pub use joint::{JointChannel, combined_fit_error, fit_joint, fit_joint_auto};

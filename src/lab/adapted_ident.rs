@@ -61,6 +61,44 @@ pub const AVERAGED_REALIZATIONS: usize = 4;
 /// realisation's, every design gained but plain ATTC on two (≤ 0.1 point).
 pub const AVERAGE_KEEP_RATIO: f64 = 2.0 / 3.0;
 
+/// Most rms displacement, as a share of the measured stroke, an emphasised drive may move
+/// the piston by: above it the emphasis gain is lowered in proportion (not below 1, a
+/// flat drive) and the table identified again. Why: on the shipped table the plain
+/// protocol's emphasis moves it by 5.2 % of its ±76 mm (bare, 1story, 3story); on a random
+/// table of session 37 with 1.6 × the displacement per volt on ±34.5 mm (seed 131, a 3story)
+/// it moved by 15 % and plain ATTC lost 4.68 → 6.01 % against the flat drive (Loma Prieta
+/// CLS000, 40 s), where gain 4 (7.5 %) gave 4.41 %; seed 143 (±32 mm): 13 % → 7.07 against
+/// 6.10 %, gain 4 (6.5 %) 5.91 %.
+pub const EMPHASIS_MAX_STROKE_SHARE: f64 = 0.06;
+/// An emphasis is lowered where the displacement is above this many times the bound.
+const EMPHASIS_RESIZE_ABOVE: f64 = 1.05;
+
+/// The rms of the measured piston displacement over an identification's first
+/// realisation's averaged periods, m (its mean removed).
+fn displacement_rms(id: &super::protocol::Identification) -> f64 {
+    let x = &id.data.actuator_displacement;
+    let (a, b) = (
+        (id.skip_periods * id.period).min(x.len()),
+        (id.periods * id.period).min(x.len()),
+    );
+    let w = &x[a..b];
+    if w.is_empty() {
+        return 0.0;
+    }
+    let m = w.iter().sum::<f64>() / w.len() as f64;
+    (w.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / w.len() as f64).sqrt()
+}
+
+/// Whether an identification's fits (or fresh ones) pass every gate.
+fn designs(p: &SceneParams, made: &CompensatedIdentification) -> bool {
+    let res = made.id.resolution_hz(p.control_rate_hz);
+    let fits = made
+        .fits
+        .clone()
+        .or_else(|| fit_models(&made.id.frf, res).ok());
+    fits.is_some_and(|(a, x)| identification_quality(&made.id.frf, &a, &x, res).pass())
+}
+
 /// What the protocol adapts to the table from what it measured.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Adapt {
@@ -74,14 +112,19 @@ pub struct Adapt {
     /// Average [`AVERAGED_REALIZATIONS`] realisations where one realisation (the
     /// protocol's) fits worse than [`AVERAGE_ABOVE_FIT_ERROR`].
     pub realizations: bool,
+    /// Lower an emphasis that moves the piston by more than [`EMPHASIS_MAX_STROKE_SHARE`]
+    /// of the stroke, and identify with a flat drive where the emphasised one gives no
+    /// design.
+    pub emphasis: bool,
 }
 
 impl Adapt {
-    /// All three, as every design inside run, tf, compare, report and sweep identifies.
+    /// All four, as every design inside run, tf, compare, report and sweep identifies.
     pub const PROTOCOL: Self = Self {
         level: true,
         loop_gain: true,
         realizations: true,
+        emphasis: true,
     };
 }
 
@@ -90,8 +133,39 @@ impl Adapt {
 /// [`identify_at_a_linear_level`], [`super::centring_loop`]); then, where the fits of the
 /// identification so made miss [`AVERAGE_ABOVE_FIT_ERROR`], the same identification over
 /// [`AVERAGED_REALIZATIONS`] realisations, kept where it fits to at most
-/// [`AVERAGE_KEEP_RATIO`] × one realisation's error.
+/// [`AVERAGE_KEEP_RATIO`] × one realisation's error. Where an emphasised drive's
+/// identification so made gives no design, the same steps with a flat drive (as every plain
+/// design was identified before session 37), kept where it designs, with a note.
 pub fn identify_adapted(
+    p: &SceneParams,
+    fidelity: Fidelity,
+    o: &IdentifyOptions,
+    adapt: Adapt,
+) -> super::LabResult<CompensatedIdentification> {
+    let made = identify_averaged(p, fidelity, o, adapt)?;
+    let emphasised = o.emphasis_gain != 1.0 && o.emphasis_below_hz > 0.0;
+    if !(adapt.emphasis && emphasised) || designs(p, &made) {
+        return Ok(made);
+    }
+    let flat_o = IdentifyOptions {
+        emphasis_below_hz: 0.0,
+        emphasis_gain: 1.0,
+        ..o.clone()
+    };
+    match identify_averaged(p, fidelity, &flat_o, adapt) {
+        Ok(mut flat) if designs(p, &flat) => {
+            flat.notes.push(format!(
+                "identified with a flat drive, not the protocol's lines up to {} Hz {}× stronger: the emphasised drive's identification gave no design (a table the slow, large drive moves nonlinearly or its noise beside a small response)",
+                o.emphasis_below_hz, made.id.options.emphasis_gain
+            ));
+            Ok(flat)
+        }
+        _ => Ok(made),
+    }
+}
+
+/// [`identify_adapted`] but for the flat-drive fallback.
+fn identify_averaged(
     p: &SceneParams,
     fidelity: Fidelity,
     o: &IdentifyOptions,
@@ -121,6 +195,7 @@ pub fn identify_adapted(
     // realisations: the mean is the best linear approximation.
     let again = IdentifyOptions {
         amplitude_v: made.id.options.amplitude_v,
+        emphasis_gain: made.id.options.emphasis_gain,
         loop_kp_v_per_m: made.id.options.loop_kp_v_per_m,
         realizations: AVERAGED_REALIZATIONS,
         ..o.clone()
@@ -174,6 +249,7 @@ fn identify_stepped(
     let mut misses: Vec<String> = Vec::new();
     let mut resized: Vec<String> = Vec::new();
     let mut up = false;
+    let mut emphasis_note: Option<String> = None;
     let loop_note = |resized: &[String], kp: f64| {
         format!(
             "the centring loop identified at K_p {kp:.3} V/m, not the protocol's {} V/m: {}",
@@ -200,17 +276,55 @@ fn identify_stepped(
             }
             Err(e) => return Err(e),
         };
-        if adapt.loop_gain && resized.len() < CENTRING_RESIZINGS {
-            let c = centring_loop(&made.id);
-            if let Some(kp) = c.resized_kp() {
-                resized.push(c.describe());
-                at.loop_kp_v_per_m = kp;
+        // A loop that did not hold says nothing of the displacement: size it first; then
+        // the emphasis (the loop's margin is then measured on the drive that stays).
+        let c = centring_loop(&made.id);
+        let sizes_loop = adapt.loop_gain && resized.len() < CENTRING_RESIZINGS;
+        if sizes_loop
+            && !c.held
+            && let Some(kp) = c.resized_kp()
+        {
+            resized.push(c.describe());
+            at.loop_kp_v_per_m = kp;
+            continue;
+        }
+        if adapt.emphasis && at.emphasis_gain > 1.0 {
+            let (x, stroke) = (displacement_rms(&made.id), p.measured_stroke_m());
+            // 5 % above the bound: a gain just lowered in proportion is not lowered again
+            // for the table's own nonlinearity.
+            if x > EMPHASIS_RESIZE_ABOVE * EMPHASIS_MAX_STROKE_SHARE * stroke {
+                let g = (at.emphasis_gain * EMPHASIS_MAX_STROKE_SHARE * stroke / x).max(1.0);
+                let now = if g > 1.0 {
+                    format!("identified {g:.2}× stronger than the rest")
+                } else {
+                    "identified no stronger than the rest (a flat drive)".to_string()
+                };
+                emphasis_note = Some(format!(
+                    "the excitation's lines up to {} Hz {now}, not the protocol's {}×: at {:.2}× and {} V they moved the piston by {:.1} mm rms, {:.1} % of the ±{:.1} mm stroke (most {:.0} %)",
+                    at.emphasis_below_hz,
+                    o.emphasis_gain,
+                    at.emphasis_gain,
+                    at.amplitude_v,
+                    1e3 * x,
+                    100.0 * x / stroke,
+                    1e3 * stroke,
+                    100.0 * EMPHASIS_MAX_STROKE_SHARE
+                ));
+                at.emphasis_gain = g;
                 continue;
             }
+        }
+        if sizes_loop && let Some(kp) = c.resized_kp() {
+            resized.push(c.describe());
+            at.loop_kp_v_per_m = kp;
+            continue;
         }
         let mut made = made;
         if !resized.is_empty() {
             made.notes.push(loop_note(&resized, at.loop_kp_v_per_m));
+        }
+        if let Some(n) = &emphasis_note {
+            made.notes.push(n.clone());
         }
         let res = made.id.resolution_hz(p.control_rate_hz);
         let fits = fit_models(&made.id.frf, res).ok();

@@ -48,8 +48,10 @@ fn fnv(bytes: &[u8], mut h: u64) -> u64 {
 /// and the load pressure's noise at rest is kept (an entry from before has none); 8: a
 /// pressure feedback that takes less than a fifth off the column's peak is left open (an
 /// entry from before may close one); 9: the LVDT's and load pressure's noise at rest is
-/// never below their ADC step's own (an entry from before under a coarse ADC may hold less).
-const CACHE_FORMAT: u64 = 9;
+/// never below their ADC step's own (an entry from before under a coarse ADC may hold less);
+/// 10: a plain design's drive is emphasised below 5 Hz (an entry from before is flat; the
+/// options' fields are in the key too).
+const CACHE_FORMAT: u64 = 10;
 
 /// The cache key of an identification: FNV-1a of everything that shapes it.
 pub fn cache_key(

@@ -512,7 +512,16 @@ pub fn write_identification(
     // FRFs are the realisations' mean.
     w.attr_u64(g, "realizations", id.options.realizations as u64)?;
     w.attr_f64(g, "resolution_hz", id.resolution_hz(p.control_rate_hz))?;
+    // The level (a flat drive's rms at the lines' base amplitude), the emphasis on the
+    // lines up to its corner, and the drive's own rms with it.
     w.attr_f64(g, "excitation_rms_v", id.options.amplitude_v)?;
+    w.attr_f64(g, "emphasis_below_hz", id.options.emphasis_below_hz)?;
+    w.attr_f64(g, "emphasis_gain", id.options.emphasis_gain)?;
+    w.attr_f64(
+        g,
+        "excitation_signal_rms_v",
+        crate::ident::excitation_rms(&id.excitation),
+    )?;
     w.attr_f64(g, "loop_kp_v_per_m", id.options.loop_kp_v_per_m)?;
     write_frf(&w, &id.frf)?;
     write_load_pressure(&w, &id.load_pressure())?;

@@ -109,8 +109,8 @@ pub use observer::{Both, NoObserver, Observer, Phase};
 pub use perf::{AllInTiming, median, time_all_in};
 pub use protocol::{
     ALIGNMENT, COMPENSATED_AMPLITUDE_V, IDENT_SEED_OFFSET, Identification, IdentifyOptions,
-    LVDT_SEED_OFFSET, PLAIN_AMPLITUDE_V, RestNoise, SETTLE_S, compensated, identify,
-    measure_rest_noise,
+    LVDT_SEED_OFFSET, PLAIN_AMPLITUDE_V, PLAIN_EMPHASIS_BELOW_HZ, PLAIN_EMPHASIS_GAIN, RestNoise,
+    SETTLE_S, compensated, identify, measure_rest_noise,
 };
 pub use run_diagnosis::run_diagnosis;
 pub use run_file::{execute_and_write, write_run};
@@ -131,6 +131,6 @@ pub use crate::control::{
     AttcSettings, Compensation, ControlInput, ControlOutput, Controller, DfcsSettings, DpParams,
     PidParams, ReferenceSample, Sensed,
 };
-pub use crate::ident::{Frf, RationalModel, model_at};
+pub use crate::ident::{Frf, RationalModel, excitation_rms, model_at};
 pub use crate::plant::{Fidelity, derived_figures};
 pub use crate::sim::{RunData, RunStatus, STAGES, StageTimes};

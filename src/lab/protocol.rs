@@ -18,6 +18,10 @@
 //!   and 6 % low at 0.25 V); a design with the flow
 //!   linearisation, which takes the square root out, keeps 0.5 V
 //!   ([`COMPENSATED_AMPLITUDE_V`]);
+//! * the lines up to 5 Hz driven 8 × harder ([`PLAIN_EMPHASIS_BELOW_HZ`],
+//!   [`PLAIN_EMPHASIS_GAIN`]; a plain design only): a record drives the valve hard and
+//!   slowly, and the valve's opening sets how much the oil column and the specimen's
+//!   coupled modes are damped; the lines above 5 Hz keep the flat drive's level;
 //! * centring loop K_p = 20 V/m: crossover ≈ 0.26 Hz, below the fit band (0.3–100 Hz),
 //!   holds the open loop's integrator without shaping the measured lines.
 
@@ -61,6 +65,29 @@ pub const PLAIN_AMPLITUDE_V: f64 = 0.25;
 /// plain level serves (dp alone lower on 15 of the 18 at 0.25 V, friction alone on 15).
 pub const COMPENSATED_AMPLITUDE_V: f64 = 0.5;
 
+/// The plain protocol's emphasis corner, Hz: the lines up to it are driven
+/// [`PLAIN_EMPHASIS_GAIN`] × harder than the rest. Why (session 37): the fits are the
+/// valve linearised under the identification's own drive, and a flat 0.25 V drive is
+/// nothing like a record's. A record scaled to fit drives the valve with 0.1–0.5
+/// V/√Hz below 2 Hz and 0.03–0.2 V/√Hz at 2–5 Hz (the table's velocity: 66 of the 76 mm of
+/// stroke), and with 0.0004–0.006 V/√Hz at 10–20 Hz; the flat drive is 0.018 V/√Hz
+/// everywhere, 0.22 V of its 0.25 V rms above 50 Hz. The valve's flow-pressure
+/// coefficient grows with its opening, and with it the damping of the oil column and of
+/// the specimen's coupled modes, so the flat drive's fits invert a table that answers
+/// 1–2 % more at 0.5–2 Hz and a coupled mode less damped than under a record. The
+/// emphasised drive (0.14 V/√Hz below 5 Hz, the same 0.018 above) opens the valve as a
+/// record does and keeps the lines above 5 Hz, the LVDT's coherence there and the oil
+/// column's load as they were. Measured: plain ATTC lower on all 18 shared 40 s cases
+/// (Kobe KJM000 bare 3.04 → 2.87 %, 3story 6.36 → 6.15 %) and on all 63 whole-record cases
+/// of the 21 unseen records (1story mean −0.45 points, Manjil T 1story 11.57 → 10.51 %);
+/// corner 2, 5, 10 Hz and gains 4, 8, 16 measured (README).
+pub const PLAIN_EMPHASIS_BELOW_HZ: f64 = 5.0;
+/// The plain protocol's emphasis gain (amplitude factor, ×8 = +18 dB) on the lines up to
+/// [`PLAIN_EMPHASIS_BELOW_HZ`]. A design with the flow linearisation keeps the flat drive:
+/// its law takes out the square root whose linearisation the drive sets, and its chain was
+/// built and measured on the flat drive.
+pub const PLAIN_EMPHASIS_GAIN: f64 = 8.0;
+
 /// Identification settings; `Default` is the protocol a plain design uses
 /// ([`IdentifyOptions::for_run`] every design's).
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -71,8 +98,14 @@ pub struct IdentifyOptions {
     pub duration_s: f64,
     /// Period of the periodic random excitation, s (line spacing = 1/period).
     pub period_s: f64,
-    /// Excitation rms, V.
+    /// Excitation level, V rms: the rms of a flat drive over the band with the lines'
+    /// base amplitude (the lines up to [`Self::emphasis_below_hz`] have
+    /// [`Self::emphasis_gain`] × it, so the drive's own rms is higher).
     pub amplitude_v: f64,
+    /// The excitation's emphasis corner, Hz (0: a flat drive).
+    pub emphasis_below_hz: f64,
+    /// Amplitude factor of the lines up to the corner (1: a flat drive).
+    pub emphasis_gain: f64,
     /// Realisations of the excitation (independent random phases), each run for
     /// `duration_s` with its own start-up discarded; the FRFs are their mean. One
     /// realisation's FRF carries the table's periodic nonlinear distortion, which every
@@ -116,6 +149,8 @@ impl Default for IdentifyOptions {
             duration_s: 64.0,
             period_s: 16.0,
             amplitude_v: PLAIN_AMPLITUDE_V,
+            emphasis_below_hz: PLAIN_EMPHASIS_BELOW_HZ,
+            emphasis_gain: PLAIN_EMPHASIS_GAIN,
             realizations: 1,
             loop_kp_v_per_m: 20.0,
             seed: 1,
@@ -138,18 +173,25 @@ impl IdentifyOptions {
         }
     }
 
-    /// The protocol for a run with `seed` designed with `compensation`: its level is
-    /// [`COMPENSATED_AMPLITUDE_V`] with the flow linearisation, [`PLAIN_AMPLITUDE_V`]
-    /// without.
+    /// The protocol for a run with `seed` designed with `compensation`: with the flow
+    /// linearisation a flat drive at [`COMPENSATED_AMPLITUDE_V`], without it
+    /// [`PLAIN_AMPLITUDE_V`] with the plain emphasis ([`PLAIN_EMPHASIS_GAIN`] up to
+    /// [`PLAIN_EMPHASIS_BELOW_HZ`]).
     pub fn for_run(seed: u64, compensation: Compensation) -> Self {
-        Self {
-            compensation,
-            amplitude_v: if compensation.flow {
-                COMPENSATED_AMPLITUDE_V
-            } else {
-                PLAIN_AMPLITUDE_V
-            },
-            ..Self::for_seed(seed)
+        let plain = Self::for_seed(seed);
+        if compensation.flow {
+            Self {
+                compensation,
+                amplitude_v: COMPENSATED_AMPLITUDE_V,
+                emphasis_below_hz: 0.0,
+                emphasis_gain: 1.0,
+                ..plain
+            }
+        } else {
+            Self {
+                compensation,
+                ..plain
+            }
         }
     }
 
@@ -189,6 +231,19 @@ impl IdentifyOptions {
             return bad(format!(
                 "--amplitude-v {}: must be > 0 and ≤ 10 V (the valve's full scale)",
                 self.amplitude_v
+            ));
+        }
+        let (ef, eg) = (self.emphasis_below_hz, self.emphasis_gain);
+        if !(ef.is_finite() && ef >= 0.0 && eg.is_finite() && eg > 0.0 && eg <= MAX_EMPHASIS_GAIN) {
+            return bad(format!(
+                "--emphasis {ef}:{eg}: expected HZ ≥ 0 and 0 < GAIN ≤ {MAX_EMPHASIS_GAIN} (an amplitude factor on the lines up to HZ; 0:1 is a flat drive)"
+            ));
+        }
+        if self.amplitude_v * eg.max(1.0) > 10.0 {
+            return bad(format!(
+                "--amplitude-v {} with --emphasis {ef}:{eg}: the emphasised lines would be driven at {} V rms-equivalent, beyond the valve's 10 V full scale",
+                self.amplitude_v,
+                self.amplitude_v * eg
             ));
         }
         if !(1..=MAX_REALIZATIONS).contains(&self.realizations)
@@ -243,6 +298,8 @@ impl Identification {
 
 /// Most realisations one identification averages.
 pub const MAX_REALIZATIONS: usize = 16;
+/// Largest `--emphasis` gain: ×64 (+36 dB) on the lines below the corner.
+pub const MAX_EMPHASIS_GAIN: f64 = 64.0;
 
 /// Start-up transient discarded before averaging, s.
 pub const SETTLE_S: f64 = 10.0;
@@ -282,6 +339,8 @@ pub fn identify(
         band_lo_hz: o.band_hz.0,
         band_hi_hz: o.band_hz.1,
         rms_v: o.amplitude_v,
+        emphasis_below_hz: o.emphasis_below_hz,
+        emphasis_gain: o.emphasis_gain,
         seed: seed.wrapping_add(0x5eed),
     };
     // Realisation 0 is the protocol's excitation; each further one has its own phases.

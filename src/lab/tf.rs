@@ -50,6 +50,7 @@ pub fn white_reference(
         band_hi_hz: band.1,
         rms_v: rms,
         seed,
+        ..ExcitationParams::default()
     });
     // Velocity and displacement of the periodic signal (exact per period).
     let one = &a[..period];

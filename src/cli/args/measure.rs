@@ -21,9 +21,16 @@ pub struct IdentifyArgs {
     /// protocol's 16 s].
     #[arg(long)]
     pub period: Option<f64>,
-    /// RMS of the valve excitation, V [default: the protocol's 0.25 V, 0.5 V with --compensation flow…].
+    /// Level of the valve excitation, V rms of a flat drive at the lines' base amplitude
+    /// (the lines up to --emphasis's corner are driven harder) [default: the protocol's
+    /// 0.25 V, 0.5 V with --compensation flow…].
     #[arg(long)]
     pub amplitude_v: Option<f64>,
+    /// HZ:GAIN: the lines up to HZ are driven GAIN × (amplitude) harder than the rest, as a
+    /// record drives the valve; 0:1 is a flat drive [default: the protocol's 5:8, a flat
+    /// drive with --compensation flow…].
+    #[arg(long, value_name = "HZ:GAIN")]
+    pub emphasis: Option<String>,
     /// Realisations of the excitation (independent random phases), each --duration long;
     /// the FRFs are their mean, which averages out the table's periodic nonlinear
     /// distortion that one realisation's periods repeat [default: the protocol's 1, or 4

@@ -26,6 +26,22 @@ pub fn parse_band(s: &str) -> Result<(f64, f64), BadInput> {
     Ok((lo, hi))
 }
 
+/// Parse `HZ:GAIN`.
+pub fn parse_emphasis(s: &str) -> Result<(f64, f64), BadInput> {
+    let bad = || {
+        BadInput(format!(
+            "--emphasis {s}: expected HZ:GAIN, the corner in Hz (≥ 0) and the amplitude factor of the lines up to it (> 0; 0:1 is a flat drive)"
+        ))
+    };
+    let (a, b) = s.split_once(':').ok_or_else(bad)?;
+    let hz: f64 = a.trim().parse().map_err(|_| bad())?;
+    let gain: f64 = b.trim().parse().map_err(|_| bad())?;
+    if !(hz.is_finite() && gain.is_finite() && hz >= 0.0 && gain > 0.0) {
+        return Err(bad());
+    }
+    Ok((hz, gain))
+}
+
 /// `bench identify`.
 pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
     super::require_out_file("--out", &a.out, "ident.h5")?;
@@ -36,7 +52,13 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
     };
     let compensation = crate::lab::Compensation::parse(&a.compensation).map_err(BadInput)?;
     let d = IdentifyOptions::for_run(a.seed, compensation);
+    let (emphasis_below_hz, emphasis_gain) = match &a.emphasis {
+        Some(e) => parse_emphasis(e)?,
+        None => (d.emphasis_below_hz, d.emphasis_gain),
+    };
     let o = IdentifyOptions {
+        emphasis_below_hz,
+        emphasis_gain,
         band_hz: match &a.band_hz {
             Some(b) => parse_band(b)?,
             None => d.band_hz,
@@ -65,6 +87,7 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
         level: a.amplitude_v.is_none(),
         loop_gain: a.loop_kp.is_none(),
         realizations: a.realizations.is_none(),
+        emphasis: a.emphasis.is_none(),
     };
     let id = identify_adapted(&p, fidelity, &o, adapt);
     spin.finish_and_clear();
@@ -131,6 +154,7 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
             // What the protocol adapted to the table (level, loop gain, realisations).
             "identified": {
                 "amplitude_v": id.options.amplitude_v,
+                "excitation_signal_rms_v": crate::lab::excitation_rms(&id.excitation),
                 "loop_kp_v_per_m": id.options.loop_kp_v_per_m,
                 "realizations": id.options.realizations,
             },
@@ -169,6 +193,18 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
             p.control_rate_hz / id.period as f64,
             id.periods
         );
+        let drive = if id.options.emphasis_gain != 1.0 && id.options.emphasis_below_hz > 0.0 {
+            format!(
+                "{} V rms level, the lines up to {} Hz {}× stronger: {:.3} V rms",
+                id.options.amplitude_v,
+                id.options.emphasis_below_hz,
+                id.options.emphasis_gain,
+                crate::lab::excitation_rms(&id.excitation)
+            )
+        } else {
+            format!("{} V rms, flat", id.options.amplitude_v)
+        };
+        println!("excitation: {drive}");
         println!(
             "mean coherence: displacement {:.3}, acceleration {:.3}",
             mean(&f.coherence_displacement),
