@@ -131,6 +131,8 @@ fn an_emphasis_that_takes_the_piston_far_off_mid_stroke_is_lowered() {
         .and_then(|t| t.parse().ok())
         .expect("the gain in the note");
     assert!((2.5..=4.0).contains(&g), "{g}: {note}");
+    let used = id["identified"]["emphasis_gain"].as_f64().expect("gain");
+    assert!((used - g).abs() < 0.01, "{used} against the note's {g}");
     assert!(
         sized_j2 < 0.85 * unsized_j2,
         "sized {sized_j2:.2} % against ×8 {unsized_j2:.2} %"

@@ -154,6 +154,8 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
             // What the protocol adapted to the table (level, loop gain, realisations).
             "identified": {
                 "amplitude_v": id.options.amplitude_v,
+                "emphasis_below_hz": id.options.emphasis_below_hz,
+                "emphasis_gain": id.options.emphasis_gain,
                 "excitation_signal_rms_v": crate::lab::excitation_rms(&id.excitation),
                 "loop_kp_v_per_m": id.options.loop_kp_v_per_m,
                 "realizations": id.options.realizations,
