@@ -10,36 +10,33 @@ use crate::lab::{
     measure_rest_noise, write_identification,
 };
 
+/// Two finite numbers written `A:B`, or `None`.
+fn finite_pair(s: &str) -> Option<(f64, f64)> {
+    let (a, b) = s.split_once(':')?;
+    let (a, b): (f64, f64) = (a.trim().parse().ok()?, b.trim().parse().ok()?);
+    (a.is_finite() && b.is_finite()).then_some((a, b))
+}
+
 /// Parse `LO:HI`.
 pub fn parse_band(s: &str) -> Result<(f64, f64), BadInput> {
-    let bad = || {
-        BadInput(format!(
-            "--band-hz {s}: expected LO:HI in Hz with 0 ≤ LO < HI"
-        ))
-    };
-    let (a, b) = s.split_once(':').ok_or_else(bad)?;
-    let lo: f64 = a.trim().parse().map_err(|_| bad())?;
-    let hi: f64 = b.trim().parse().map_err(|_| bad())?;
-    if !(lo.is_finite() && hi.is_finite() && lo >= 0.0 && hi > lo) {
-        return Err(bad());
-    }
-    Ok((lo, hi))
+    finite_pair(s)
+        .filter(|(lo, hi)| *lo >= 0.0 && hi > lo)
+        .ok_or_else(|| {
+            BadInput(format!(
+                "--band-hz {s}: expected LO:HI in Hz with 0 ≤ LO < HI"
+            ))
+        })
 }
 
 /// Parse `HZ:GAIN`.
 pub fn parse_emphasis(s: &str) -> Result<(f64, f64), BadInput> {
-    let bad = || {
-        BadInput(format!(
-            "--emphasis {s}: expected HZ:GAIN, the corner in Hz (≥ 0) and the amplitude factor of the lines up to it (> 0; 0:1 is a flat drive)"
-        ))
-    };
-    let (a, b) = s.split_once(':').ok_or_else(bad)?;
-    let hz: f64 = a.trim().parse().map_err(|_| bad())?;
-    let gain: f64 = b.trim().parse().map_err(|_| bad())?;
-    if !(hz.is_finite() && gain.is_finite() && hz >= 0.0 && gain > 0.0) {
-        return Err(bad());
-    }
-    Ok((hz, gain))
+    finite_pair(s)
+        .filter(|(hz, gain)| *hz >= 0.0 && *gain > 0.0)
+        .ok_or_else(|| {
+            BadInput(format!(
+                "--emphasis {s}: expected HZ:GAIN, the corner in Hz (≥ 0) and the amplitude factor of the lines up to it (> 0; 0:1 is a flat drive)"
+            ))
+        })
 }
 
 /// `bench identify`.
