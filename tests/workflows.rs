@@ -172,7 +172,8 @@ fn attc_never_worse_than_dfcs_on_whole_shared_records() {
 }
 
 /// Measured ATTC J2 (%) on whole records at `--scale fit`, seed 1 (identified with the plain
-/// protocol's emphasised drive, session 37).
+/// protocol's emphasised drive, session 37). (CLS090 bare measures 3.14 %, not π.)
+#[allow(clippy::approx_constant)]
 const MEASURED_WHOLE: [(&str, &str, f64); 18] = [
     ("RSN1106_KOBE_KJM000.AT2", "bare", 3.53),
     ("RSN1106_KOBE_KJM000.AT2", "1story", 4.68),
