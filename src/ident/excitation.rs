@@ -69,7 +69,7 @@ pub fn periodic_random(p: &ExcitationParams) -> Vec<f64> {
     // to the level (a flat spectrum is scaled by its own rms, exactly as before).
     let g2 = p.emphasis_gain * p.emphasis_gain;
     let power = (lines - emphasised) as f64 + emphasised as f64 * g2;
-    let rms = (one.iter().map(|v| v * v).sum::<f64>() / n as f64).sqrt();
+    let rms = excitation_rms(&one);
     let flat_rms = if power > 0.0 {
         rms * (lines as f64 / power).sqrt()
     } else {

@@ -77,16 +77,9 @@ const EMPHASIS_RESIZE_ABOVE: f64 = 1.05;
 /// realisation's averaged periods, m (its mean removed).
 fn displacement_rms(id: &super::protocol::Identification) -> f64 {
     let x = &id.data.actuator_displacement;
-    let (a, b) = (
-        (id.skip_periods * id.period).min(x.len()),
-        (id.periods * id.period).min(x.len()),
-    );
-    let w = &x[a..b];
-    if w.is_empty() {
-        return 0.0;
-    }
-    let m = w.iter().sum::<f64>() / w.len() as f64;
-    (w.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / w.len() as f64).sqrt()
+    let a = (id.skip_periods * id.period).min(x.len());
+    let b = (id.periods * id.period).clamp(a, x.len());
+    crate::signal::std_dev(&x[a..b])
 }
 
 /// Whether an identification's fits (or fresh ones) pass every gate.
@@ -143,8 +136,7 @@ pub fn identify_adapted(
     adapt: Adapt,
 ) -> super::LabResult<CompensatedIdentification> {
     let made = identify_averaged(p, fidelity, o, adapt)?;
-    let emphasised = o.emphasis_gain != 1.0 && o.emphasis_below_hz > 0.0;
-    if !(adapt.emphasis && emphasised) || designs(p, &made) {
+    if !(adapt.emphasis && o.is_emphasised()) || designs(p, &made) {
         return Ok(made);
     }
     let flat_o = IdentifyOptions {

@@ -122,10 +122,8 @@ pub fn centring_loop(id: &Identification) -> CentringLoop {
     let kp = id.options.loop_kp_v_per_m;
     let (crossover_hz, gain_margin_db, phase_crossover_hz) = loop_on_lines(&id.frf, kp);
     let skip = id.skip_periods * id.period;
-    let rms = |v: &[f64]| {
-        let v = v.get(skip.min(v.len())..).unwrap_or_default();
-        (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
-    };
+    let rms =
+        |v: &[f64]| crate::ident::excitation_rms(v.get(skip.min(v.len())..).unwrap_or_default());
     let (ru, rr) = (rms(&id.data.valve_command), rms(&id.excitation));
     let held = ru.is_finite() && rr > 0.0 && ru <= HELD_COMMAND_RATIO * rr;
     CentringLoop {

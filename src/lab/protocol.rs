@@ -195,6 +195,11 @@ impl IdentifyOptions {
         }
     }
 
+    /// Whether the drive is emphasised below a corner (not flat).
+    pub fn is_emphasised(&self) -> bool {
+        self.emphasis_gain != 1.0 && self.emphasis_below_hz > 0.0
+    }
+
     /// Check every option's range before anything is allocated.
     pub fn validate(&self, fs: f64) -> Result<(), LabError> {
         let bad = |s: String| Err(LabError::InvalidInput(s));

@@ -192,7 +192,7 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
             p.control_rate_hz / id.period as f64,
             id.periods
         );
-        let drive = if id.options.emphasis_gain != 1.0 && id.options.emphasis_below_hz > 0.0 {
+        let drive = if id.options.is_emphasised() {
             format!(
                 "{} V rms level, the lines up to {} Hz {}× stronger: {:.3} V rms",
                 id.options.amplitude_v,
