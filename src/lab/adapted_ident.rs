@@ -199,6 +199,30 @@ fn identify_averaged(
         return Ok(made);
     };
     let many = worst(&avg_fits);
+    // The mean's coherence counts the distortion that differs between realisations as
+    // noise: where that fails a gate the one realisation passed, the one is kept (session
+    // 38: a random table and specimen, one realisation's fits 0.097 and every gate passed,
+    // the mean's LVDT coherence share 0.88 below 0.9, so no design at all; from the one,
+    // plain ATTC 13.1 % against DFCS 16.8 %).
+    let gates = |id: &super::protocol::Identification, f: &(RationalModel, RationalModel)| {
+        identification_quality(&id.frf, &f.0, &f.1, id.resolution_hz(p.control_rate_hz))
+    };
+    let mean_fails = gates(&avg.id, &avg_fits);
+    if !mean_fails.pass() && gates(&made.id, &fits).pass() {
+        let failing: Vec<String> = mean_fails
+            .failures()
+            .map(|g| format!("{} {:.3} (limit {})", g.name, g.value, g.limit))
+            .collect();
+        let mut made = made;
+        made.notes.push(format!(
+            "identified over one realisation of the excitation: its fits miss by {one:.3} (above {AVERAGE_ABOVE_FIT_ERROR}) but pass every gate, while the mean of {AVERAGED_REALIZATIONS} fails {} (the distortion that differs between realisations counts as noise in its coherence)",
+            failing.join(", ")
+        ));
+        return Ok(CompensatedIdentification {
+            fits: Some(fits),
+            ..made
+        });
+    }
     if many > AVERAGE_KEEP_RATIO * one {
         let mut made = made;
         made.notes.push(format!(
