@@ -577,6 +577,8 @@ fn bad_input_exits_2_with_a_clear_message_and_no_file() {
         ("identify", ["--emphasis", "5"], "--emphasis"),
         ("identify", ["--emphasis", "5:NaN"], "--emphasis"),
         ("identify", ["--emphasis", "5:1000"], "--emphasis"),
+        ("identify", ["--off-centre", "0.7"], "--off-centre"),
+        ("identify", ["--off-centre", "NaN"], "--off-centre"),
         ("tf", ["--rms", "NaN"], "--rms"),
         ("tf", ["--periods", "100000"], "--periods"),
         ("tf", ["--band-hz", "0.3:5000"], "--band-hz"),
@@ -1242,25 +1244,17 @@ fn compare_says_what_limits_each_run() {
     assert!(!out.contains("note (attc)"), "{out}");
 }
 
-/// The sensor table of `docs/random_tables.py --sensors` seed 8 on the shipped table.
-const SENSOR_TABLE_8: [&str; 7] = [
-    "control_rate_hz=2000",
-    "sensor_delay_samples=4",
-    "adc_bits=24",
-    "lvdt_noise_m=1.17e-06",
-    "accelerometer_noise_m_per_s2=0.0136",
-    "base_mass_kg=647",
-    "guide_viscous_ns_per_m=94.42",
-];
+/// A table whose ATTC residual a stiffer loop takes out: the shipped table with a 1 µm
+/// LVDT and 15 MPa of supply (the valve's square root bites harder).
+const QUIET_WEAK_VALVE: [&str; 2] = ["lvdt_noise_m=1e-6", "supply_pressure_pa=1.5e7"];
 
 /// Why: `compare` is where a user sees ATTC trail DFCS, so it says what `bench run` says
-/// of ATTC's loop and takes the crossover it suggests. The sensor table of
-/// `docs/random_tables.py --sensors` seed 8 (1.2 µm LVDT, 2 kHz control, 4 samples of sensor
-/// delay), Loma Prieta SLC360 3story, 40 s at fit: ATTC 5.96 % against DFCS 5.74, a 5 Hz
-/// loop suggested (predicted 5.47 %), compared at 5 Hz 5.55 against 5.74 (session 37; until
-/// then Kobe KJM000 3story with a 1 µm LVDT, where since the emphasised identification
-/// ATTC is ahead of DFCS at its own loop and nothing is suggested). `--crossover-hz` with
-/// no ATTC lane is refused.
+/// of ATTC's loop and takes the crossover it suggests. Kobe KJM000 3story, 40 s at fit, on
+/// [`QUIET_WEAK_VALVE`]: ATTC 7.89 % against DFCS 8.16, a 5 Hz loop suggested (predicted
+/// 7.48 %), compared at 5 Hz 7.80 (session 38; until then the sensor table of
+/// `docs/random_tables.py --sensors` seed 8 on Loma Prieta SLC360 3story, where the design
+/// along the trajectory leaves a 5 Hz loop predicted only 3.8 % lower, and nothing is
+/// suggested). `--crossover-hz` with no ATTC lane is refused.
 #[test]
 fn compare_suggests_attcs_crossover_and_compares_at_it() {
     if !crate::common::records_available("compare_suggests_attcs_crossover_and_compares_at_it") {
@@ -1271,14 +1265,14 @@ fn compare_suggests_attcs_crossover_and_compares_at_it() {
         let o = bench()
             .args([
                 "compare",
-                "RSN787_LOMAP_SLC360.AT2",
+                "RSN1106_KOBE_KJM000.AT2",
                 "--specimen",
                 "3story",
                 "--duration",
                 "40",
                 "--json",
             ])
-            .args(SENSOR_TABLE_8.iter().flat_map(|kv| ["--set", kv]))
+            .args(QUIET_WEAK_VALVE.iter().flat_map(|kv| ["--set", kv]))
             .args(extra)
             .arg("--out")
             .arg(dir.path().join("cmp"))

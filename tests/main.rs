@@ -11,5 +11,6 @@ mod records;
 mod specimens;
 mod sweep;
 mod tracking;
+mod trajectory;
 mod viewers;
 mod workflows;

@@ -347,7 +347,8 @@ fn every_crossover_the_outlook_lists_is_one_the_design_accepts() {
 /// LVDT (6.35 %, 5 Hz 6.13, DFCS 6.41); since the emphasised identification ATTC is ahead
 /// of DFCS there at 0.3 Hz (6.10 against 6.25 %) and nothing is suggested. With the
 /// shipped sensors every stiffer loop costs, and nothing is suggested. Limits: the
-/// prediction within 0.25 point, the suggestion below both.
+/// prediction within 0.25 point, the suggestion below both. (Designed at mid stroke, as
+/// measured: the outlook is the run's, whatever the design.)
 #[test]
 fn a_quiet_lvdts_run_suggests_the_crossover_that_puts_attc_ahead_of_dfcs() {
     if !crate::common::records_available(
@@ -381,7 +382,11 @@ fn a_quiet_lvdts_run_suggests_the_crossover_that_puts_attc_ahead_of_dfcs() {
     let j2 = |o: &shakebench::lab::RunOutcome| o.metrics.tracking.j2_nrmse_pct;
 
     let cfg = config(attc(0.3), Some(1.17e-6));
-    let d = shakebench::lab::prepare_for(&cfg).expect("design");
+    // The mid-stroke design (no off-centre identification), on which the figures above
+    // were measured: along its trajectory (session 38) this run is 5.98 % and a 5 Hz loop
+    // is predicted only 3.8 % lower, so nothing is suggested.
+    let mut d = shakebench::lab::prepare_for(&cfg).expect("design");
+    d.off_centre = None;
     let run = execute_with(&cfg, Some(d.clone())).expect("run");
     let rows = crossover_outlook(&cfg, &run).expect("a plain ATTC run has an outlook");
     let own = rows

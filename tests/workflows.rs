@@ -57,6 +57,15 @@ fn identify_file_gives_the_internal_design_bit_for_bit() {
             internal.load_pressure_noise_pa
         );
         assert_eq!(from_file.frf, internal.frf);
+        // The off-centre identifications a run's ATTC design weighs travel in the file too.
+        assert!(
+            internal.off_centre.is_some(),
+            "{spec}: no off-centre identification"
+        );
+        assert_eq!(
+            from_file.off_centre, internal.off_centre,
+            "{spec}: off-centre FRFs differ"
+        );
     }
     // Given where a run or a drive is asked for, the file is named for what it is.
     let id = dir.path().join("id_bare.h5");
@@ -696,5 +705,5 @@ fn ident_file_of_another_table_is_named_in_a_note() {
         "{err}"
     );
     let err = run(&["guide_friction_coefficient=0.004"]);
-    assert!(!err.contains("note:"), "{err}");
+    assert!(!err.contains("note: --ident"), "{err}");
 }

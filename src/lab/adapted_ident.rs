@@ -7,6 +7,7 @@ use super::centring::{CENTRING_RESIZINGS, centring_loop};
 use super::compensated_ident::{CompensatedIdentification, DP_DOES_NOT_DAMP, identify_compensated};
 use super::design_inputs::{fit_models, identification_quality};
 use super::protocol::{IdentifyOptions, identify};
+use super::trajectory::identify_off_centre;
 use crate::control::Compensation;
 use crate::ident::RationalModel;
 use crate::plant::Fidelity;
@@ -130,6 +131,38 @@ impl Adapt {
 /// identification so made gives no design, the same steps with a flat drive (as every plain
 /// design was identified before session 37), kept where it designs, with a note.
 pub fn identify_adapted(
+    p: &SceneParams,
+    fidelity: Fidelity,
+    o: &IdentifyOptions,
+    adapt: Adapt,
+) -> super::LabResult<CompensatedIdentification> {
+    let made = with_off_centre(p, fidelity, identify_emphasised(p, fidelity, o, adapt)?);
+    Ok(made)
+}
+
+/// `made` with its identification repeated off mid stroke, for a plain protocol (none
+/// with compensations: the flow law weighs the chambers itself, and a pressure feedback or
+/// friction feed-forward is designed from the mid-stroke plant). An off-centre
+/// identification that fails is a note: the design then inverts the mid-stroke plant.
+fn with_off_centre(
+    p: &SceneParams,
+    fidelity: Fidelity,
+    mut made: CompensatedIdentification,
+) -> CompensatedIdentification {
+    if !made.id.options.compensation.is_none() || made.id.options.off_centre_share <= 0.0 {
+        return made;
+    }
+    match identify_off_centre(p, fidelity, &made.id) {
+        Ok(oc) => made.off_centre = Some(oc),
+        Err(e) => made.notes.push(format!(
+            "identified at mid stroke only: the identification off it failed ({e}); designs invert the mid-stroke plant along any record"
+        )),
+    }
+    made
+}
+
+/// [`identify_adapted`] before the off-centre identifications.
+fn identify_emphasised(
     p: &SceneParams,
     fidelity: Fidelity,
     o: &IdentifyOptions,

@@ -50,8 +50,9 @@ fn fnv(bytes: &[u8], mut h: u64) -> u64 {
 /// entry from before may close one); 9: the LVDT's and load pressure's noise at rest is
 /// never below their ADC step's own (an entry from before under a coarse ADC may hold less);
 /// 10: a plain design's drive is emphasised below 5 Hz (an entry from before is flat; the
-/// options' fields are in the key too).
-const CACHE_FORMAT: u64 = 10;
+/// options' fields are in the key too); 11: a plain identification is repeated off mid
+/// stroke (an entry from before holds only the mid-stroke one).
+const CACHE_FORMAT: u64 = 11;
 
 /// The cache key of an identification: FNV-1a of everything that shapes it.
 pub fn cache_key(

@@ -10,6 +10,7 @@ use super::flow_design::{
 };
 use super::friction_design::{FrictionDesign, design_friction};
 use super::protocol::{Identification, IdentifyOptions, identify};
+use super::trajectory::OffCentreFrf;
 use crate::control::Compensation;
 use crate::ident::RationalModel;
 use crate::plant::Fidelity;
@@ -32,6 +33,9 @@ pub struct CompensatedIdentification {
     /// The fits of its FRFs (u → a, u → x) where they were made to judge the level, so a
     /// design does not make them again.
     pub fits: Option<(RationalModel, RationalModel)>,
+    /// The same identification with the piston held off mid stroke (a plain protocol's;
+    /// see [`super::trajectory`]).
+    pub off_centre: Option<OffCentreFrf>,
 }
 
 /// Relative error per line above which a flow path fitted on an identification made under
@@ -168,6 +172,7 @@ pub fn identify_compensated(
             friction,
             notes: Vec::new(),
             fits: None,
+            off_centre: None,
         });
     }
     let first = IdentifyOptions {
@@ -255,6 +260,7 @@ pub fn identify_compensated(
         friction,
         notes,
         fits: None,
+        off_centre: None,
     })
 }
 

@@ -122,6 +122,16 @@ impl ControllerChoice {
             _ => true,
         }
     }
+
+    /// Whether the design inverts the plant along its reference's trajectory
+    /// ([`super::design_along`]): ATTC, whose feed-forward is the inverse of the fitted
+    /// model. DFCS keeps the mid-stroke fits its loop and command shaping were tuned on:
+    /// measured with the trajectory's fits (session 38) it was lower on none of the 36
+    /// shared cases (median +0.6 points on 40 s) and higher on 53 of the 63 unseen whole
+    /// records (up to +8 points).
+    pub fn designs_along_trajectory(&self) -> bool {
+        matches!(self, ControllerChoice::Attc(_))
+    }
 }
 
 /// Build the controller for a reference (designed from `d` where it needs a design; the

@@ -8,10 +8,11 @@ use super::adapted_ident::identify_at_a_linear_level;
 use super::compensated_ident::check_flow_fidelity;
 use super::flow_design::{LoadPressureFrf, OilColumn, design_flow};
 use super::ident_file::{
-    read_compensation, read_design_inputs, read_load_pressure, read_notes, read_stored_fits,
-    scene_differences, spacing,
+    read_compensation, read_design_inputs, read_load_pressure, read_notes, read_off_centre,
+    read_stored_fits, scene_differences, spacing,
 };
 use super::protocol::{IdentifyOptions, measure_rest_noise};
+use super::trajectory::{OffCentreFrf, TrajectoryDesign};
 use crate::control::{Compensation, DpParams, FlowParams, FrictionParams};
 use crate::ident::{
     FitOptions, Frf, JointChannel, QualityLimits, QualityReport, RationalModel, combined_fit_error,
@@ -60,6 +61,12 @@ pub struct DesignInputs {
     /// The notes of these on how the identification was made (a level stepped down), as
     /// an identification file or cache entry keeps them.
     pub identification_notes: Vec<String>,
+    /// The identification repeated off mid stroke (a plain protocol's; none from a file
+    /// made before it was, or with compensations).
+    pub off_centre: Option<OffCentreFrf>,
+    /// The fits along a reference's trajectory, where [`super::design_along`] made them
+    /// (`h_au`, `h_xu` are then those; `frf` stays the mid-stroke one).
+    pub trajectory: Option<TrajectoryDesign>,
 }
 
 /// Fit band, Hz.
@@ -221,6 +228,7 @@ pub(super) fn prepare_from(
         oil_column,
         made_notes,
         made_fits,
+        off_centre,
     ) = match ident {
         Some(path) => {
             // A design inverts the table the identification saw: with another specimen
@@ -246,6 +254,7 @@ pub(super) fn prepare_from(
                 )));
             }
             let (frf, lvdt) = read_design_inputs(path)?;
+            let oc = read_off_centre(path, &frf);
             // The resolution the identification stated (the line spacing it was made
             // with), else the smallest step between the lines.
             let res = read_attr_f64(path, "/identification", "resolution_hz")
@@ -267,6 +276,7 @@ pub(super) fn prepare_from(
                 file_oil,
                 read_notes(path),
                 None,
+                oc,
             )
         }
         None => {
@@ -287,6 +297,7 @@ pub(super) fn prepare_from(
                 oil,
                 made.notes,
                 made.fits,
+                made.off_centre,
             )
         }
     };
@@ -365,6 +376,8 @@ pub(super) fn prepare_from(
             )
             .collect(),
         identification_notes: made_notes,
+        off_centre,
+        trajectory: None,
     })
 }
 

@@ -308,10 +308,13 @@ fn execute_reference_then<T>(
         phases.fit_s = (prepared - phases.identify_s).max(0.0);
     }
     let given = drive.as_ref().unwrap_or(&reference);
-    if let Some(d) = design_inputs.as_mut()
-        && let Some(note) = super::dp_left_open(d, given)
-    {
-        d.notes.push(note);
+    if let Some(d) = design_inputs.as_mut() {
+        if cfg.controller.designs_along_trajectory() {
+            super::design_along(d, &reference);
+        }
+        if let Some(note) = super::dp_left_open(d, given) {
+            d.notes.push(note);
+        }
     }
     let controller = build_controller(&cfg.controller, design_inputs.as_ref(), given)?;
     phases.design_s = lap();

@@ -7,6 +7,7 @@ use super::LabError;
 use super::design_inputs::DesignInputs;
 use super::flow_design::{LoadPressureFrf, OilColumn};
 use super::protocol::{ALIGNMENT, Identification};
+use super::trajectory::OffCentreFrf;
 use crate::control::{Compensation, DpParams, FrictionParams};
 use crate::ident::{Frf, QualityReport, RationalModel};
 use crate::io::{H5Writer, read_attr_f64, read_attr_u64, read_complex, read_vector};
@@ -315,6 +316,9 @@ pub fn write_design_inputs(w: &H5Writer, d: &DesignInputs) -> super::LabResult<(
     if let Some(lp) = &d.load_pressure {
         write_load_pressure(w, lp)?;
     }
+    if let Some(oc) = &d.off_centre {
+        write_off_centre(w, oc)?;
+    }
     write_fits(w, &d.frf, d.resolution_hz, &d.h_au, &d.h_xu)?;
     write_quality(w, &d.quality)?;
     write_compensation(
@@ -446,6 +450,81 @@ fn write_frf(w: &H5Writer, f: &Frf) -> super::LabResult<()> {
     Ok(())
 }
 
+/// Where an identification file keeps its off-centre FRFs.
+const OFF_CENTRE_GROUP: &str = "/identification/off_centre";
+
+/// Store the off-centre identification (valve → displacement and → acceleration at
+/// ±`offset_m`, on the mid-stroke FRF's lines).
+pub(super) fn write_off_centre(w: &H5Writer, oc: &OffCentreFrf) -> super::LabResult<()> {
+    for (side, f) in [("plus", &oc.plus), ("minus", &oc.minus)] {
+        let g = format!("{OFF_CENTRE_GROUP}/{side}");
+        w.complex(
+            &format!("{g}/valve_to_displacement"),
+            &f.valve_to_displacement,
+            "m/V",
+        )?;
+        w.complex(
+            &format!("{g}/valve_to_acceleration"),
+            &f.valve_to_acceleration,
+            "m/s^2/V",
+        )?;
+        w.vector(
+            &format!("{g}/coherence_displacement"),
+            &f.coherence_displacement,
+            "1",
+        )?;
+        w.vector(
+            &format!("{g}/coherence_acceleration"),
+            &f.coherence_acceleration,
+            "1",
+        )?;
+    }
+    w.attr_f64(OFF_CENTRE_GROUP, "offset_m", oc.offset_m)?;
+    w.attr_str(
+        OFF_CENTRE_GROUP,
+        "law",
+        "the open loop identified with the piston held at +offset_m and -offset_m from mid stroke; a design inverts H0 + c1 E[x/d] + c2 E[(x/d)^2], c1 = (H+ - H-)/2, c2 = (H+ + H- - 2 H0)/2, the moments of the reference's displacement weighted by its acceleration's power above 5 Hz",
+    )?;
+    Ok(())
+}
+
+/// The off-centre FRFs of an identification file, on `mid`'s lines (none from a file made
+/// before they were, or whose lines differ).
+pub(super) fn read_off_centre(path: &Path, mid: &Frf) -> Option<OffCentreFrf> {
+    let offset_m = read_attr_f64(path, OFF_CENTRE_GROUP, "offset_m")
+        .ok()
+        .filter(|d| d.is_finite() && *d > 0.0)?;
+    let side = |name: &str| -> Option<Frf> {
+        let g = format!("{OFF_CENTRE_GROUP}/{name}");
+        let f = Frf {
+            valve_to_displacement: read_complex(path, &format!("{g}/valve_to_displacement"))
+                .ok()?,
+            valve_to_acceleration: read_complex(path, &format!("{g}/valve_to_acceleration"))
+                .ok()?,
+            coherence_displacement: read_vector(path, &format!("{g}/coherence_displacement"))
+                .ok()?,
+            coherence_acceleration: read_vector(path, &format!("{g}/coherence_acceleration"))
+                .ok()?,
+            frequency_hz: mid.frequency_hz.clone(),
+            error_displacement: Vec::new(),
+            error_acceleration: Vec::new(),
+        };
+        let n = mid.frequency_hz.len();
+        let finite = f
+            .valve_to_displacement
+            .iter()
+            .chain(&f.valve_to_acceleration)
+            .all(|h| h.is_finite());
+        (finite && f.valve_to_displacement.len() == n && f.valve_to_acceleration.len() == n)
+            .then_some(f)
+    };
+    Some(OffCentreFrf {
+        offset_m,
+        plus: side("plus")?,
+        minus: side("minus")?,
+    })
+}
+
 fn write_load_pressure(w: &H5Writer, lp: &LoadPressureFrf) -> super::LabResult<()> {
     w.complex(
         "/identification/valve_to_load_pressure",
@@ -461,6 +540,8 @@ fn write_load_pressure(w: &H5Writer, lp: &LoadPressureFrf) -> super::LabResult<(
 }
 
 /// Write an identification file (`bench identify`): FRFs, raw signals, fits and gates.
+// Each argument is one part of the file, as `bench identify` holds them apart.
+#[allow(clippy::too_many_arguments)]
 pub fn write_identification(
     path: &Path,
     p: &SceneParams,
@@ -469,6 +550,7 @@ pub fn write_identification(
     models: &(RationalModel, RationalModel),
     quality: &QualityReport,
     notes: &[String],
+    off_centre: Option<&OffCentreFrf>,
 ) -> super::LabResult<()> {
     let w = H5Writer::create(path)?;
     write_fits(
@@ -523,8 +605,12 @@ pub fn write_identification(
         crate::ident::excitation_rms(&id.excitation),
     )?;
     w.attr_f64(g, "loop_kp_v_per_m", id.options.loop_kp_v_per_m)?;
+    w.attr_f64(g, "off_centre_share", id.options.off_centre_share)?;
     write_frf(&w, &id.frf)?;
     write_load_pressure(&w, &id.load_pressure())?;
+    if let Some(oc) = off_centre {
+        write_off_centre(&w, oc)?;
+    }
     w.vector("/identification/excitation", &id.excitation, "V")?;
     w.vector("/time_s", &id.data.time_s(), "s")?;
     w.vector("/valve/command", &id.data.valve_command, "V")?;

@@ -180,7 +180,13 @@ pub fn iterate(
     let (full, scale_reason) = fit_reference(&rec, &cfg.scene, &cfg.condition, cfg.fit_scale)?;
     require_envelope(&cfg.scene, &cfg.record_name, &full, cfg.force)?;
     require_readable_level(&cfg.scene, &full, o.level)?;
-    let design: DesignInputs = prepare_for(cfg)?;
+    let target = scaled(&full, o.level);
+    // Along the target's trajectory once, so the test of the closed loop and every run
+    // use the one design.
+    let mut design: DesignInputs = prepare_for(cfg)?;
+    if cfg.controller.designs_along_trajectory() {
+        super::design_along(&mut design, &target);
+    }
     let tf = closed_loop_tf_designed(
         &cfg.scene,
         cfg.fidelity,
@@ -198,7 +204,6 @@ pub fn iterate(
             .as_ref()
             .is_some_and(|f| f.load(std::sync::atomic::Ordering::Relaxed))
     };
-    let target = scaled(&full, o.level);
     let n = target.len();
     let nfft = next_fast_len(2 * n);
     let inv_t = inverse_on_bins(

@@ -44,6 +44,7 @@ mod run_diagnosis;
 mod run_file;
 mod sweep;
 mod tf;
+mod trajectory;
 
 pub use adapted_ident::{
     AVERAGE_ABOVE_FIT_ERROR, AVERAGE_KEEP_RATIO, AVERAGED_REALIZATIONS, Adapt, identify_adapted,
@@ -121,6 +122,11 @@ pub use sweep::{
 pub use tf::{
     ClosedLoopTf, TfOptions, closed_loop_tf, closed_loop_tf_designed, white_reference,
     worst_deviation, write_tf,
+};
+pub use trajectory::{
+    OFF_CENTRE_STROKE_SHARE, OffCentreFrf, TRAJECTORY_REFIT_ABOVE, TRAJECTORY_WEIGHT_ABOVE_HZ,
+    TrajectoryDesign, TrajectoryMoments, design_along, frf_along, identify_off_centre,
+    trajectory_moments,
 };
 
 /// What a command's results are made of, re-exported so the CLI and users need only this

@@ -133,6 +133,9 @@ pub struct IdentifyOptions {
     /// Where the centring loop holds the piston while identifying, m from mid stroke (the
     /// oil-column test identifies off mid stroke).
     pub offset_m: f64,
+    /// Where a plain identification is repeated off mid stroke, share of the measured
+    /// stroke (0: mid stroke only; see [`super::trajectory`]).
+    pub off_centre_share: f64,
     /// The oil-column test's result (with `compensation.flow`; made after this
     /// identification, stored with it).
     pub oil_column: Option<OilColumn>,
@@ -158,6 +161,7 @@ impl Default for IdentifyOptions {
             dp: None,
             friction: None,
             offset_m: 0.0,
+            off_centre_share: super::OFF_CENTRE_STROKE_SHARE,
             oil_column: None,
             flow: None,
         }
@@ -259,6 +263,14 @@ impl IdentifyOptions {
                 self.realizations
             ));
         }
+        if !(self.off_centre_share.is_finite()
+            && (0.0..=MAX_OFF_CENTRE_SHARE).contains(&self.off_centre_share))
+        {
+            return bad(format!(
+                "--off-centre {}: must be from 0 (mid stroke only) to {MAX_OFF_CENTRE_SHARE} of the stroke (beyond it the drive would take the piston into the end stops)",
+                self.off_centre_share
+            ));
+        }
         if !(self.loop_kp_v_per_m.is_finite() && self.loop_kp_v_per_m > 0.0) {
             return bad(format!(
                 "--loop-kp {}: must be a finite gain > 0 V/m",
@@ -303,6 +315,9 @@ impl Identification {
 
 /// Most realisations one identification averages.
 pub const MAX_REALIZATIONS: usize = 16;
+/// Largest `--off-centre` share of the stroke: the emphasised drive moves the piston by
+/// up to about a fifth of the stroke either side of where it is held.
+pub const MAX_OFF_CENTRE_SHARE: f64 = 0.6;
 /// Largest `--emphasis` gain: ×64 (+36 dB) on the lines below the corner.
 pub const MAX_EMPHASIS_GAIN: f64 = 64.0;
 

@@ -40,6 +40,12 @@ pub struct IdentifyArgs {
     /// Gain of the centring displacement loop, V/m [default: the protocol's 20 V/m].
     #[arg(long)]
     pub loop_kp: Option<f64>,
+    /// Where the identification is repeated off mid stroke, as a share of the measured
+    /// stroke (the piston held at + and − it; a plain design weighs the three by its
+    /// record's trajectory); 0: mid stroke only [default: the protocol's 0.4; none with
+    /// --compensation].
+    #[arg(long, value_name = "SHARE")]
+    pub off_centre: Option<f64>,
     /// The run seed this identification is for: `bench run --seed N` identifies exactly
     /// as `bench identify --seed N` does.
     #[arg(long, default_value_t = 1)]

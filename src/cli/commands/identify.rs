@@ -65,6 +65,7 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
         amplitude_v: a.amplitude_v.unwrap_or(d.amplitude_v),
         realizations: a.realizations.unwrap_or(d.realizations),
         loop_kp_v_per_m: a.loop_kp.unwrap_or(d.loop_kp_v_per_m),
+        off_centre_share: a.off_centre.unwrap_or(d.off_centre_share),
         seed: a.seed,
         ..d
     };
@@ -94,6 +95,7 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
         friction,
         notes,
         fits,
+        off_centre,
     } = id?;
     crate::cli::signals::check(&sig, "during the identification")?;
     let rest = measure_rest_noise(&p, fidelity, a.seed, id.options.loop_kp_v_per_m)?;
@@ -105,7 +107,16 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
     };
     let quality = identification_quality(&id.frf, &models.0, &models.1, res);
     crate::cli::signals::check(&sig, "before writing the identification")?;
-    write_identification(&a.out, &p, &id, &rest, &models, &quality, &notes)?;
+    write_identification(
+        &a.out,
+        &p,
+        &id,
+        &rest,
+        &models,
+        &quality,
+        &notes,
+        off_centre.as_ref(),
+    )?;
     let png = super::figures::png_beside(&a.out, "");
     super::figures::fig4(
         &png,
@@ -157,6 +168,12 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
                 "loop_kp_v_per_m": id.options.loop_kp_v_per_m,
                 "realizations": id.options.realizations,
             },
+            // The same identification with the piston held off mid stroke (plain designs).
+            "off_centre": off_centre.as_ref().map(|c| serde_json::json!({
+                "offset_m": c.offset_m,
+                "mean_coherence_displacement": [mean(&c.plus.coherence_displacement), mean(&c.minus.coherence_displacement)],
+                "mean_coherence_acceleration": [mean(&c.plus.coherence_acceleration), mean(&c.minus.coherence_acceleration)],
+            })),
             "quality": { "pass": quality.pass(), "gates": quality.gates },
             "compensation": id.options.compensation.name(),
             "notes": notes,
@@ -209,6 +226,16 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
             mean(&f.coherence_displacement),
             mean(&f.coherence_acceleration)
         );
+        if let Some(c) = &off_centre {
+            println!(
+                "off mid stroke: identified again at +{0:.1} and −{0:.1} mm (mean coherence displacement {1:.3} / {2:.3}, acceleration {3:.3} / {4:.3}); a run's design weighs the three by where its record's strong motion takes the table",
+                1e3 * c.offset_m,
+                mean(&c.plus.coherence_displacement),
+                mean(&c.minus.coherence_displacement),
+                mean(&c.plus.coherence_acceleration),
+                mean(&c.minus.coherence_acceleration)
+            );
+        }
         for (name, m) in [
             ("valve→acceleration", &models.0),
             ("valve→displacement", &models.1),
