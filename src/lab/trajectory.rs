@@ -30,7 +30,7 @@
 use super::LabResult;
 use super::design_inputs::{DesignInputs, fit_models, identification_quality};
 use super::protocol::{Identification, IdentifyOptions, identify};
-use crate::ident::Frf;
+use crate::ident::{Frf, RationalModel};
 use crate::plant::Fidelity;
 use crate::records::Reference;
 use crate::scene::SceneParams;
@@ -295,9 +295,18 @@ pub fn design_along(d: &mut DesignInputs, reference: &Reference) {
     ) else {
         return;
     };
+    if d.trajectory.as_ref().is_some_and(|t| t.moments == m) {
+        return;
+    }
     let frf = frf_along(&d.frf, oc, &m);
     let change = rms_change(&d.frf, &frf);
-    if d.trajectory.as_ref().is_some_and(|t| t.moments == m) || change <= TRAJECTORY_REFIT_ABOVE {
+    // Inputs designed along another trajectory go back to the mid-stroke fits first.
+    if let Some(t) = d.trajectory.take() {
+        (d.h_au, d.h_xu) = t.mid_fits;
+        d.notes
+            .retain(|n| !n.starts_with(NOTE_ALONG) && !n.starts_with(NOTE_MID));
+    }
+    if change <= TRAJECTORY_REFIT_ABOVE {
         return;
     }
     let where_ = format!(
@@ -312,13 +321,19 @@ pub fn design_along(d: &mut DesignInputs, reference: &Reference) {
     match refit {
         Ok((a, x, q)) if q.pass() => {
             d.notes.push(format!(
-                "designed from the FRF along this reference's trajectory ({where_}; the FRF moves by {:.1} % rms from mid stroke's over the fit band): the table identified at 0 and ±{:.1} mm",
+                "{NOTE_ALONG} ({where_}; the FRF moves by {:.1} % rms from mid stroke's over the fit band): the table identified at 0 and ±{:.1} mm",
                 100.0 * change,
                 1e3 * oc.offset_m
             ));
-            d.h_au = a;
-            d.h_xu = x;
-            d.trajectory = Some(TrajectoryDesign { moments: m, change });
+            let mid_fits = (
+                std::mem::replace(&mut d.h_au, a),
+                std::mem::replace(&mut d.h_xu, x),
+            );
+            d.trajectory = Some(TrajectoryDesign {
+                moments: m,
+                change,
+                mid_fits,
+            });
         }
         Ok((_, _, q)) => {
             let failing: Vec<String> = q
@@ -326,15 +341,20 @@ pub fn design_along(d: &mut DesignInputs, reference: &Reference) {
                 .map(|g| format!("{} {:.3}, limit {}", g.name, g.value, g.limit))
                 .collect();
             d.notes.push(format!(
-                "designed from the mid-stroke fits: the FRF along this reference's trajectory ({where_}) fits outside its gates ({})",
+                "{NOTE_MID} ({where_}) fits outside its gates ({})",
                 failing.join("; ")
             ));
         }
-        Err(e) => d.notes.push(format!(
-            "designed from the mid-stroke fits: the FRF along this reference's trajectory ({where_}) did not fit ({e})"
-        )),
+        Err(e) => d
+            .notes
+            .push(format!("{NOTE_MID} ({where_}) did not fit ({e})")),
     }
 }
+
+/// How [`design_along`]'s notes begin.
+const NOTE_ALONG: &str = "designed from the FRF along this reference's trajectory";
+const NOTE_MID: &str =
+    "designed from the mid-stroke fits: the FRF along this reference's trajectory";
 
 /// What [`design_along`] made of a design's inputs.
 #[derive(Clone, Debug, PartialEq)]
@@ -342,6 +362,9 @@ pub struct TrajectoryDesign {
     pub moments: TrajectoryMoments,
     /// Rms relative change of the FRF from mid stroke's over the fit band.
     pub change: f64,
+    /// The identification's own (mid-stroke) fits, u → a and u → x, which the design's
+    /// replaced: inputs designed along one trajectory and then another start from them.
+    pub mid_fits: (RationalModel, RationalModel),
 }
 
 #[cfg(test)]
