@@ -738,9 +738,11 @@ fn the_runs_own_frf_takes_out_what_the_tests_cannot() {
 /// Why: a rejected iteration is a table test spent, so once a correction needed half the
 /// gain, the next iteration starts from that half instead of overshooting again; and the
 /// accepted J2 still never rises. Measured (Loma Prieta SLC360, 20 s, bare, --gain 1, at
-/// the accelerometer's floor): 3.38 → 2.19 → 2.04, the full-gain 3rd iteration 2.06
-/// (rejected), at 0.5 2.00, then 1.99 at 0.5. (The 3story case this test had, whose
-/// full-gain 2nd iteration was rejected, now takes it: the runs' own T.)
+/// the accelerometer's floor; session 39's scheduled feed-forward): 2.98 → 2.02 → 1.95 →
+/// 1.91 → 1.90 → 1.82, the full-gain 6th iteration 1.86 (rejected), at 0.5 1.80, then
+/// 1.79 at 0.5. (Four iterations, as this test had, now take the full gain each time;
+/// the 3story case it had before, whose full-gain 2nd iteration was rejected, takes it
+/// too: the runs' own T.)
 #[test]
 fn an_iteration_starts_from_the_gain_last_accepted() {
     if !records_available("an_iteration_starts_from_the_gain_last_accepted") {
@@ -751,7 +753,7 @@ fn an_iteration_starts_from_the_gain_last_accepted() {
         dir.path(),
         "RSN787_LOMAP_SLC360",
         "bare".as_ref(),
-        &["--iterations", "4", "--gain", "1"],
+        &["--iterations", "7", "--gain", "1"],
     );
     let rows = v["iterations"].as_array().expect("iterations");
     let field = |r: &serde_json::Value, k: &str| r[k].as_f64().expect(k);

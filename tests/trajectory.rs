@@ -119,3 +119,91 @@ const LIMITS: [(&str, f64); 2] = [
     ("RSN1106_KOBE_KJM000.AT2", 0.985),
     ("KOBE_NIS090.AT2", 0.99),
 ];
+
+/// A 30 s record (0.005 s) whose strong motion sways ±50 mm off mid stroke at 0.2 Hz while
+/// it shakes at 6–23 Hz (the 1story's coupled mode among them): what the near-fault unseen
+/// records do, written as an AT2 file into `dir`.
+fn write_sway(dir: &std::path::Path) -> std::path::PathBuf {
+    let (dt, n) = (0.005, 6000);
+    let tau = std::f64::consts::TAU;
+    let shakes = [
+        (1.0, 6.3, 0.1),
+        (0.8, 9.7, 1.0),
+        (1.0, 13.1, 2.0),
+        (0.9, 14.6, 0.5),
+        (0.7, 17.9, 1.3),
+        (0.5, 23.3, 0.7),
+    ];
+    let g: Vec<f64> = (0..n)
+        .map(|k| {
+            let t = k as f64 * dt;
+            let env = (std::f64::consts::PI * t / (n as f64 * dt)).sin().powi(2);
+            let sway = 0.05 * (tau * 0.2).powi(2) * (tau * 0.2 * t).sin();
+            let fast: f64 = shakes
+                .iter()
+                .map(|(a, f, p)| a * (tau * f * t + p).sin())
+                .sum();
+            env * (sway + 0.1 * fast) / 9.80665
+        })
+        .collect();
+    let mut doc = format!(
+        "PEER NGA STRONG MOTION DATABASE RECORD\nsynthetic sway\nACCELERATION TIME SERIES IN UNITS OF G\nNPTS=  {n}, DT=  {dt:.4} SEC,\n"
+    );
+    for row in g.chunks(5) {
+        doc.extend(row.iter().map(|v| format!("{v:15.7E}")));
+        doc.push('\n');
+    }
+    let path = dir.join("SWAY.AT2");
+    std::fs::write(&path, doc).expect("write the record");
+    path
+}
+
+/// Why: the table's plant changes along the stroke within one record, and the inverse of
+/// its mean leaves what the position adds at each instant; the scheduled feed-forward
+/// ([`shakebench::lab::schedule_feedforward`]) is there to take it out. Were it no better,
+/// it would only cost design time. Measured (session 39, 1story, the shipped table, the
+/// sway record at fit, plain ATTC designed along the trajectory): 17.50 % unscheduled,
+/// 15.90 % scheduled (0.909 ×; the 10–20 Hz band 14.72 → 12.76 %); the limit is 0.95 ×.
+#[test]
+fn scheduling_the_feedforward_along_the_stroke_lowers_plain_attc_on_a_swaying_record() {
+    use shakebench::control::AttcSettings;
+    use shakebench::lab::{ControllerChoice, RunConfig, execute_with, prepare_for};
+    let dir = tempfile::tempdir().expect("tmp");
+    let record = write_sway(dir.path());
+    let config = |schedule: bool| {
+        RunConfig::new(
+            record.to_str().expect("utf-8 path"),
+            "1story",
+            ControllerChoice::Attc(AttcSettings {
+                schedule_along_trajectory: schedule,
+                ..AttcSettings::default()
+            }),
+            dir.path().join("unused.h5"),
+        )
+        .expect("config")
+    };
+    let d = prepare_for(&config(true)).expect("design");
+    let j2 = |schedule: bool| {
+        let o = execute_with(&config(schedule), Some(d.clone())).expect("run");
+        let notes = o.design_inputs.as_ref().map(|d| d.notes.join(" | "));
+        assert!(
+            notes
+                .as_deref()
+                .is_some_and(|n| n.contains("along this reference's trajectory")),
+            "{notes:?}"
+        );
+        assert_eq!(
+            o.design["scheduled_correction_rms_v"].is_f64(),
+            schedule,
+            "{}",
+            o.design
+        );
+        o.metrics.tracking.j2_nrmse_pct
+    };
+    let (plain, scheduled) = (j2(false), j2(true));
+    println!("sway 1story: unscheduled {plain:.3} %, scheduled {scheduled:.3} %");
+    assert!(
+        scheduled <= 0.95 * plain,
+        "scheduled {scheduled:.3} %, unscheduled {plain:.3} % (limit 0.95 ×)"
+    );
+}

@@ -45,6 +45,10 @@ pub struct AttcSettings {
     /// rule leaves less (a lightly damped oil column low in the band), K_p and K_d are
     /// lowered together until the loop has it, as DFCS lowers its K_p.
     pub min_gain_margin_db: f64,
+    /// Schedule the feed-forward along the reference's position where the design has
+    /// off-centre identifications and was made along the trajectory (the lab layer's
+    /// `schedule_feedforward`); `false` keeps the inverse of the trajectory's mean FRF.
+    pub schedule_along_trajectory: bool,
 }
 
 impl Default for AttcSettings {
@@ -57,6 +61,7 @@ impl Default for AttcSettings {
             derivative_filter_hz: 20.0,
             kalman_process_sigma_v: 0.05,
             min_gain_margin_db: 6.0,
+            schedule_along_trajectory: true,
         }
     }
 }
@@ -79,6 +84,9 @@ pub struct AttcParams {
     pub integrator_gain_m_per_s_per_v: f64,
     pub h_au: RationalModel,
     pub h_xu: RationalModel,
+    /// Rms, V, of what scheduling the feed-forward along the position changed in `u_ff`
+    /// (`None`: not scheduled).
+    pub scheduled_correction_rms_v: Option<f64>,
 }
 
 /// Margin a lowered loop is given above the least, dB, and how often it is lowered.
@@ -204,6 +212,7 @@ impl AttcParams {
             integrator_gain_m_per_s_per_v: g,
             h_au: h_au.clone(),
             h_xu: h_xu.clone(),
+            scheduled_correction_rms_v: None,
         };
         p.lower_to_margin();
         Ok(p)
@@ -417,6 +426,7 @@ impl Controller for Attc {
             "rule_kp_v_per_m": p.rule_kp_v_per_m,
             "intentional_delay_tau_s": p.intentional_delay_tau_s,
             "integrator_gain_m_per_s_per_v": p.integrator_gain_m_per_s_per_v,
+            "scheduled_correction_rms_v": p.scheduled_correction_rms_v,
             "kalman": p.kalman.summary(),
             "kalman_gain": p.kalman.gain.as_slice(),
             "h_au": p.h_au,

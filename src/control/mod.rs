@@ -14,7 +14,7 @@ mod margins;
 mod pid;
 mod traits;
 
-pub use attc::{Attc, AttcParams, AttcSettings, DesignError};
+pub use attc::{Attc, AttcParams, AttcSettings, DesignError, inverse_padding};
 pub use compensation::{Compensated, Compensation, CompensationPreview, DpParams};
 pub use dfcs::{Dfcs, DfcsParams, DfcsSettings};
 pub use flow::{FlowInputs, FlowParams, FlowState};

@@ -155,7 +155,7 @@ pub fn build_controller(
         })?,
         ControllerChoice::Attc(s) => {
             let d = need()?;
-            let p = AttcParams::design(
+            let mut p = AttcParams::design(
                 &d.h_au,
                 &d.h_xu,
                 d.lvdt_noise_m,
@@ -165,6 +165,7 @@ pub fn build_controller(
                 s,
             )?;
             check_design_margins("ATTC", &p.margins())?;
+            schedule_attc(&mut p, d, reference);
             Box::new(Attc::new(p))
         }
         ControllerChoice::Dfcs(s) => {
@@ -200,6 +201,33 @@ pub fn build_controller(
         ),
         None => built,
     })
+}
+
+/// Schedule a plain ATTC design's feed-forward along `reference`'s position
+/// ([`super::schedule_feedforward`]) where its settings ask for it and `d` was designed along
+/// the trajectory from off-centre identifications; any other design is left as it is.
+fn schedule_attc(p: &mut AttcParams, d: &DesignInputs, reference: &Reference) {
+    if !p.settings.schedule_along_trajectory || !d.compensation.is_none() {
+        return;
+    }
+    let (Some(oc), Some(t)) = (d.off_centre.as_ref(), d.trajectory.as_ref()) else {
+        return;
+    };
+    if let Some(s) = super::schedule_feedforward(
+        &p.u_ff,
+        &reference.displacement,
+        reference.fs_hz,
+        &p.h_au,
+        &p.settings,
+        super::AlongStroke {
+            h0: &d.frf,
+            off_centre: oc,
+            moments: &t.moments,
+        },
+    ) {
+        p.u_ff = s.u_ff;
+        p.scheduled_correction_rms_v = Some(s.correction_rms_v);
+    }
 }
 
 /// The pressure feedback's noise on the table along `reference`, as predicted from the

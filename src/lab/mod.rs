@@ -42,6 +42,7 @@ mod perf;
 mod protocol;
 mod run_diagnosis;
 mod run_file;
+mod schedule;
 mod sweep;
 mod tf;
 mod trajectory;
@@ -115,6 +116,9 @@ pub use protocol::{
 };
 pub use run_diagnosis::run_diagnosis;
 pub use run_file::{execute_and_write, write_run};
+pub use schedule::{
+    AlongStroke, SCHEDULE_CLIP_SHARE, SCHEDULE_PASSES, ScheduledFeedforward, schedule_feedforward,
+};
 pub use sweep::{
     Quiet, SweepJob, SweepObserver, SweepRow, csv, file_label, markdown, max_threads,
     run_file_name, sweep, write_summaries,

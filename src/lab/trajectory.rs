@@ -208,7 +208,7 @@ pub fn trajectory_moments(
 /// off-centre FRFs differ from mid stroke's by 0.1–0.4 %, as much as one identification's
 /// scatter; taken as a change, that moved the records' 0–2 Hz error (Loma Prieta CLS090
 /// 1story 40 s: 0.74 → 1.00 % of σ(r)) more than the coupled modes gained.
-fn off_centre_share_at(f_hz: f64) -> f64 {
+pub(super) fn off_centre_share_at(f_hz: f64) -> f64 {
     butterworth_highpass_gain(f_hz, TRAJECTORY_WEIGHT_ABOVE_HZ, 4).powi(2)
 }
 
