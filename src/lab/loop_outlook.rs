@@ -31,7 +31,11 @@ pub const OUTLOOK_CROSSOVERS_HZ: [f64; 6] = [0.3, 0.5, 1.0, 2.0, 3.0, 5.0];
 /// suggest it: the prediction's own scatter on the shared cases is mostly within 0.25
 /// point of 3–10 %; below that the suggestion would be noise. Measured: the six
 /// suggestions on the quiet-LVDT cases (3 or 5 Hz) each lower the run by 0.20–0.31 point, within 0.09 of
-/// the prediction.
+/// the prediction. Not raised (session 39, 40 s at fit, every table of
+/// `docs/random_tables.py --sensors` 1–40 and seeds 101–150): three outlooks predict a
+/// stiffer loop lower by 3–5 %. On sensor tables 8 and 35 (quiet LVDTs, 3story), 5 Hz at
+/// 0.960 and 0.949 × measures 0.935 and 0.942 ×, ahead of DFCS. On table 138, 5 Hz at
+/// 0.960 × measures 1.167 × (15.4 → 18.0 %).
 pub const SUGGEST_BELOW_RATIO: f64 = 0.95;
 
 /// Log-spaced bins the run's error power is gathered into, 0.01 Hz to Nyquist.

@@ -26,6 +26,9 @@
 //! 14.61 → 10.95 %, Manjil Abbar L 12.68 → 11.30 %); above 8 % on 13 (16 before). On the 18
 //! shared 40 s cases it is a wash: lower on 9, mean +0.006, at worst +0.07 (Loma Prieta
 //! SLC360 1story 4.57 → 4.64 %): the refit moves the fits' 0–2 Hz error a little.
+//!
+//! The design inverts the mean; [`super::schedule_feedforward`] then takes out what the
+//! position adds at each instant beyond it (session 39).
 
 use super::LabResult;
 use super::design_inputs::{DesignInputs, fit_models, identification_quality};
