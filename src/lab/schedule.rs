@@ -21,9 +21,9 @@
 //! stroke): the part of the error a time-varying inverse can reach, no more.
 
 use super::trajectory::{OffCentreFrf, TrajectoryMoments, off_centre_share_at};
-use crate::control::{AttcSettings, filter_offline, inverse_padding};
+use crate::control::{AttcSettings, inverse_padding};
 use crate::ident::{Frf, RationalModel};
-use crate::signal::butterworth_lowpass_gain;
+use crate::signal::{butterworth_lowpass_gain, irfft, next_fast_len, rfft};
 use num_complex::Complex64;
 
 /// How far from mid stroke the schedule follows the table, in units of the off-centre
@@ -138,14 +138,43 @@ pub fn schedule_feedforward(
     let gff =
         |f: f64| butterworth_lowpass_gain(f, settings.gff_corner_hz, settings.gff_order).powi(2);
     let at = |f: f64| Complex64::new(0.0, std::f64::consts::TAU * f.max(1e-6));
+    // Every filter below runs on one padded FFT grid (as `filter_offline`'s): each gain is
+    // made once, each pass transforms u and z once.
+    let nfft = next_fast_len(n + 2 * pad);
+    let finite = |g: Complex64| {
+        if g.is_finite() {
+            g
+        } else {
+            Complex64::new(0.0, 0.0)
+        }
+    };
+    let (mut g1, mut g2, mut g_mean, mut g_inverse) = (vec![], vec![], vec![], vec![]);
+    for k in 0..=nfft / 2 {
+        let f = k as f64 * fs / nfft as f64;
+        let (a, b) = (on_lines(f_lines, &c1, f), on_lines(f_lines, &c2, f));
+        let (m1, m2) = m.at(f);
+        g1.push(finite(a * share(f)));
+        g2.push(finite(b * share(f)));
+        g_mean.push(finite((a * m1 + b * m2) * share(f)));
+        g_inverse.push(finite(-gff(f) * share(f) / h_au.eval(at(f))));
+    }
+    let spectrum = |x: &[f64]| {
+        let mut buf = vec![0.0; nfft];
+        buf[pad..pad + n].copy_from_slice(x);
+        rfft(&buf)
+    };
+    let through = |spec: &[Complex64], g: &[Complex64]| {
+        let y: Vec<Complex64> = spec.iter().zip(g).map(|(s, g)| s * g).collect();
+        irfft(&y, nfft)[pad..pad + n].to_vec()
+    };
     // z(u) = (x/d)·C₁u + (x/d)²·C₂u − (c₁M₁ + c₂M₂)·g·u.
     let z = |u: &[f64]| -> Vec<f64> {
-        let u1 = filter_offline(u, fs, pad, |f| on_lines(f_lines, &c1, f) * share(f));
-        let u2 = filter_offline(u, fs, pad, |f| on_lines(f_lines, &c2, f) * share(f));
-        let mean = filter_offline(u, fs, pad, |f| {
-            let (m1, m2) = m.at(f);
-            (on_lines(f_lines, &c1, f) * m1 + on_lines(f_lines, &c2, f) * m2) * share(f)
-        });
+        let spec = spectrum(u);
+        let (u1, u2, mean) = (
+            through(&spec, &g1),
+            through(&spec, &g2),
+            through(&spec, &g_mean),
+        );
         (0..n)
             .map(|k| x1[k] * u1[k] + x1[k] * x1[k] * u2[k] - mean[k])
             .collect()
@@ -154,7 +183,7 @@ pub fn schedule_feedforward(
     let mut last = 0.0;
     for _ in 0..SCHEDULE_PASSES {
         let zk = z(&u);
-        let du = filter_offline(&zk, fs, pad, |f| -gff(f) * share(f) / h_au.eval(at(f)));
+        let du = through(&spectrum(&zk), &g_inverse);
         let next: Vec<f64> = u_ff.iter().zip(&du).map(|(a, b)| a + b).collect();
         if next.iter().any(|v| !v.is_finite()) {
             return None;
@@ -174,6 +203,7 @@ pub fn schedule_feedforward(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::control::filter_offline;
 
     const FS: f64 = 1000.0;
     const N: usize = 8192;
