@@ -22,7 +22,7 @@
 
 use super::trajectory::{OffCentreFrf, TrajectoryMoments, off_centre_share_at};
 use crate::control::{AttcSettings, inverse_padding};
-use crate::ident::{Frf, RationalModel};
+use crate::ident::{Frf, RationalModel, excitation_rms as rms};
 use crate::signal::{butterworth_lowpass_gain, irfft, next_fast_len, rfft};
 use num_complex::Complex64;
 
@@ -64,14 +64,6 @@ fn on_lines(f_lines: &[f64], h: &[Complex64], f: f64) -> Complex64 {
     let (f0, f1) = (f_lines[j - 1], f_lines[j]);
     let t = if f1 > f0 { (f - f0) / (f1 - f0) } else { 0.0 };
     h[j - 1] + (h[j] - h[j - 1]) * t
-}
-
-fn rms(x: &[f64]) -> f64 {
-    if x.is_empty() {
-        0.0
-    } else {
-        (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt()
-    }
 }
 
 /// The plant along the stroke a schedule follows: the identification's FRFs and the
