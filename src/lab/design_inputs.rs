@@ -290,7 +290,7 @@ pub(super) fn prepare_from(
                 made.id.frf,
                 (rest.lvdt_m, rest.load_pressure_pa),
                 res,
-                "an identification made before the run".to_string(),
+                "the twin, identified before the run".to_string(),
                 made.dp.map(|d| d.loop_params()),
                 made.friction.map(|f| f.params),
                 Some(lp),
