@@ -272,6 +272,39 @@ fn flow_chain_steps_its_level_down_where_the_law_rings_the_oil_column() {
     );
 }
 
+/// Why: a servo-valve whose spool is second order near the oil column (31.1 Hz, ζ 0.51) is
+/// no first-order lag: the flow law must fit and invert that spool, at the level its law
+/// holds, and keep taking the valve law out. Measured (Kobe NIS090 1story, 20 s at fit):
+/// plain ATTC 5.23 %, flow,friction 1.93 % (2.35 % when the law took the spool for a lag
+/// and stepped its level down to 0.125 V; 4.13 % with the spool at 0.5 V). Limits: 2.6 %
+/// and 0.5 × plain.
+#[test]
+fn a_second_order_valve_gets_a_flow_law_that_inverts_its_spool() {
+    if !records_available("a_second_order_valve_gets_a_flow_law_that_inverts_its_spool") {
+        return;
+    }
+    let p = scene(
+        "1story",
+        &[
+            ("valve_model", "second_order"),
+            ("valve_natural_frequency_hz", "31.1"),
+            ("valve_damping_ratio", "0.51"),
+        ],
+    );
+    let plain = j2_20s(&p, "KOBE_NIS090", "1story", "none");
+    let comp = run_20s(&p, "KOBE_NIS090", "1story", "flow,friction");
+    let notes = design_notes(&comp);
+    assert!(
+        notes.iter().any(|n| n.contains("a second-order spool")),
+        "the chain must say it fitted a second-order spool: {notes:?}"
+    );
+    let j2 = comp.metrics.tracking.j2_nrmse_pct;
+    assert!(
+        j2 <= 2.6 && j2 <= 0.5 * plain,
+        "flow,friction {j2:.2} % against plain {plain:.2} %"
+    );
+}
+
 /// The identification of `p` with `--compensation dp` (seed 1) at the flow chain's level
 /// (0.5 V), where `flow,dp` designs its ΔP loop and these tests measured it, and its ΔP
 /// design made from it (`dp` alone identifies at the plain 0.25 V since session 36).

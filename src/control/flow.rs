@@ -19,6 +19,14 @@
 //! identified pressure-per-acceleration FRF, `lab::design_flow`). τ_v and the horizon are
 //! the identified valve lag and command-to-reading delay; with both zero and no preview
 //! the law is the plain division by the root of the pressure now.
+//!
+//! A valve identified as second order, s̄ = u_lin/(1 + a₁s + a₂s²) with a₁ = 2ζ/ω_n and
+//! a₂ = 1/ω_n² (a servo-valve whose spool answers near the band), is inverted the same way:
+//! with h = 1/g, ŝ = s̄·h and u = ŝ + a₁·ŝ' + a₂·ŝ'',
+//!
+//! u = u_lin·h + (a₁·s̄ + 2a₂·s̄')·ḣ + a₂·s̄·ḧ,  ḣ = sgn(s̄)·Ṗ_L/(2·ΔP·g³),
+//!
+//! with ḧ from the preview's curvature. With a₂ = 0 it is the first-order law above.
 
 use serde::Serialize;
 
@@ -27,8 +35,14 @@ use serde::Serialize;
 pub struct FlowParams {
     /// Lower bound of the root g: the command is amplified at most 1/min_root.
     pub min_root: f64,
-    /// Valve lag τ_v the law inverts, s (0: none).
+    /// Valve lag τ_v the law inverts, s (0: none); with [`FlowParams::valve_natural_hz`]
+    /// set, the second-order spool's 2ζ/ω_n.
     pub valve_lag_s: f64,
+    /// Natural frequency of a second-order spool model, Hz (0: the first-order lag
+    /// `valve_lag_s`).
+    pub valve_natural_hz: f64,
+    /// Damping ratio of the second-order spool model (used with `valve_natural_hz`).
+    pub valve_damping_ratio: f64,
     /// How far ahead of a pressure reading the valve acts on the command sent with it, s
     /// (the identified command-to-reading delay; 0: the pressure now).
     pub horizon_s: f64,
@@ -68,6 +82,8 @@ impl Default for FlowParams {
         Self {
             min_root: 0.3,
             valve_lag_s: 0.0,
+            valve_natural_hz: 0.0,
+            valve_damping_ratio: 0.0,
             horizon_s: 0.0,
             dt_s: 0.0,
             oil_half_length_m: 0.0,
@@ -77,10 +93,50 @@ impl Default for FlowParams {
     }
 }
 
-/// The mutable part of the timed law: the model spool s̄, V.
+/// The mutable part of the timed law: the model spool s̄, V, and (second-order spool) its
+/// rate, V/s.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct FlowState {
     pub spool_v: f64,
+    pub spool_rate_v_per_s: f64,
+}
+
+/// Semi-implicit Euler sub-steps per radian of ω_n·dt: the second-order spool model stays
+/// well inside its stability limit (ω_n·h < 2) and within 1 % of the exact response.
+const SPOOL_SUBSTEPS_PER_RAD: f64 = 20.0;
+
+impl FlowParams {
+    /// The second-order spool's (a₁, a₂) = (2ζ/ω_n, 1/ω_n²), s and s², when one is set.
+    fn second_order(&self) -> Option<(f64, f64)> {
+        (self.valve_natural_hz > 0.0 && self.valve_natural_hz.is_finite()).then(|| {
+            let w = std::f64::consts::TAU * self.valve_natural_hz;
+            (2.0 * self.valve_damping_ratio / w, 1.0 / (w * w))
+        })
+    }
+
+    /// Advance the model spool one control period on command `u` (first-order lag, second
+    /// order, or none), returning s̄.
+    fn step_spool(&self, state: &mut FlowState, u: f64, lag: f64) -> f64 {
+        let dt_s = self.dt_s;
+        if let Some((a1, a2)) = self.second_order().filter(|_| dt_s > 0.0) {
+            let w = a2.sqrt().recip();
+            let n = ((w * dt_s * SPOOL_SUBSTEPS_PER_RAD).ceil() as usize).max(1);
+            let h = dt_s / n as f64;
+            for _ in 0..n {
+                let acc = (u - state.spool_v - a1 * state.spool_rate_v_per_s) / a2;
+                state.spool_rate_v_per_s += h * acc;
+                state.spool_v += h * state.spool_rate_v_per_s;
+            }
+        } else {
+            state.spool_v = if lag > 0.0 && dt_s > 0.0 {
+                let a = (-dt_s / lag).exp();
+                a * state.spool_v + (1.0 - a) * u
+            } else {
+                u
+            };
+        }
+        state.spool_v
+    }
 }
 
 impl FlowParams {
@@ -120,15 +176,10 @@ impl FlowParams {
         if !(dp_valve > 0.0 && p_l.is_finite() && u.is_finite()) {
             return u;
         }
-        state.spool_v = if self.valve_lag_s > 0.0 && dt_s > 0.0 {
-            let a = (-dt_s / self.valve_lag_s).exp();
-            a * state.spool_v + (1.0 - a) * u
-        } else {
-            u
-        };
-        let s = state.spool_v;
+        let s = self.step_spool(state, u, self.valve_lag_s);
         let (ahead, rate) = preview_ahead(preview, k, self.horizon_s, dt_s);
         let p = p_l + ahead;
+        let curvature = preview_curvature(preview, k, self.horizon_s, dt_s);
         let sign = if s != 0.0 { s.signum() } else { u.signum() };
         let x = 1.0 - sign * p / dp_valve;
         let floor = self.min_root * self.min_root;
@@ -137,7 +188,14 @@ impl FlowParams {
             return u / self.min_root;
         }
         let g = x.sqrt();
-        if self.valve_lag_s > 0.0 {
+        if let Some((a1, a2)) = self.second_order().filter(|_| dt_s > 0.0) {
+            // h = x^(-1/2): ḣ = −ẋ/(2x^(3/2)), ḧ = 3ẋ²/(4x^(5/2)) − ẍ/(2x^(3/2)).
+            let (xd, xdd) = (-sign * rate / dp_valve, -sign * curvature / dp_valve);
+            let g3 = g * g * g;
+            let h_rate = -xd / (2.0 * g3);
+            let h_curv = 3.0 * xd * xd / (4.0 * g3 * g * g) - xdd / (2.0 * g3);
+            u / g + (a1 * s + 2.0 * a2 * state.spool_rate_v_per_s) * h_rate + a2 * s * h_curv
+        } else if self.valve_lag_s > 0.0 {
             u / g + self.valve_lag_s * s.abs() * rate / (2.0 * dp_valve * g * g * g)
         } else {
             u / g
@@ -176,13 +234,7 @@ impl FlowParams {
         }
         let dt_s = self.dt_s;
         let lag = if dt_s > 0.0 { self.valve_lag_s } else { 0.0 };
-        state.spool_v = if lag > 0.0 {
-            let a = (-dt_s / lag).exp();
-            a * state.spool_v + (1.0 - a) * u
-        } else {
-            u
-        };
-        let s = state.spool_v;
+        let s = self.step_spool(state, u, lag);
         let (ahead, rate) = preview_ahead(preview, k, self.horizon_s, dt_s);
         let xr = (i.position_m / self.oil_half_length_m).clamp(-0.95, 0.95);
         let (w1, w2) = (0.5 * (1.0 - xr), 0.5 * (1.0 + xr));
@@ -211,8 +263,36 @@ impl FlowParams {
             return lead / self.min_root;
         }
         let g_rate = -sign * rate * (w1 * w1 / h1 + w2 * w2 / h2) / dp_valve;
+        if let Some((a1, a2)) = self.second_order().filter(|_| dt_s > 0.0) {
+            // u = h·(N + a₁N' + a₂N'') + h'·(a₁N + 2a₂N') + a₂·N·h'', h = 1/g,
+            // N' = r·s̄' + (1 − r)·(motion's rate); r·(s̄ + a₁s̄' + a₂s̄'') is r·u, the
+            // motion's second derivative left out. Each land's root moves as
+            // ḣᵢ = −sgn·wᵢ·Ṗ_L/(ΔP·hᵢ), so g'' = −sgn·P̈_L·K/ΔP − Ṗ_L²·Σwᵢ³/hᵢ³/ΔP²
+            // with K = Σwᵢ²/hᵢ (g' = −sgn·Ṗ_L·K/ΔP above).
+            let curvature = preview_curvature(preview, k, self.horizon_s, dt_s);
+            let k_sum = w1 * w1 / h1 + w2 * w2 / h2;
+            let cubes = (w1 / h1).powi(3) + (w2 / h2).powi(3);
+            let g_curv =
+                -sign * curvature * k_sum / dp_valve - rate * rate * cubes / (dp_valve * dp_valve);
+            let h_curv = 2.0 * g_rate * g_rate / (g * g * g) - g_curv / (g * g);
+            let lead = r * u + (1.0 - r) * (motion + a1 * motion_rate);
+            let n_rate = r * state.spool_rate_v_per_s + (1.0 - r) * motion_rate;
+            return lead / g - (a1 * n + 2.0 * a2 * n_rate) * g_rate / (g * g) + a2 * n * h_curv;
+        }
         lead / g - lag * n * g_rate / (g * g)
     }
+}
+
+/// The preview's second derivative `horizon_s` ahead of tick `k`, Pa/s² (0 without one).
+fn preview_curvature(preview: &[f64], k: usize, horizon_s: f64, dt_s: f64) -> f64 {
+    let n = preview.len();
+    if n < 3 || k >= n || dt_s <= 0.0 {
+        return 0.0;
+    }
+    let h = (horizon_s / dt_s).round().max(0.0) as usize;
+    let at = |i: usize| preview[i.min(n - 1)];
+    let j = (k + h).max(1);
+    (at(j + 1) - 2.0 * at(j) + at(j - 1)) / (dt_s * dt_s)
 }
 
 /// The change the preview predicts from tick `k` to `horizon_s` ahead, and its rate there
@@ -322,6 +402,72 @@ mod tests {
         );
         assert!(plain > 0.02, "the test load must matter: {plain}");
         assert!(timed < 0.2 * plain, "timed {timed} vs untimed {plain}");
+    }
+
+    /// Why: a servo-valve whose spool answers near the band is second order; the law
+    /// inverting that spool must give the linear model's flow through it, and do better
+    /// there than the first-order law with the lag 2ζ/ω_n that matches it at low
+    /// frequency (what the flow path fitted before it knew a second-order spool).
+    #[test]
+    fn second_order_law_gives_the_linear_flow_through_a_second_order_valve() {
+        let dt = 1.0 / 4096.0;
+        let (fn_hz, zeta, dead) = (31.0, 0.5, 20usize);
+        let w = std::f64::consts::TAU * fn_hz;
+        let dp = 2.036e7;
+        let n = 8192;
+        let wl = std::f64::consts::TAU * 15.0;
+        let p_l: Vec<f64> = (0..n).map(|k| 4e6 * (wl * k as f64 * dt).sin()).collect();
+        let u_lin: Vec<f64> = (0..n)
+            .map(|k| 2.0 * (wl * k as f64 * dt + 0.7).sin() + 0.3)
+            .collect();
+        // The valve's spool, 50 sub-steps a tick (its own integration, not the law's).
+        let spool_step = |x: &mut (f64, f64), c: f64| {
+            let h = dt / 50.0;
+            for _ in 0..50 {
+                let acc = w * w * (c - x.0) - 2.0 * zeta * w * x.1;
+                x.1 += h * acc;
+                x.0 += h * x.1;
+            }
+        };
+        let run = |f: &FlowParams, preview: &[f64]| -> f64 {
+            let mut st = FlowState::default();
+            let (mut spool, mut model) = ((0.0, 0.0), (0.0, 0.0));
+            let mut cmds = vec![0.0; n];
+            let (mut err2, mut ref2) = (0.0, 0.0);
+            for k in 0..n {
+                cmds[k] = f.linearise_timed(&mut st, u_lin[k], p_l[k], dp, preview, k);
+                let c = if k >= dead { cmds[k - dead] } else { 0.0 };
+                spool_step(&mut spool, c);
+                let g = (1.0 - spool.0.signum() * p_l[k] / dp).sqrt();
+                let want = if k >= dead { u_lin[k - dead] } else { 0.0 };
+                spool_step(&mut model, want);
+                if k > 2048 {
+                    err2 += (spool.0 * g - model.0).powi(2);
+                    ref2 += model.0 * model.0;
+                }
+            }
+            (err2 / ref2).sqrt()
+        };
+        let timed = |natural_hz: f64| FlowParams {
+            valve_lag_s: 2.0 * zeta / w,
+            valve_natural_hz: natural_hz,
+            valve_damping_ratio: zeta,
+            horizon_s: dead as f64 * dt,
+            dt_s: dt,
+            ..Default::default()
+        };
+        let plain = run(&FlowParams::default(), &[]);
+        let lag_law = run(&timed(0.0), &p_l);
+        let second = run(&timed(fn_hz), &p_l);
+        assert!(plain > 0.02, "the test load must matter: {plain}");
+        assert!(
+            second < 0.2 * plain,
+            "second-order {second} vs untimed {plain}"
+        );
+        assert!(
+            second < 0.7 * lag_law,
+            "second-order {second} vs the first-order law {lag_law}"
+        );
     }
 
     /// Why: off mid stroke the chambers' volumes and pressures differ; the law must still

@@ -44,6 +44,14 @@ pub struct CompensatedIdentification {
 /// plain-division law drove the oil column into the supply pressure.
 pub const FLOW_PATH_MAX_ERROR: f64 = 0.2;
 
+/// The highest level the flow chain identifies a second-order spool's law at, V rms. Its
+/// inversion leaves more of the valve's nonlinearity than the lag's, and a design from
+/// the protocol's 0.5 V inverted that: measured on the shipped table with a 31.1 Hz,
+/// ζ 0.51 valve (Kobe NIS090 1story, 20 s, flow,friction) 4.13 % at 0.5 V, 1.93 % at
+/// 0.25 V, 1.98 % at 0.125 V; on sensor table 426 of session 40 3.36 % at 0.5 V and 3.35 %
+/// at 0.25 V (at 0.125 V its 12-bit transducers fail the gates).
+pub const SECOND_ORDER_SPOOL_MAX_LEVEL_V: f64 = 0.25;
+
 /// How often the flow chain's excitation may be halved before its identification is taken
 /// as it is (the protocol's 0.5 V → 62.5 mV).
 pub const FLOW_LEVEL_HALVINGS: u32 = 3;
@@ -94,9 +102,19 @@ fn flow_chain(
         let path = flow_path(&id0.frf, &id0.load_pressure());
         let miss = match (path_miss(path.as_ref()), path) {
             (Some(m), _) if !last => format!("plain-division law: {m}"),
+            (None, Some(f))
+                if !last
+                    && f.valve_natural_hz > 0.0
+                    && o.amplitude_v > SECOND_ORDER_SPOOL_MAX_LEVEL_V =>
+            {
+                format!(
+                    "a second-order spool ({:.1} Hz, ζ {:.1}), whose law is identified at ≤ {SECOND_ORDER_SPOOL_MAX_LEVEL_V} V",
+                    f.valve_natural_hz, f.valve_damping_ratio
+                )
+            }
             (_, None) => return Err(path_gate("flow linearisation")),
             (_, Some(path)) => {
-                let oil = oil_column_from(p, fidelity, &o, path.compliance_v_s_per_pa)?;
+                let oil = oil_column_from(p, fidelity, &o, &path)?;
                 let params = flow_params(&path, p.dt(), oil.half_length_m);
                 let flow = FlowIdentification::new(params, &id0.frf, &id0.load_pressure());
                 let timed_o = IdentifyOptions {

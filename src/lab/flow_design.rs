@@ -19,6 +19,7 @@
 //! Nothing here reads the scene's hydraulics (the stroke, the envelope a lab knows, only
 //! places the test).
 
+use super::compensated_ident::FLOW_PATH_MAX_ERROR;
 use super::protocol::{Identification, IdentifyOptions, identify};
 use super::{LabError, LabResult};
 use crate::control::{FlowParams, filter_offline};
@@ -44,8 +45,12 @@ pub struct LoadPressureFrf {
 pub struct FlowPath {
     /// Oil compliance over valve flow gain, C_h/k_v, V·s/Pa.
     pub compliance_v_s_per_pa: f64,
-    /// Valve lag τ_v, s.
+    /// Valve lag τ_v, s; for a second-order spool its 2ζ/ω_n.
     pub valve_lag_s: f64,
+    /// The second-order spool's natural frequency, Hz (0: the first-order lag fitted).
+    pub valve_natural_hz: f64,
+    /// The second-order spool's damping ratio (0 with a first-order lag).
+    pub valve_damping_ratio: f64,
     /// Command-to-reading delay τ, s.
     pub delay_s: f64,
     /// Piston area over valve flow gain, A/k_v, V·s/m.
@@ -71,6 +76,26 @@ pub(super) fn lstsq(x: &DMatrix<f64>, y: &DVector<f64>) -> Option<(DVector<f64>,
 /// Fit the valve's flow-to-pressure path on the identified FRFs (none when fewer than 8
 /// lines in 1–60 Hz are coherent in both).
 pub fn flow_path(frf: &Frf, lp: &LoadPressureFrf) -> Option<FlowPath> {
+    let (per_line, y) = path_lines(frf, lp)?;
+    let first = first_order_path(&per_line, &y)?;
+    if first.fit_error <= FLOW_PATH_MAX_ERROR {
+        return Some(first);
+    }
+    // A spool that answers near the band (a servo-valve of 30 Hz) is no first-order lag:
+    // where that misses, a second-order spool, kept only where it fits clearly better.
+    match second_order_path(&per_line, &y) {
+        Some(second) if second.fit_error < SECOND_ORDER_KEEP_RATIO * first.fit_error => {
+            Some(second)
+        }
+        _ => Some(first),
+    }
+}
+
+/// Per coherent line in 1–60 Hz: s, s·H_xu, s·H_pu (the products the grid's terms start
+/// from), and the unit targets; none with fewer than 8 lines.
+type PathLines = (Vec<(Complex64, Complex64, Complex64)>, DVector<f64>);
+
+fn path_lines(frf: &Frf, lp: &LoadPressureFrf) -> Option<PathLines> {
     let f = &frf.frequency_hz;
     let lines: Vec<usize> = (0..f.len())
         .filter(|&i| {
@@ -82,10 +107,7 @@ pub fn flow_path(frf: &Frf, lp: &LoadPressureFrf) -> Option<FlowPath> {
     if lines.len() < 8 {
         return None;
     }
-    let mut best: Option<FlowPath> = None;
-    let step = 0.25e-3;
-    // Per line: s, s·H_xu, s·H_pu (the same products the grid's terms start from).
-    let per_line: Vec<(Complex64, Complex64, Complex64)> = lines
+    let per_line = lines
         .iter()
         .map(|&i| {
             let s = Complex64::new(0.0, std::f64::consts::TAU * f[i]);
@@ -97,14 +119,87 @@ pub fn flow_path(frf: &Frf, lp: &LoadPressureFrf) -> Option<FlowPath> {
         })
         .collect();
     let y = DVector::from_fn(2 * lines.len(), |r, _| if r % 2 == 0 { 1.0 } else { 0.0 });
-    let mut x = DMatrix::zeros(2 * lines.len(), 3);
+    Some((per_line, y))
+}
+
+/// The delay grid's step, s (and the first-order lag's); both span 0–15 ms.
+const GRID_STEP_S: f64 = 0.25e-3;
+
+/// A valve model of the grid: (lag τ_v or 2ζ/ω_n, s; natural frequency, Hz, 0 for a
+/// first-order lag; damping ratio).
+type Spool = (f64, f64, f64);
+
+/// The path with the valve a first-order lag, G_v = e^{−sτ}/(1 + sτ_v).
+fn first_order_path(
+    per_line: &[(Complex64, Complex64, Complex64)],
+    y: &DVector<f64>,
+) -> Option<FlowPath> {
+    let spools: Vec<Spool> = (0..=60)
+        .map(|iv| (GRID_STEP_S * iv as f64, 0.0, 0.0))
+        .collect();
+    grid_path(per_line, y, &spools, |s, (lag, _, _)| 1.0 + s * lag)
+}
+
+/// A second-order spool's path is kept where its fit error is below this share of the
+/// first-order lag's (measured: a 31.1 Hz, ζ 0.51 valve fits to 0.10 against the lag's
+/// 0.23; the shipped first-order valve to 0.076 against 0.073).
+pub const SECOND_ORDER_KEEP_RATIO: f64 = 0.6;
+
+/// Natural frequencies (Hz, log-spaced: from, to, how many) and damping ratios the
+/// second-order spool's fit searches.
+const SPOOL_HZ: (f64, f64, usize) = (10.0, 300.0, 40);
+const SPOOL_DAMPING: [f64; 9] = [0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.2];
+
+/// The path with the valve G_v = e^{−sτ}/(1 + 2ζs/ω_n + s²/ω_n²).
+fn second_order_path(
+    per_line: &[(Complex64, Complex64, Complex64)],
+    y: &DVector<f64>,
+) -> Option<FlowPath> {
+    let (lo, hi, n) = SPOOL_HZ;
+    let spools: Vec<Spool> = (0..n)
+        .flat_map(|i| {
+            let fn_hz = lo * (hi / lo).powf(i as f64 / (n - 1) as f64);
+            let w = std::f64::consts::TAU * fn_hz;
+            SPOOL_DAMPING.iter().map(move |&z| (2.0 * z / w, fn_hz, z))
+        })
+        .collect();
+    grid_path(per_line, y, &spools, second_order_term)
+}
+
+/// The flow path with `like`'s second-order spool held (the delay, area, compliance and
+/// leakage fitted).
+fn path_with_spool(frf: &Frf, lp: &LoadPressureFrf, like: &FlowPath) -> Option<FlowPath> {
+    let (per_line, y) = path_lines(frf, lp)?;
+    let spool = (
+        like.valve_lag_s,
+        like.valve_natural_hz,
+        like.valve_damping_ratio,
+    );
+    grid_path(&per_line, &y, &[spool], second_order_term)
+}
+
+/// A second-order spool's 1/G_v without its delay.
+fn second_order_term(s: Complex64, (a1, fn_hz, _): Spool) -> Complex64 {
+    let w = std::f64::consts::TAU * fn_hz;
+    1.0 + s * a1 + s * s / (w * w)
+}
+
+/// Least squares of the flow path over the delay grid × `spools`, `lag_term(s, spool)` the
+/// valve's 1/G_v without its delay; the best fit with positive area and compliance.
+fn grid_path(
+    per_line: &[(Complex64, Complex64, Complex64)],
+    y: &DVector<f64>,
+    spools: &[Spool],
+    lag_term: impl Fn(Complex64, Spool) -> Complex64,
+) -> Option<FlowPath> {
+    let mut best: Option<FlowPath> = None;
+    let mut x = DMatrix::zeros(2 * per_line.len(), 3);
     for it in 0..=60 {
-        let tau = step * it as f64;
+        let tau = GRID_STEP_S * it as f64;
         let lead: Vec<Complex64> = per_line.iter().map(|(s, _, _)| (s * tau).exp()).collect();
-        for iv in 0..=60 {
-            let lag = step * iv as f64;
+        for &spool in spools {
             for (r, ((s, sx, sp), e)) in per_line.iter().zip(&lead).enumerate() {
-                let g_inv = (1.0 + s * lag) * e;
+                let g_inv = lag_term(*s, spool) * e;
                 let cx = sx * g_inv;
                 let cp = sp * g_inv;
                 x[(2 * r, 0)] = cx.re;
@@ -116,14 +211,17 @@ pub fn flow_path(frf: &Frf, lp: &LoadPressureFrf) -> Option<FlowPath> {
                 x[(2 * r, 2)] = cl.re;
                 x[(2 * r + 1, 2)] = cl.im;
             }
-            if let Some((c, rms)) = lstsq(&x, &y)
+            if let Some((c, rms)) = lstsq(&x, y)
                 && c[0] > 0.0
                 && c[1] > 0.0
                 && best.is_none_or(|b| rms < b.fit_error)
             {
+                let (lag, natural_hz, damping) = spool;
                 best = Some(FlowPath {
                     compliance_v_s_per_pa: c[1],
                     valve_lag_s: lag,
+                    valve_natural_hz: natural_hz,
+                    valve_damping_ratio: damping,
                     delay_s: tau,
                     area_v_s_per_m: c[0],
                     leakage_v_per_pa: c[2],
@@ -168,8 +266,8 @@ pub fn oil_column_test(
     o: &IdentifyOptions,
     centre: &Identification,
 ) -> LabResult<OilColumn> {
-    let c0 = fitted_path(centre, "the oil-column test, at mid stroke")?.compliance_v_s_per_pa;
-    oil_column_from(p, fidelity, o, c0)
+    let c0 = fitted_path(centre, "the oil-column test, at mid stroke")?;
+    oil_column_from(p, fidelity, o, &c0)
 }
 
 /// The flow path fitted on `id`, or the gate naming `what` failed for want of lines.
@@ -183,13 +281,18 @@ pub(super) fn path_gate(what: &str) -> LabError {
     ))
 }
 
-/// [`oil_column_test`] with mid stroke's compliance C_h/k_v already fitted.
+/// [`oil_column_test`] with mid stroke's flow path already fitted. Off mid stroke the
+/// valve is the one mid stroke's path found: a second-order spool is kept there and only
+/// the delay, area, compliance and leakage are fitted again (each fit choosing its own
+/// spool on the grid traded the spool's damping for compliance: measured, 0.893× and
+/// 0.812× of mid stroke's at ±38 mm where the geometry gives 0.89× both sides).
 pub(super) fn oil_column_from(
     p: &SceneParams,
     fidelity: Fidelity,
     o: &IdentifyOptions,
-    c0: f64,
+    centre: &FlowPath,
 ) -> LabResult<OilColumn> {
+    let c0 = centre.compliance_v_s_per_pa;
     let d = OIL_COLUMN_OFFSET_STROKE * p.measured_stroke_m();
     let mut at = [0.0; 2];
     for (i, sign) in [1.0, -1.0].into_iter().enumerate() {
@@ -207,7 +310,12 @@ pub(super) fn oil_column_from(
         };
         let id = identify(p, fidelity, &oi)?;
         let at_d = format!("the oil-column test, at {:+.1} mm", 1e3 * sign * d);
-        at[i] = fitted_path(&id, &at_d)?.compliance_v_s_per_pa;
+        at[i] = if centre.valve_natural_hz > 0.0 {
+            path_with_spool(&id.frf, &id.load_pressure(), centre).ok_or_else(|| path_gate(&at_d))?
+        } else {
+            fitted_path(&id, &at_d)?
+        }
+        .compliance_v_s_per_pa;
     }
     let rho = 0.5 * (at[0] + at[1]) / c0;
     // No measurable stiffening (a long column, or a table without one): equal chambers.
@@ -239,6 +347,8 @@ pub fn design_flow(
 pub(super) fn flow_params(path: &FlowPath, dt_s: f64, oil_half_length_m: f64) -> FlowParams {
     FlowParams {
         valve_lag_s: path.valve_lag_s,
+        valve_natural_hz: path.valve_natural_hz,
+        valve_damping_ratio: path.valve_damping_ratio,
         horizon_s: path.delay_s,
         dt_s,
         area_v_s_per_m: path.area_v_s_per_m,
@@ -431,9 +541,13 @@ mod tests {
     const LEAK: f64 = 2.0e-12;
 
     fn mass_on_valve(m: f64, lag: f64, tau: f64) -> (Frf, LoadPressureFrf) {
+        mass_on(m, &|s: Complex64| (-s * tau).exp() / (1.0 + s * lag))
+    }
+
+    /// [`mass_on_valve`] with any valve G(s).
+    fn mass_on(m: f64, g: &dyn Fn(Complex64) -> Complex64) -> (Frf, LoadPressureFrf) {
         let (kv, a) = (1.0e-4, 1.3e-3);
         let f: Vec<f64> = (1..=1600).map(|i| 0.0625 * i as f64).collect();
-        let g = |s: Complex64| (-s * tau).exp() / (1.0 + s * lag);
         let s_of = |f: f64| Complex64::new(0.0, std::f64::consts::TAU * f);
         let frf = Frf {
             frequency_hz: f.clone(),
@@ -500,6 +614,43 @@ mod tests {
             (p.leakage_v_per_pa / (LEAK / kv) - 1.0).abs() < 0.02,
             "{p:?}"
         );
+    }
+
+    /// Why: a servo-valve whose spool answers near the band (31 Hz, ζ 0.5: sensor table 426
+    /// of session 40) is no first-order lag, and a law timed by the lag that fits it
+    /// best misses the path by more than the chain's gate; the second-order spool must be
+    /// found instead, with its delay, and a first-order valve must keep its lag.
+    #[test]
+    fn a_valve_that_is_no_first_order_lag_is_fitted_as_a_second_order_spool() {
+        let (fn_hz, zeta, tau) = (31.0, 0.5, 0.00525);
+        let w = std::f64::consts::TAU * fn_hz;
+        let (frf, lp) = mass_on(3000.0, &|s: Complex64| {
+            (-s * tau).exp() / (1.0 + s * (2.0 * zeta / w) + s * s / (w * w))
+        });
+        let path = flow_path(&frf, &lp).expect("path");
+        assert!(
+            (path.valve_natural_hz / fn_hz - 1.0).abs() < 0.05,
+            "{path:?}"
+        );
+        assert!((path.valve_damping_ratio - zeta).abs() < 0.11, "{path:?}");
+        assert!((path.delay_s - tau).abs() < 0.26e-3, "{path:?}");
+        assert!(path.fit_error < 0.05, "{path:?}");
+        let kv = 1.0e-4;
+        assert!(
+            (path.area_v_s_per_m / (1.3e-3 / kv) - 1.0).abs() < 0.05,
+            "{path:?}"
+        );
+        let p = flow_params(&path, 1.0 / 4096.0, 0.0);
+        assert_eq!(p.valve_natural_hz, path.valve_natural_hz);
+        // The lag alone would not do: the first-order family misses by more than the gate.
+        let (per_line, y) = path_lines(&frf, &lp).expect("lines");
+        let lag_only = first_order_path(&per_line, &y).expect("path");
+        assert!(lag_only.fit_error > FLOW_PATH_MAX_ERROR, "{lag_only:?}");
+        // A first-order valve keeps its lag.
+        let (frf1, lp1) = mass_on_valve(3000.0, 0.005, 0.00525);
+        let first = flow_path(&frf1, &lp1).expect("path");
+        assert_eq!(first.valve_natural_hz, 0.0, "{first:?}");
+        assert!((first.valve_lag_s - 0.005).abs() < 0.26e-3, "{first:?}");
     }
 
     /// Why: the guides' friction, linearised at the identification's level (a viscous
