@@ -101,8 +101,8 @@ pub struct FlowState {
     pub spool_rate_v_per_s: f64,
 }
 
-/// Semi-implicit Euler sub-steps per radian of ω_n·dt: the second-order spool model stays
-/// well inside its stability limit (ω_n·h < 2) and within 1 % of the exact response.
+/// Semi-implicit Euler sub-steps per radian of ω_n·dt: each sub-step has ω_n·h ≤ 0.05,
+/// far inside the method's stability limit ω_n·h < 2.
 const SPOOL_SUBSTEPS_PER_RAD: f64 = 20.0;
 
 impl FlowParams {
@@ -179,7 +179,6 @@ impl FlowParams {
         let s = self.step_spool(state, u, self.valve_lag_s);
         let (ahead, rate) = preview_ahead(preview, k, self.horizon_s, dt_s);
         let p = p_l + ahead;
-        let curvature = preview_curvature(preview, k, self.horizon_s, dt_s);
         let sign = if s != 0.0 { s.signum() } else { u.signum() };
         let x = 1.0 - sign * p / dp_valve;
         let floor = self.min_root * self.min_root;
@@ -190,6 +189,7 @@ impl FlowParams {
         let g = x.sqrt();
         if let Some((a1, a2)) = self.second_order().filter(|_| dt_s > 0.0) {
             // h = x^(-1/2): ḣ = −ẋ/(2x^(3/2)), ḧ = 3ẋ²/(4x^(5/2)) − ẍ/(2x^(3/2)).
+            let curvature = preview_curvature(preview, k, self.horizon_s, dt_s);
             let (xd, xdd) = (-sign * rate / dp_valve, -sign * curvature / dp_valve);
             let g3 = g * g * g;
             let h_rate = -xd / (2.0 * g3);
