@@ -159,9 +159,14 @@ def main():
     kind = "sensors" if a.sensors else "specimens" if a.specimens else "tables"
     names = a.run or list(RUNS)
     for s in a.seeds:
-        if a.print:
+        if a.print and kind == "sensors":
+            keys, specimen, record = draw_sensors(s)
+            sets = " ".join(f"--set {k}={v}" for k, v in keys.items())
+            print(record, "--specimen", specimen, sets)
+        elif a.print:
             p, specimen, record = draw(s)
-            print(record, "--specimen", specimen, " ".join(set_args(p)))
+            tail = "(a random building: see --specimens)" if kind == "specimens" else ""
+            print(record, "--specimen", specimen, " ".join(set_args(p)), tail)
         else:
             print(json.dumps(run(a.bench, s, names, a.duration, kind)), flush=True)
 
