@@ -352,6 +352,17 @@ mod tests {
         }
     }
 
+    /// A ±4 MPa load pressure and a 2 V linear command (0.7 rad ahead, 0.3 V offset), both
+    /// at 15 Hz, `n` ticks of `dt`: the two timed-law tests' load.
+    fn fifteen_hz_load(n: usize, dt: f64) -> (Vec<f64>, Vec<f64>) {
+        let w = std::f64::consts::TAU * 15.0;
+        let p_l = (0..n).map(|k| 4e6 * (w * k as f64 * dt).sin()).collect();
+        let u_lin = (0..n)
+            .map(|k| 2.0 * (w * k as f64 * dt + 0.7).sin() + 0.3)
+            .collect();
+        (p_l, u_lin)
+    }
+
     /// Why: the law's point is that the flow through a lagging valve under a moving load
     /// is the linear model's flow k_v·s̄. A first-order spool driven by the timed command,
     /// times the root of a 15 Hz load pressure known ahead, must give s̄ to within a small
@@ -362,11 +373,7 @@ mod tests {
         let (lag, dead) = (0.005, 20usize); // 4.9 ms dead time
         let dp = 2.036e7;
         let n = 8192;
-        let w = std::f64::consts::TAU * 15.0;
-        let p_l: Vec<f64> = (0..n).map(|k| 4e6 * (w * k as f64 * dt).sin()).collect();
-        let u_lin: Vec<f64> = (0..n)
-            .map(|k| 2.0 * (w * k as f64 * dt + 0.7).sin() + 0.3)
-            .collect();
+        let (p_l, u_lin) = fifteen_hz_load(n, dt);
         let run = |f: &FlowParams, preview: &[f64]| -> f64 {
             let mut st = FlowState::default();
             let mut spool = 0.0;
@@ -415,11 +422,7 @@ mod tests {
         let w = std::f64::consts::TAU * fn_hz;
         let dp = 2.036e7;
         let n = 8192;
-        let wl = std::f64::consts::TAU * 15.0;
-        let p_l: Vec<f64> = (0..n).map(|k| 4e6 * (wl * k as f64 * dt).sin()).collect();
-        let u_lin: Vec<f64> = (0..n)
-            .map(|k| 2.0 * (wl * k as f64 * dt + 0.7).sin() + 0.3)
-            .collect();
+        let (p_l, u_lin) = fifteen_hz_load(n, dt);
         // The valve's spool, 50 sub-steps a tick (its own integration, not the law's).
         let spool_step = |x: &mut (f64, f64), c: f64| {
             let h = dt / 50.0;
