@@ -305,6 +305,45 @@ fn a_second_order_valve_gets_a_flow_law_that_inverts_its_spool() {
     );
 }
 
+/// Why: the flow chain identifies a second-order spool's law at ≤ 0.25 V, and on a slow
+/// spool the LVDT's response at 40–50 Hz is then too small beside its noise (coherence
+/// share 0.84 against the 0.9 gate); stepping the level up went back down through the same
+/// cap, so every flow design was refused (exit 2) on a table plain ATTC runs. The level
+/// now goes up from where the chain identified, the cap lifted with it. Measured (shipped
+/// table, a 20 Hz ζ 0.7 spool, 3story, Loma Prieta CLS000 20 s at fit): refused before;
+/// flow,friction 5.8 % from 0.5 V against plain ATTC 9.5 % (DFCS 13.0 %). Limit 0.7 × plain.
+#[test]
+fn a_slow_spool_whose_law_is_too_quiet_at_its_cap_is_identified_higher_not_refused() {
+    if !records_available(
+        "a_slow_spool_whose_law_is_too_quiet_at_its_cap_is_identified_higher_not_refused",
+    ) {
+        return;
+    }
+    let p = scene(
+        "3story",
+        &[
+            ("valve_model", "second_order"),
+            ("valve_natural_frequency_hz", "20"),
+            ("valve_damping_ratio", "0.7"),
+        ],
+    );
+    let rec = "RSN753_LOMAP_CLS000";
+    let plain = j2_20s(&p, rec, "3story", "none");
+    let comp = run_20s(&p, rec, "3story", "flow,friction");
+    let notes = design_notes(&comp);
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.contains("flow law identified at 0.5 V rms, not the 0.25 V")),
+        "the design must say its spool's law was identified above the cap: {notes:?}"
+    );
+    let j2 = comp.metrics.tracking.j2_nrmse_pct;
+    assert!(
+        j2 <= 0.7 * plain,
+        "flow,friction {j2:.2} % against plain {plain:.2} %"
+    );
+}
+
 /// The identification of `p` with `--compensation dp` (seed 1) at the flow chain's level
 /// (0.5 V), where `flow,dp` designs its ΔP loop and these tests measured it, and its ΔP
 /// design made from it (`dp` alone identifies at the plain 0.25 V since session 36).

@@ -4,7 +4,10 @@
 //! realisation's periodic distortion misses the fits.
 
 use super::centring::{CENTRING_RESIZINGS, centring_loop};
-use super::compensated_ident::{CompensatedIdentification, DP_DOES_NOT_DAMP, identify_compensated};
+use super::compensated_ident::{
+    CompensatedIdentification, DP_DOES_NOT_DAMP, SECOND_ORDER_SPOOL_MAX_LEVEL_V,
+    identify_compensated,
+};
 use super::design_inputs::{fit_models, identification_quality};
 use super::protocol::{IdentifyOptions, identify};
 use super::trajectory::identify_off_centre;
@@ -223,6 +226,7 @@ fn identify_averaged(
         emphasis_gain: made.id.options.emphasis_gain,
         loop_kp_v_per_m: made.id.options.loop_kp_v_per_m,
         realizations: AVERAGED_REALIZATIONS,
+        spool_level_cap_v: made.id.options.spool_level_cap_v,
         ..o.clone()
     };
     let Ok(mut avg) = identify_compensated(p, fidelity, &again) else {
@@ -396,7 +400,18 @@ fn identify_stepped(
             .is_some_and(|q| q.failures().any(|g| g.name.starts_with("coherence")));
         let down = only("fit error") && !up;
         let goes_up = coherence_fails && (up || misses.is_empty());
-        if pass && !misses.is_empty() {
+        // The level the identification was made at: a flow chain steps below `at` where
+        // its law rings the column or the valve is a second-order spool.
+        let made_v = made.id.options.amplitude_v;
+        let spool_cap_lifted = at
+            .spool_level_cap_v
+            .is_some_and(|c| c > SECOND_ORDER_SPOOL_MAX_LEVEL_V);
+        if pass && up && spool_cap_lifted && made_v <= o.amplitude_v {
+            made.notes.push(format!(
+                "the flow law identified at {made_v} V rms, not the {SECOND_ORDER_SPOOL_MAX_LEVEL_V} V a second-order spool's law is identified at: there the coherence gates failed ({}), the transducers' noise beside the table's response",
+                misses.join("; ")
+            ));
+        } else if pass && !misses.is_empty() {
             made.notes.push(if up {
                 format!(
                     "identified at {} V rms, not the protocol's {} V: below it the coherence gates failed ({}), the transducers' noise beside the table's response",
@@ -422,20 +437,26 @@ fn identify_stepped(
             .flat_map(|q| q.failures())
             .map(|g| format!("{} {:.3} (limit {})", g.name, g.value, g.limit))
             .collect();
-        misses.push(format!("at {} V, {}", at.amplitude_v, failing.join(", ")));
-        let limit = if goes_up {
-            (IDENT_MAX_AMPLITUDE_V / o.amplitude_v)
-                .log2()
-                .floor()
-                .max(0.0) as u32
+        misses.push(format!("at {made_v} V, {}", failing.join(", ")));
+        // Up from the level the identification was made at (a flow chain's second-order
+        // spool then identified there, its cap lifted: the coherence failed below it), to
+        // at most IDENT_MAX_AMPLITUDE_V; down from `at`, IDENT_LEVEL_HALVINGS times.
+        let next_v = if goes_up {
+            2.0 * made_v
         } else {
-            IDENT_LEVEL_HALVINGS
+            0.5 * at.amplitude_v
         };
-        if !(down || goes_up) || misses.len() as u32 > limit {
+        let exhausted = if goes_up {
+            next_v > IDENT_MAX_AMPLITUDE_V * (1.0 + 1e-9)
+        } else {
+            misses.len() as u32 > IDENT_LEVEL_HALVINGS
+        };
+        if !(down || goes_up) || exhausted {
             // No other level fits: the protocol's identification (with its loop as sized),
             // refused by its own gates, with what the other levels gave.
             let back = IdentifyOptions {
                 amplitude_v: o.amplitude_v,
+                spool_level_cap_v: o.spool_level_cap_v,
                 ..at.clone()
             };
             let mut made = identify_compensated(p, fidelity, &back)?;
@@ -450,7 +471,10 @@ fn identify_stepped(
             return Ok(made);
         }
         up = goes_up;
-        at.amplitude_v *= if goes_up { 2.0 } else { 0.5 };
+        at.amplitude_v = next_v;
+        if goes_up {
+            at.spool_level_cap_v = Some(next_v.max(SECOND_ORDER_SPOOL_MAX_LEVEL_V));
+        }
     }
 }
 

@@ -52,8 +52,9 @@ fn fnv(bytes: &[u8], mut h: u64) -> u64 {
 /// 10: a plain design's drive is emphasised below 5 Hz (an entry from before is flat; the
 /// options' fields are in the key too); 11: a plain identification is repeated off mid
 /// stroke (an entry from before holds only the mid-stroke one); 12: the flow chain fits a
-/// second-order spool where the lag misses, and identifies its law at ≤ 0.25 V.
-const CACHE_FORMAT: u64 = 12;
+/// second-order spool where the lag misses, and identifies its law at ≤ 0.25 V; 13: above that
+/// where the coherence gates fail at 0.25 V (an entry from before may hold the refusal's).
+const CACHE_FORMAT: u64 = 13;
 
 /// The cache key of an identification: FNV-1a of everything that shapes it.
 pub fn cache_key(

@@ -94,6 +94,9 @@ fn flow_chain(
     first: &IdentifyOptions,
 ) -> super::LabResult<FlowChain> {
     let mut o = first.clone();
+    let spool_cap_v = first
+        .spool_level_cap_v
+        .unwrap_or(SECOND_ORDER_SPOOL_MAX_LEVEL_V);
     let mut misses: Vec<String> = Vec::new();
     for halving in 0..=FLOW_LEVEL_HALVINGS {
         // The last level is taken as it is: the quality gates judge what it gives.
@@ -102,13 +105,9 @@ fn flow_chain(
         let path = flow_path(&id0.frf, &id0.load_pressure());
         let miss = match (path_miss(path.as_ref()), path) {
             (Some(m), _) if !last => format!("plain-division law: {m}"),
-            (None, Some(f))
-                if !last
-                    && f.valve_natural_hz > 0.0
-                    && o.amplitude_v > SECOND_ORDER_SPOOL_MAX_LEVEL_V =>
-            {
+            (None, Some(f)) if !last && f.valve_natural_hz > 0.0 && o.amplitude_v > spool_cap_v => {
                 format!(
-                    "a second-order spool ({:.1} Hz, ζ {:.1}), whose law is identified at ≤ {SECOND_ORDER_SPOOL_MAX_LEVEL_V} V",
+                    "a second-order spool ({:.1} Hz, ζ {:.1}), whose law is identified at ≤ {spool_cap_v} V",
                     f.valve_natural_hz, f.valve_damping_ratio
                 )
             }

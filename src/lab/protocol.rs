@@ -143,6 +143,11 @@ pub struct IdentifyOptions {
     /// division, as a first identification runs).
     #[serde(skip)]
     pub flow: Option<FlowIdentification>,
+    /// The most the flow chain identifies a second-order spool's law at, V rms (`None`:
+    /// [`super::compensated_ident::SECOND_ORDER_SPOOL_MAX_LEVEL_V`]). The level adaptation raises it where
+    /// the coherence gates fail at the chain's level (see [`super::identify_adapted`]).
+    #[serde(skip)]
+    pub spool_level_cap_v: Option<f64>,
 }
 
 impl Default for IdentifyOptions {
@@ -164,6 +169,7 @@ impl Default for IdentifyOptions {
             off_centre_share: super::OFF_CENTRE_STROKE_SHARE,
             oil_column: None,
             flow: None,
+            spool_level_cap_v: None,
         }
     }
 }
