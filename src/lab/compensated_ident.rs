@@ -49,7 +49,10 @@ pub const FLOW_PATH_MAX_ERROR: f64 = 0.2;
 /// the protocol's 0.5 V inverted that: measured on the shipped table with a 31.1 Hz,
 /// ζ 0.51 valve (Kobe NIS090 1story, 20 s, flow,friction) 4.13 % at 0.5 V, 1.93 % at
 /// 0.25 V, 1.98 % at 0.125 V; on sensor table 426 of session 40 3.36 % at 0.5 V and 3.35 %
-/// at 0.25 V (at 0.125 V its 12-bit transducers fail the gates).
+/// at 0.25 V (at 0.125 V its 12-bit transducers fail the gates). Where the coherence gates
+/// fail at it, the level adaptation lifts it ([`IdentifyOptions::spool_level_cap_v`]): a
+/// 20 Hz spool's LVDT response at 40–50 Hz is in its noise at 0.25 V, and every flow design
+/// was refused.
 pub const SECOND_ORDER_SPOOL_MAX_LEVEL_V: f64 = 0.25;
 
 /// How often the flow chain's excitation may be halved before its identification is taken
