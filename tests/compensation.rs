@@ -309,9 +309,12 @@ fn a_second_order_valve_gets_a_flow_law_that_inverts_its_spool() {
 /// spool the LVDT's response at 40–50 Hz is then too small beside its noise (coherence
 /// share 0.84 against the 0.9 gate); stepping the level up went back down through the same
 /// cap, so every flow design was refused (exit 2) on a table plain ATTC runs. The level
-/// now goes up from where the chain identified, the cap lifted with it. Measured (shipped
-/// table, a 20 Hz ζ 0.7 spool, 3story, Loma Prieta CLS000 20 s at fit): refused before;
-/// flow,friction 5.8 % from 0.5 V against plain ATTC 9.5 % (DFCS 13.0 %). Limit 0.7 × plain.
+/// now goes up from where the chain identified, the cap lifted with it; and the fit with
+/// the spool's pole, which holds the 3story's 3.0 Hz mode the paper's structure then
+/// misses, is kept (`fits_a_miss_of`). Measured (shipped table, a 20 Hz ζ 0.7 spool,
+/// 3story, Loma Prieta CLS000 20 s at fit): refused before; flow,friction 5.8 % from
+/// 0.5 V with the paper's fit, 3.10 % with the spool's, against plain ATTC 9.5 % (DFCS
+/// 13.0 %). Limits 4 % and 0.45 × plain.
 #[test]
 fn a_slow_spool_whose_law_is_too_quiet_at_its_cap_is_identified_higher_not_refused() {
     if !records_available(
@@ -339,7 +342,7 @@ fn a_slow_spool_whose_law_is_too_quiet_at_its_cap_is_identified_higher_not_refus
     );
     let j2 = comp.metrics.tracking.j2_nrmse_pct;
     assert!(
-        j2 <= 0.7 * plain,
+        j2 <= 4.0 && j2 <= 0.45 * plain,
         "flow,friction {j2:.2} % against plain {plain:.2} %"
     );
 }

@@ -195,6 +195,28 @@ fn local_error(
         .fold(0.0, f64::max)
 }
 
+/// Where `other` fits a miss of `base` that `base` leaves: the first of `base`'s misfit
+/// peaks (each channel's, as extensions are seeded) around which `other` cuts the error by
+/// a third (`LOCAL_GAIN`), Hz; `None` where it cuts none. Why: two structures of one
+/// order can spend their poles differently, one on the valve's spool and the other on a
+/// specimen mode the first then misses; the band-wide RMS hardly tells them apart.
+pub fn fits_a_miss_of(
+    f_hz: &[f64],
+    chans: &[JointChannel],
+    base: &[RationalModel],
+    other: &[RationalModel],
+    band: (f64, f64),
+) -> Option<f64> {
+    chans
+        .iter()
+        .zip(base)
+        .flat_map(|(c, m)| misfit_peaks(f_hz, c, m, band))
+        .find(|&f| {
+            local_error(f_hz, chans, other, f, band)
+                < LOCAL_GAIN * local_error(f_hz, chans, base, f, band)
+        })
+}
+
 /// Joint fit with the base orders, then with 1..=`max_extra` added pole pairs (two zeros
 /// more in every numerator: a specimen mode adds a pair of poles to the shared
 /// denominator and a pair of zeros to each channel, eqs 2.7–2.10). An extension is kept
@@ -397,6 +419,51 @@ mod tests {
             blind < 1.0,
             "without errors the lowest pole is at {blind:.2} Hz"
         );
+    }
+
+    /// Why: `fit_models` keeps the spool's structure beside the paper's where it fits a
+    /// specimen mode the paper's misses (a 20 Hz spool's table: the paper's structure spent
+    /// its extension on the spool and left out the 3story's 3.0 Hz mode, 5.8 % against
+    /// 3.2 % tracking); the comparison must find that mode, and nothing where the other
+    /// fit misses what the first fits.
+    #[test]
+    fn a_fit_that_holds_a_mode_another_misses_is_found_at_that_mode() {
+        let tau = std::f64::consts::TAU;
+        let (base_t, mode_t) = (table_model(&[]), table_model(&pair(tau * 3.0, 0.02)));
+        let zeros = pair(tau * 3.2, 0.02);
+        let base = [
+            base_t(&[], 4e6, -1),
+            base_t(&[Complex64::new(-300.0, 0.0)], 3e4, 1),
+        ];
+        let with_mode = [
+            mode_t(&zeros, 4e6, -1),
+            mode_t(&[Complex64::new(-300.0, 0.0), zeros[0], zeros[1]], 3e4, 1),
+        ];
+        let (f, ha, hx, coh) = measured(&with_mode[0], &with_mode[1], |_| Complex64::new(1.0, 0.0));
+        let err = vec![1e-3; f.len()];
+        let chans = [
+            JointChannel {
+                h: &ha,
+                coh: &coh,
+                err: &err,
+                num_order: 2,
+                integrators: -1,
+            },
+            JointChannel {
+                h: &hx,
+                coh: &coh,
+                err: &err,
+                num_order: 3,
+                integrators: 1,
+            },
+        ];
+        let band = (0.3, 90.0);
+        let found = fits_a_miss_of(&f, &chans, &base, &with_mode, band);
+        assert!(
+            found.is_some_and(|f0| (2.5..3.8).contains(&f0)),
+            "found {found:?}"
+        );
+        assert_eq!(fits_a_miss_of(&f, &chans, &with_mode, &base, band), None);
     }
 
     /// Why: a lightly damped specimen mode spans a few lines; where the fit misses more

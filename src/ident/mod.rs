@@ -15,7 +15,7 @@ mod sk;
 pub use excitation::{ExcitationParams, excitation_rms, periodic_random};
 pub use fit::{FitOptions, fit_rational, fit_rational_auto, model_at};
 pub use frf::{Frf, estimate_frf};
-pub use joint::{JointChannel, combined_fit_error, fit_joint, fit_joint_auto};
+pub use joint::{JointChannel, combined_fit_error, fit_joint, fit_joint_auto, fits_a_miss_of};
 pub use loop_ctrl::{ExcitationLoop, ExcitationLoopParams};
 pub use model::{RationalModel, poly_from_roots, polyval, roots};
 pub use quality::{

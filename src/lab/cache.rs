@@ -53,7 +53,8 @@ fn fnv(bytes: &[u8], mut h: u64) -> u64 {
 /// options' fields are in the key too); 11: a plain identification is repeated off mid
 /// stroke (an entry from before holds only the mid-stroke one); 12: the flow chain fits a
 /// second-order spool where the lag misses, and identifies its law at ≤ 0.25 V; 13: above that
-/// where the coherence gates fail at 0.25 V (an entry from before may hold the refusal's).
+/// where the coherence gates fail at 0.25 V, and the fit with a spool's pole is kept where it
+/// holds a mode the paper's structure misses (an entry from before may hold other fits).
 const CACHE_FORMAT: u64 = 13;
 
 /// The cache key of an identification: FNV-1a of everything that shapes it.

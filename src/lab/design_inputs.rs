@@ -16,7 +16,7 @@ use super::trajectory::{OffCentreFrf, TrajectoryDesign};
 use crate::control::{Compensation, DpParams, FlowParams, FrictionParams};
 use crate::ident::{
     FitOptions, Frf, JointChannel, QualityLimits, QualityReport, RationalModel, combined_fit_error,
-    fit_joint_auto, fit_rational, identification_gates,
+    fit_joint_auto, fit_rational, fits_a_miss_of, identification_gates,
 };
 use crate::io::read_attr_f64;
 use crate::plant::Fidelity;
@@ -78,7 +78,13 @@ pub const FIT_BAND_HZ: (f64, f64) = (0.3, 100.0);
 /// pair in the shared denominator and a zero pair in each numerator while the data demand
 /// it (specimen modes). The same with one pole more and no zero more (a valve with
 /// second-order spool dynamics) is fitted beside it and kept when it cuts the combined
-/// error by more than 10 %.
+/// error by more than 10 %, or when it raises it not at all and fits a miss of the paper's
+/// structure (`fits_a_miss_of`). Why: on a table with a 20 Hz spool the paper's
+/// structure spent its extension on the spool and left out the 3story's 3.0 Hz mode (error
+/// around it 0.112), which the spool's structure held (0.024) at 0.0665 against 0.0734
+/// combined, 9.4 % lower: flow,friction 5.8 → 3.2 % (Loma Prieta CLS000, 40 s). On the
+/// shipped table's first-order valve the spool's structure fits worse on every one of the
+/// 72 shared designs (bare, 1story, 3story; plain, flow,dp, flow,friction), so none moves.
 /// `resolution_hz` (the FRF line spacing) bounds how lightly damped a fitted pole or zero
 /// may be: an extension that needs one the lines cannot resolve is not taken.
 pub fn fit_models(
@@ -160,6 +166,13 @@ pub fn fit_models(
     let ms = ms.ok_or_else(few)?;
     let ms = match ms2 {
         Some(m2) if combined_fit_error(&m2) < 0.9 * combined_fit_error(&ms) => m2,
+        // Also where it fits no worse and holds a mode the paper's misses (see above).
+        Some(m2)
+            if combined_fit_error(&m2) <= combined_fit_error(&ms)
+                && fits_a_miss_of(&frf.frequency_hz, &chans, &ms, &m2, FIT_BAND_HZ).is_some() =>
+        {
+            m2
+        }
         _ => ms,
     };
     let (h_au, h_xu) = (ms[0].clone(), ms[1].clone());
