@@ -272,6 +272,28 @@ fn flow_chain_steps_its_level_down_where_the_law_rings_the_oil_column() {
     );
 }
 
+/// The shipped table with `spec` and a second-order spool at `hz`, damping `zeta`: plain
+/// ATTC's J2 on the first 20 s of `record`, and the flow,friction run there.
+fn on_a_spool(
+    spec: &str,
+    hz: &str,
+    zeta: &str,
+    record: &str,
+) -> (f64, shakebench::lab::RunOutcome) {
+    let p = scene(
+        spec,
+        &[
+            ("valve_model", "second_order"),
+            ("valve_natural_frequency_hz", hz),
+            ("valve_damping_ratio", zeta),
+        ],
+    );
+    (
+        j2_20s(&p, record, spec, "none"),
+        run_20s(&p, record, spec, "flow,friction"),
+    )
+}
+
 /// Why: a servo-valve whose spool is second order near the oil column (31.1 Hz, ζ 0.51) is
 /// no first-order lag: the flow law must fit and invert that spool, at the level its law
 /// holds, and keep taking the valve law out. Measured (Kobe NIS090 1story, 20 s at fit):
@@ -283,16 +305,7 @@ fn a_second_order_valve_gets_a_flow_law_that_inverts_its_spool() {
     if !records_available("a_second_order_valve_gets_a_flow_law_that_inverts_its_spool") {
         return;
     }
-    let p = scene(
-        "1story",
-        &[
-            ("valve_model", "second_order"),
-            ("valve_natural_frequency_hz", "31.1"),
-            ("valve_damping_ratio", "0.51"),
-        ],
-    );
-    let plain = j2_20s(&p, "KOBE_NIS090", "1story", "none");
-    let comp = run_20s(&p, "KOBE_NIS090", "1story", "flow,friction");
+    let (plain, comp) = on_a_spool("1story", "31.1", "0.51", "KOBE_NIS090");
     let notes = design_notes(&comp);
     assert!(
         notes.iter().any(|n| n.contains("a second-order spool")),
@@ -322,17 +335,7 @@ fn a_slow_spool_whose_law_is_too_quiet_at_its_cap_is_identified_higher_not_refus
     ) {
         return;
     }
-    let p = scene(
-        "3story",
-        &[
-            ("valve_model", "second_order"),
-            ("valve_natural_frequency_hz", "20"),
-            ("valve_damping_ratio", "0.7"),
-        ],
-    );
-    let rec = "RSN753_LOMAP_CLS000";
-    let plain = j2_20s(&p, rec, "3story", "none");
-    let comp = run_20s(&p, rec, "3story", "flow,friction");
+    let (plain, comp) = on_a_spool("3story", "20", "0.7", "RSN753_LOMAP_CLS000");
     let notes = design_notes(&comp);
     assert!(
         notes
