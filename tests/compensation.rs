@@ -294,6 +294,75 @@ fn on_a_spool(
     )
 }
 
+/// The first channel's gain over `ident::LOW_BAND_HZ` against the FRF the design was made
+/// from (median |ĥ_au/H_au| − 1).
+fn low_band_bias(o: &shakebench::lab::RunOutcome) -> f64 {
+    let d = o.design_inputs.as_ref().expect("a designed run");
+    let c = shakebench::ident::JointChannel {
+        h: &d.frf.valve_to_acceleration,
+        coh: &d.frf.coherence_acceleration,
+        err: &[],
+        num_order: 0,
+        integrators: -1,
+    };
+    shakebench::ident::gain_bias_in(
+        &d.frf.frequency_hz,
+        &c,
+        &d.h_au,
+        shakebench::ident::LOW_BAND_HZ,
+    )
+    .expect("coherent lines in the low band")
+}
+
+/// Why: one realisation's FRF can hold a periodic distortion its fit cannot follow and
+/// leave the fit's gain a few per cent off the FRF over 0.5–10 Hz, where a record has most
+/// of its acceleration, while the fit's error passes the averaging rule; ATTC's
+/// feed-forward then drives the table that much too hard at every frequency the record has.
+/// On a coarse 12-bit ADC table (random sensor table 606: a base of 520 kg, its mode at
+/// 98 Hz at the fit band's top; a 143 Hz spool; 2 kHz loop) the flow,friction fit (0.070 /
+/// 0.076) sat 3.1 % low and flow,friction lost to plain ATTC (Loma Prieta SLC360 bare, 20 s
+/// at fit: 4.8 % against 4.4, noise-free 3.7 against 3.2). Averaged over four realisations
+/// as a fit that misses, its fit is 0.028 / 0.046 and within 0.5 %: 3.7 % (noise-free 2.1,
+/// the accelerometer being 4 % of σ(r) here). Limits: the design's fit within 1 %, and
+/// flow,friction's noise-free J2 ≤ 0.85 × plain ATTC's (0.66× measured, 1.16× before).
+#[test]
+fn a_realisation_whose_fit_gain_sits_off_the_frf_is_averaged_as_a_miss() {
+    if !records_available("a_realisation_whose_fit_gain_sits_off_the_frf_is_averaged_as_a_miss") {
+        return;
+    }
+    let p = scene(
+        "bare",
+        &[
+            ("control_rate_hz", "2000"),
+            ("valve_model", "second_order"),
+            ("valve_natural_frequency_hz", "143.4"),
+            ("valve_damping_ratio", "0.63"),
+            ("sensor_delay_samples", "0"),
+            ("adc_bits", "12"),
+            ("lvdt_noise_m", "3.72e-06"),
+            ("accelerometer_noise_m_per_s2", "0.0334"),
+            ("base_mass_kg", "520.3"),
+            ("guide_viscous_ns_per_m", "45.97"),
+        ],
+    );
+    let rec = "RSN787_LOMAP_SLC360";
+    let comp = run_20s(&p, rec, "bare", "flow,friction");
+    let plain = run_20s(&p, rec, "bare", "none");
+    let bias = low_band_bias(&comp);
+    assert!(
+        bias.abs() <= 0.01,
+        "flow,friction fit's low-band gain off by {bias:+.4}"
+    );
+    let (c, n) = (
+        comp.metrics.j2_nrmse_true_pct,
+        plain.metrics.j2_nrmse_true_pct,
+    );
+    assert!(
+        c <= 0.85 * n,
+        "flow,friction noise-free J2 {c:.2} % against plain ATTC {n:.2} %"
+    );
+}
+
 /// Why: a servo-valve whose spool is second order near the oil column (31.1 Hz, ζ 0.51) is
 /// no first-order lag: the flow law must fit and invert that spool, at the level its law
 /// holds, and keep taking the valve law out. Measured (Kobe NIS090 1story, 20 s at fit):

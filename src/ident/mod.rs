@@ -8,6 +8,7 @@ mod fit;
 mod frf;
 mod joint;
 mod loop_ctrl;
+mod low_band;
 mod model;
 mod quality;
 mod sk;
@@ -17,6 +18,7 @@ pub use fit::{FitOptions, fit_rational, fit_rational_auto, model_at};
 pub use frf::{Frf, estimate_frf};
 pub use joint::{JointChannel, combined_fit_error, fit_joint, fit_joint_auto, fits_a_miss_of};
 pub use loop_ctrl::{ExcitationLoop, ExcitationLoopParams};
+pub use low_band::{LOW_BAND_BIAS, LOW_BAND_HZ, gain_bias_in};
 pub use model::{RationalModel, poly_from_roots, polyval, roots};
 pub use quality::{
     Gate, QualityLimits, QualityReport, coherence_stats, identification_gates, worst_resolution,

@@ -12,7 +12,7 @@ use super::design_inputs::{fit_models, identification_quality};
 use super::protocol::{IdentifyOptions, identify};
 use super::trajectory::identify_off_centre;
 use crate::control::Compensation;
-use crate::ident::RationalModel;
+use crate::ident::{JointChannel, LOW_BAND_BIAS, LOW_BAND_HZ, RationalModel, gain_bias_in};
 use crate::plant::Fidelity;
 use crate::scene::SceneParams;
 
@@ -107,7 +107,8 @@ pub struct Adapt {
     /// [`super::centring_loop`]).
     pub loop_gain: bool,
     /// Average [`AVERAGED_REALIZATIONS`] realisations where one realisation (the
-    /// protocol's) fits worse than [`AVERAGE_ABOVE_FIT_ERROR`].
+    /// protocol's) fits worse than [`AVERAGE_ABOVE_FIT_ERROR`], or holds its gain over
+    /// 0.5–10 Hz more than 2 % off the FRF.
     pub realizations: bool,
     /// Lower an emphasis that moves the piston by more than [`EMPHASIS_MAX_STROKE_SHARE`]
     /// of the stroke, and identify with a flat drive where the emphasised one gives no
@@ -130,7 +131,14 @@ impl Adapt {
 /// [`identify_at_a_linear_level`], [`super::centring_loop`]); then, where the fits of the
 /// identification so made miss [`AVERAGE_ABOVE_FIT_ERROR`], the same identification over
 /// [`AVERAGED_REALIZATIONS`] realisations, kept where it fits to at most
-/// [`AVERAGE_KEEP_RATIO`] × one realisation's error. Where an emphasised drive's
+/// [`AVERAGE_KEEP_RATIO`] × one realisation's error; and likewise where the u → a fit
+/// holds its gain over `ident::LOW_BAND_HZ` more than `ident::LOW_BAND_BIAS` off the FRF
+/// (kept where the mean halves that without fitting worse). Why the gain: on a 12-bit table
+/// of session 42 (random sensor table 606: a 98 Hz base mode at the fit band's top, a
+/// 143 Hz spool) one realisation's flow fits, 0.070 and 0.076, passed the error rule while
+/// their gain sat 3.1 % low, and the table tracked 3.4 % high at every frequency of Loma
+/// Prieta SLC360 (flow,friction 5.89 %, behind plain ATTC's 5.50); the mean of four fits to
+/// 0.028 / 0.046 within 0.5 %: 5.02 % (noise-free 4.16 → 2.94 %), flow,dp 6.14 → 5.18 %. Where an emphasised drive's
 /// identification so made gives no design, the same steps with a flat drive (as every plain
 /// design was identified before session 37), kept where it designs, with a note.
 pub fn identify_adapted(
@@ -213,12 +221,26 @@ fn identify_averaged(
         return Ok(made);
     };
     let one = worst(&fits);
-    if one <= AVERAGE_ABOVE_FIT_ERROR {
+    let off = low_band_bias(&made.id.frf, &fits.0);
+    let off_band = off.abs() > LOW_BAND_BIAS;
+    if one <= AVERAGE_ABOVE_FIT_ERROR && !off_band {
         return Ok(CompensatedIdentification {
             fits: Some(fits),
             ..made
         });
     }
+    // What one realisation's fits miss by, as the notes say it.
+    let miss = if one > AVERAGE_ABOVE_FIT_ERROR {
+        format!("its fits miss by {one:.3} (above {AVERAGE_ABOVE_FIT_ERROR})")
+    } else {
+        format!(
+            "its u → a fit holds its gain {:+.1} % off the FRF over {}–{} Hz, where a record moves the table most (beyond {:.0} %)",
+            100.0 * off,
+            LOW_BAND_HZ.0,
+            LOW_BAND_HZ.1,
+            100.0 * LOW_BAND_BIAS
+        )
+    };
     // The same identification (the level and loop gain it was made at) over more
     // realisations: the mean is the best linear approximation.
     let again = IdentifyOptions {
@@ -236,6 +258,7 @@ fn identify_averaged(
         return Ok(made);
     };
     let many = worst(&avg_fits);
+    let off_many = low_band_bias(&avg.id.frf, &avg_fits.0);
     // The mean's coherence counts the distortion that differs between realisations as
     // noise: where that fails a gate the one realisation passed, the one is kept (session
     // 38: a random table and specimen, one realisation's fits 0.097 and every gate passed,
@@ -252,7 +275,7 @@ fn identify_averaged(
             .collect();
         let mut made = made;
         made.notes.push(format!(
-            "identified over one realisation of the excitation: its fits miss by {one:.3} (above {AVERAGE_ABOVE_FIT_ERROR}) but pass every gate, while the mean of {AVERAGED_REALIZATIONS} fails {} (the distortion that differs between realisations counts as noise in its coherence)",
+            "identified over one realisation of the excitation: {miss}, and it passes every gate, while the mean of {AVERAGED_REALIZATIONS} fails {} (the distortion that differs between realisations counts as noise in its coherence)",
             failing.join(", ")
         ));
         return Ok(CompensatedIdentification {
@@ -260,10 +283,17 @@ fn identify_averaged(
             ..made
         });
     }
-    if many > AVERAGE_KEEP_RATIO * one {
+    // The mean mends an error above the limit by a third, or a gain off the FRF by half
+    // without fitting worse.
+    let mended = (one > AVERAGE_ABOVE_FIT_ERROR && many <= AVERAGE_KEEP_RATIO * one)
+        || (off_band && off_many.abs() <= 0.5 * off.abs() && many <= one);
+    if !mended {
         let mut made = made;
         made.notes.push(format!(
-            "identified over one realisation of the excitation: its fits miss by {one:.3} (above {AVERAGE_ABOVE_FIT_ERROR}), but the mean of {AVERAGED_REALIZATIONS} fits to {many:.3}, not below {AVERAGE_KEEP_RATIO:.2} × that: the miss is not distortion that averaging removes"
+            "identified over one realisation of the excitation: {miss}, but the mean of {AVERAGED_REALIZATIONS} fits to {many:.3}, its u → a gain {:+.1} % off the FRF over {}–{} Hz, no better: the miss is not distortion that averaging removes",
+            100.0 * off_many,
+            LOW_BAND_HZ.0,
+            LOW_BAND_HZ.1
         ));
         return Ok(CompensatedIdentification {
             fits: Some(fits),
@@ -282,13 +312,30 @@ fn identify_averaged(
         }
     }
     notes.push(format!(
-        "identified over {AVERAGED_REALIZATIONS} realisations of the excitation, not the protocol's 1: one realisation's fits missed by {one:.3} (above {AVERAGE_ABOVE_FIT_ERROR}: the table's periodic nonlinear distortion, which every period of one realisation repeats), their mean fits to {many:.3}"
+        "identified over {AVERAGED_REALIZATIONS} realisations of the excitation, not the protocol's 1: one realisation's {}, the table's periodic nonlinear distortion, which every period of one realisation repeats; their mean fits to {many:.3}, its u → a gain {:+.1} % off the FRF over {}–{} Hz",
+        miss.replacen("its ", "", 1),
+        100.0 * off_many,
+        LOW_BAND_HZ.0,
+        LOW_BAND_HZ.1
     ));
     Ok(CompensatedIdentification {
         notes,
         fits: Some(avg_fits),
         ..avg
     })
+}
+
+/// The u → a fit's gain over [`LOW_BAND_HZ`] against the FRF it was fitted to (median
+/// |ĥ/H| − 1; 0 without coherent lines there). Why: see `ident::low_band`.
+fn low_band_bias(frf: &crate::ident::Frf, h_au: &RationalModel) -> f64 {
+    let c = JointChannel {
+        h: &frf.valve_to_acceleration,
+        coh: &frf.coherence_acceleration,
+        err: &[],
+        num_order: 0,
+        integrators: -1,
+    };
+    gain_bias_in(&frf.frequency_hz, &c, h_au, LOW_BAND_HZ).unwrap_or(0.0)
 }
 
 /// [`identify_adapted`]'s level and centring-loop steps.

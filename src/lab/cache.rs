@@ -54,8 +54,10 @@ fn fnv(bytes: &[u8], mut h: u64) -> u64 {
 /// stroke (an entry from before holds only the mid-stroke one); 12: the flow chain fits a
 /// second-order spool where the lag misses, and identifies its law at ≤ 0.25 V; 13: above that
 /// where the coherence gates fail at 0.25 V, and the fit with a spool's pole is kept where it
-/// holds a mode the paper's structure misses (an entry from before may hold other fits).
-const CACHE_FORMAT: u64 = 13;
+/// holds a mode the paper's structure misses (an entry from before may hold other fits);
+/// 14: one realisation whose u → a fit holds its gain over 0.5–10 Hz more than 2 % off the
+/// FRF is averaged as one whose fits miss.
+const CACHE_FORMAT: u64 = 14;
 
 /// The cache key of an identification: FNV-1a of everything that shapes it.
 pub fn cache_key(
