@@ -58,16 +58,13 @@ mod tests {
     use crate::ident::model::poly_from_roots;
     use num_complex::Complex64;
 
-    /// The paper's two channels of a table (valve pole at 30 Hz, oil column at 28 Hz,
-    /// ζ 0.06, 5 ms delay) on 0.0625 Hz lines to 100 Hz, coherence 0.99, and the models.
-    #[allow(clippy::type_complexity)]
-    fn table() -> (
-        Vec<f64>,
-        Vec<Complex64>,
-        Vec<Complex64>,
-        Vec<f64>,
-        [RationalModel; 2],
-    ) {
+    /// Why: the gain a fit holds off the FRF over the low band is what the feed-forward
+    /// gets wrong at every frequency a record has; a model 3 % high must read +0.03, and a
+    /// line the coherence does not trust must not move it.
+    #[test]
+    fn a_gain_off_the_frf_is_read_as_its_bias() {
+        // u → a of a table: valve pole at 30 Hz, oil column at 28 Hz (ζ 0.06), 5 ms delay,
+        // on 0.0625 Hz lines to 100 Hz.
         let tau = std::f64::consts::TAU;
         let w = tau * 28.0;
         let poles = [
@@ -75,38 +72,34 @@ mod tests {
             Complex64::new(-0.06 * w, w),
             Complex64::new(-0.06 * w, -w),
         ];
-        let den = poly_from_roots(&poles, 1.0);
-        let model = |k: f64, integrators: i32| RationalModel {
-            num: vec![k],
-            den: den.clone(),
-            integrators,
+        let model = RationalModel {
+            num: vec![4.0e6],
+            den: poly_from_roots(&poles, 1.0),
+            integrators: -1,
             delay_s: 0.005,
             fit_error: 0.0,
         };
-        let (ma, mx) = (model(4.0e6, -1), model(4.0e6, 1));
         let f: Vec<f64> = (1..1600).map(|i| i as f64 * 0.0625).collect();
-        let ha = f.iter().map(|&v| model_at(&ma, v)).collect();
-        let hx = f.iter().map(|&v| model_at(&mx, v)).collect();
-        (f, ha, hx, vec![0.99; 1599], [ma, mx])
-    }
-
-    /// Why: the gain a fit holds off the FRF over the low band is what the feed-forward
-    /// gets wrong at every frequency a record has; a model 3 % high must read +0.03.
-    #[test]
-    fn a_gain_off_the_frf_is_read_as_its_bias() {
-        let (f, ha, _, coh, [ma, _]) = table();
+        let mut h: Vec<Complex64> = f.iter().map(|&v| model_at(&model, v)).collect();
+        let mut coh = vec![0.99; f.len()];
+        // Three lines in five of the low band wild and incoherent (more than the median
+        // could stand).
+        for k in (8..160).filter(|k| k % 5 < 3) {
+            h[k] *= 3.0;
+            coh[k] = 0.5;
+        }
         let c = JointChannel {
-            h: &ha,
+            h: &h,
             coh: &coh,
             err: &[],
             num_order: 0,
             integrators: -1,
         };
-        let mut high = ma.clone();
+        let mut high = model.clone();
         high.num.iter_mut().for_each(|a| *a *= 1.03);
         let b = gain_bias_in(&f, &c, &high, LOW_BAND_HZ).expect("lines");
         assert!((b - 0.03).abs() < 1e-9, "bias {b}");
-        let b0 = gain_bias_in(&f, &c, &ma, LOW_BAND_HZ).expect("lines");
+        let b0 = gain_bias_in(&f, &c, &model, LOW_BAND_HZ).expect("lines");
         assert!(b0.abs() < 1e-9, "exact model's bias {b0}");
     }
 }
