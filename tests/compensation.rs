@@ -298,16 +298,10 @@ fn on_a_spool(
 /// from (median |ĥ_au/H_au| − 1).
 fn low_band_bias(o: &shakebench::lab::RunOutcome) -> f64 {
     let d = o.design_inputs.as_ref().expect("a designed run");
-    let c = shakebench::ident::JointChannel {
-        h: &d.frf.valve_to_acceleration,
-        coh: &d.frf.coherence_acceleration,
-        err: &[],
-        num_order: 0,
-        integrators: -1,
-    };
     shakebench::ident::gain_bias_in(
         &d.frf.frequency_hz,
-        &c,
+        &d.frf.valve_to_acceleration,
+        &d.frf.coherence_acceleration,
         &d.h_au,
         shakebench::ident::LOW_BAND_HZ,
     )

@@ -8,8 +8,9 @@
 //! such a fit for one that misses (`lab::adapted_ident`).
 
 use super::fit::model_at;
-use super::joint::JointChannel;
 use super::model::RationalModel;
+use crate::signal::median;
+use num_complex::Complex64;
 
 /// Where a record moves the table most, Hz: the band whose gain the fit must hold.
 pub const LOW_BAND_HZ: (f64, f64) = (0.5, 10.0);
@@ -23,40 +24,30 @@ pub const LOW_BAND_HZ: (f64, f64) = (0.5, 10.0);
 /// flow,friction fit 3.1 % off, its table tracking 3.4 % high.
 pub const LOW_BAND_BIAS: f64 = 0.02;
 
-/// The median of |model/H| − 1 over the coherent lines (γ² > 0.9) of `c` in `band`: a
-/// gain the fit holds off the measured FRF there as a whole, not line by line (`None`
-/// without such lines).
+/// The median of |model/H| − 1 over the lines of the FRF `h` in `band` whose coherence
+/// `coh` exceeds 0.9: a gain the fit holds off the measured FRF there as a whole, not line
+/// by line (`None` without such lines).
 pub fn gain_bias_in(
     f_hz: &[f64],
-    c: &JointChannel,
+    h: &[Complex64],
+    coh: &[f64],
     m: &RationalModel,
     band: (f64, f64),
 ) -> Option<f64> {
-    let mut r: Vec<f64> = f_hz
+    let r: Vec<f64> = f_hz
         .iter()
-        .enumerate()
-        .filter(|&(k, &f)| f >= band.0 && f <= band.1 && c.coh[k] > 0.9 && c.h[k].norm() > 0.0)
-        .map(|(k, &f)| model_at(m, f).norm() / c.h[k].norm())
+        .zip(h.iter().zip(coh))
+        .filter(|&(&f, (hk, &ck))| f >= band.0 && f <= band.1 && ck > 0.9 && hk.norm() > 0.0)
+        .map(|(&f, (hk, _))| model_at(m, f).norm() / hk.norm())
         .filter(|v| v.is_finite())
         .collect();
-    if r.is_empty() {
-        return None;
-    }
-    r.sort_by(f64::total_cmp);
-    let n = r.len();
-    let med = if n % 2 == 1 {
-        r[n / 2]
-    } else {
-        0.5 * (r[n / 2 - 1] + r[n / 2])
-    };
-    Some(med - 1.0)
+    (!r.is_empty()).then(|| median(&r) - 1.0)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::ident::model::poly_from_roots;
-    use num_complex::Complex64;
 
     /// Why: the gain a fit holds off the FRF over the low band is what the feed-forward
     /// gets wrong at every frequency a record has; a model 3 % high must read +0.03, and a
@@ -88,18 +79,11 @@ mod tests {
             h[k] *= 3.0;
             coh[k] = 0.5;
         }
-        let c = JointChannel {
-            h: &h,
-            coh: &coh,
-            err: &[],
-            num_order: 0,
-            integrators: -1,
-        };
         let mut high = model.clone();
         high.num.iter_mut().for_each(|a| *a *= 1.03);
-        let b = gain_bias_in(&f, &c, &high, LOW_BAND_HZ).expect("lines");
+        let b = gain_bias_in(&f, &h, &coh, &high, LOW_BAND_HZ).expect("lines");
         assert!((b - 0.03).abs() < 1e-9, "bias {b}");
-        let b0 = gain_bias_in(&f, &c, &model, LOW_BAND_HZ).expect("lines");
+        let b0 = gain_bias_in(&f, &h, &coh, &model, LOW_BAND_HZ).expect("lines");
         assert!(b0.abs() < 1e-9, "exact model's bias {b0}");
     }
 }

@@ -12,7 +12,7 @@ use super::design_inputs::{fit_models, identification_quality};
 use super::protocol::{IdentifyOptions, identify};
 use super::trajectory::identify_off_centre;
 use crate::control::Compensation;
-use crate::ident::{JointChannel, LOW_BAND_BIAS, LOW_BAND_HZ, RationalModel, gain_bias_in};
+use crate::ident::{LOW_BAND_BIAS, LOW_BAND_HZ, RationalModel, gain_bias_in};
 use crate::plant::Fidelity;
 use crate::scene::SceneParams;
 
@@ -138,9 +138,10 @@ impl Adapt {
 /// 143 Hz spool) one realisation's flow fits, 0.070 and 0.076, passed the error rule while
 /// their gain sat 3.1 % low, and the table tracked 3.4 % high at every frequency of Loma
 /// Prieta SLC360 (flow,friction 5.89 %, behind plain ATTC's 5.50); the mean of four fits to
-/// 0.028 / 0.046 within 0.5 %: 5.02 % (noise-free 4.16 → 2.94 %), flow,dp 6.14 → 5.18 %. Where an emphasised drive's
-/// identification so made gives no design, the same steps with a flat drive (as every plain
-/// design was identified before session 37), kept where it designs, with a note.
+/// 0.028 / 0.046 within 0.5 %: 5.02 % (noise-free 4.16 → 2.94 %), flow,dp 6.14 → 5.18 %.
+/// Where an emphasised drive's identification so made gives no design, the same steps with
+/// a flat drive (as every plain design was identified before session 37), kept where it
+/// designs, with a note.
 pub fn identify_adapted(
     p: &SceneParams,
     fidelity: Fidelity,
@@ -328,14 +329,14 @@ fn identify_averaged(
 /// The u → a fit's gain over [`LOW_BAND_HZ`] against the FRF it was fitted to (median
 /// |ĥ/H| − 1; 0 without coherent lines there). Why: see `ident::low_band`.
 fn low_band_bias(frf: &crate::ident::Frf, h_au: &RationalModel) -> f64 {
-    let c = JointChannel {
-        h: &frf.valve_to_acceleration,
-        coh: &frf.coherence_acceleration,
-        err: &[],
-        num_order: 0,
-        integrators: -1,
-    };
-    gain_bias_in(&frf.frequency_hz, &c, h_au, LOW_BAND_HZ).unwrap_or(0.0)
+    gain_bias_in(
+        &frf.frequency_hz,
+        &frf.valve_to_acceleration,
+        &frf.coherence_acceleration,
+        h_au,
+        LOW_BAND_HZ,
+    )
+    .unwrap_or(0.0)
 }
 
 /// [`identify_adapted`]'s level and centring-loop steps.

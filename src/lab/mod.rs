@@ -47,6 +47,7 @@ mod sweep;
 mod tf;
 mod trajectory;
 
+pub use crate::signal::median;
 pub use adapted_ident::{
     AVERAGE_ABOVE_FIT_ERROR, AVERAGE_KEEP_RATIO, AVERAGED_REALIZATIONS, Adapt, identify_adapted,
     identify_at_a_linear_level,
@@ -108,7 +109,7 @@ pub use loop_outlook::{
     crossover_advice, crossover_hint, crossover_outlook, suggested_crossover,
 };
 pub use observer::{Both, NoObserver, Observer, Phase};
-pub use perf::{AllInTiming, median, time_all_in};
+pub use perf::{AllInTiming, time_all_in};
 pub use protocol::{
     ALIGNMENT, COMPENSATED_AMPLITUDE_V, IDENT_SEED_OFFSET, Identification, IdentifyOptions,
     LVDT_SEED_OFFSET, PLAIN_AMPLITUDE_V, PLAIN_EMPHASIS_BELOW_HZ, PLAIN_EMPHASIS_GAIN, RestNoise,

@@ -7,6 +7,7 @@ use super::ident_file::write_design_inputs;
 use super::observer::NoObserver;
 use super::run_file::execute_and_write;
 use super::{LabError, LabResult};
+use crate::signal::median;
 use serde::Serialize;
 
 /// The all-in timing of one configuration.
@@ -27,17 +28,6 @@ pub struct AllInTiming {
     pub fresh_identification_s: f64,
     /// Every repetition's total, s.
     pub totals_s: Vec<f64>,
-}
-
-/// Median of a list (NaN when empty).
-pub fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    match s.len() {
-        0 => f64::NAN,
-        n if n % 2 == 1 => s[n / 2],
-        n => 0.5 * (s[n / 2 - 1] + s[n / 2]),
-    }
 }
 
 /// Time `cfg` all in, `repeat` times: identify once (timed, reported apart), store the

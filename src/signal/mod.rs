@@ -15,8 +15,8 @@ pub use filters::{
 };
 pub use metrics::{
     CONTENT_FLOOR, J2_BANDS_HZ, ReferenceAnalysis, TrackingMetrics, band_rms, j2_nrmse_pct,
-    log_space, psd_error_db, response_spectrum, std_dev, tracking_metrics, tracking_metrics_with,
-    xcorr_lag,
+    log_space, median, psd_error_db, response_spectrum, std_dev, tracking_metrics,
+    tracking_metrics_with, xcorr_lag,
 };
 pub use number::{num, num_sig};
 pub use rng::{NoiseRng, derive_seed};
