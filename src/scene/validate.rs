@@ -171,11 +171,17 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
     ];
     for (k, v, lo, hi) in ranges {
         if !(v.is_finite() && v >= lo && v <= hi) {
-            return fail(
-                k,
-                num(v),
-                &format!("must be a finite number from {lo} to {hi:e} (SI units)"),
-            );
+            // A lower bound of f64::MIN_POSITIVE is "> 0", not 300 digits of it.
+            let reason = if lo > 0.0 && lo < 1e-300 {
+                format!("must be a finite number > 0 and ≤ {} (SI units)", num(hi))
+            } else {
+                format!(
+                    "must be a finite number from {} to {} (SI units)",
+                    num(lo),
+                    num(hi)
+                )
+            };
+            return fail(k, num(v), &reason);
         }
     }
     if p.story_mass_kg.len() > MAX_STORIES {
@@ -550,6 +556,26 @@ mod tests {
         .map(|k| (k.to_string(), many.clone()))
         .collect();
         assert!(load_scene("jhu", "bare", &sets).is_err());
+    }
+
+    /// Why: a refused value's limits are read by a person: a range of range-type keys
+    /// must say "> 0", not print f64::MIN_POSITIVE's 300 digits, and 32 as 32, not 3.2e1.
+    #[test]
+    fn a_range_limit_reads_as_a_short_number() {
+        for (k, v, says) in [
+            ("force_range_n", "0", "> 0 and ≤ 1e10"),
+            ("adc_bits", "40", "from 0 to 32 "),
+            ("story_height_m", "200", "from 0 to 100 "),
+        ] {
+            let sets = vec![(k.to_string(), v.to_string())];
+            match load_scene("jhu", "bare", &sets) {
+                Err(e @ SceneError::Invalid { .. }) => {
+                    let m = e.to_string();
+                    assert!(m.contains(says) && m.len() < 200, "{k}={v}: {m}");
+                }
+                other => panic!("{k}={v}: {other:?}"),
+            }
+        }
     }
 
     /// Why: the dampers act through the extrapolated velocity 1.5·v_{n−½} − 0.5·v_{n−3/2}
