@@ -42,6 +42,7 @@ RUNS = {
     "flow": ["--compensation", "flow"],
     "flow,dp": ["--compensation", "flow,dp"],
     "flow,friction": ["--compensation", "flow,friction"],
+    "flow,dp,friction": ["--compensation", "flow,dp,friction"],
 }
 
 

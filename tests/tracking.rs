@@ -431,3 +431,72 @@ fn a_quiet_lvdts_run_suggests_the_crossover_that_puts_attc_ahead_of_dfcs() {
         "the shipped LVDT's run suggests a stiffer loop: {rows:?}"
     );
 }
+
+/// Plain ATTC's feed-forward is the fit's inverse: a fit whose gain sits below the FRF over
+/// 0.5–10 Hz drives the table that much too hard at every frequency a record has, which
+/// the 0.3 Hz loop does not see. Measured (Kobe NIS090 3story, 40 s at fit, sensor table
+/// 640 of `docs/random_tables.py --sensors`: a 1.2 µm LVDT, 8192 Hz control, a 71 Hz
+/// spool): the fit 0.87 % below the FRF, the table at 1.011–1.016 × the reference from
+/// 0.3 to 6 Hz, ATTC 4.27 % against DFCS 4.19 %; with the feed-forward scaled by the fit's
+/// gain there, 4.04 %. Limits: the scale 0.985–0.997, the scaled run ≥ 0.12 point lower
+/// than the unscaled and below DFCS.
+#[test]
+fn a_fit_below_the_frf_over_the_low_band_scales_the_feedforward_down() {
+    if !crate::common::records_available(
+        "a_fit_below_the_frf_over_the_low_band_scales_the_feedforward_down",
+    ) {
+        return;
+    }
+    let config = |c: ControllerChoice| {
+        let mut cfg = RunConfig::new("KOBE_NIS090.AT2", "3story", c, "unused.h5").expect("config");
+        cfg.condition.duration_s = Some(40.0);
+        let p = &mut cfg.scene;
+        p.control_rate_hz = 8192.0;
+        p.valve_model = shakebench::scene::ValveModel::SecondOrder;
+        p.valve_natural_frequency_hz = 71.3;
+        p.valve_damping_ratio = 0.63;
+        p.sensor_delay_samples = 2.0;
+        p.adc_bits = 16.0;
+        p.lvdt_noise_m = 1.18e-6;
+        p.accelerometer_noise_m_per_s2 = 0.00445;
+        p.base_mass_kg = 7154.0;
+        p.guide_viscous_ns_per_m = 786.6;
+        cfg
+    };
+    let attc = |scale: bool| {
+        ControllerChoice::Attc(AttcSettings {
+            scale_low_band: scale,
+            ..AttcSettings::default()
+        })
+    };
+    let d = shakebench::lab::prepare_for(&config(attc(true))).expect("design");
+    let run = |c: ControllerChoice| execute_with(&config(c), Some(d.clone())).expect("run");
+    let (scaled, plain, dfcs) = (
+        run(attc(true)),
+        run(attc(false)),
+        run(ControllerChoice::Dfcs(DfcsSettings::default())),
+    );
+    let j2 = |o: &shakebench::lab::RunOutcome| o.metrics.tracking.j2_nrmse_pct;
+    let gain = scaled.design["low_band_gain"].as_f64();
+    println!(
+        "scale {gain:?}; ATTC {:.3} % scaled, {:.3} % as fitted; DFCS {:.3} %",
+        j2(&scaled),
+        j2(&plain),
+        j2(&dfcs)
+    );
+    assert!(
+        gain.is_some_and(|g| (0.985..=0.997).contains(&g)),
+        "the fit's low-band scale {gain:?}"
+    );
+    assert!(
+        plain.design["low_band_gain"].is_null(),
+        "switched off, unscaled"
+    );
+    assert!(
+        j2(&scaled) <= j2(&plain) - 0.12 && j2(&scaled) < j2(&dfcs),
+        "scaled {:.3} %, as fitted {:.3} %, DFCS {:.3} %",
+        j2(&scaled),
+        j2(&plain),
+        j2(&dfcs)
+    );
+}

@@ -49,6 +49,10 @@ pub struct AttcSettings {
     /// off-centre identifications and was made along the trajectory (the lab layer's
     /// `schedule_feedforward`); `false` keeps the inverse of the trajectory's mean FRF.
     pub schedule_along_trajectory: bool,
+    /// Scale the feed-forward by the fit's gain against the FRF over 0.5–10 Hz where the
+    /// fit sits below it (the lab layer's `scale_low_band`); `false` inverts the fit as
+    /// it is.
+    pub scale_low_band: bool,
 }
 
 impl Default for AttcSettings {
@@ -62,6 +66,7 @@ impl Default for AttcSettings {
             kalman_process_sigma_v: 0.05,
             min_gain_margin_db: 6.0,
             schedule_along_trajectory: true,
+            scale_low_band: true,
         }
     }
 }
@@ -87,6 +92,9 @@ pub struct AttcParams {
     /// Rms, V, of what scheduling the feed-forward along the position changed in `u_ff`
     /// (`None`: not scheduled).
     pub scheduled_correction_rms_v: Option<f64>,
+    /// The scale the feed-forward was given over 0.5–10 Hz, where the fit's gain sat below
+    /// the FRF there (`None`: inverted as fitted).
+    pub low_band_gain: Option<f64>,
 }
 
 /// Margin a lowered loop is given above the least, dB, and how often it is lowered.
@@ -213,6 +221,7 @@ impl AttcParams {
             h_au: h_au.clone(),
             h_xu: h_xu.clone(),
             scheduled_correction_rms_v: None,
+            low_band_gain: None,
         };
         p.lower_to_margin();
         Ok(p)
@@ -427,6 +436,7 @@ impl Controller for Attc {
             "intentional_delay_tau_s": p.intentional_delay_tau_s,
             "integrator_gain_m_per_s_per_v": p.integrator_gain_m_per_s_per_v,
             "scheduled_correction_rms_v": p.scheduled_correction_rms_v,
+            "low_band_gain": p.low_band_gain,
             "kalman": p.kalman.summary(),
             "kalman_gain": p.kalman.gain.as_slice(),
             "h_au": p.h_au,

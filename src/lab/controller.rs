@@ -166,6 +166,7 @@ pub fn build_controller(
             )?;
             check_design_margins("ATTC", &p.margins())?;
             schedule_attc(&mut p, d, reference);
+            super::scale_low_band(&mut p, d, reference.fs_hz);
             Box::new(Attc::new(p))
         }
         ControllerChoice::Dfcs(s) => {

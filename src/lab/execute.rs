@@ -312,6 +312,9 @@ fn execute_reference_then<T>(
         if cfg.controller.designs_along_trajectory() {
             super::design_along(d, &reference);
         }
+        if let Some(note) = super::low_band_note(&cfg.controller, d) {
+            d.notes.push(note);
+        }
         if let Some(note) = super::dp_left_open(d, given) {
             d.notes.push(note);
         }

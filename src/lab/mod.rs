@@ -37,6 +37,7 @@ mod friction_design;
 mod ident_file;
 mod iterate;
 mod loop_outlook;
+mod low_band_gain;
 mod observer;
 mod perf;
 mod protocol;
@@ -107,6 +108,9 @@ pub use iterate::{DEFAULT_GAIN, IterateOptions, IterateOutcome, IterationRow, it
 pub use loop_outlook::{
     CrossoverAdvice, CrossoverOutlook, OUTLOOK_CROSSOVERS_HZ, SUGGEST_BELOW_RATIO,
     crossover_advice, crossover_hint, crossover_outlook, suggested_crossover,
+};
+pub use low_band_gain::{
+    design_low_band_bias, low_band_bias_to_scale, low_band_note, low_band_scale, scale_low_band,
 };
 pub use observer::{Both, NoObserver, Observer, Phase};
 pub use perf::{AllInTiming, time_all_in};
