@@ -450,17 +450,22 @@ fn a_fit_below_the_frf_over_the_low_band_scales_the_feedforward_down() {
     let config = |c: ControllerChoice| {
         let mut cfg = RunConfig::new("KOBE_NIS090.AT2", "3story", c, "unused.h5").expect("config");
         cfg.condition.duration_s = Some(40.0);
-        let p = &mut cfg.scene;
-        p.control_rate_hz = 8192.0;
-        p.valve_model = shakebench::scene::ValveModel::SecondOrder;
-        p.valve_natural_frequency_hz = 71.3;
-        p.valve_damping_ratio = 0.63;
-        p.sensor_delay_samples = 2.0;
-        p.adc_bits = 16.0;
-        p.lvdt_noise_m = 1.18e-6;
-        p.accelerometer_noise_m_per_s2 = 0.00445;
-        p.base_mass_kg = 7154.0;
-        p.guide_viscous_ns_per_m = 786.6;
+        // `docs/random_tables.py --sensors --print 640`.
+        cfg.scene = scene(
+            "3story",
+            &[
+                ("control_rate_hz", "8192"),
+                ("valve_model", "second_order"),
+                ("valve_natural_frequency_hz", "71.3"),
+                ("valve_damping_ratio", "0.63"),
+                ("sensor_delay_samples", "2"),
+                ("adc_bits", "16"),
+                ("lvdt_noise_m", "1.18e-06"),
+                ("accelerometer_noise_m_per_s2", "0.00445"),
+                ("base_mass_kg", "7154"),
+                ("guide_viscous_ns_per_m", "786.6"),
+            ],
+        );
         cfg
     };
     let attc = |scale: bool| {
