@@ -558,8 +558,8 @@ mod tests {
         assert!(load_scene("jhu", "bare", &sets).is_err());
     }
 
-    /// Why: a refused value's limits are read by a person: a range of range-type keys
-    /// must say "> 0", not print f64::MIN_POSITIVE's 300 digits, and 32 as 32, not 3.2e1.
+    /// Why: a refused value's limits are read by a person: a range that starts at
+    /// f64::MIN_POSITIVE must say "> 0", not print its 300 digits, and 32 reads 32, not 3.2e1.
     #[test]
     fn a_range_limit_reads_as_a_short_number() {
         for (k, v, says) in [
