@@ -298,14 +298,8 @@ fn on_a_spool(
 /// from (median |ĥ_au/H_au| − 1).
 fn low_band_bias(o: &shakebench::lab::RunOutcome) -> f64 {
     let d = o.design_inputs.as_ref().expect("a designed run");
-    shakebench::ident::gain_bias_in(
-        &d.frf.frequency_hz,
-        &d.frf.valve_to_acceleration,
-        &d.frf.coherence_acceleration,
-        &d.h_au,
-        shakebench::ident::LOW_BAND_HZ,
-    )
-    .expect("coherent lines in the low band")
+    shakebench::ident::acceleration_gain_bias(&d.frf, &d.h_au)
+        .expect("coherent lines in the low band")
 }
 
 /// Why: one realisation's FRF can hold a periodic distortion its fit cannot follow and

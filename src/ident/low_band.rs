@@ -8,6 +8,7 @@
 //! such a fit for one that misses (`lab::adapted_ident`).
 
 use super::fit::model_at;
+use super::frf::Frf;
 use super::model::RationalModel;
 use crate::signal::median;
 use num_complex::Complex64;
@@ -42,6 +43,19 @@ pub fn gain_bias_in(
         .filter(|v| v.is_finite())
         .collect();
     (!r.is_empty()).then(|| median(&r) - 1.0)
+}
+
+/// [`gain_bias_in`] of a u → a fit `m` against `frf`'s valve → acceleration channel over
+/// [`LOW_BAND_HZ`]: what the protocol's averaging rule and plain ATTC's feed-forward
+/// scale both read.
+pub fn acceleration_gain_bias(frf: &Frf, m: &RationalModel) -> Option<f64> {
+    gain_bias_in(
+        &frf.frequency_hz,
+        &frf.valve_to_acceleration,
+        &frf.coherence_acceleration,
+        m,
+        LOW_BAND_HZ,
+    )
 }
 
 #[cfg(test)]

@@ -18,7 +18,7 @@ pub use fit::{FitOptions, fit_rational, fit_rational_auto, model_at};
 pub use frf::{Frf, estimate_frf};
 pub use joint::{JointChannel, combined_fit_error, fit_joint, fit_joint_auto, fits_a_miss_of};
 pub use loop_ctrl::{ExcitationLoop, ExcitationLoopParams};
-pub use low_band::{LOW_BAND_BIAS, LOW_BAND_HZ, gain_bias_in};
+pub use low_band::{LOW_BAND_BIAS, LOW_BAND_HZ, acceleration_gain_bias, gain_bias_in};
 pub use model::{RationalModel, poly_from_roots, polyval, roots};
 pub use quality::{
     Gate, QualityLimits, QualityReport, coherence_stats, identification_gates, worst_resolution,

@@ -12,7 +12,7 @@ use super::design_inputs::{fit_models, identification_quality};
 use super::protocol::{IdentifyOptions, identify};
 use super::trajectory::identify_off_centre;
 use crate::control::Compensation;
-use crate::ident::{LOW_BAND_BIAS, LOW_BAND_HZ, RationalModel, gain_bias_in};
+use crate::ident::{LOW_BAND_BIAS, LOW_BAND_HZ, RationalModel, acceleration_gain_bias};
 use crate::plant::Fidelity;
 use crate::scene::SceneParams;
 
@@ -329,14 +329,7 @@ fn identify_averaged(
 /// The u → a fit's gain over [`LOW_BAND_HZ`] against the FRF it was fitted to (median
 /// |ĥ/H| − 1; 0 without coherent lines there). Why: see `ident::low_band`.
 fn low_band_bias(frf: &crate::ident::Frf, h_au: &RationalModel) -> f64 {
-    gain_bias_in(
-        &frf.frequency_hz,
-        &frf.valve_to_acceleration,
-        &frf.coherence_acceleration,
-        h_au,
-        LOW_BAND_HZ,
-    )
-    .unwrap_or(0.0)
+    acceleration_gain_bias(frf, h_au).unwrap_or(0.0)
 }
 
 /// [`identify_adapted`]'s level and centring-loop steps.

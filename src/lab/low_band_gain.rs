@@ -20,7 +20,7 @@
 use super::trajectory::frf_along;
 use super::{ControllerChoice, DesignInputs};
 use crate::control::{AttcParams, AttcSettings, filter_offline};
-use crate::ident::{LOW_BAND_HZ, gain_bias_in};
+use crate::ident::{LOW_BAND_HZ, acceleration_gain_bias};
 use num_complex::Complex64;
 
 /// Offline padding of the scaling, s (its taper is an octave wide at 10–20 Hz).
@@ -49,13 +49,7 @@ pub fn design_low_band_bias(d: &DesignInputs) -> Option<f64> {
         _ => None,
     };
     let frf = along.as_ref().unwrap_or(&d.frf);
-    gain_bias_in(
-        &frf.frequency_hz,
-        &frf.valve_to_acceleration,
-        &frf.coherence_acceleration,
-        &d.h_au,
-        LOW_BAND_HZ,
-    )
+    acceleration_gain_bias(frf, &d.h_au)
 }
 
 /// The bias a plain ATTC design with `settings` on `d` is scaled by: any below 0, or
