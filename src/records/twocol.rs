@@ -52,7 +52,7 @@ fn unit_in_header(line: &str) -> Option<Result<f64, String>> {
 }
 
 use super::{G, Record, RecordError};
-use crate::signal::num;
+use crate::signal::{num, num_sig};
 
 /// Parse a two-column (t, a) record.
 pub fn parse_two_column(text: &str, file: &str, name: &str) -> Result<Record, RecordError> {
@@ -167,8 +167,8 @@ pub fn parse_two_column(text: &str, file: &str, name: &str) -> Result<Record, Re
                 line: w[1].1,
                 message: format!(
                     "non-uniform sampling: step {} s, expected {} s",
-                    num(w[1].0 - w[0].0),
-                    num(dt)
+                    num_sig(w[1].0 - w[0].0, 6),
+                    num_sig(dt, 6)
                 ),
             });
         }
@@ -274,6 +274,12 @@ mod tests {
         let r = parse_two_column("time_s,accel_g\n0,0.1\n0.01,0.2\n", "f", "f").expect("ok");
         assert_eq!(r.note, None);
         assert!(parse_two_column("0 1\n0.01 2\n0.03 3\n", "f", "f").is_err());
+        // Why: a jittered time column printed its steps to 17 digits
+        // (0.012314827936528197 s); the message names them to six.
+        let e = parse_two_column("0 1\n0.0102606146 2\n0.0225754425 3\n", "f", "f")
+            .expect_err("uneven")
+            .to_string();
+        assert!(e.contains(":3:") && e.contains("step 0.0123148 s, expected 0.0102606 s"), "{e}");
         assert!(matches!(
             parse_two_column("0 1\n0.01 x\n", "f", "f"),
             Err(RecordError::BadValue { line: 2, .. })
