@@ -1,7 +1,7 @@
 //! Physical sanity checks on a resolved scene; errors name the file, line and key.
 
 use super::error::SceneError;
-use super::params::SceneParams;
+use super::params::{SceneParams, ValveModel};
 use super::source::SceneSource;
 use crate::signal::{num, num_sig};
 
@@ -343,6 +343,80 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
     }
     stiffness_within_step(p, &fail)?;
     damping_within_step(p, &fail)?;
+    valve_within_step(p, &fail)?;
+    Ok(())
+}
+
+/// Most a spool's fastest rate times the physics substep may be (see [`valve_within_step`]).
+pub const SPOOL_STEP_BOUND: f64 = 2.5;
+
+/// The spool must be resolved by the physics substep too: the hydraulic ODE is stepped by
+/// RK4 over h, stable for a rate λ to |λ|·h ≈ 2.8 on the real axis and along the imaginary
+/// one, and to no less than 2.62 between (a spool of ζ 0.5); a scene keeps
+/// [`SPOOL_STEP_BOUND`]. A lag's rate is 1/τ; a second-order spool's fastest is
+/// ω_n·(ζ + √(ζ² − 1)) past critical damping, ω_n below it. Why: `--set
+/// valve_time_constant_s=1e-5` (h/τ = 12) passed, the spool rang from stop to stop every
+/// step and no identification level gave a design; measured at 4096 Hz × 2, a lag runs
+/// at h/τ = 2.44 and fails at 3.05, a 250 Hz, ζ 10 spool (3.84) diverged in 0.07 s and a
+/// 150 Hz one (2.30) ran.
+fn valve_within_step(
+    p: &SceneParams,
+    fail: &dyn Fn(&str, String, &str) -> Result<(), SceneError>,
+) -> Result<(), SceneError> {
+    let h = 1.0 / (p.control_rate_hz * p.physics_substeps);
+    let step = format!(
+        "too fast for the physics step ({:.0} Hz × {} substeps, h = {} µs)",
+        p.control_rate_hz,
+        p.physics_substeps,
+        num_sig(1e6 * h, 3)
+    );
+    // The paper's linear plant is a first-order lag whatever the nonlinear spool is.
+    if h / p.valve_time_constant_s > SPOOL_STEP_BOUND {
+        return fail(
+            "valve_time_constant_s",
+            num(p.valve_time_constant_s),
+            &format!(
+                "is {step}: h/τ = {} > {SPOOL_STEP_BOUND}; raise physics_substeps or control_rate_hz",
+                num_sig(h / p.valve_time_constant_s, 3)
+            ),
+        );
+    }
+    if p.valve_model == ValveModel::SecondOrder {
+        let (wn, z) = (
+            std::f64::consts::TAU * p.valve_natural_frequency_hz,
+            p.valve_damping_ratio,
+        );
+        let rate = if z > 1.0 {
+            wn * (z + (z * z - 1.0).sqrt())
+        } else {
+            wn
+        };
+        if rate * h > SPOOL_STEP_BOUND {
+            let (key, value) = if z > 1.0 {
+                ("valve_damping_ratio", num(z))
+            } else {
+                (
+                    "valve_natural_frequency_hz",
+                    num(p.valve_natural_frequency_hz),
+                )
+            };
+            return fail(
+                key,
+                value,
+                &format!(
+                    "gives a spool of {} Hz, ζ {}, whose fastest rate is {step}: {}·h = {} > {SPOOL_STEP_BOUND}; raise physics_substeps or control_rate_hz",
+                    num(p.valve_natural_frequency_hz),
+                    num(z),
+                    if z > 1.0 {
+                        "ω_n(ζ + √(ζ² − 1))"
+                    } else {
+                        "ω_n"
+                    },
+                    num_sig(rate * h, 3)
+                ),
+            );
+        }
+    }
     Ok(())
 }
 
@@ -641,6 +715,61 @@ mod tests {
             assert!(load_scene("jhu", s, &[]).is_ok(), "{s}");
         }
         assert!(load_scene("jhu", "shear-73", &[]).is_err());
+    }
+
+    /// Why: a 10 µs lag (h/τ = 12 at 4096 Hz × 2) rang from stop to stop under RK4 and a
+    /// 250 Hz, ζ 10 spool diverged; each is refused naming its key and the remedy, runs
+    /// with the step it asks for, and the spools that ran (h/τ 2.44; 150 Hz, ζ 10) pass.
+    #[test]
+    fn a_spool_too_fast_for_the_physics_step_is_refused() {
+        let set = |kv: &[(&str, &str)]| -> Vec<(String, String)> {
+            kv.iter()
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect()
+        };
+        let refused = |kv: &[(&str, &str)], want: &str| match load_scene("jhu", "bare", &set(kv)) {
+            Err(SceneError::Invalid { key, reason, .. }) => {
+                assert_eq!(key, want, "{kv:?}");
+                assert!(
+                    reason.contains("physics_substeps") && reason.contains("> 2"),
+                    "{reason}"
+                );
+            }
+            other => panic!("{kv:?}: {other:?}"),
+        };
+        refused(
+            &[("valve_time_constant_s", "1e-5")],
+            "valve_time_constant_s",
+        );
+        refused(
+            &[("valve_time_constant_s", "4e-5")],
+            "valve_time_constant_s",
+        );
+        let spool = [
+            ("valve_model", "second_order"),
+            ("valve_damping_ratio", "10"),
+        ];
+        refused(
+            &[spool[0], spool[1], ("valve_natural_frequency_hz", "250")],
+            "valve_damping_ratio",
+        );
+        refused(
+            &[spool[0], ("valve_natural_frequency_hz", "5000")],
+            "valve_natural_frequency_hz",
+        );
+        for ok in [
+            vec![("valve_time_constant_s", "5e-5")],
+            vec![
+                ("valve_time_constant_s", "1e-5"),
+                ("physics_substeps", "16"),
+            ],
+            vec![spool[0], spool[1], ("valve_natural_frequency_hz", "150")],
+            vec![spool[0], ("valve_natural_frequency_hz", "3000")],
+            // A second-order spool leaves the lag to the paper's linear plant.
+            vec![spool[0], ("valve_time_constant_s", "0.005")],
+        ] {
+            assert!(load_scene("jhu", "bare", &set(&ok)).is_ok(), "{ok:?}");
+        }
     }
 
     /// Why: a story's damper acts on both its floors, so a light floor under a heavy one
