@@ -1623,6 +1623,35 @@ fn a_table_the_accelerometer_cannot_see_move_is_named_as_such() {
     assert!(!out.exists());
 }
 
+/// Why: where the LVDT's coherence fails at every level (a 2e-5 m³/(s·V) valve, a 100 µm
+/// LVDT), the protocol doubled its level to 2 V with the lines up to 5 Hz still 8 ×
+/// stronger, and the run ended on "--amplitude-v 2 with --emphasis 5:8 … beyond the
+/// valve's 10 V full scale", options nobody had given. The level stops below full scale,
+/// and the refusal is the gates', with what the levels it tried gave.
+#[test]
+fn an_identification_no_level_supports_is_refused_by_its_gates() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let out = dir.path().join("x.h5");
+    let o = bench()
+        .args(["run", "synthetic", "--duration", "5", "--no-cache"])
+        .args(["--set", "lvdt_noise_m=1e-4"])
+        .args(["--set", "valve_gain_m3_per_s_per_v=2e-5", "--out"])
+        .arg(&out)
+        .output()
+        .expect("runs");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("does not support a design"), "{err}");
+    assert!(err.contains("coherence u→x"), "{err}");
+    assert!(
+        err.contains("higher excitation levels did not give a design either: at 0.5 V")
+            && err.contains("at 1 V"),
+        "{err}"
+    );
+    assert!(!err.contains("--amplitude-v 2 with"), "{err}");
+    assert!(!out.exists());
+}
+
 /// Why: a drive iterated on one table and loop, replayed on another (a bare table's drive
 /// with the 1story, an ATTC drive under DFCS), was taken silently; the run must say so,
 /// and say nothing when it is replayed as iterated.

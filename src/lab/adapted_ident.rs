@@ -9,7 +9,7 @@ use super::compensated_ident::{
     identify_compensated,
 };
 use super::design_inputs::{fit_models, identification_quality};
-use super::protocol::{IdentifyOptions, identify};
+use super::protocol::{IdentifyOptions, VALVE_FULL_SCALE_V, identify};
 use super::trajectory::identify_off_centre;
 use crate::control::Compensation;
 use crate::ident::{LOW_BAND_BIAS, LOW_BAND_HZ, RationalModel, acceleration_gain_bias};
@@ -487,8 +487,13 @@ fn identify_stepped(
         } else {
             0.5 * at.amplitude_v
         };
+        // Going up stops where the emphasised lines would pass the valve's full scale:
+        // a 10 µs valve on the shipped table failed its coherence up to 1 V, and the
+        // 2 V step (16 V on the lines up to 5 Hz) ended the run with an error about
+        // options nobody had given.
         let exhausted = if goes_up {
             next_v > IDENT_MAX_AMPLITUDE_V * (1.0 + 1e-9)
+                || next_v * at.emphasis_gain.max(1.0) > VALVE_FULL_SCALE_V
         } else {
             misses.len() as u32 > IDENT_LEVEL_HALVINGS
         };

@@ -64,6 +64,8 @@ pub const PLAIN_AMPLITUDE_V: f64 = 0.25;
 /// measured at 0.5 V. Without flow (dp or friction alone) the square root is there and the
 /// plain level serves (dp alone lower on 15 of the 18 at 0.25 V, friction alone on 15).
 pub const COMPENSATED_AMPLITUDE_V: f64 = 0.5;
+/// The valve command's full scale, V: no excitation line may be driven past it.
+pub const VALVE_FULL_SCALE_V: f64 = 10.0;
 
 /// The plain protocol's emphasis corner, Hz: the lines up to it are driven
 /// [`PLAIN_EMPHASIS_GAIN`] × harder than the rest. Why (session 37): the fits are the
@@ -210,6 +212,12 @@ impl IdentifyOptions {
         self.emphasis_gain != 1.0 && self.emphasis_below_hz > 0.0
     }
 
+    /// The rms-equivalent level the emphasised lines are driven at, V (the level itself
+    /// where no line is emphasised harder than the rest).
+    pub fn emphasised_v(&self) -> f64 {
+        self.amplitude_v * self.emphasis_gain.max(1.0)
+    }
+
     /// Check every option's range before anything is allocated.
     pub fn validate(&self, fs: f64) -> Result<(), LabError> {
         let bad = |s: String| Err(LabError::InvalidInput(s));
@@ -242,7 +250,10 @@ impl IdentifyOptions {
                 self.duration_s, self.period_s
             ));
         }
-        if !(self.amplitude_v.is_finite() && self.amplitude_v > 0.0 && self.amplitude_v <= 10.0) {
+        if !(self.amplitude_v.is_finite()
+            && self.amplitude_v > 0.0
+            && self.amplitude_v <= VALVE_FULL_SCALE_V)
+        {
             return bad(format!(
                 "--amplitude-v {}: must be > 0 and ≤ 10 V (the valve's full scale)",
                 self.amplitude_v
@@ -254,11 +265,11 @@ impl IdentifyOptions {
                 "--emphasis {ef}:{eg}: expected HZ ≥ 0 and 0 < GAIN ≤ {MAX_EMPHASIS_GAIN} (an amplitude factor on the lines up to HZ; 0:1 is a flat drive)"
             ));
         }
-        if self.amplitude_v * eg.max(1.0) > 10.0 {
+        if self.emphasised_v() > VALVE_FULL_SCALE_V {
             return bad(format!(
                 "--amplitude-v {} with --emphasis {ef}:{eg}: the emphasised lines would be driven at {} V rms-equivalent, beyond the valve's 10 V full scale",
                 self.amplitude_v,
-                self.amplitude_v * eg
+                self.emphasised_v()
             ));
         }
         if !(1..=MAX_REALIZATIONS).contains(&self.realizations)
