@@ -228,11 +228,29 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
         );
     }
     if p.return_pressure_pa >= p.supply_pressure_pa {
-        return fail(
-            "return_pressure_pa",
-            num(p.return_pressure_pa),
-            "must be below supply_pressure_pa",
-        );
+        // Name the one given on the command line: `--set supply_pressure_pa=1e5` was
+        // refused as the scene file's return pressure.
+        let supply_set = src.locate("supply_pressure_pa").0.starts_with("--set");
+        let return_set = src.locate("return_pressure_pa").0.starts_with("--set");
+        return if supply_set && !return_set {
+            fail(
+                "supply_pressure_pa",
+                num(p.supply_pressure_pa),
+                &format!(
+                    "must be above return_pressure_pa = {} Pa",
+                    num(p.return_pressure_pa)
+                ),
+            )
+        } else {
+            fail(
+                "return_pressure_pa",
+                num(p.return_pressure_pa),
+                &format!(
+                    "must be below supply_pressure_pa = {} Pa",
+                    num(p.supply_pressure_pa)
+                ),
+            )
+        };
     }
     if p.guide_friction_coefficient > 0.0 && p.guide_friction_transition_m_per_s <= 0.0 {
         return fail(
@@ -715,6 +733,37 @@ mod tests {
             assert!(load_scene("jhu", s, &[]).is_ok(), "{s}");
         }
         assert!(load_scene("jhu", "shear-73", &[]).is_err());
+    }
+
+    /// Why: `--set supply_pressure_pa=1e5` was refused as the scene file's
+    /// `return_pressure_pa`, a key the user had not touched; the key given is named, with
+    /// the other's value.
+    #[test]
+    fn a_supply_below_the_return_names_the_key_that_was_set() {
+        let one = |k: &str, v: &str| vec![(k.to_string(), v.to_string())];
+        match load_scene("jhu", "bare", &one("supply_pressure_pa", "1e5")) {
+            Err(SceneError::Invalid {
+                location,
+                key,
+                reason,
+                ..
+            }) => {
+                assert_eq!(key, "supply_pressure_pa");
+                assert!(location.starts_with("--set"), "{location}");
+                assert!(
+                    reason.contains("return_pressure_pa = 340000 Pa"),
+                    "{reason}"
+                );
+            }
+            other => panic!("{other:?}"),
+        }
+        match load_scene("jhu", "bare", &one("return_pressure_pa", "3e7")) {
+            Err(SceneError::Invalid { key, reason, .. }) => {
+                assert_eq!(key, "return_pressure_pa");
+                assert!(reason.contains("supply_pressure_pa = "), "{reason}");
+            }
+            other => panic!("{other:?}"),
+        }
     }
 
     /// Why: a 10 µs lag (h/τ = 12 at 4096 Hz × 2) rang from stop to stop under RK4 and a
