@@ -293,7 +293,7 @@ pub(super) fn prepare_from(
             )
         }
         None => {
-            let o = IdentifyOptions::for_run(seed, compensation);
+            let o = IdentifyOptions::for_run(seed, compensation).within_nyquist(p.control_rate_hz);
             let made = identify_at_a_linear_level(p, fidelity, &o)?;
             let rest = measure_rest_noise(p, fidelity, seed, made.id.options.loop_kp_v_per_m)?;
             let res = made.id.resolution_hz(p.control_rate_hz);

@@ -207,6 +207,16 @@ impl IdentifyOptions {
         }
     }
 
+    /// The protocol on a table whose control loop runs at `fs` Hz: its band ends at the
+    /// Nyquist frequency where that is below the protocol's 200 Hz. Why: at
+    /// `control_rate_hz` below 400 Hz every design was refused with "--band-hz: upper edge
+    /// 200 Hz is above the Nyquist frequency", an option nobody had given (at 400 Hz,
+    /// where the band just fits, plain ATTC tracks Kobe at 2.4 %).
+    pub fn within_nyquist(mut self, fs: f64) -> Self {
+        self.band_hz.1 = self.band_hz.1.min(0.5 * fs);
+        self
+    }
+
     /// Whether the drive is emphasised below a corner (not flat).
     pub fn is_emphasised(&self) -> bool {
         self.emphasis_gain != 1.0 && self.emphasis_below_hz > 0.0
@@ -630,6 +640,21 @@ pub fn compensated(
 mod tests {
     use super::*;
     use crate::plant::{adc_lsb, noise_sigma_at_rate};
+
+    /// Why: below a 400 Hz loop the protocol's 200 Hz band passed the Nyquist frequency and
+    /// every design was refused naming `--band-hz`, which nobody had given. On such a
+    /// table the protocol ends at Nyquist; elsewhere it is the protocol, bit for bit.
+    #[test]
+    fn the_protocols_band_ends_at_the_loops_nyquist_frequency() {
+        let o = IdentifyOptions::for_run(1, Compensation::NONE);
+        assert!(o.validate(300.0).is_err());
+        let at = o.clone().within_nyquist(300.0);
+        assert_eq!(at.band_hz, (0.1, 150.0));
+        assert!(at.validate(300.0).is_ok());
+        for fs in [400.0, 1000.0, 4096.0, 8192.0] {
+            assert_eq!(o.clone().within_nyquist(fs), o, "{fs}");
+        }
+    }
 
     /// Under a coarse ADC a still LVDT reads a constant, yet a moving one reads at least the
     /// step's own noise: the design must not take the still reading's near-zero for the

@@ -48,7 +48,7 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
         PlantArg::Nonlinear => Fidelity::Nonlinear,
     };
     let compensation = crate::lab::Compensation::parse(&a.compensation).map_err(BadInput)?;
-    let d = IdentifyOptions::for_run(a.seed, compensation);
+    let d = IdentifyOptions::for_run(a.seed, compensation).within_nyquist(p.control_rate_hz);
     let (emphasis_below_hz, emphasis_gain) = match &a.emphasis {
         Some(e) => parse_emphasis(e)?,
         None => (d.emphasis_below_hz, d.emphasis_gain),
