@@ -279,7 +279,10 @@ mod tests {
         let e = parse_two_column("0 1\n0.0102606146 2\n0.0225754425 3\n", "f", "f")
             .expect_err("uneven")
             .to_string();
-        assert!(e.contains(":3:") && e.contains("step 0.0123148 s, expected 0.0102606 s"), "{e}");
+        assert!(
+            e.contains(":3:") && e.contains("step 0.0123148 s, expected 0.0102606 s"),
+            "{e}"
+        );
         assert!(matches!(
             parse_two_column("0 1\n0.01 x\n", "f", "f"),
             Err(RecordError::BadValue { line: 2, .. })
