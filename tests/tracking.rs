@@ -505,3 +505,36 @@ fn a_fit_below_the_frf_over_the_low_band_scales_the_feedforward_down() {
         j2(&dfcs)
     );
 }
+
+/// Why: a smooth feed-forward rounded into a coarse DAC's codes sample by sample leaves a
+/// rounding error that follows the command, where the table answers (its oil column);
+/// with a 10-bit DAC plain ATTC tracked Kobe at 28.6 % against DFCS's 15.4 % (DFCS's LVDT
+/// noise dithers its own command). Written with error feedback the DAC's error is
+/// first-order shaped toward Nyquist and ATTC tracks as with the shipped 18-bit DAC.
+/// Limits (measured on the embedded motion, bare): with error feedback ATTC within 0.3
+/// point of the 18-bit run and below DFCS; rounded, ≥ 4 × that.
+#[test]
+fn a_coarse_dac_written_with_error_feedback_tracks_as_a_fine_one() {
+    let run = |bits: &str, coding: &str, c: ControllerChoice| {
+        let mut cfg = RunConfig::new("synthetic", "bare", c, "unused.h5").expect("config");
+        cfg.scene = scene("bare", &[("dac_bits", bits), ("dac_coding", coding)]);
+        execute_with(&cfg, None)
+            .expect("run")
+            .metrics
+            .tracking
+            .j2_nrmse_pct
+    };
+    let attc = || ControllerChoice::Attc(AttcSettings::default());
+    let fine = run("18", "error_feedback", attc());
+    let shaped = run("10", "error_feedback", attc());
+    let rounded = run("10", "rounded", attc());
+    let dfcs = run("10", "error_feedback", ControllerChoice::Dfcs(DfcsSettings::default()));
+    println!(
+        "ATTC 18-bit {fine:.3} %; 10-bit: error feedback {shaped:.3} %, rounded {rounded:.3} %; DFCS {dfcs:.3} %"
+    );
+    assert!(
+        shaped <= fine + 0.3 && shaped < dfcs,
+        "10-bit with error feedback {shaped:.3} %, 18-bit {fine:.3} %, DFCS {dfcs:.3} %"
+    );
+    assert!(rounded >= 4.0 * shaped, "rounded {rounded:.3} %, shaped {shaped:.3} %");
+}

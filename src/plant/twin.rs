@@ -141,6 +141,8 @@ pub struct Twin {
     dead: DeadTime,
     sensors: Sensors,
     u_held: f64,
+    /// The DAC's last rounding error, carried into the next code (error feedback), V.
+    dac_error_v: f64,
     supply_pa: f64,
     return_pa: f64,
     x: Vec<f64>,
@@ -195,6 +197,7 @@ impl Twin {
                 0.0
             },
             dead_ticks,
+            error_feedback: p.dac_coding == crate::scene::DacCoding::ErrorFeedback,
         };
         // The scene's noise figures are σ at the reference rate; the transducers keep
         // their noise density at the scene's control rate.
@@ -274,6 +277,7 @@ impl Twin {
             dead: DeadTime::new(dead_ticks),
             sensors,
             u_held: 0.0,
+            dac_error_v: 0.0,
             supply_pa: p.supply_pressure_pa,
             return_pa: p.return_pressure_pa,
             x: vec![0.0; n],
@@ -430,9 +434,10 @@ impl Twin {
         })
     }
 
-    /// Valve electronics: condition command `u[k]` (V) and queue it through the dead time.
+    /// Valve electronics: saturate command `u[k]` (V), write it into the DAC's codes
+    /// ([`ValveParams::code`]) and queue it through the dead time.
     pub fn apply_command(&mut self, u: f64) {
-        let c = self.valve.condition(u);
+        let c = self.valve.code(u, &mut self.dac_error_v);
         self.u_held = self.dead.push(c);
     }
 

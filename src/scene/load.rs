@@ -2,7 +2,7 @@
 
 use super::error::SceneError;
 use super::extends;
-use super::params::{MechanicsStepper, SceneParams, SpecimenParams, ValveModel};
+use super::params::{DacCoding, MechanicsStepper, SceneParams, SpecimenParams, ValveModel};
 use super::source::SceneSource;
 use super::validate::validate;
 use serde::Deserialize;
@@ -116,6 +116,8 @@ struct ValveSection {
     valve_damping_ratio: f64,
     command_limit_v: f64,
     dac_bits: f64,
+    #[serde(default)]
+    dac_coding: DacCoding,
 }
 
 #[derive(Deserialize)]
@@ -313,6 +315,7 @@ pub fn load_scene_text(
         valve_damping_ratio: sf.valve.valve_damping_ratio,
         command_limit_v: sf.valve.command_limit_v,
         dac_bits: sf.valve.dac_bits,
+        dac_coding: sf.valve.dac_coding,
         lvdt_noise_m: sf.sensors.lvdt_noise_m,
         lvdt_range_m: sf.sensors.lvdt_range_m,
         accelerometer_noise_m_per_s2: sf.sensors.accelerometer_noise_m_per_s2,

@@ -14,6 +14,6 @@ pub use extends::MAX_EXTENDS_DEPTH;
 pub use load::{
     EMBEDDED_SCENES, EMBEDDED_SPECIMENS, apply_set, generated_specimen, load_scene, load_scene_text,
 };
-pub use params::{MechanicsStepper, SceneParams, SpecimenParams, ValveModel};
+pub use params::{DacCoding, MechanicsStepper, SceneParams, SpecimenParams, ValveModel};
 pub use source::SceneSource;
 pub use validate::validate;

@@ -12,6 +12,18 @@ pub enum ValveModel {
     SecondOrder,
 }
 
+/// How the controller's output stage writes the valve command into the DAC's codes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DacCoding {
+    /// Each code carries the last one's rounding error (first-order noise shaping), as a
+    /// digital controller writes a coarse DAC.
+    #[default]
+    ErrorFeedback,
+    /// Each command rounded on its own.
+    Rounded,
+}
+
 /// How the multibody chain is stepped.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -139,6 +151,9 @@ pub struct SceneParams {
     pub valve_damping_ratio: f64,
     pub command_limit_v: f64,
     pub dac_bits: f64,
+    /// How the codes are written (`error_feedback`, the default, or `rounded`).
+    #[serde(default)]
+    pub dac_coding: DacCoding,
     // sensors: each noise figure is σ per sample at `plant::NOISE_REFERENCE_RATE_HZ`
     // (4096 Hz); the twin keeps the density at other control rates.
     pub lvdt_noise_m: f64,
@@ -292,6 +307,7 @@ impl SceneParams {
             "valve_damping_ratio",
             "command_limit_v",
             "dac_bits",
+            "dac_coding",
             "lvdt_noise_m",
             "lvdt_range_m",
             "accelerometer_noise_m_per_s2",
