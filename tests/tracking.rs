@@ -528,7 +528,11 @@ fn a_coarse_dac_written_with_error_feedback_tracks_as_a_fine_one() {
     let fine = run("18", "error_feedback", attc());
     let shaped = run("10", "error_feedback", attc());
     let rounded = run("10", "rounded", attc());
-    let dfcs = run("10", "error_feedback", ControllerChoice::Dfcs(DfcsSettings::default()));
+    let dfcs = run(
+        "10",
+        "error_feedback",
+        ControllerChoice::Dfcs(DfcsSettings::default()),
+    );
     println!(
         "ATTC 18-bit {fine:.3} %; 10-bit: error feedback {shaped:.3} %, rounded {rounded:.3} %; DFCS {dfcs:.3} %"
     );
@@ -536,5 +540,8 @@ fn a_coarse_dac_written_with_error_feedback_tracks_as_a_fine_one() {
         shaped <= fine + 0.3 && shaped < dfcs,
         "10-bit with error feedback {shaped:.3} %, 18-bit {fine:.3} %, DFCS {dfcs:.3} %"
     );
-    assert!(rounded >= 4.0 * shaped, "rounded {rounded:.3} %, shaped {shaped:.3} %");
+    assert!(
+        rounded >= 4.0 * shaped,
+        "rounded {rounded:.3} %, shaped {shaped:.3} %"
+    );
 }
