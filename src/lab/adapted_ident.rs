@@ -488,8 +488,8 @@ fn identify_stepped(
             0.5 * at.amplitude_v
         };
         // Going up stops where the emphasised lines would pass the valve's full scale:
-        // a 10 µs valve on the shipped table failed its coherence up to 1 V, and the
-        // 2 V step (16 V on the lines up to 5 Hz) ended the run with an error about
+        // a 2e-5 m³/(s·V) valve under a 100 µm LVDT failed its coherence up to 1 V, and
+        // the 2 V step (16 V on the lines up to 5 Hz) ended the run with an error about
         // options nobody had given.
         let exhausted = if goes_up {
             next_v > IDENT_MAX_AMPLITUDE_V * (1.0 + 1e-9)

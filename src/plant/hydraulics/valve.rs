@@ -41,9 +41,7 @@ impl ValveParams {
             u
         }
     }
-}
 
-impl ValveParams {
     /// The command the DAC puts out for `u` (V) this tick. With error feedback the last
     /// code's rounding error `carried` (V) is taken off first, v = u − ε_{k−1}, and the
     /// new one kept, ε_k = Q(v) − v, so the output is u + ε_k − ε_{k−1}: the rounding
