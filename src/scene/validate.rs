@@ -365,6 +365,11 @@ pub fn validate(p: &SceneParams, src: &SceneSource) -> Result<(), SceneError> {
     Ok(())
 }
 
+/// The physics substep h = 1/(control rate × substeps), s, that every bound below is on.
+fn physics_step_s(p: &SceneParams) -> f64 {
+    1.0 / (p.control_rate_hz * p.physics_substeps)
+}
+
 /// Most a spool's fastest rate times the physics substep may be (see [`valve_within_step`]).
 pub const SPOOL_STEP_BOUND: f64 = 2.5;
 
@@ -381,7 +386,7 @@ fn valve_within_step(
     p: &SceneParams,
     fail: &dyn Fn(&str, String, &str) -> Result<(), SceneError>,
 ) -> Result<(), SceneError> {
-    let h = 1.0 / (p.control_rate_hz * p.physics_substeps);
+    let h = physics_step_s(p);
     let step = format!(
         "too fast for the physics step ({:.0} Hz × {} substeps, h = {} µs)",
         p.control_rate_hz,
@@ -457,7 +462,7 @@ fn damping_within_step(
     p: &SceneParams,
     fail: &dyn Fn(&str, String, &str) -> Result<(), SceneError>,
 ) -> Result<(), SceneError> {
-    let h = 1.0 / (p.control_rate_hz * p.physics_substeps);
+    let h = physics_step_s(p);
     let base = (
         "base_damping_ns_per_m",
         p.base_damping_ns_per_m,
@@ -558,7 +563,7 @@ fn stiffness_within_step(
     p: &SceneParams,
     fail: &dyn Fn(&str, String, &str) -> Result<(), SceneError>,
 ) -> Result<(), SceneError> {
-    let h = 1.0 / (p.control_rate_hz * p.physics_substeps);
+    let h = physics_step_s(p);
     let oil = (p.oil_stiffness_n_per_m() / p.table_mass_kg).sqrt();
     let base = (p.base_stiffness_n_per_m / p.base_mass_kg).sqrt();
     // (key, ω, value, the mass it acts on: the mode is stiffness over mass, and either may

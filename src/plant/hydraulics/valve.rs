@@ -47,7 +47,7 @@ impl ValveParams {
     /// new one kept, ε_k = Q(v) − v, so the output is u + ε_k − ε_{k−1}: the rounding
     /// error passes through 1 − z⁻¹, which at f ≪ fs scales it by 2·sin(πf/fs) (0.04 at
     /// the 27 Hz oil column of a 4096 Hz loop) and the sum of the output's error stays
-    /// within one step. Why: a smooth feed-forward rounded sample by sample leaves an
+    /// within half a step. Why: a smooth feed-forward rounded sample by sample leaves an
     /// error that follows the command, concentrated where the table answers: with a
     /// 12-bit DAC (4.9 mV) plain ATTC tracked Kobe at 6.8 % instead of 2.5 %, with 10 bits
     /// at 28.6 % (DFCS, whose LVDT noise dithers its command, 15.4 %), with 8 bits at
