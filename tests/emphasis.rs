@@ -138,3 +138,79 @@ fn an_emphasis_that_takes_the_piston_far_off_mid_stroke_is_lowered() {
         "sized {sized_j2:.2} % against ×8 {unsized_j2:.2} %"
     );
 }
+
+/// Random table 682 of `docs/random_tables.py --specimens` (session 45): 818 kg on a
+/// 0.9e-3 m² piston over 0.13 L of stiff oil, ±32.6 mm, with a 4-story random building
+/// ([`BUILDING_682`]).
+const TABLE_682: [&str; 12] = [
+    "table_mass_kg=818.3",
+    "piston_area_m2=0.000903",
+    "stroke_m=0.03261",
+    "chamber_volume_m3=0.0001258",
+    "bulk_modulus_pa=1.05e+09",
+    "valve_gain_m3_per_s_per_v=0.0002371",
+    "supply_pressure_pa=1.922e+07",
+    "valve_time_constant_s=0.003188",
+    "valve_dead_time_s=0.002908",
+    "rated_velocity_m_per_s=0.4948",
+    "guide_friction_coefficient=0.003601",
+    "base_stiffness_n_per_m=3.55e+08",
+];
+
+/// Draw 682's building: 291 kg in four stories, its first mode at 3.2 Hz.
+const BUILDING_682: &str = r#"name = "rand682"
+description = "random"
+story_mass_kg = [101.29919949042531, 70.5245015517477, 56.975721834338344, 62.55592968953968]
+story_stiffness_n_per_m = [199740.77255455847, 246016.27170235594, 248198.81131508376, 298971.51082987315]
+story_damping_ns_per_m = [360.9021573246705, 444.5151686298824, 448.4586962562455, 540.1974862575689]
+story_height_m = 0.6
+"#;
+
+/// Why: the fits are the valve linearised under the identification's own load, and a
+/// drive that rings a light table's modes loads it as no test does: the feed-forward then
+/// inverts a valve weaker than the run's. Measured (table 682, Loma Prieta CLS090 40 s at
+/// fit): the protocol's 0.25 V loaded the valve by 31.2 % of P_s − P_r rms, and the table
+/// answered 1.06–1.07 × the fit from 0.2 to 10 Hz, plain ATTC 9.12 %; the protocol now
+/// halves the level while the load is above 15 % (0.125 V 18.0 %, 62.5 mV 9.9 %), 5.67 %,
+/// and DFCS from the same file 19.65 %. Limits: the level and its load, the note, ATTC ≤
+/// 6.5 % and ≤ 0.75 × the 0.25 V design's.
+#[test]
+fn an_identification_that_loads_the_valve_heavily_is_made_at_a_lower_level() {
+    if !records_available("an_identification_that_loads_the_valve_heavily_is_made_at_a_lower_level")
+    {
+        return;
+    }
+    let dir = tempfile::tempdir().expect("tmp");
+    let building = dir.path().join("rand682.toml");
+    std::fs::write(&building, BUILDING_682).expect("building");
+    let building = building.to_str().expect("path");
+    let sets: Vec<&str> = TABLE_682.iter().flat_map(|kv| ["--set", kv]).collect();
+    let base = [["--specimen", building].as_slice(), &sets].concat();
+    let run = [["RSN753_LOMAP_CLS090.AT2"].as_slice(), &base].concat();
+    // An explicit --amplitude-v is taken as given: the protocol's level, unadapted.
+    let loud_args = [base.as_slice(), &["--amplitude-v", "0.25"]].concat();
+    let (loud, loud_id) = attc_from_identify(dir.path(), "loud.h5", &loud_args, &run);
+    let (low, id) = attc_from_identify(dir.path(), "protocol.h5", &base, &run);
+    println!("0.25 V {loud:.2} %, protocol {low:.2} %: {}", id["notes"]);
+    let share = |v: &serde_json::Value| {
+        v["identified"]["valve_load_share"]
+            .as_f64()
+            .expect("load share")
+    };
+    assert!(share(&loud_id) > 0.25, "{}", share(&loud_id));
+    assert_eq!(id["identified"]["amplitude_v"], 0.0625);
+    assert!(share(&id) <= 0.15, "{}", share(&id));
+    let notes = id["notes"].as_array().expect("notes");
+    assert!(
+        notes
+            .iter()
+            .filter_map(|n| n.as_str())
+            .any(|n| n.starts_with("identified at 0.0625 V rms, not 0.25 V")
+                && n.contains("loaded the valve")),
+        "{notes:?}"
+    );
+    assert!(
+        low <= 6.5 && low <= 0.75 * loud,
+        "protocol {low:.2} % against 0.25 V {loud:.2} %"
+    );
+}

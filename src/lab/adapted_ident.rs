@@ -77,13 +77,46 @@ pub const EMPHASIS_MAX_STROKE_SHARE: f64 = 0.06;
 /// An emphasis is lowered where the displacement is above this many times the bound.
 const EMPHASIS_RESIZE_ABOVE: f64 = 1.05;
 
+/// Most rms load pressure, as a share of the measured supply-minus-return span, an
+/// identification without the flow linearisation may put on the valve: above it the level
+/// is halved (at most [`IDENT_LOAD_HALVINGS`] times, the protocol's emphasis restored) and
+/// the lower identification kept where it passes every gate. Why: the fits are the valve
+/// linearised under the identification's own load, and a drive that rings a light table's
+/// modes loads it as no record does. On the shipped table the plain protocol loads the
+/// valve by 5.9–6.1 % (bare, 3story) and a record at `--scale fit` by 1–4 %; on a random
+/// 1.1 t table with a 4-story random building of session 45 (draw 682: 0.9e-3 m² over
+/// 0.13 L of stiff oil) it loaded it by 31 %, mostly at 20–35 Hz, against the run's 1.5 %,
+/// and the table answered Loma Prieta CLS090 1.06–1.07 × the fit at every band from 0.2 to
+/// 10 Hz: plain ATTC 9.12 %; identified at 0.125 V (18 %) 6.1 %, at 62.5 mV (9.9 %) 5.67 %.
+/// Of the 64 random tables and specimens of sessions 42–45 six load the valve above it.
+pub const IDENT_MAX_LOAD_SHARE: f64 = 0.15;
+/// How often the level may be halved for [`IDENT_MAX_LOAD_SHARE`] (0.25 V → 62.5 mV).
+pub const IDENT_LOAD_HALVINGS: u32 = 2;
+
+/// The averaged periods of an identification's first realisation, as a sample range.
+fn averaged_range(id: &super::protocol::Identification, len: usize) -> std::ops::Range<usize> {
+    let a = (id.skip_periods * id.period).min(len);
+    let b = (id.periods * id.period).clamp(a, len);
+    a..b
+}
+
 /// The rms of the measured piston displacement over an identification's first
 /// realisation's averaged periods, m (its mean removed).
 fn displacement_rms(id: &super::protocol::Identification) -> f64 {
     let x = &id.data.actuator_displacement;
-    let a = (id.skip_periods * id.period).min(x.len());
-    let b = (id.periods * id.period).clamp(a, x.len());
-    crate::signal::std_dev(&x[a..b])
+    crate::signal::std_dev(&x[averaged_range(id, x.len())])
+}
+
+/// The rms of the measured load pressure over the same periods (its mean removed), as a
+/// share of the measured supply-minus-return span (NaN without a span).
+pub fn load_share(id: &super::protocol::Identification) -> f64 {
+    let p = id.data.load_pressure_measured();
+    let span = id.data.pressure_span_measured_pa;
+    if span > 0.0 {
+        crate::signal::std_dev(&p[averaged_range(id, p.len())]) / span
+    } else {
+        f64::NAN
+    }
 }
 
 /// Whether an identification's fits (or fresh ones) pass every gate.
@@ -208,7 +241,7 @@ fn identify_averaged(
     o: &IdentifyOptions,
     adapt: Adapt,
 ) -> super::LabResult<CompensatedIdentification> {
-    let made = identify_stepped(p, fidelity, o, adapt)?;
+    let made = identify_unloaded(p, fidelity, o, adapt)?;
     if !adapt.realizations || o.realizations != 1 {
         return Ok(made);
     }
@@ -330,6 +363,74 @@ fn identify_averaged(
 /// |ĥ/H| − 1; 0 without coherent lines there). Why: see `ident::low_band`.
 fn low_band_bias(frf: &crate::ident::Frf, h_au: &RationalModel) -> f64 {
     acceleration_gain_bias(frf, h_au).unwrap_or(0.0)
+}
+
+/// [`identify_stepped`], then, for a design without the flow linearisation whose
+/// identification passes every gate, its level halved while it loads the valve by more
+/// than [`IDENT_MAX_LOAD_SHARE`] (see there), each lower identification kept where it
+/// passes every gate too, with a note.
+fn identify_unloaded(
+    p: &SceneParams,
+    fidelity: Fidelity,
+    o: &IdentifyOptions,
+    adapt: Adapt,
+) -> super::LabResult<CompensatedIdentification> {
+    let mut made = identify_stepped(p, fidelity, o, adapt)?;
+    if !adapt.level || o.compensation.flow || !designs(p, &made) {
+        return Ok(made);
+    }
+    let first = (made.id.options.amplitude_v, load_share(&made.id));
+    let mut steps: Vec<String> = Vec::new();
+    for _ in 0..IDENT_LOAD_HALVINGS {
+        // A share not measured (NaN) is no reason to go lower.
+        let share = load_share(&made.id);
+        if share.is_nan() || share <= IDENT_MAX_LOAD_SHARE {
+            break;
+        }
+        let lower = IdentifyOptions {
+            amplitude_v: 0.5 * made.id.options.amplitude_v,
+            loop_kp_v_per_m: made.id.options.loop_kp_v_per_m,
+            ..o.clone()
+        };
+        let level = lower.amplitude_v;
+        let fixed = Adapt {
+            level: false,
+            ..adapt
+        };
+        match identify_stepped(p, fidelity, &lower, fixed) {
+            Ok(m) if designs(p, &m) => {
+                steps.push(format!("{level} V {:.1} %", 100.0 * load_share(&m.id)));
+                made = m;
+            }
+            Ok(_) | Err(_) => {
+                steps.push(format!("{level} V gave no design"));
+                break;
+            }
+        }
+    }
+    if !steps.is_empty() {
+        let load = format!(
+            "at {} V the drive loaded the valve by {:.1} % of the supply-minus-return pressure rms (most {:.0} %), and the fits are the valve linearised under a load heavier than a test's",
+            first.0,
+            100.0 * first.1,
+            100.0 * IDENT_MAX_LOAD_SHARE
+        );
+        made.notes.push(if made.id.options.amplitude_v < first.0 {
+            format!(
+                "identified at {} V rms, not {} V: {load}; lower: {}",
+                made.id.options.amplitude_v,
+                first.0,
+                steps.join(", ")
+            )
+        } else {
+            format!(
+                "identified at {} V rms although {load}: {}",
+                first.0,
+                steps.join(", ")
+            )
+        });
+    }
+    Ok(made)
 }
 
 /// [`identify_adapted`]'s level and centring-loop steps.

@@ -56,8 +56,10 @@ fn fnv(bytes: &[u8], mut h: u64) -> u64 {
 /// where the coherence gates fail at 0.25 V, and the fit with a spool's pole is kept where it
 /// holds a mode the paper's structure misses (an entry from before may hold other fits);
 /// 14: one realisation whose u → a fit holds its gain over 0.5–10 Hz more than 2 % off the
-/// FRF is averaged as one whose fits miss.
-const CACHE_FORMAT: u64 = 14;
+/// FRF is averaged as one whose fits miss; 15: an identification without the flow
+/// linearisation that loads the valve by more than 15 % of the supply-minus-return pressure
+/// rms is made again at a lower level (an entry from before holds the louder one).
+const CACHE_FORMAT: u64 = 15;
 
 /// The cache key of an identification: FNV-1a of everything that shapes it.
 pub fn cache_key(

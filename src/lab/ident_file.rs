@@ -606,6 +606,11 @@ pub fn write_identification(
     )?;
     w.attr_f64(g, "loop_kp_v_per_m", id.options.loop_kp_v_per_m)?;
     w.attr_f64(g, "off_centre_share", id.options.off_centre_share)?;
+    // The load it put on the valve: P_L rms over the measured supply-minus-return span.
+    let load = super::adapted_ident::load_share(id);
+    if load.is_finite() {
+        w.attr_f64(g, "valve_load_share", load)?;
+    }
     write_frf(&w, &id.frf)?;
     write_load_pressure(&w, &id.load_pressure())?;
     if let Some(oc) = off_centre {

@@ -50,8 +50,8 @@ mod trajectory;
 
 pub use crate::signal::median;
 pub use adapted_ident::{
-    AVERAGE_ABOVE_FIT_ERROR, AVERAGE_KEEP_RATIO, AVERAGED_REALIZATIONS, Adapt, identify_adapted,
-    identify_at_a_linear_level,
+    AVERAGE_ABOVE_FIT_ERROR, AVERAGE_KEEP_RATIO, AVERAGED_REALIZATIONS, Adapt, IDENT_LOAD_HALVINGS,
+    IDENT_MAX_LOAD_SHARE, identify_adapted, identify_at_a_linear_level, load_share,
 };
 pub use cache::{
     cache_entry, cache_key, clear_cache, default_cache_dir, prepare_cached, prepare_for,

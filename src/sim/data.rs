@@ -91,6 +91,9 @@ pub struct RunData {
     /// Chamber pressures as the transducers read them, Pa.
     pub pressure_1_measured: Vec<f64>,
     pub pressure_2_measured: Vec<f64>,
+    /// Mean of the supply-minus-return pressure reading over the run, Pa (the span the
+    /// valve's square-root law is read against; not a series of the run file).
+    pub pressure_span_measured_pa: f64,
     /// floors × samples.
     pub floor_acceleration: Vec<Vec<f64>>,
     /// floors × samples.
@@ -145,6 +148,7 @@ impl RunData {
             base_displacement: v(),
             pressure_1_measured: v(),
             pressure_2_measured: v(),
+            pressure_span_measured_pa: 0.0,
             floor_acceleration: (0..floors).map(|_| v()).collect(),
             story_drift: (0..floors).map(|_| v()).collect(),
             floor_displacement: (0..floors).map(|_| v()).collect(),

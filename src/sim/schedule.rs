@@ -330,6 +330,10 @@ fn record_system(
     r.chamber_pressure_2.push(t.hydraulics.p2_pa);
     r.pressure_1_measured.push(m.pressure_1_pa);
     r.pressure_2_measured.push(m.pressure_2_pa);
+    // Running mean over the samples recorded so far (this one included).
+    let n = r.pressure_2_measured.len() as f64;
+    r.pressure_span_measured_pa +=
+        (m.supply_pressure_pa - m.return_pressure_pa - r.pressure_span_measured_pa) / n;
     r.valve_command.push(c.command_v);
     r.valve_held.push(plant.0.held_command());
     r.command_feedforward.push(c.feedforward_v);

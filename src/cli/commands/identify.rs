@@ -167,6 +167,8 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
                 "excitation_signal_rms_v": crate::lab::excitation_rms(&id.excitation),
                 "loop_kp_v_per_m": id.options.loop_kp_v_per_m,
                 "realizations": id.options.realizations,
+                // Its load pressure rms over the supply-minus-return span, as measured.
+                "valve_load_share": crate::lab::load_share(&id),
             },
             // The same identification with the piston held off mid stroke (plain designs).
             "off_centre": off_centre.as_ref().map(|c| serde_json::json!({
