@@ -223,6 +223,14 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
             format!("{} V rms, flat", id.options.amplitude_v)
         };
         println!("excitation: {drive}");
+        let load = crate::lab::load_share(&id);
+        if load.is_finite() {
+            println!(
+                "valve load: P_L {:.1} % of the supply-minus-return pressure rms (a design without the flow law is identified at ≤ {:.0} % where its gates allow)",
+                100.0 * load,
+                100.0 * crate::lab::IDENT_MAX_LOAD_SHARE
+            );
+        }
         println!(
             "mean coherence: displacement {:.3}, acceleration {:.3}",
             mean(&f.coherence_displacement),
