@@ -381,7 +381,12 @@ fn identify_unloaded(
     }
     let first = (made.id.options.amplitude_v, load_share(&made.id));
     let mut steps: Vec<String> = Vec::new();
-    for _ in 0..IDENT_LOAD_HALVINGS {
+    // A level the ladder raised for coherence: the levels below it failed already.
+    let raised = first.0 > o.amplitude_v;
+    if raised && first.1 > IDENT_MAX_LOAD_SHARE {
+        steps.push("the levels below it failed the coherence gates".to_string());
+    }
+    for _ in 0..if raised { 0 } else { IDENT_LOAD_HALVINGS } {
         // A share not measured (NaN) is no reason to go lower.
         let share = load_share(&made.id);
         if share.is_nan() || share <= IDENT_MAX_LOAD_SHARE {
