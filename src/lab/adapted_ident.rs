@@ -79,10 +79,11 @@ const EMPHASIS_RESIZE_ABOVE: f64 = 1.05;
 
 /// Most rms load pressure, as a share of the measured supply-minus-return span, an
 /// identification without the flow linearisation may put on the valve: above it the level
-/// is halved (at most [`IDENT_LOAD_HALVINGS`] times, the protocol's emphasis restored) and
-/// the lower identification kept where it passes every gate. Why: the fits are the valve
+/// is halved (at most [`IDENT_LOAD_HALVINGS`] times, with the protocol's emphasis sized to
+/// the stroke again) and the lower identification kept where it passes every gate; a level
+/// raised for coherence is not. Why: the fits are the valve
 /// linearised under the identification's own load, and a drive that rings a light table's
-/// modes loads it as no record does. On the shipped table the plain protocol loads the
+/// modes loads it more than a test does. On the shipped table the plain protocol loads the
 /// valve by 5.9–6.1 % (bare, 3story) and a record at `--scale fit` by 1–4 %; on a random
 /// 1.1 t table with a 4-story random building of session 45 (draw 682: 0.9e-3 m² over
 /// 0.13 L of stiff oil) it loaded it by 31 %, mostly at 20–35 Hz, against the run's 1.5 %,
