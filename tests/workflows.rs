@@ -385,8 +385,11 @@ fn both_designs_pass_their_gates_on_tables_nobody_tuned() {
 /// design was made; a lab lowers the drive. From 0.5 V (a flow-linearised design's level) the
 /// identification must step down to where the fits hold and say so; the plain protocol's
 /// 0.25 V (session 36) is that level, designs there, and `bench identify` makes the same
-/// identification as a run. Measured (synthetic, bare, at fit): ATTC 5.2 %, DFCS 6.4 % at
-/// 0.25 V. Limits: ATTC ≤ 6.5 % and below DFCS.
+/// identification as a run. There its drive loads the valve by 25 % of P_s − P_r rms, so
+/// since session 45 the level is halved once more for that (to 0.125 V, 14.4 %), and both
+/// steps are named. Measured (synthetic, bare, at fit): ATTC 5.2 %, DFCS 6.4 % at 0.25 V
+/// (4.76 / 6.07 % with session 44's protocol); at 0.125 V 4.06 / 5.38 %. Limits: ATTC ≤
+/// 6.5 % and below DFCS.
 #[test]
 fn an_identification_steps_its_level_down_where_the_fits_miss() {
     use shakebench::lab::{COMPENSATED_AMPLITUDE_V, IdentifyOptions, identify_at_a_linear_level};
@@ -413,14 +416,17 @@ fn an_identification_steps_its_level_down_where_the_fits_miss() {
         ..IdentifyOptions::for_seed(1)
     };
     let made = identify_at_a_linear_level(&p, Fidelity::Nonlinear, &o).expect("identification");
-    assert_eq!(made.id.options.amplitude_v, 0.25, "{:?}", made.notes);
-    assert!(
-        made.notes
-            .iter()
-            .any(|n| n.contains("identified at 0.25 V rms, not the protocol's 0.5 V")),
-        "{:?}",
-        made.notes
-    );
+    assert_eq!(made.id.options.amplitude_v, 0.125, "{:?}", made.notes);
+    for said in [
+        "identified at 0.25 V rms, not the protocol's 0.5 V",
+        "identified at 0.125 V rms, not 0.25 V: at 0.25 V the drive loaded the valve",
+    ] {
+        assert!(
+            made.notes.iter().any(|n| n.contains(said)),
+            "{said}: {:?}",
+            made.notes
+        );
+    }
     adapted_table_designs_and_runs("bare", &sets, "identified over 4 realisations", 6.5);
 }
 
@@ -471,7 +477,9 @@ const SHORT_MARGIN_TABLE: [(&str, &str); 6] = [
 /// Measured (synthetic, 3story): K_p 3.3 V/m, fits 0.090 / 0.100 (averaged over four
 /// realisations since: 0.047 / 0.056), ATTC 20.0 % (19.8 %), DFCS 35.5 % (32.6 %); at the
 /// plain protocol's 0.25 V (session 36) the margin at 20 V/m measures 2.4 dB and the loop
-/// is sized to K_p 2.64 V/m. Limits: ATTC ≤ 22 % and below DFCS.
+/// is sized to K_p 2.64 V/m; there the drive loads the valve by 17 % of P_s − P_r rms, and
+/// since session 45 the level is halved for it (0.125 V, 9.5 %): ATTC 13.15 → 11.90 %.
+/// Limits: ATTC ≤ 22 % and below DFCS.
 #[test]
 fn the_centring_loop_is_sized_where_the_protocols_gain_leaves_no_margin() {
     adapted_table_designs_and_runs(

@@ -76,6 +76,8 @@ pub const AVERAGE_KEEP_RATIO: f64 = 2.0 / 3.0;
 pub const EMPHASIS_MAX_STROKE_SHARE: f64 = 0.06;
 /// An emphasis is lowered where the displacement is above this many times the bound.
 const EMPHASIS_RESIZE_ABOVE: f64 = 1.05;
+/// How the note on a lowered emphasis begins.
+const EMPHASIS_NOTE: &str = "the excitation's lines up to";
 
 /// Most rms load pressure, as a share of the measured supply-minus-return span, an
 /// identification without the flow linearisation may put on the valve: above it the level
@@ -406,7 +408,19 @@ fn identify_unloaded(
         match identify_stepped(p, fidelity, &lower, fixed) {
             Ok(m) if designs(p, &m) => {
                 steps.push(format!("{level} V {:.1} %", 100.0 * load_share(&m.id)));
-                made = m;
+                // What the louder identification's steps said (the level's ladder, the
+                // centring loop's size) still holds; its emphasis is the lower one's.
+                let mut notes: Vec<String> = made
+                    .notes
+                    .into_iter()
+                    .filter(|n| !n.starts_with(EMPHASIS_NOTE))
+                    .collect();
+                for n in &m.notes {
+                    if !notes.contains(n) {
+                        notes.push(n.clone());
+                    }
+                }
+                made = CompensatedIdentification { notes, ..m };
             }
             Ok(_) | Err(_) => {
                 steps.push(format!("{level} V gave no design"));
@@ -501,7 +515,7 @@ fn identify_stepped(
                     "identified no stronger than the rest (a flat drive)".to_string()
                 };
                 emphasis_note = Some(format!(
-                    "the excitation's lines up to {} Hz {now}, not the protocol's {}×: at {:.2}× and {} V they moved the piston by {:.1} mm rms, {:.1} % of the ±{:.1} mm stroke (most {:.0} %)",
+                    "{EMPHASIS_NOTE} {} Hz {now}, not the protocol's {}×: at {:.2}× and {} V they moved the piston by {:.1} mm rms, {:.1} % of the ±{:.1} mm stroke (most {:.0} %)",
                     at.emphasis_below_hz,
                     o.emphasis_gain,
                     at.emphasis_gain,

@@ -216,7 +216,7 @@ pub fn command(a: IdentifyArgs) -> anyhow::Result<()> {
                 "{} V rms level, the lines up to {} Hz {}× stronger: {:.3} V rms",
                 id.options.amplitude_v,
                 id.options.emphasis_below_hz,
-                id.options.emphasis_gain,
+                crate::signal::num_sig(id.options.emphasis_gain, 3),
                 crate::lab::excitation_rms(&id.excitation)
             )
         } else {
