@@ -1248,16 +1248,18 @@ fn compare_says_what_limits_each_run() {
 /// LVDT and 15 MPa of supply (the valve's square root bites harder).
 const QUIET_WEAK_VALVE: [&str; 2] = ["lvdt_noise_m=1e-6", "supply_pressure_pa=1.5e7"];
 
-/// Why: `compare` is where a user sees ATTC trail DFCS, so it says what `bench run` says
-/// of ATTC's loop and takes the crossover it suggests. Kobe KJM000 3story, 40 s at fit, on
-/// [`QUIET_WEAK_VALVE`]: ATTC 7.89 % against DFCS 8.16, a 5 Hz loop suggested (predicted
-/// 7.48 %), compared at 5 Hz 7.80 (session 38; until then the sensor table of
-/// `docs/random_tables.py --sensors` seed 8 on Loma Prieta SLC360 3story, where the design
-/// along the trajectory leaves a 5 Hz loop predicted only 3.8 % lower, and nothing is
-/// suggested). `--crossover-hz` with no ATTC lane is refused.
+/// Why: `compare` is where a user sees ATTC trail DFCS, so its ATTC lane makes the loop
+/// trial `bench run` makes (the run kept is the one `--crossover-hz` at the tried loop
+/// makes, bit for bit), and with the paper's loop asked for it says what `bench run` says
+/// of it. Kobe KJM000 3story, 40 s at fit, on [`QUIET_WEAK_VALVE`]: the 0.3 Hz loop 7.89 %
+/// against DFCS 8.16, a 5 Hz loop predicted 7.48 %, measured 7.80 (session 38; until then
+/// the sensor table of `docs/random_tables.py --sensors` seed 8 on Loma Prieta SLC360
+/// 3story). `--crossover-hz` with no ATTC lane is refused.
 #[test]
-fn compare_suggests_attcs_crossover_and_compares_at_it() {
-    if !crate::common::records_available("compare_suggests_attcs_crossover_and_compares_at_it") {
+fn compare_tries_attcs_suggested_crossover_and_keeps_the_lower_run() {
+    if !crate::common::records_available(
+        "compare_tries_attcs_suggested_crossover_and_keeps_the_lower_run",
+    ) {
         return;
     }
     let dir = tempfile::tempdir().expect("tmp");
@@ -1285,27 +1287,57 @@ fn compare_suggests_attcs_crossover_and_compares_at_it() {
                 .as_f64()
                 .expect("j2")
         };
-        (
-            j2(0),
-            j2(1),
-            v["runs"][0]["suggested_crossover_hz"].as_f64(),
-            v,
-        )
+        (j2(0), j2(1), v)
     };
-    let (attc, dfcs, pick, v) = compare(&[]);
+    let (attc, dfcs, v) = compare(&[]);
     assert_eq!(v["runs"][0]["controller"], "attc");
-    let pick = pick.unwrap_or_else(|| panic!("a quiet LVDT's suggestion: {v}"));
+    let trial = &v["runs"][0]["loop_trial"];
+    let f = |k: &str| trial[k].as_f64().unwrap_or_else(|| panic!("{k}: {v}"));
+    let (asked, tried) = (f("asked_j2_pct"), f("tried_j2_pct"));
+    println!(
+        "0.3 Hz {asked:.2} %, {} Hz predicted {:.2}, measured {tried:.2} (kept {} Hz); DFCS {dfcs:.2} %",
+        f("tried_hz"),
+        f("predicted_j2_pct"),
+        f("kept_hz")
+    );
+    assert_eq!(f("asked_hz"), 0.3);
+    assert_eq!(
+        f("kept_hz"),
+        f("tried_hz"),
+        "the lower run is kept: {trial}"
+    );
+    assert_eq!(attc, tried, "the lane is the kept run");
     assert!(
-        v["runs"][1]["crossover_outlook"].is_null(),
+        tried < asked && attc < dfcs,
+        "{tried} against {asked} and {dfcs}"
+    );
+    assert!(
+        v["runs"][0]["loop_trial_note"]
+            .as_str()
+            .is_some_and(|n| n.contains("loop trial")),
+        "{v}"
+    );
+    assert!(
+        v["runs"][1]["crossover_outlook"].is_null() && v["runs"][1]["loop_trial"].is_null(),
         "DFCS has no ATTC loop"
     );
-    let (tuned, dfcs_again, _, _) = compare(&["--crossover-hz", &pick.to_string()]);
-    println!("ATTC {attc:.2} % → {tuned:.2} % at {pick} Hz; DFCS {dfcs:.2} %");
+    // Asked for the paper's loop, the lane is the trial's first run, and suggests the loop
+    // the trial kept.
+    let (paper, dfcs_again, v) = compare(&["--crossover-hz", "0.3"]);
     assert_eq!(dfcs, dfcs_again, "the crossover is ATTC's alone");
+    assert_eq!(paper, asked, "the trial's first run is the paper's loop");
     assert!(
-        tuned < attc && tuned < dfcs,
-        "{tuned} against {attc} and {dfcs}"
+        v["runs"][0]["loop_trial"].is_null(),
+        "a chosen loop makes no trial"
     );
+    assert_eq!(
+        v["runs"][0]["suggested_crossover_hz"].as_f64(),
+        Some(f("tried_hz")),
+        "{v}"
+    );
+    // At the tried loop, the same run the trial kept.
+    let (tuned, _, _) = compare(&["--crossover-hz", &f("tried_hz").to_string()]);
+    assert_eq!(tuned, tried, "the kept run is the one --crossover-hz makes");
     let o = bench()
         .args([
             "compare",

@@ -75,6 +75,7 @@ fn run(c: &Case, spec: &str, controller: &str, seed: u64, fidelity: Fidelity) ->
         ident_cache: None,
         compensation: Default::default(),
         drive: None,
+        loop_trial: true,
     };
     let o = execute_with(&cfg, Some(design(spec, fidelity))).expect("run");
     let m = o.metrics;
@@ -294,6 +295,8 @@ fn every_crossover_the_outlook_lists_is_one_the_design_accepts() {
         )
         .expect("config");
         cfg.condition.duration_s = Some(20.0);
+        // The outlook of the run as asked, not of a loop trial's.
+        cfg.loop_trial = false;
         let p = &mut cfg.scene;
         p.table_mass_kg = 903.5;
         p.piston_area_m2 = 0.0008969;
@@ -361,6 +364,8 @@ fn a_quiet_lvdts_run_suggests_the_crossover_that_puts_attc_ahead_of_dfcs() {
         let mut cfg =
             RunConfig::new("RSN787_LOMAP_SLC360.AT2", "3story", c, "unused.h5").expect("config");
         cfg.condition.duration_s = Some(40.0);
+        // The outlook of the run as asked, not of a loop trial's.
+        cfg.loop_trial = false;
         if let Some(s) = quiet {
             let p = &mut cfg.scene;
             p.lvdt_noise_m = s;
@@ -432,6 +437,100 @@ fn a_quiet_lvdts_run_suggests_the_crossover_that_puts_attc_ahead_of_dfcs() {
     );
 }
 
+/// A plain ATTC run whose own error predicts a stiffer displacement loop lower tries it on
+/// the same reference and seed and keeps the lower run: with a quiet LVDT the paper's
+/// 0.3 Hz loop trails DFCS, and the run a user gets by default must not. Measured (Loma
+/// Prieta SLC360 3story, 40 s at fit, the sensor table of `docs/random_tables.py --sensors`
+/// seed 691: a 1.13 µm LVDT, 2 kHz control, a 38.7 Hz second-order spool; session 46): the
+/// 0.3 Hz loop 5.81 %, DFCS 5.50 %, a 5 Hz loop predicted 5.30 % and measured 5.35 %, kept.
+/// Of 68 sensor tables (seeds 1–60, 688–695) and 24 random ones (101–124), these and table
+/// 8 are the only ones where ATTC trailed DFCS, and the only trials but table 35's.
+/// Limits: the first run behind DFCS (why the trial), the kept run ahead of it, and the
+/// trial's first run the one `--crossover-hz 0.3` makes.
+#[test]
+fn a_quiet_lvdts_default_run_tries_the_stiffer_loop_and_is_ahead_of_dfcs() {
+    if !crate::common::records_available(
+        "a_quiet_lvdts_default_run_tries_the_stiffer_loop_and_is_ahead_of_dfcs",
+    ) {
+        return;
+    }
+    let config = |c: ControllerChoice| {
+        let mut cfg =
+            RunConfig::new("RSN787_LOMAP_SLC360.AT2", "3story", c, "unused.h5").expect("config");
+        cfg.condition.duration_s = Some(40.0);
+        // `docs/random_tables.py --sensors --print 691`.
+        cfg.scene = scene(
+            "3story",
+            &[
+                ("control_rate_hz", "2000"),
+                ("valve_model", "second_order"),
+                ("valve_natural_frequency_hz", "38.7"),
+                ("valve_damping_ratio", "0.64"),
+                ("sensor_delay_samples", "4"),
+                ("adc_bits", "16"),
+                ("lvdt_noise_m", "1.13e-06"),
+                ("accelerometer_noise_m_per_s2", "0.00776"),
+                ("base_mass_kg", "2220"),
+                ("guide_viscous_ns_per_m", "11.02"),
+            ],
+        );
+        cfg
+    };
+    let attc = config(ControllerChoice::Attc(AttcSettings::default()));
+    let d = shakebench::lab::prepare_for(&attc).expect("design");
+    let run = execute_with(&attc, Some(d.clone())).expect("run");
+    let dfcs = execute_with(
+        &config(ControllerChoice::Dfcs(DfcsSettings::default())),
+        Some(d.clone()),
+    )
+    .expect("run");
+    let j2 = |o: &shakebench::lab::RunOutcome| o.metrics.tracking.j2_nrmse_pct;
+    let t = run
+        .loop_trial
+        .clone()
+        .expect("a quiet LVDT's run makes a loop trial");
+    println!(
+        "0.3 Hz {:.3} %; {} Hz predicted {:.3}, measured {:.3} %, kept {} Hz; DFCS {:.3} %",
+        t.asked_j2_pct,
+        t.tried_hz,
+        t.predicted_j2_pct,
+        t.tried_j2_pct,
+        t.kept_hz,
+        j2(&dfcs)
+    );
+    assert!(dfcs.loop_trial.is_none(), "DFCS has no ATTC loop to try");
+    assert!(
+        t.asked_j2_pct > j2(&dfcs),
+        "the paper's loop no longer trails DFCS here ({:.3} against {:.3} %): the test shows nothing",
+        t.asked_j2_pct,
+        j2(&dfcs)
+    );
+    assert!(t.kept_tried() && j2(&run) == t.tried_j2_pct);
+    assert!(
+        j2(&run) < j2(&dfcs),
+        "{:.3} against DFCS {:.3} %",
+        j2(&run),
+        j2(&dfcs)
+    );
+    assert_eq!(run.design["kp_v_per_m"], {
+        let mut s = config(ControllerChoice::Attc(AttcSettings {
+            feedback_crossover_hz: t.tried_hz,
+            ..AttcSettings::default()
+        }));
+        s.loop_trial = false;
+        execute_with(&s, Some(d.clone())).expect("run").design["kp_v_per_m"].clone()
+    });
+    let mut paper = attc.clone();
+    paper.loop_trial = false;
+    let paper = execute_with(&paper, Some(d)).expect("run");
+    assert_eq!(
+        j2(&paper),
+        t.asked_j2_pct,
+        "the trial's first run is the paper's loop"
+    );
+    assert!(paper.loop_trial.is_none());
+}
+
 /// Plain ATTC's feed-forward is the fit's inverse: a fit whose gain sits below the FRF over
 /// 0.5–10 Hz drives the table that much too hard at every frequency a record has, which
 /// the 0.3 Hz loop does not see. Measured (Kobe NIS090 3story, 40 s at fit, sensor table
@@ -450,6 +549,8 @@ fn a_fit_below_the_frf_over_the_low_band_scales_the_feedforward_down() {
     let config = |c: ControllerChoice| {
         let mut cfg = RunConfig::new("KOBE_NIS090.AT2", "3story", c, "unused.h5").expect("config");
         cfg.condition.duration_s = Some(40.0);
+        // The feed-forward's scale alone, at the paper's loop (no loop trial).
+        cfg.loop_trial = false;
         // `docs/random_tables.py --sensors --print 640`.
         cfg.scene = scene(
             "3story",

@@ -113,6 +113,9 @@ impl crate::lab::Observer for RunProgress {
                     b.finish();
                 }
             }
+            Phase::LoopTrial { crossover_hz } => {
+                self.label = format!("{} ({crossover_hz} Hz loop trial)", self.label)
+            }
         }
     }
 

@@ -34,6 +34,10 @@ pub struct CompareColumn {
     /// The crossover it suggests, Hz, and what it says of it, as `bench run` does.
     pub suggested_crossover_hz: Option<f64>,
     pub crossover_note: Option<String>,
+    /// The trial of another loop crossover this plain ATTC run made, and its sentence
+    /// ([`super::LoopTrial`]).
+    pub loop_trial: Option<super::LoopTrial>,
+    pub loop_trial_note: Option<String>,
 }
 
 impl CompareColumn {
@@ -55,6 +59,8 @@ impl CompareColumn {
             suggested_crossover_hz: advice.suggested.map(|r| r.crossover_hz),
             crossover_note: advice.note,
             crossover_outlook: advice.outlook,
+            loop_trial_note: o.loop_trial.as_ref().map(|t| t.note()),
+            loop_trial: o.loop_trial.clone(),
         }
     }
 }

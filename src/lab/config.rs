@@ -44,6 +44,10 @@ pub struct RunConfig {
     /// A drive to give the controller instead of the record (`--drive FILE`), checked
     /// against the conditioned record before the run.
     pub drive: Option<(PathBuf, Arc<Drive>)>,
+    /// Let a plain ATTC run try the displacement-loop crossover its own error predicts
+    /// lower, and keep the run of lower J2 ([`LoopTrial`](super::LoopTrial)); off where
+    /// the crossover was chosen (`--crossover-hz`).
+    pub loop_trial: bool,
 }
 
 /// How a run file stores its series.
@@ -114,6 +118,7 @@ impl RunConfig {
             ident_cache: None,
             compensation: Compensation::NONE,
             drive: None,
+            loop_trial: true,
         })
     }
 

@@ -3,9 +3,10 @@
 
 use super::cache::prepare_for;
 use super::config::{RunConfig, StorePolicy};
-use super::controller::build_controller;
+use super::controller::{ControllerChoice, build_controller};
 use super::design_inputs::DesignInputs;
 use super::envelope::{EnvelopeReport, fit_reference, require_envelope};
+use super::loop_trial::LoopTrial;
 use super::observer::{NoObserver, Observer, Phase};
 use super::run_file::compact_series;
 use super::{LabError, LabResult};
@@ -115,6 +116,9 @@ pub struct RunOutcome {
     pub design_time_s: f64,
     pub stage_times: StageTimes,
     pub phases: PhaseTimes,
+    /// The trial of another displacement-loop crossover this plain ATTC run made, if any
+    /// ([`LoopTrial`]); its note is among the design's.
+    pub loop_trial: Option<LoopTrial>,
     /// The compact run file's chunks, compressed while the twin ran (taken by
     /// [`write_run`](super::write_run); the file is the same without them).
     pub chunks_ahead: std::sync::Mutex<Option<BackgroundCompressor>>,
@@ -322,6 +326,111 @@ fn execute_reference_then<T>(
     let controller = build_controller(&cfg.controller, design_inputs.as_ref(), given)?;
     phases.design_s = lap();
     let design_time_s = td.elapsed().as_secs_f64();
+    let first = twin_run(cfg, controller, &reference, given, observer, true)?;
+    let fs_hz = reference.fs_hz;
+    let mut ahead = Ahead {
+        chunks: first.chunks,
+        reference: first.analysis,
+    };
+    let mut wall_time_s = first.wall_time_s;
+    let mut data = first.data;
+    if drive.is_some() {
+        restore_reference(&mut data, &reference);
+    }
+    phases.twin_s = lap();
+    let (mut metrics, mut peaks, mut made) = finish(&data, fs_hz, &mut phases, &mut ahead)?;
+    let (mut ctrl, mut stage_times) = (first.controller, first.stage_times);
+    let mut loop_trial = None;
+    let asked_j2 = metrics.tracking.j2_nrmse_pct;
+    // A run given a drive (`bench iterate`'s) tracks what the drive was made for: no trial.
+    if let Some((settings, row)) = drive
+        .is_none()
+        .then(|| super::loop_trial::trial_settings(cfg, design_inputs.as_ref(), &data, asked_j2))
+        .flatten()
+    {
+        lap();
+        let tried = ControllerChoice::Attc(settings);
+        let controller = build_controller(&tried, design_inputs.as_ref(), given)?;
+        observer.phase(&Phase::LoopTrial {
+            crossover_hz: row.crossover_hz,
+        });
+        let second = twin_run(cfg, controller, &reference, given, observer, false)?;
+        wall_time_s += second.wall_time_s;
+        phases.twin_s += lap();
+        let mut trial_phases = phases;
+        let mut trial_ahead = Ahead {
+            chunks: None,
+            reference: ahead.reference.take(),
+        };
+        let (m, p, t) = finish(&second.data, fs_hz, &mut trial_phases, &mut trial_ahead)?;
+        phases.metrics_s += trial_phases.metrics_s;
+        ahead.reference = trial_ahead.reference;
+        let tried_j2 = m.tracking.j2_nrmse_pct;
+        let keep = super::loop_trial::keeps_trial(asked_j2, &second.data.status, tried_j2);
+        let asked_hz = match &cfg.controller {
+            ControllerChoice::Attc(s) => s.feedback_crossover_hz,
+            _ => f64::NAN,
+        };
+        loop_trial = Some(LoopTrial {
+            asked_hz,
+            asked_j2_pct: asked_j2,
+            tried_hz: row.crossover_hz,
+            predicted_j2_pct: row.predicted_j2_pct,
+            tried_j2_pct: tried_j2,
+            tried_status: second.data.status.name().to_string(),
+            kept_hz: if keep { row.crossover_hz } else { asked_hz },
+        });
+        if keep {
+            // The first run's chunks were compressed for its file, not this one's.
+            ahead.chunks = None;
+            (data, ctrl, stage_times) = (second.data, second.controller, second.stage_times);
+            (metrics, peaks, made) = (m, p, t);
+        }
+    }
+    if let (Some(t), Some(d)) = (&loop_trial, design_inputs.as_mut()) {
+        d.notes.push(t.note());
+    }
+    let outcome = RunOutcome {
+        reference,
+        drive,
+        scale_reason,
+        envelope: None,
+        record_notes: Vec::new(),
+        metrics,
+        peaks,
+        design: ctrl.design(),
+        design_inputs,
+        data,
+        wall_time_s,
+        design_time_s,
+        stage_times,
+        phases,
+        loop_trial,
+        chunks_ahead: std::sync::Mutex::new(ahead.chunks),
+    };
+    Ok((outcome, made))
+}
+
+/// One tick loop of the twin under `controller`, given `given` (what tracking is measured
+/// against is `reference`); `first`: the run's first, which analyses the reference for the
+/// metrics and compresses the run file's chunks as they fill.
+struct TwinRun {
+    data: RunData,
+    controller: Box<dyn crate::control::Controller>,
+    stage_times: StageTimes,
+    wall_time_s: f64,
+    chunks: Option<BackgroundCompressor>,
+    analysis: Option<ReferenceAnalysis>,
+}
+
+fn twin_run(
+    cfg: &RunConfig,
+    controller: Box<dyn crate::control::Controller>,
+    reference: &Reference,
+    given: &Reference,
+    observer: &mut dyn Observer,
+    first: bool,
+) -> LabResult<TwinRun> {
     let mut twin = Twin::new(
         &cfg.scene,
         &TwinInit {
@@ -338,7 +447,8 @@ fn execute_reference_then<T>(
     });
     // The tick loop takes one core: the other compresses the run file's chunks as they
     // fill, and analyses the reference for the metrics.
-    let mut chunks = matches!(cfg.store, StorePolicy::Compact).then(BackgroundCompressor::start);
+    let mut chunks =
+        (first && matches!(cfg.store, StorePolicy::Compact)).then(BackgroundCompressor::start);
     let inputs = RunInputs {
         twin,
         controller,
@@ -354,12 +464,16 @@ fn execute_reference_then<T>(
     let (run, analysis) = std::thread::scope(|s| {
         // Without a thread (the system gives none) the metrics analyse the reference at
         // the end, as they would anyway.
-        let analysis = std::thread::Builder::new()
-            .name("reference-analysis".into())
-            .spawn_scoped(s, || {
-                ReferenceAnalysis::new(&reference.acceleration, reference.fs_hz)
+        let analysis = first
+            .then(|| {
+                std::thread::Builder::new()
+                    .name("reference-analysis".into())
+                    .spawn_scoped(s, || {
+                        ReferenceAnalysis::new(&reference.acceleration, reference.fs_hz)
+                    })
+                    .ok()
             })
-            .ok();
+            .flatten();
         let run = run_profiled(inputs, |d, done, total| {
             if let Some(b) = chunks.as_mut() {
                 b.offer(&compact_series(d));
@@ -368,39 +482,24 @@ fn execute_reference_then<T>(
         });
         (run, analysis.and_then(|a| a.join().ok()))
     });
-    let (mut data, ctrl, stage_times) = run?;
-    let mut ahead = Ahead {
-        chunks,
-        reference: analysis,
-    };
+    let (data, controller, stage_times) = run?;
     observer.phase(&Phase::RunDone);
-    if drive.is_some() {
-        // The run file's reference is the record's: what tracking is measured against.
-        let n = data.len();
-        data.reference_acceleration = reference.acceleration[..n].to_vec();
-        data.reference_displacement = reference.displacement[..n].to_vec();
-    }
-    let wall_time_s = t0.elapsed().as_secs_f64();
-    phases.twin_s = lap();
-    let (metrics, peaks, made) = finish(&data, reference.fs_hz, &mut phases, &mut ahead)?;
-    let outcome = RunOutcome {
-        reference,
-        drive,
-        scale_reason,
-        envelope: None,
-        record_notes: Vec::new(),
-        metrics,
-        peaks,
-        design: ctrl.design(),
-        design_inputs,
+    Ok(TwinRun {
         data,
-        wall_time_s,
-        design_time_s,
+        controller,
         stage_times,
-        phases,
-        chunks_ahead: std::sync::Mutex::new(ahead.chunks),
-    };
-    Ok((outcome, made))
+        wall_time_s: t0.elapsed().as_secs_f64(),
+        chunks,
+        analysis,
+    })
+}
+
+/// A run given a drive records the drive as its reference; the run file's reference is
+/// the record's, what tracking is measured against.
+fn restore_reference(data: &mut RunData, reference: &Reference) {
+    let n = data.len();
+    data.reference_acceleration = reference.acceleration[..n].to_vec();
+    data.reference_displacement = reference.displacement[..n].to_vec();
 }
 
 /// The metrics and peaks of a run's data. Metrics are taken in the analysis bandwidth:

@@ -19,9 +19,11 @@
 
 use super::ControllerChoice;
 use super::config::RunConfig;
+use super::design_inputs::DesignInputs;
 use super::execute::{ANALYSIS_LOWPASS_HZ, RunOutcome};
-use crate::control::AttcParams;
+use crate::control::{AttcParams, AttcSettings};
 use crate::signal::{butterworth_lowpass_gain, rfft, rfft_freqs, std_dev};
+use crate::sim::RunData;
 use serde::Serialize;
 
 /// The crossovers, Hz, a run's outlook predicts (with the run's own, when it is not one).
@@ -57,7 +59,9 @@ pub struct CrossoverOutlook {
 }
 
 /// The outlook of a completed plain ATTC run (no compensation, no drive, designed from an
-/// identification), one row per crossover, ascending; `None` for any other run.
+/// identification), one row per crossover, ascending; `None` for any other run. The run's
+/// own crossover is the one it ran with (after a [`LoopTrial`](super::LoopTrial) kept
+/// another, that one).
 pub fn crossover_outlook(cfg: &RunConfig, o: &RunOutcome) -> Option<Vec<CrossoverOutlook>> {
     let ControllerChoice::Attc(settings) = &cfg.controller else {
         return None;
@@ -68,10 +72,36 @@ pub fn crossover_outlook(cfg: &RunConfig, o: &RunOutcome) -> Option<Vec<Crossove
     {
         return None;
     }
-    let d = o.design_inputs.as_ref()?;
-    let j2 = o.metrics.tracking.j2_nrmse_pct;
-    let fs = o.data.fs_hz;
-    let (r, a) = (&o.data.reference_acceleration, &o.data.table_acceleration);
+    let ran = AttcSettings {
+        feedback_crossover_hz: ran_crossover_hz(settings, o),
+        ..settings.clone()
+    };
+    outlook_of(
+        &ran,
+        o.design_inputs.as_ref()?,
+        &o.data,
+        o.metrics.tracking.j2_nrmse_pct,
+    )
+}
+
+/// The crossover a plain ATTC run ran with, Hz: its settings', or the one its loop trial
+/// kept.
+pub(crate) fn ran_crossover_hz(settings: &AttcSettings, o: &RunOutcome) -> f64 {
+    o.loop_trial
+        .as_ref()
+        .map_or(settings.feedback_crossover_hz, |t| t.kept_hz)
+}
+
+/// The outlook of a run of ATTC at `settings`, designed from `d`, that recorded `data` and
+/// measured `j2` %.
+pub(crate) fn outlook_of(
+    settings: &AttcSettings,
+    d: &DesignInputs,
+    data: &RunData,
+    j2: f64,
+) -> Option<Vec<CrossoverOutlook>> {
+    let fs = data.fs_hz;
+    let (r, a) = (&data.reference_acceleration, &data.table_acceleration);
     let n = r.len().min(a.len());
     if !(j2.is_finite() && j2 > 0.0) || n < 16 {
         return None;
@@ -103,7 +133,7 @@ pub fn crossover_outlook(cfg: &RunConfig, o: &RunOutcome) -> Option<Vec<Crossove
         .map(|i| 0.01 * ((i as f64 + 0.5) * step).exp())
         .collect();
     let design = |f_c: f64| {
-        let s = crate::control::AttcSettings {
+        let s = AttcSettings {
             feedback_crossover_hz: f_c,
             ..settings.clone()
         };
@@ -190,18 +220,29 @@ pub struct CrossoverAdvice {
     pub note: Option<String>,
 }
 
-/// The [`CrossoverAdvice`] of run `o` of `cfg` (all `None` but for a plain ATTC run).
+/// The [`CrossoverAdvice`] of run `o` of `cfg` (all `None` but for a plain ATTC run). A
+/// crossover the run's loop trial measured is not suggested again.
 pub fn crossover_advice(cfg: &RunConfig, o: &RunOutcome) -> CrossoverAdvice {
     let outlook = crossover_outlook(cfg, o);
     let own = match &cfg.controller {
-        ControllerChoice::Attc(s) => s.feedback_crossover_hz,
+        ControllerChoice::Attc(s) => ran_crossover_hz(s, o),
         _ => f64::NAN,
     };
     let j2 = o.metrics.tracking.j2_nrmse_pct;
+    let measured = |r: &CrossoverOutlook| {
+        o.loop_trial
+            .as_ref()
+            .is_some_and(|t| r.crossover_hz == t.asked_hz || r.crossover_hz == t.tried_hz)
+    };
     let suggested = outlook
         .as_deref()
-        .and_then(|rows| suggested_crossover(rows, own, j2))
-        .cloned();
+        .map(|rows| {
+            rows.iter()
+                .filter(|r| !measured(r))
+                .cloned()
+                .collect::<Vec<_>>()
+        })
+        .and_then(|rows| suggested_crossover(&rows, own, j2).cloned());
     CrossoverAdvice {
         note: suggested.as_ref().map(|r| crossover_hint(r, own, j2)),
         suggested,
@@ -219,8 +260,14 @@ pub fn crossover_advice(cfg: &RunConfig, o: &RunOutcome) -> CrossoverAdvice {
 /// assert!(h.contains("--crossover-hz 5"), "{h}");
 /// ```
 pub fn crossover_hint(row: &CrossoverOutlook, own_hz: f64, j2_pct: f64) -> String {
+    // After a loop trial kept a stiff loop, the one suggested can be softer.
+    let why = if row.crossover_hz > own_hz {
+        "the LVDT is quiet enough for a stiffer loop to take out more of the feed-forward's residual than it adds"
+    } else {
+        "a softer loop lets through less of the LVDT's noise than it leaves of the feed-forward's residual"
+    };
     format!(
-        "this run's own error, put through ATTC's displacement loop closed at {} Hz instead of {own_hz} Hz, predicts J2 {:.2} % (this run {j2_pct:.2} %; the LVDT's noise through that loop {:.2} % of σ(r)): the LVDT is quiet enough for a stiffer loop to take out more of the feed-forward's residual than it adds; try `--crossover-hz {}`",
+        "this run's own error, put through ATTC's displacement loop closed at {} Hz instead of {own_hz} Hz, predicts J2 {:.2} % (this run {j2_pct:.2} %; the LVDT's noise through that loop {:.2} % of σ(r)): {why}; try `--crossover-hz {}`",
         row.crossover_hz, row.predicted_j2_pct, row.lvdt_noise_share_pct, row.crossover_hz
     )
 }

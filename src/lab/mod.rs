@@ -37,6 +37,7 @@ mod friction_design;
 mod ident_file;
 mod iterate;
 mod loop_outlook;
+mod loop_trial;
 mod low_band_gain;
 mod observer;
 mod perf;
@@ -109,6 +110,7 @@ pub use loop_outlook::{
     CrossoverAdvice, CrossoverOutlook, OUTLOOK_CROSSOVERS_HZ, SUGGEST_BELOW_RATIO,
     crossover_advice, crossover_hint, crossover_outlook, suggested_crossover,
 };
+pub use loop_trial::{LoopTrial, TRIAL_BELOW_RATIO};
 pub use low_band_gain::{
     design_low_band_bias, low_band_bias_to_scale, low_band_note, low_band_scale, scale_low_band,
 };

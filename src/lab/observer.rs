@@ -15,6 +15,10 @@ pub enum Phase {
     Running { ticks: u64, fs_hz: f64 },
     /// The tick loop is over (completed, tripped or interrupted).
     RunDone,
+    /// A plain ATTC run's trial of another displacement-loop crossover, Hz, begins: a
+    /// second tick loop on the same reference ([`super::LoopTrial`]); the run kept is the
+    /// one of lower J2.
+    LoopTrial { crossover_hz: f64 },
 }
 
 /// Follows a run. Every method has an empty default, so an observer implements only what

@@ -150,7 +150,9 @@ pub struct RunArgs {
     pub kd: Option<f64>,
     /// ATTC's displacement-loop crossover, Hz (default 0.3, the paper's drift-holding
     /// loop); a run of plain ATTC predicts, from its own error, what other crossovers
-    /// would give, and says when one would do better (`crossover_outlook` in --json).
+    /// would give (`crossover_outlook` in --json). Without this flag, where one is predicted
+    /// ≥ 1 % lower (a quiet LVDT), the run tries it on the same reference and seed and keeps
+    /// the lower run (`loop_trial` in --json); with it, that loop alone.
     #[arg(long, value_name = "HZ")]
     pub crossover_hz: Option<f64>,
     /// Reuse an identification file (`bench identify --out FILE`) instead of identifying first.

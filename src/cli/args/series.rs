@@ -57,8 +57,8 @@ pub struct CompareArgs {
     /// one --specimen): none, flow, dp, friction, flow+dp, flow+friction, …
     #[arg(long)]
     pub compensations: Option<String>,
-    /// ATTC's displacement-loop crossover, Hz, for the ATTC lanes (default 0.3): what
-    /// an ATTC lane's note suggests, to compare the tuned loop with the others.
+    /// ATTC's displacement-loop crossover, Hz, for the ATTC lanes (default 0.3, with the
+    /// loop trial `bench run` makes): that loop alone, no trial.
     #[arg(long, value_name = "HZ")]
     pub crossover_hz: Option<f64>,
     #[command(flatten)]

@@ -156,7 +156,12 @@ pub fn command(a: CompareArgs) -> anyhow::Result<()> {
     println!("{rec_name}, seed {}:", a.seed);
     print_table(&seen, &table_rows(&cols));
     for c in &cols {
-        for d in c.diagnosis.iter().chain(&c.crossover_note) {
+        for d in c
+            .diagnosis
+            .iter()
+            .chain(&c.loop_trial_note)
+            .chain(&c.crossover_note)
+        {
             println!("note ({}): {d}", c.lane);
         }
     }

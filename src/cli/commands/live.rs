@@ -331,11 +331,16 @@ pub use imp::Live;
 pub struct Viewer {
     pub live: Option<Live>,
     lane: usize,
+    trial: bool,
 }
 
 impl Viewer {
     pub fn new(live: Option<Live>) -> Self {
-        Self { live, lane: 0 }
+        Self {
+            live,
+            lane: 0,
+            trial: false,
+        }
     }
 
     /// Close the recording; the `.rrd` written, if any.
@@ -349,12 +354,22 @@ impl Viewer {
 
 impl Observer for Viewer {
     fn phase(&mut self, p: &Phase) {
-        if let Phase::Lane { index, .. } = p {
-            self.lane = *index;
+        match p {
+            Phase::Lane { index, .. } => {
+                self.lane = *index;
+                self.trial = false;
+            }
+            Phase::LoopTrial { .. } => self.trial = true,
+            _ => {}
         }
     }
 
     fn progress(&mut self, d: &RunData, done: u64, total: u64) {
+        // A loop trial's second tick loop is not streamed over the lane's first: the run
+        // file holds whichever was kept (`bench view` shows it).
+        if self.trial {
+            return;
+        }
         if let Some(l) = self.live.as_mut() {
             l.push(self.lane, d, done == total);
         }

@@ -98,6 +98,8 @@ pub fn command(a: PerfArgs) -> anyhow::Result<()> {
             ident_cache: None,
             compensation: crate::lab::Compensation::NONE,
             drive: None,
+            // One tick loop per run is what is timed.
+            loop_trial: false,
         };
         // The stage breakdown from one profiled run (timers cost ≈ 0.1 µs per tick) …
         let o = execute_with(&cfg, design.clone())?;

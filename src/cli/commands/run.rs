@@ -153,6 +153,7 @@ pub fn config(a: &RunArgs) -> anyhow::Result<RunConfig> {
             Some(path) => Some((path.clone(), std::sync::Arc::new(Drive::read(path)?))),
             None => None,
         },
+        loop_trial: a.crossover_hz.is_none(),
     };
     cfg.out = a.out.clone().unwrap_or_else(|| cfg.default_out());
     Ok(cfg)
@@ -329,6 +330,7 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
             "diagnosis": diagnosis,
             "crossover_outlook": advice.outlook,
             "suggested_crossover_hz": advice.suggested.as_ref().map(|r| r.crossover_hz),
+            "loop_trial": o.loop_trial,
             "dp_noise": o.design_inputs.as_ref().and_then(|d| crate::lab::dp_noise_on(d, &o.reference)).map(|(a, pct)| serde_json::json!({"acceleration_m_per_s2": a, "share_pct": pct})),
         });
         println!("{v}");
