@@ -260,14 +260,20 @@ pub fn crossover_advice(cfg: &RunConfig, o: &RunOutcome) -> CrossoverAdvice {
 /// assert!(h.contains("--crossover-hz 5"), "{h}");
 /// ```
 pub fn crossover_hint(row: &CrossoverOutlook, own_hz: f64, j2_pct: f64) -> String {
-    // After a loop trial kept a stiff loop, the one suggested can be softer.
-    let why = if row.crossover_hz > own_hz {
-        "the LVDT is quiet enough for a stiffer loop to take out more of the feed-forward's residual than it adds"
-    } else {
-        "a softer loop lets through less of the LVDT's noise than it leaves of the feed-forward's residual"
-    };
+    let why = why_another_loop(row.crossover_hz, own_hz);
     format!(
         "this run's own error, put through ATTC's displacement loop closed at {} Hz instead of {own_hz} Hz, predicts J2 {:.2} % (this run {j2_pct:.2} %; the LVDT's noise through that loop {:.2} % of σ(r)): {why}; try `--crossover-hz {}`",
         row.crossover_hz, row.predicted_j2_pct, row.lvdt_noise_share_pct, row.crossover_hz
     )
+}
+
+/// Why a loop closed at `to_hz` can do better than one at `from_hz`: the LVDT's noise it
+/// lets through against the feed-forward's residual it leaves (after a loop trial kept a
+/// stiff loop, the one suggested can be softer).
+pub(crate) fn why_another_loop(to_hz: f64, from_hz: f64) -> &'static str {
+    if to_hz > from_hz {
+        "the LVDT is quiet enough for a stiffer loop to take out more of the feed-forward's residual than it adds"
+    } else {
+        "a softer loop lets through less of the LVDT's noise than it leaves of the feed-forward's residual"
+    }
 }

@@ -75,11 +75,7 @@ impl LoopTrial {
                 self.asked_hz
             )
         };
-        let why = if self.tried_hz > self.asked_hz {
-            "the LVDT is quiet enough for a stiffer loop"
-        } else {
-            "a softer loop lets through less of the LVDT's noise"
-        };
+        let why = super::loop_outlook::why_another_loop(self.tried_hz, self.asked_hz);
         format!(
             "loop trial: the {} Hz displacement loop ran J2 {:.2} %, and its error predicted {:.2} % through a {} Hz loop ({why}), which {tried} on the same reference and seed: {verdict}",
             self.asked_hz, self.asked_j2_pct, self.predicted_j2_pct, self.tried_hz
