@@ -45,7 +45,7 @@ pub struct RunConfig {
     /// against the conditioned record before the run.
     pub drive: Option<(PathBuf, Arc<Drive>)>,
     /// Let a plain ATTC run try the displacement-loop crossover its own error predicts
-    /// lower, and keep the run of lower J2 ([`LoopTrial`](super::LoopTrial)); off where
+    /// lower, and keep it where it measures lower ([`LoopTrial`](super::LoopTrial)); off where
     /// the crossover was chosen (`--crossover-hz`).
     pub loop_trial: bool,
 }

@@ -1,7 +1,7 @@
 //! A trial of another displacement-loop crossover, as a lab tunes its loop on a rehearsal:
 //! where a plain ATTC run's own error predicts ([`super::crossover_outlook`]) that another
-//! crossover would do better, that loop is run on the same reference and seed, and the run
-//! of lower J2 is the one kept.
+//! crossover would do better, that loop is run on the same reference and seed, and its run
+//! is kept where it measured a J2 at least 0.5 % lower.
 //!
 //! Why: ATTC's displacement loop at the paper's 0.3 Hz holds the table's drift; with a
 //! quiet LVDT (≈ 1 µm against the shipped 16 µm) DFCS's 5 Hz loop takes out more of the
@@ -20,9 +20,15 @@ use crate::sim::{RunData, RunStatus};
 use serde::Serialize;
 
 /// How much lower, relative, another crossover's predicted J2 must be for a run to try it.
-/// Lower than [`super::SUGGEST_BELOW_RATIO`]'s 0.95: a trial is measured before it is kept,
-/// so it needs only to be likely enough to be worth a second run.
+/// Lower than [`super::SUGGEST_BELOW_RATIO`]'s 0.95: a trial is measured before it is kept
+/// ([`TRIAL_KEEP_BELOW_RATIO`]), so it needs only to be likely enough to be worth a second
+/// run.
 pub const TRIAL_BELOW_RATIO: f64 = 0.99;
+
+/// How much lower, relative, the tried loop's J2 must measure for its run to be kept: the
+/// paper's loop stays unless the other is measurably better (sensor table 640: 5 Hz
+/// measured 4.04454 % against 4.04462 at 0.3 Hz, a difference of nothing).
+pub const TRIAL_KEEP_BELOW_RATIO: f64 = 0.995;
 
 /// What a run's loop trial did.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -118,9 +124,10 @@ pub(crate) fn trial_settings(
     ))
 }
 
-/// Which of a run and its trial is kept: the trial where it completed at a lower J2.
+/// Which of a run and its trial is kept: the trial where it completed at a J2 below
+/// [`TRIAL_KEEP_BELOW_RATIO`] × the run's.
 pub(crate) fn keeps_trial(asked_j2_pct: f64, tried: &RunStatus, tried_j2_pct: f64) -> bool {
-    *tried == RunStatus::Completed && tried_j2_pct < asked_j2_pct
+    *tried == RunStatus::Completed && tried_j2_pct < TRIAL_KEEP_BELOW_RATIO * asked_j2_pct
 }
 
 #[cfg(test)]
@@ -128,11 +135,18 @@ mod tests {
     use super::*;
 
     /// A trial is kept only where it measured better and ran to the end: a tripped or
-    /// interrupted stiffer loop, or one that measured no lower, never replaces the run.
+    /// interrupted stiffer loop, or one that measured no lower (or lower by nothing, as on
+    /// sensor table 640), never replaces the run.
     #[test]
     fn a_trial_is_kept_only_where_it_completed_lower() {
         assert!(keeps_trial(5.81, &RunStatus::Completed, 5.35));
+        assert!(keeps_trial(7.88, &RunStatus::Completed, 7.81));
         assert!(!keeps_trial(5.81, &RunStatus::Completed, 5.81));
+        assert!(!keeps_trial(
+            4.04461531430886,
+            &RunStatus::Completed,
+            4.04454484537136
+        ));
         assert!(!keeps_trial(15.4, &RunStatus::Completed, 18.0));
         let tripped = RunStatus::Tripped {
             reason: "stroke".into(),

@@ -110,7 +110,7 @@ pub use loop_outlook::{
     CrossoverAdvice, CrossoverOutlook, OUTLOOK_CROSSOVERS_HZ, SUGGEST_BELOW_RATIO,
     crossover_advice, crossover_hint, crossover_outlook, suggested_crossover,
 };
-pub use loop_trial::{LoopTrial, TRIAL_BELOW_RATIO};
+pub use loop_trial::{LoopTrial, TRIAL_BELOW_RATIO, TRIAL_KEEP_BELOW_RATIO};
 pub use low_band_gain::{
     design_low_band_bias, low_band_bias_to_scale, low_band_note, low_band_scale, scale_low_band,
 };

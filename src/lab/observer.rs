@@ -16,8 +16,8 @@ pub enum Phase {
     /// The tick loop is over (completed, tripped or interrupted).
     RunDone,
     /// A plain ATTC run's trial of another displacement-loop crossover, Hz, begins: a
-    /// second tick loop on the same reference ([`super::LoopTrial`]); the run kept is the
-    /// one of lower J2.
+    /// second tick loop on the same reference ([`super::LoopTrial`]), kept where its J2 is
+    /// measurably lower.
     LoopTrial { crossover_hz: f64 },
 }
 
