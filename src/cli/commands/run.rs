@@ -302,6 +302,18 @@ pub fn command(a: RunArgs) -> anyhow::Result<()> {
         && !a.json
     {
         println!("  wrote {}", rrd.display());
+        // The viewer was given the first tick loop as it ran, not a loop trial's.
+        if let Some(t) = o.loop_trial.as_ref().filter(|t| t.kept_tried()) {
+            println!(
+                "  note: {} holds the {} Hz loop's run, streamed as it ran; {} holds the {} Hz loop trial's, kept (`{} view {}` shows it)",
+                rrd.display(),
+                t.asked_hz,
+                cfg.out.display(),
+                t.kept_hz,
+                crate::cli::program(),
+                cfg.out.display()
+            );
+        }
     }
     let sim_s = o.data.len() as f64 / o.reference.fs_hz;
     let diagnosis = crate::lab::run_diagnosis(&cfg, &o);
