@@ -119,6 +119,9 @@ pub struct RunOutcome {
     /// The trial of another displacement-loop crossover this plain ATTC run made, if any
     /// ([`LoopTrial`]); its note is among the design's.
     pub loop_trial: Option<LoopTrial>,
+    /// The run's crossover outlook where the loop trial's choice made it (the run as kept),
+    /// so [`crossover_outlook`](super::crossover_outlook) does not make it twice.
+    pub outlook: Option<Vec<super::CrossoverOutlook>>,
     /// The compact run file's chunks, compressed while the twin ran (taken by
     /// [`write_run`](super::write_run); the file is the same without them).
     pub chunks_ahead: std::sync::Mutex<Option<BackgroundCompressor>>,
@@ -343,10 +346,13 @@ fn execute_reference_then<T>(
     let mut loop_trial = None;
     let asked_j2 = metrics.tracking.j2_nrmse_pct;
     // A run given a drive (`bench iterate`'s) tracks what the drive was made for: no trial.
-    if let Some((settings, row)) = drive
+    let mut outlook = drive
         .is_none()
-        .then(|| super::loop_trial::trial_settings(cfg, design_inputs.as_ref(), &data, asked_j2))
-        .flatten()
+        .then(|| super::loop_trial::trial_outlook(cfg, design_inputs.as_ref(), &data, asked_j2))
+        .flatten();
+    if let Some((settings, row)) = outlook
+        .as_deref()
+        .and_then(|rows| super::loop_trial::trial_settings(cfg, rows, asked_j2))
     {
         lap();
         let tried = ControllerChoice::Attc(settings);
@@ -381,8 +387,10 @@ fn execute_reference_then<T>(
             kept_hz: if keep { row.crossover_hz } else { asked_hz },
         });
         if keep {
-            // The first run's chunks were compressed for its file, not this one's.
+            // The first run's chunks were compressed for its file, and its outlook is of
+            // its loop, not this one's.
             ahead.chunks = None;
+            outlook = None;
             (data, ctrl, stage_times) = (second.data, second.controller, second.stage_times);
             (metrics, peaks, made) = (m, p, t);
         }
@@ -406,6 +414,7 @@ fn execute_reference_then<T>(
         stage_times,
         phases,
         loop_trial,
+        outlook,
         chunks_ahead: std::sync::Mutex::new(ahead.chunks),
     };
     Ok((outcome, made))

@@ -72,6 +72,9 @@ pub fn crossover_outlook(cfg: &RunConfig, o: &RunOutcome) -> Option<Vec<Crossove
     {
         return None;
     }
+    if let Some(rows) = &o.outlook {
+        return Some(rows.clone());
+    }
     let ran = AttcSettings {
         feedback_crossover_hz: ran_crossover_hz(settings, o),
         ..settings.clone()

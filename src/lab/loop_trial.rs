@@ -89,16 +89,16 @@ impl LoopTrial {
     }
 }
 
-/// The loop to try after a run of `cfg` designed from `d` that recorded `data` at J2 `j2`
-/// %: the settings and the outlook's row, where `cfg` asks for trials (no `--crossover-hz`),
-/// the run is plain ATTC (no compensation, no drive) and completed, and the crossover of
-/// least predicted J2 is below [`TRIAL_BELOW_RATIO`] × `j2`.
-pub(crate) fn trial_settings(
+/// The outlook a loop trial is chosen from: that of a run of `cfg` designed from `d` that
+/// recorded `data` at J2 `j2` %, where `cfg` asks for trials (no `--crossover-hz`) and the
+/// run is plain ATTC (no compensation, no drive) and completed. It is the run's
+/// [`super::crossover_outlook`], made once.
+pub(crate) fn trial_outlook(
     cfg: &RunConfig,
     d: Option<&DesignInputs>,
     data: &RunData,
     j2: f64,
-) -> Option<(AttcSettings, CrossoverOutlook)> {
+) -> Option<Vec<CrossoverOutlook>> {
     let ControllerChoice::Attc(settings) = &cfg.controller else {
         return None;
     };
@@ -109,9 +109,21 @@ pub(crate) fn trial_settings(
     {
         return None;
     }
-    let rows = outlook_of(settings, d?, data, j2)?;
+    outlook_of(settings, d?, data, j2)
+}
+
+/// The loop to try, from the outlook `rows` of a run of `cfg` at J2 `j2` %: the settings and
+/// the row of least predicted J2, where that is below [`TRIAL_BELOW_RATIO`] × `j2`.
+pub(crate) fn trial_settings(
+    cfg: &RunConfig,
+    rows: &[CrossoverOutlook],
+    j2: f64,
+) -> Option<(AttcSettings, CrossoverOutlook)> {
+    let ControllerChoice::Attc(settings) = &cfg.controller else {
+        return None;
+    };
     let best = rows
-        .into_iter()
+        .iter()
         .filter(|r| r.crossover_hz != settings.feedback_crossover_hz)
         .min_by(|a, b| a.predicted_j2_pct.total_cmp(&b.predicted_j2_pct))
         .filter(|r| r.predicted_j2_pct < TRIAL_BELOW_RATIO * j2)?;
@@ -120,7 +132,7 @@ pub(crate) fn trial_settings(
             feedback_crossover_hz: best.crossover_hz,
             ..settings.clone()
         },
-        best,
+        best.clone(),
     ))
 }
 
